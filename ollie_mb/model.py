@@ -1,0 +1,319 @@
+"""Load a robot model from a URDF or a xacro file (with argument overrides).
+
+A :class:`Model` holds the compiled URDF text, the numeric Pinocchio model built
+from it, the xacro argument values that produced it, and the file's hash.  The
+symbolic (CasADi) functions come from :meth:`Model.symbolic`.
+
+Units are SI.  The world frame is the URDF root, z up; Pinocchio's default
+gravity (-9.81 m/s^2 along z) is used.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import math
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ModelError, did_you_mean
+from .resources import find_model_file
+
+_XACRO_NS = "http://www.ros.org/wiki/xacro"
+
+
+def is_xacro(path: Path) -> bool:
+    """True for ``*.xacro`` files (including ``*.urdf.xacro``)."""
+    return Path(path).suffix == ".xacro"
+
+
+def xacro_arguments(path: Path) -> dict[str, str]:
+    """The ``<xacro:arg>`` names a xacro file declares, with their default values (text)."""
+    path = Path(path)
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ModelError(f"{path}: not a readable XML/xacro file: {exc}") from None
+    out: dict[str, str] = {}
+    for el in root.iter(f"{{{_XACRO_NS}}}arg"):
+        name = el.get("name")
+        if name:
+            out[name] = el.get("default", "")
+    return out
+
+
+def _format_arg(value) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def compile_xacro(path: Path, args: dict | None = None) -> str:
+    """Compile a xacro file to URDF text with argument overrides.
+
+    Raises :class:`ModelError` naming the file for an argument the file does not
+    declare, or when xacro fails.
+    """
+    from xacrodoc import XacroDoc
+
+    path = Path(path)
+    declared = xacro_arguments(path)
+    args = dict(args or {})
+    unknown = [k for k in args if k not in declared]
+    if unknown:
+        raise ModelError(
+            f"{path}: xacro argument(s) not declared by the model: "
+            + ", ".join(f"'{k}'{did_you_mean(k, declared)}" for k in unknown)
+            + f"; declared: {', '.join(declared) or 'none'}"
+        )
+    try:
+        doc = XacroDoc.from_file(path, subargs={k: _format_arg(v) for k, v in args.items()})
+        return doc.to_urdf_string()
+    except Exception as exc:  # xacro raises many kinds
+        raise ModelError(f"{path}: xacro could not compile the model: {exc}") from None
+
+
+def _validate_urdf(text: str, source: str) -> None:
+    """Check the URDF with yourdfpy (structure, links, joints)."""
+    import logging
+
+    import yourdfpy
+
+    logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
+    try:
+        urdf = yourdfpy.URDF.load(io.StringIO(text), load_meshes=False, build_scene_graph=False)
+    except Exception as exc:
+        raise ModelError(f"{source}: not a valid URDF: {exc}") from None
+    if not urdf.validate():
+        raise ModelError(f"{source}: the URDF does not validate (yourdfpy)")
+
+
+@dataclass(frozen=True)
+class Model:
+    """A model ready for the numeric and symbolic tools.
+
+    Attributes
+    ----------
+    path : the model source file (``.urdf`` or ``.urdf.xacro``)
+    args : xacro argument values used (all declared arguments, defaults filled in;
+           numbers as floats); empty for a plain URDF
+    urdf : the URDF text
+    """
+
+    path: Path
+    args: dict
+    urdf: str = field(repr=False)
+
+    @cached_property
+    def pinocchio(self) -> pin.Model:
+        """The numeric Pinocchio model (fixed base: the URDF's joints only)."""
+        try:
+            return pin.buildModelFromXML(self.urdf)
+        except Exception as exc:
+            raise ModelError(f"{self.path}: Pinocchio could not parse the URDF: {exc}") from None
+
+    @cached_property
+    def sha256(self) -> str:
+        """SHA-256 of the model source file's bytes."""
+        return hashlib.sha256(Path(self.path).read_bytes()).hexdigest()
+
+    @property
+    def nq(self) -> int:
+        return self.pinocchio.nq
+
+    @property
+    def nv(self) -> int:
+        return self.pinocchio.nv
+
+    @cached_property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the moving joints, in the order of ``q`` (one coordinate each)."""
+        m = self.pinocchio
+        return tuple(m.names[j] for j in range(1, m.njoints))
+
+    @cached_property
+    def frame_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.pinocchio.frames)
+
+    @property
+    def gravity(self) -> float:
+        """Magnitude of gravity (m/s^2)."""
+        return float(np.linalg.norm(self.pinocchio.gravity.linear))
+
+    def joint_index(self, name: str) -> int:
+        """Index of joint ``name`` in ``q`` and ``v`` (requires one coordinate per joint)."""
+        m = self.pinocchio
+        if not m.existJointName(name) or name == "universe":
+            raise ModelError(
+                f"{self.path}: no joint '{name}'{did_you_mean(name, self.joint_names)}; "
+                f"joints: {', '.join(self.joint_names)}"
+            )
+        j = m.getJointId(name)
+        if m.nqs[j] != 1 or m.nvs[j] != 1:
+            raise ModelError(f"{self.path}: joint '{name}' has {m.nqs[j]} coordinates; only 1-DoF joints are supported here")
+        return m.idx_qs[j]
+
+    def require_frame(self, name: str) -> None:
+        """Raise :class:`ModelError` naming ``name`` when the model has no such frame."""
+        if name not in self.frame_names:
+            raise ModelError(
+                f"{self.path}: no frame '{name}'{did_you_mean(name, self.frame_names)}; "
+                f"frames: {', '.join(n for n in self.frame_names if n != 'universe')}"
+            )
+
+    def symbolic(self, frames=()):
+        """The CasADi functions of this model (see :class:`ollie_mb.symbolic.SymbolicModel`)."""
+        from .symbolic import SymbolicModel
+
+        for f in frames:
+            self.require_frame(f)
+        return SymbolicModel(self.urdf, frames=tuple(frames), source=str(self.path))
+
+    # --- numeric helpers -------------------------------------------------
+    def frame_position(self, frame: str, q) -> np.ndarray:
+        """World position (m) of ``frame`` at configuration ``q``."""
+        self.require_frame(frame)
+        m = self.pinocchio
+        data = m.createData()
+        pin.framesForwardKinematics(m, data, np.asarray(q, float))
+        return data.oMf[m.getFrameId(frame)].translation.copy()
+
+    def bodies(self) -> list[dict]:
+        """Links with their mass (kg), CoM (m, link frame) and inertia (kg m^2), via yourdfpy."""
+        import logging
+
+        import yourdfpy
+
+        logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
+        urdf = yourdfpy.URDF.load(io.StringIO(self.urdf), load_meshes=False, build_scene_graph=False)
+        out = []
+        for link in urdf.robot.links:
+            inert = link.inertial
+            out.append(
+                {
+                    "name": link.name,
+                    "mass": float(inert.mass) if inert is not None and inert.mass is not None else 0.0,
+                    "com": (list(map(float, inert.origin[:3, 3])) if inert is not None and inert.origin is not None else [0.0, 0.0, 0.0]),
+                    "inertia": (np.asarray(inert.inertia).tolist() if inert is not None and inert.inertia is not None else None),
+                    "visuals": len(link.visuals),
+                }
+            )
+        return out
+
+    def joints(self) -> list[dict]:
+        """Joints with type, parent, child, axis and limits, via yourdfpy."""
+        import logging
+
+        import yourdfpy
+
+        logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
+        urdf = yourdfpy.URDF.load(io.StringIO(self.urdf), load_meshes=False, build_scene_graph=False)
+        out = []
+        for j in urdf.robot.joints:
+            lim = j.limit
+            out.append(
+                {
+                    "name": j.name,
+                    "type": j.type,
+                    "parent": j.parent,
+                    "child": j.child,
+                    "axis": None if j.axis is None else list(map(float, j.axis)),
+                    "limits": None if lim is None or lim.lower is None else [float(lim.lower), float(lim.upper)],
+                }
+            )
+        return out
+
+
+def _parse_value(text: str):
+    try:
+        v = float(text)
+    except ValueError:
+        return text
+    return v
+
+
+def load_model(path: str | Path, args: dict | None = None, relative_to: Path | None = None) -> Model:
+    """Load a ``.urdf`` or ``.urdf.xacro`` model.
+
+    ``args`` overrides xacro arguments (names must be declared by the file); a
+    plain URDF accepts none.  ``relative_to`` is the folder a relative ``path``
+    is looked up from first (the schedule's folder).
+    """
+    found = find_model_file(path, relative_to)
+    if found is None:
+        raise ModelError(f"model file not found: {path}")
+    args = dict(args or {})
+    if is_xacro(found):
+        declared = xacro_arguments(found)
+        text = compile_xacro(found, args)
+        values = {k: _parse_value(str(args.get(k, v))) for k, v in declared.items()}
+    else:
+        if args:
+            raise ModelError(f"{found}: a plain URDF takes no arguments, got: {', '.join(args)}")
+        try:
+            text = found.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ModelError(f"{found}: cannot read the model: {exc}") from None
+        values = {}
+    if not re.search(r"<robot\b", text):
+        raise ModelError(f"{found}: not a URDF (no <robot> element)")
+    _validate_urdf(text, str(found))
+    model = Model(path=found, args=values, urdf=text)
+    model.pinocchio  # parse now so errors surface at load time
+    return model
+
+
+def solve_configuration(
+    model: Model,
+    q0,
+    heights: dict[str, float],
+    free: list[str],
+    fixed: dict[str, float] | None = None,
+    tol: float = 1e-12,
+    max_iter: int = 50,
+) -> np.ndarray:
+    """A configuration near ``q0`` at which each frame in ``heights`` is at that z (m).
+
+    Only the joints named in ``free`` move (Gauss-Newton, minimum-norm steps);
+    ``fixed`` sets joint values first.  Raises :class:`ModelError` when no
+    solution is found.  Used to find contact configurations (for example the
+    pitch at which a second point touches the ground) and initial guesses.
+    """
+    m = model.pinocchio
+    data = m.createData()
+    q = np.array(q0, dtype=float)
+    for name, val in (fixed or {}).items():
+        q[model.joint_index(name)] = val
+    idx = [model.joint_index(n) for n in free]
+    fids = []
+    for f in heights:
+        model.require_frame(f)
+        fids.append(m.getFrameId(f))
+    target = np.array(list(heights.values()), float)
+    for _ in range(max_iter):
+        pin.computeJointJacobians(m, data, q)
+        pin.framesForwardKinematics(m, data, q)
+        z = np.array([data.oMf[f].translation[2] for f in fids])
+        r = z - target
+        if np.max(np.abs(r), initial=0.0) < tol:
+            return q
+        J = np.array([pin.getFrameJacobian(m, data, f, pin.LOCAL_WORLD_ALIGNED)[2, idx] for f in fids])
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        q[idx] += step
+    if np.max(np.abs(r), initial=0.0) < 1e-8:
+        return q
+    raise ModelError(
+        f"{model.path}: no configuration puts {', '.join(f'{f} at z={h:g}' for f, h in heights.items())} "
+        f"by moving {', '.join(free)} (residual {np.max(np.abs(r)):.3g} m)"
+    )
+
+
+def wrap_angle(a: float) -> float:
+    """Angle in (-pi, pi]."""
+    return (a + math.pi) % (2 * math.pi) - math.pi

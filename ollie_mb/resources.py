@@ -1,0 +1,63 @@
+"""Where the model files and schedules that ship with ollie-mb live.
+
+In a source checkout (or an editable install) they are the top-level folders
+``xacro/``, ``urdf/`` and ``experiments/schedules/``; in an installed wheel the
+build copies them to ``ollie_mb/_data/{xacro,urdf,schedules}``.  Everything else
+asks this module, so both layouts work.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+_PACKAGE = Path(__file__).resolve().parent
+_INSTALLED = _PACKAGE / "_data"
+_SOURCE = _PACKAGE.parent
+
+_SOURCE_LAYOUT = {"xacro": "xacro", "urdf": "urdf", "schedules": "experiments/schedules"}
+
+
+def folder(kind: str) -> Path:
+    """The folder holding the shipped files of ``kind`` (``xacro``, ``urdf`` or ``schedules``)."""
+    if kind not in _SOURCE_LAYOUT:
+        raise KeyError(kind)
+    installed = _INSTALLED / kind
+    if installed.is_dir():
+        return installed
+    return _SOURCE / _SOURCE_LAYOUT[kind]
+
+
+def default_model() -> Path:
+    """The skateboard model source (xacro)."""
+    return folder("xacro") / "skateboard.urdf.xacro"
+
+
+def default_urdf() -> Path:
+    """The committed, compiled skateboard URDF."""
+    return folder("urdf") / "skateboard.urdf"
+
+
+def default_schedule() -> Path:
+    """The paper's ollie schedule."""
+    return folder("schedules") / "ollie.yaml"
+
+
+def find_model_file(name: str | Path, relative_to: Path | None = None) -> Path | None:
+    """Resolve a model file named in a schedule or on the command line.
+
+    Tried in order: an absolute path; a path relative to ``relative_to`` (the
+    folder of the schedule that names it); a path relative to the working
+    directory; a bare file name among the shipped ``xacro/`` and ``urdf/``
+    folders.  Returns ``None`` when nothing exists.
+    """
+    p = Path(name)
+    candidates = [p] if p.is_absolute() else []
+    if not p.is_absolute():
+        if relative_to is not None:
+            candidates.append(Path(relative_to) / p)
+        candidates.append(Path.cwd() / p)
+        candidates += [folder("xacro") / p.name, folder("urdf") / p.name]
+    for c in candidates:
+        if c.is_file():
+            return c.resolve()
+    return None

@@ -1,0 +1,226 @@
+"""The result of a solve: knots, phases, forces, metadata, and an interpolant.
+
+A :class:`Trajectory` carries what it solved (the schedule's paths, hashes and
+parameters), how (the integration rule, the solver's status), and the knot data;
+:meth:`Trajectory.state` interpolates consistently with the rule.  It writes and
+reads the folder format of ``MODEL.md``: ``trajectory.csv`` (one row per knot)
+and ``solution.json`` (what was solved and how it went), each written to a
+temporary file and renamed so that nothing half-written is left behind.
+
+Units: SI (s, m, rad, m/s, rad/s, N).  Positions are the model's joint
+coordinates; forces are the vertical ground forces at the contact points.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+CSV_NAME = "trajectory.csv"
+JSON_NAME = "solution.json"
+
+
+def atomic_write(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder, then rename."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+@dataclass
+class Trajectory:
+    """Knot data of a hybrid trajectory and what produced it.
+
+    Arrays (T knots): ``t`` (s), ``phase`` (phase name per knot), ``q``, ``v``,
+    ``a`` (T x n, joint order ``joints``), ``forces`` (point -> T, N; 0 where not
+    in contact), ``efforts`` (controlled joint -> T, N m or N).
+    ``controlled`` names the motion-controlled joints.  ``info`` is the content of
+    ``solution.json``.
+    """
+
+    joints: list[str]
+    controlled: list[str]
+    t: np.ndarray
+    phase: list[str]
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    forces: dict[str, np.ndarray]
+    efforts: dict[str, np.ndarray] = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+    rule: str = "trapezoidal"
+
+    # --- derived -------------------------------------------------------------
+    @property
+    def success(self) -> bool:
+        return bool(self.info.get("success", False))
+
+    @property
+    def phase_names(self) -> list[str]:
+        return list(dict.fromkeys(self.phase))
+
+    def phase_slice(self, name: str) -> slice:
+        idx = [i for i, p in enumerate(self.phase) if p == name]
+        return slice(idx[0], idx[-1] + 1)
+
+    def phase_start_time(self, name: str) -> float:
+        return float(self.t[self.phase_slice(name).start])
+
+    def joint(self, name: str) -> np.ndarray:
+        return self.q[:, self.joints.index(name)]
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    def state(self, time: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, v)`` at ``time`` (s), interpolated within the phase consistently with the rule.
+
+        Trapezoidal: velocities linear, positions their integral (cubic Hermite with
+        the knot velocities); Euler: piecewise linear.  At an impact the state after it
+        is returned.
+        """
+        time = float(np.clip(time, self.t[0], self.t[-1]))
+        k = int(np.searchsorted(self.t, time, side="right") - 1)
+        k = min(max(k, 0), len(self.t) - 2)
+        while k + 1 < len(self.t) - 1 and self.t[k + 1] <= time and self.t[k + 1] == self.t[k + 2]:
+            k += 1
+        if self.t[k + 1] == self.t[k]:
+            return self.q[k + 1].copy(), self.v[k + 1].copy()
+        h = self.t[k + 1] - self.t[k]
+        s = (time - self.t[k]) / h
+        v0, v1 = self.v[k], self.v[k + 1]
+        if self.rule == "trapezoidal":
+            v = v0 + s * (v1 - v0)
+            q = self.q[k] + h * (s * v0 + 0.5 * s * s * (v1 - v0))
+        else:
+            v = v1 if s > 0 else v0
+            q = self.q[k] + s * (self.q[k + 1] - self.q[k])
+        return q, v
+
+    # --- files ------------------------------------------------------------------
+    def csv_columns(self) -> list[str]:
+        cols = ["t", "phase"] + list(self.joints) + [f"{j}_dot" for j in self.joints]
+        cols += [f"{j}_ddot" for j in self.controlled] + [f"R_{p}" for p in self.forces]
+        return cols
+
+    def to_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(self.csv_columns())
+        ci = [self.joints.index(j) for j in self.controlled]
+        for k in range(len(self.t)):
+            row = [repr(float(self.t[k])), self.phase[k]]
+            row += [repr(float(x)) for x in self.q[k]] + [repr(float(x)) for x in self.v[k]]
+            row += [repr(float(self.a[k, j])) for j in ci] + [repr(float(self.forces[p][k])) for p in self.forces]
+            w.writerow(row)
+        return buf.getvalue()
+
+    def write(self, folder: str | Path) -> Path:
+        """Write ``trajectory.csv``, ``effort.csv`` and ``solution.json`` into ``folder`` (created)."""
+        folder = Path(folder)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"{folder}: cannot create the output folder: {exc.strerror or exc}") from None
+        if not os.access(folder, os.W_OK):
+            raise InputError(f"{folder}: the output folder is not writable")
+        # solution.json last: its presence marks a complete folder
+        atomic_write(folder / CSV_NAME, self.to_csv())
+        if self.efforts:
+            buf = io.StringIO()
+            w = csv.writer(buf, lineterminator="\n")
+            w.writerow(["t", "phase"] + [f"tau_{j}" for j in self.efforts])
+            for k in range(len(self.t)):
+                w.writerow([repr(float(self.t[k])), self.phase[k]] + [repr(float(self.efforts[j][k])) for j in self.efforts])
+            atomic_write(folder / "effort.csv", buf.getvalue())
+        atomic_write(folder / JSON_NAME, json.dumps(_jsonable(self.info), indent=2) + "\n")
+        return folder
+
+    @classmethod
+    def read(cls, folder: str | Path) -> "Trajectory":
+        """Read a folder written by :meth:`write` (or by another program in MODEL.md's format)."""
+        folder = Path(folder)
+        csv_path, json_path = folder / CSV_NAME, folder / JSON_NAME
+        try:
+            info = json.loads(json_path.read_text())
+        except FileNotFoundError:
+            raise InputError(f"{json_path}: missing (not a trajectory folder?)") from None
+        except (OSError, ValueError) as exc:
+            raise InputError(f"{json_path}: unreadable: {exc}") from None
+        try:
+            text = csv_path.read_text()
+        except OSError as exc:
+            raise InputError(f"{csv_path}: unreadable: {exc.strerror or exc}") from None
+        rows = list(csv.reader(io.StringIO(text)))
+        if len(rows) < 3 or len(rows[0]) < 3 or rows[0][:2] != ["t", "phase"]:
+            raise InputError(f"{csv_path}: expected a header 't, phase, ...' and at least two knots")
+        header = rows[0]
+        joints = [c for c in header[2:] if not c.endswith(("_dot", "_ddot")) and not c.startswith("R_")]
+        controlled = [c[: -len("_ddot")] for c in header if c.endswith("_ddot")]
+        points = [c[2:] for c in header if c.startswith("R_")]
+        expected = ["t", "phase"] + joints + [f"{j}_dot" for j in joints] + [f"{j}_ddot" for j in controlled] + [f"R_{p}" for p in points]
+        if header != expected:
+            raise InputError(f"{csv_path}: columns {header} are not in the order {expected}")
+        try:
+            data = np.array([[float(x) for i, x in enumerate(r) if i != 1] for r in rows[1:]], float)
+        except ValueError as exc:
+            raise InputError(f"{csv_path}: a value is not a number: {exc}") from None
+        if not np.all(np.isfinite(data)):
+            raise InputError(f"{csv_path}: contains NaN or infinite values")
+        n = len(joints)
+        t = data[:, 0]
+        q = data[:, 1 : 1 + n]
+        v = data[:, 1 + n : 1 + 2 * n]
+        a = np.zeros_like(q)
+        for i, j in enumerate(controlled):
+            a[:, joints.index(j)] = data[:, 1 + 2 * n + i]
+        forces = {p: data[:, 1 + 2 * n + len(controlled) + i] for i, p in enumerate(points)}
+        efforts = {}
+        eff = folder / "effort.csv"
+        if eff.exists():
+            erows = list(csv.reader(io.StringIO(eff.read_text())))
+            for i, c in enumerate(erows[0][2:]):
+                efforts[c[4:]] = np.array([float(r[2 + i]) for r in erows[1:]])
+        return cls(joints=joints, controlled=controlled, t=t, phase=[r[1] for r in rows[1:]], q=q, v=v, a=a,
+                   forces=forces, efforts=efforts, info=info, rule=info.get("rule", "trapezoidal"))
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating,)):
+        x = float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    if isinstance(x, Path):
+        return str(x)
+    return x

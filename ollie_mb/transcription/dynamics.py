@@ -1,0 +1,55 @@
+"""Integration rules and the dynamics of the free joints.
+
+Every knot ``k`` carries ``q_k, v_k, a_k`` (positions, velocities and
+accelerations of all joints).  The free joints' rows of
+
+    M(q) a + b(q, v) = sum_c J_c(q)^T f_c        (+ effort on controlled joints)
+
+hold at every knot; the controlled joints' rows give the effort the motion needs.
+Between two knots of a phase, an integration rule ties them with the phase's
+time step ``h`` (s).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+RULES = ("euler", "trapezoidal")
+RULE_ORDER = {"euler": 1, "trapezoidal": 2}
+# How an active contact is held at the knots of a phase, per rule.  Semi-implicit
+# Euler holds the point's height at every knot (the velocities are secants, so the
+# discrete motion stays on the ground exactly).  The trapezoidal rule with a
+# position-level constraint at every knot leaves an alternating (checkerboard)
+# mode in the normal velocity; it holds the normal velocity at zero at every knot
+# instead (index 2), from a first knot on the ground, so the height drifts only by
+# the rule's O(h^2) error.
+CONTACT_LEVEL = {"euler": "position", "trapezoidal": "velocity"}
+
+
+def defects(rule: str, h, q0, v0, a0, q1, v1, a1) -> tuple[ca.SX, ca.SX]:
+    """Position and velocity defects of one interval (both must vanish).
+
+    - ``euler``: semi-implicit (symplectic) Euler, first order:
+      ``v1 = v0 + h a0``, ``q1 = q0 + h v1``.
+    - ``trapezoidal``: second order:
+      ``v1 = v0 + h (a0 + a1) / 2``, ``q1 = q0 + h (v0 + v1) / 2``.
+    """
+    if rule == "euler":
+        return q1 - q0 - h * v1, v1 - v0 - h * a0
+    if rule == "trapezoidal":
+        return q1 - q0 - 0.5 * h * (v0 + v1), v1 - v0 - 0.5 * h * (a0 + a1)
+    raise ValueError(f"unknown integration rule {rule!r}; known: {', '.join(RULES)}")
+
+
+def generalized_force(sym, q, contacts: list[str], forces) -> ca.SX:
+    """``sum_c J_c(q)^T (0, 0, f_c)``: vertical point forces (N) at the contact frames."""
+    tau = ca.SX.zeros(sym.nv, 1)
+    for i, frame in enumerate(contacts):
+        Jz = sym.jacobian(frame)(q)[2, :]
+        tau += Jz.T * forces[i]
+    return tau
+
+
+def inverse_dynamics(sym, q, v, a, contacts: list[str], forces) -> ca.SX:
+    """``M(q) a + b(q, v) - sum_c J_c^T f_c``: the joint efforts (N or N m) the motion needs."""
+    return sym.M(q) @ a + sym.b(q, v) - generalized_force(sym, q, contacts, forces)

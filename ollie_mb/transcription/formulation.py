@@ -1,0 +1,392 @@
+"""The generic hybrid-mode transcription: a validated schedule + a symbolic model -> one NLP.
+
+Knots are laid end to end through the phases (global index ``k``).  Every knot
+holds ``q, v, a`` and the normal force of each active contact; each phase has one
+time step ``h`` (s).  The last knot of a phase and the first knot of the next
+share ``q`` (the transition takes no time); their velocities are equal, or
+related by the declared impact law.
+
+Rows of the NLP (each labelled in words):
+
+- dynamics: the free joints' rows of ``M a + b = sum_c J_c^T f_c`` at every knot;
+- integration: the rule's defects between consecutive knots of a phase;
+- contact: an active contact point is at its height at every knot; its force >= 0;
+- clearance: every other point of the phase is at or above its height;
+- transition: the striking point is at its height before the impact; the impact
+  law; a lifting contact's force is 0 at the phase's last knot;
+- knot constraints and the initial and final conditions (as bounds);
+- effort limits of the motion-controlled joints (constant or torque-speed line).
+
+Nothing here knows what the model is: names come from the schedule.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ScheduleError
+from ..schedule import Liftoff, Schedule, Touchdown, resolve_knot
+from . import dynamics, impacts
+from .variables import ConstraintSet, VariableSet
+
+DEFAULT_STEP = (1e-4, 0.1)
+IMPULSE_TIME = 0.1  # s: impulses are scaled by (total weight x this time)
+
+
+@dataclass
+class PhaseLayout:
+    """Where a phase's knots and variables live."""
+
+    name: str
+    index: int
+    start: int  # global index of the first knot
+    knots: int
+    contacts: list[str]  # point names
+    clearance: list[str]
+    h_idx: int = -1
+
+
+@dataclass
+class Transition:
+    """What happens at the start of phase ``phase`` (global knot ``knot`` = first knot of it)."""
+
+    phase: int
+    knot: int
+    touchdown: Touchdown | None
+    liftoffs: list[str]
+    stay: list[str]
+    impulse_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+
+
+@dataclass
+class HybridNLP:
+    """One NLP and the map from its variables back to knots.
+
+    ``x, f, g`` are CasADi SX expressions; ``lbx, ubx, lbg, ubg`` numpy arrays;
+    ``g_labels`` names every row.  ``q_idx[k]``, ``v_idx[k]``, ``a_idx[k]`` index
+    ``x`` for knot ``k``; ``f_idx[k][point]`` the normal force of an active contact
+    (scaled by ``force_scale``, N).
+    """
+
+    schedule: Schedule
+    sym: object
+    rule: str
+    x: ca.SX
+    f: ca.SX
+    g: ca.SX
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    x_labels: list[str]
+    g_labels: list[str]
+    phases: list[PhaseLayout]
+    transitions: list[Transition]
+    q_idx: np.ndarray
+    v_idx: np.ndarray
+    a_idx: np.ndarray
+    f_idx: list[dict]
+    force_scale: float
+    controlled: list[int]
+    free: list[int]
+    points: dict[str, str]  # point -> frame
+
+    @property
+    def total_knots(self) -> int:
+        return len(self.q_idx)
+
+    # --- packing and unpacking -------------------------------------------
+    def pack(self, q, v, a, forces: dict[str, np.ndarray], h: list[float], impulses=None) -> np.ndarray:
+        """A vector ``x`` from knot arrays (``q, v, a``: T x n; ``forces[point]``: T, N; ``h``: per phase)."""
+        x = np.zeros(self.x.shape[0])
+        for k in range(self.total_knots):
+            x[self.q_idx[k]] = q[k]
+            x[self.v_idx[k]] = v[k]
+            x[self.a_idx[k]] = a[k]
+            for p, i in self.f_idx[k].items():
+                x[i] = forces.get(p, np.zeros(self.total_knots))[k] / self.force_scale
+        for ph, hv in zip(self.phases, h):
+            x[ph.h_idx] = hv
+        if impulses is not None:
+            for tr, imp in zip(self.transitions, impulses):
+                if len(tr.impulse_idx) and imp is not None:
+                    x[tr.impulse_idx] = np.asarray(imp) / (self.force_scale * IMPULSE_TIME)
+        return np.clip(x, self.lbx, self.ubx)
+
+    def unpack(self, x: np.ndarray) -> dict:
+        """Knot arrays from a vector ``x``: ``t, phase (index), q, v, a, forces, h, impulses``."""
+        x = np.asarray(x, float).ravel()
+        T = self.total_knots
+        q = x[self.q_idx]
+        v = x[self.v_idx]
+        a = x[self.a_idx]
+        forces = {}
+        for p in self.contact_points:
+            col = np.zeros(T)
+            for k in range(T):
+                if p in self.f_idx[k]:
+                    col[k] = x[self.f_idx[k][p]] * self.force_scale
+            forces[p] = col
+        h = [float(x[ph.h_idx]) for ph in self.phases]
+        t = np.zeros(T)
+        phase = np.zeros(T, int)
+        for ph, hv in zip(self.phases, h):
+            phase[ph.start : ph.start + ph.knots] = ph.index
+            t0 = t[ph.start - 1] if ph.start > 0 else 0.0
+            t[ph.start : ph.start + ph.knots] = t0 + hv * np.arange(ph.knots)
+        impulses = [x[tr.impulse_idx] * self.force_scale * IMPULSE_TIME if len(tr.impulse_idx) else None for tr in self.transitions]
+        return dict(t=t, phase=phase, q=q, v=v, a=a, forces=forces, h=h, impulses=impulses)
+
+    @property
+    def contact_points(self) -> list[str]:
+        """Points that are an active contact in at least one phase, in schedule order."""
+        used = {c for ph in self.phases for c in ph.contacts}
+        return [p for p in self.points if p in used]
+
+
+def _step_bounds(ph) -> tuple[float, float]:
+    lo, hi = ph.step if ph.step is not None else DEFAULT_STEP
+    if ph.duration is not None:
+        n = ph.knots - 1
+        lo, hi = max(lo, ph.duration[0] / n), min(hi, ph.duration[1] / n)
+    if lo > hi:
+        raise ScheduleError(f"phase '{ph.name}': step and duration bounds do not overlap ([{lo:g}, {hi:g}] s per step)")
+    return lo, hi
+
+
+def _quantity(sym, model, quantity, q, v):
+    if quantity.joint is not None:
+        j = model.joint_index(quantity.joint)
+        return v[j] if quantity.derivative else q[j]
+    axis = "xyz".index(quantity.axis)
+    if quantity.derivative:
+        return (sym.jacobian(quantity.frame)(q) @ v)[axis]
+    return sym.position(quantity.frame)(q)[axis]
+
+
+def frames_used(schedule: Schedule) -> list[str]:
+    """Every model frame the schedule refers to (points, constraints, objective)."""
+    spec = schedule.spec
+    frames = [p.frame for p in spec.points.values()]
+    frames += [c.frame for c in spec.constraints if c.frame]
+    frames += [t.frame for t in spec.objective if t.frame]
+    return list(dict.fromkeys(frames))
+
+
+def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNLP:
+    """Transcribe ``schedule`` into one NLP (see the module docstring)."""
+    spec = schedule.spec
+    model = schedule.model
+    if sym is None:
+        sym = model.symbolic(frames_used(schedule))
+    rule = rule or spec.transcription.rule
+    nv = model.nv
+    W = float(sum(model.pinocchio.inertias[i].mass for i in range(model.pinocchio.njoints)) * model.gravity)
+    W = W if W > 0 else 1.0
+    points = {name: p.frame for name, p in spec.points.items()}
+    heights = {name: p.height for name, p in spec.points.items()}
+    jidx = {n: model.joint_index(n) for n in model.joint_names}
+    controlled = sorted(jidx[n] for n, js in spec.joints.items() if js.control == "acceleration")
+    free = [i for i in range(nv) if i not in controlled]
+
+    V = VariableSet()
+    G = ConstraintSet()
+
+    # --- layout ---------------------------------------------------------
+    layouts: list[PhaseLayout] = []
+    start = 0
+    for i, ph in enumerate(spec.phases):
+        clearance = ph.clearance if ph.clearance is not None else [p for p in points if p not in ph.contacts]
+        layouts.append(PhaseLayout(ph.name, i, start, ph.knots, list(ph.contacts), list(clearance)))
+        start += ph.knots
+    T = start
+
+    # position / velocity / acceleration bounds per joint
+    qlb, qub = np.full(nv, -np.inf), np.full(nv, np.inf)
+    vlb, vub = np.full(nv, -np.inf), np.full(nv, np.inf)
+    alb, aub = np.full(nv, -np.inf), np.full(nv, np.inf)
+    for n, js in spec.joints.items():
+        j = jidx[n]
+        if js.position:
+            qlb[j], qub[j] = js.position
+        if js.velocity:
+            vlb[j], vub[j] = js.velocity
+        if js.acceleration:
+            alb[j], aub[j] = js.acceleration
+
+    # --- variables --------------------------------------------------------
+    Q, Vv, A = [None] * T, [None] * T, [None] * T
+    q_idx = np.zeros((T, nv), int)
+    v_idx = np.zeros((T, nv), int)
+    a_idx = np.zeros((T, nv), int)
+    Fs: list[dict] = [dict() for _ in range(T)]
+    f_idx: list[dict] = [dict() for _ in range(T)]
+    for L in layouts:
+        L.h_idx = int(V.add(f"h[{L.name}]", 1, *_step_bounds(spec.phases[L.index]), x0=np.mean(_step_bounds(spec.phases[L.index])))[1][0])
+        for k in range(L.start, L.start + L.knots):
+            if k == L.start and L.index > 0:
+                Q[k], q_idx[k] = Q[k - 1], q_idx[k - 1]  # shared with the previous phase's last knot
+            else:
+                Q[k], q_idx[k] = V.add(f"q[{k}]", nv, qlb, qub)
+            Vv[k], v_idx[k] = V.add(f"v[{k}]", nv, vlb, vub)
+            A[k], a_idx[k] = V.add(f"a[{k}]", nv, alb, aub)
+            for c in L.contacts:
+                s, i = V.add(f"f[{k}][{c}]", 1, 0.0, np.inf, x0=1.0 / max(len(L.contacts), 1))
+                Fs[k][c], f_idx[k][c] = s, int(i[0])
+    h_sym = {L.index: V.x[L.h_idx] for L in layouts}
+
+    # initial and final conditions (bounds)
+    for knot, b in ((0, spec.initial), (T - 1, spec.final)):
+        for n, val in b.position.items():
+            V.set_bounds(q_idx[knot][jidx[n]], val, val)
+        for n, val in b.velocity.items():
+            V.set_bounds(v_idx[knot][jidx[n]], val, val)
+    lbx, ubx = V.lb, V.ub
+
+    def fixed_at(knot):
+        return {j for j in range(nv) if lbx[q_idx[knot][j]] == ubx[q_idx[knot][j]]}
+
+    def point_z(p, q):
+        return sym.position(points[p])(q)[2] - heights[p]
+
+    # --- rows of every knot -------------------------------------------------
+    torque_needed = any(js.effort is not None or js.torque_speed is not None for js in spec.joints.values())
+    for L in layouts:
+        pname = L.name
+        for k in range(L.start, L.start + L.knots):
+            local = k - L.start
+            q, v, a = Q[k], Vv[k], A[k]
+            fvec = [Fs[k][c] * W for c in L.contacts]
+            frames = [points[c] for c in L.contacts]
+            tau = dynamics.inverse_dynamics(sym, q, v, a, frames, fvec)
+            G.add(tau[free] / W, [f"phase {pname}, knot {local}: dynamics of joint {model.joint_names[j]}" for j in free])
+            shared = local == 0 and L.index > 0
+            if not shared:
+                for c in L.contacts:
+                    expr = point_z(c, q)
+                    if k == 0 and _depends_only_on(expr, q, fixed_at(k)):
+                        val = float(ca.Function("z", [q], [expr])(lbx[q_idx[k]]))
+                        if abs(val) > 1e-9:
+                            raise ScheduleError(
+                                f"{schedule.path}: initial.position puts point '{c}' "
+                                f"{val:+.4g} m from its height, but phase '{pname}' holds it on the ground"
+                            )
+                        continue
+                    if dynamics.CONTACT_LEVEL[rule] == "position":
+                        G.add(expr, f"phase {pname}, knot {local}: contact {c} on the ground")
+                    elif k > 0:
+                        # the phase starts on the ground (initial conditions or a touchdown);
+                        # from then on the contact's normal velocity is zero at every knot
+                        vz = (sym.jacobian(points[c])(q) @ v)[2]
+                        G.add(vz, f"phase {pname}, knot {local}: contact {c} does not move off the ground")
+                for c in L.clearance:
+                    expr = point_z(c, q)
+                    if k in (0, T - 1) and _depends_only_on(expr, q, fixed_at(k)):
+                        continue
+                    G.add(expr, f"phase {pname}, knot {local}: clearance of {c}", 0.0, np.inf)
+            for n, js in spec.joints.items():
+                j = jidx[n]
+                if js.effort is not None:
+                    G.add(tau[j], f"phase {pname}, knot {local}: effort of {n}", js.effort[0], js.effort[1])
+                if js.torque_speed is not None:
+                    ts = js.torque_speed
+                    for s1 in (1, -1):
+                        for s2 in (1, -1):
+                            G.add(s1 * tau[j] + s2 * ts.stall * v[j] / ts.free_speed,
+                                  f"phase {pname}, knot {local}: torque-speed limit of {n}", -np.inf, ts.stall)
+            if k + 1 < L.start + L.knots:
+                dq, dv = dynamics.defects(rule, h_sym[L.index], q, v, a, Q[k + 1], Vv[k + 1], A[k + 1])
+                G.add(dq, [f"phase {pname}, knots {local}-{local + 1}: integration of q[{n}]" for n in model.joint_names])
+                G.add(dv, [f"phase {pname}, knots {local}-{local + 1}: integration of v[{n}]" for n in model.joint_names])
+
+    # --- transitions ---------------------------------------------------------
+    transitions: list[Transition] = []
+    for L in layouts[1:]:
+        ph = spec.phases[L.index]
+        prev = layouts[L.index - 1]
+        e, s = L.start - 1, L.start
+        td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
+        lifts = [ev.liftoff for ev in ph.enter if isinstance(ev, Liftoff)]
+        stay = [c for c in prev.contacts if c in L.contacts]
+        tr = Transition(L.index, s, td, lifts, stay)
+        q = Q[e]
+        where = f"entering phase {L.name}"
+        for c in lifts:
+            G.add(Fs[e][c], f"{where}: force of {c} is 0 at lift-off")
+        if td is None:
+            G.add(Vv[s] - Vv[e], [f"{where}: velocity of {n} continuous" for n in model.joint_names])
+        else:
+            G.add(point_z(td.touchdown, q), f"{where}: {td.touchdown} touches the ground")
+            vz_minus = (sym.jacobian(points[td.touchdown])(q) @ Vv[e])[2]
+            G.add(vz_minus, f"{where}: {td.touchdown} approaches the ground", -np.inf, 0.0)
+            if td.law == "guard":
+                G.add(impacts.guard_rows(Vv[e], Vv[s], jidx[td.joint], td.restitution),
+                      [f"{where}: guard law on v[{n}]" for n in model.joint_names])
+            else:
+                imp, tr.impulse_idx = V.add(f"impulse[{L.name}]", 1 + len(stay), 0.0, np.inf)
+                lbx, ubx = V.lb, V.ub
+                bal, cont, rest, stays = impacts.newton_rows(
+                    sym, q, Vv[e], Vv[s], free, controlled, points[td.touchdown],
+                    [points[c] for c in stay], imp * W * IMPULSE_TIME, td.restitution)
+                G.add(bal / (W * IMPULSE_TIME), [f"{where}: impact momentum of joint {model.joint_names[j]}" for j in free])
+                G.add(cont, [f"{where}: motor keeps v[{model.joint_names[j]}]" for j in controlled])
+                G.add(rest, f"{where}: restitution at {td.touchdown}")
+                G.add(stays, [f"{where}: {c} stays on the ground" for c in stay])
+            for c in lifts:
+                vz = (sym.jacobian(points[c])(q) @ Vv[s])[2]
+                G.add(vz, f"{where}: {c} leaves the ground upward", 0.0, np.inf)
+        transitions.append(tr)
+
+    # --- knot constraints -----------------------------------------------------
+    for i, c in enumerate(spec.constraints):
+        k = resolve_knot(spec, c.at)
+        expr = _quantity(sym, model, c, Q[k], Vv[k])
+        what = c.joint if c.joint else f"{c.frame}.{c.axis}"
+        label = f"constraints[{i}]: {what}{'_dot' if c.derivative else ''} at knot {k}"
+        if c.equals is not None:
+            G.add(expr, label, c.equals, c.equals)
+        else:
+            G.add(expr, label, -np.inf if c.min is None else c.min, np.inf if c.max is None else c.max)
+
+    # --- objective ------------------------------------------------------------
+    f = ca.SX(0)
+    for term in spec.objective:
+        if term.weight == 0:
+            continue
+        if term.term == "time":
+            f += term.weight * sum(h_sym[L.index] * (L.knots - 1) for L in layouts)
+        elif term.term in ("maximize", "minimize"):
+            k = resolve_knot(spec, term.at)
+            val = _quantity(sym, model, term, Q[k], Vv[k])
+            f += (-1 if term.term == "maximize" else 1) * term.weight * val
+        else:
+            acc = ca.SX(0)
+            for L in layouts:
+                h = h_sym[L.index]
+                for k in range(L.start, L.start + L.knots):
+                    wq = 0.5 if k in (L.start, L.start + L.knots - 1) else 1.0
+                    if term.term == "effort":
+                        val = ca.sumsqr(A[k][controlled]) if controlled else 0
+                    elif term.term == "force":
+                        val = sum(Fs[k][c] ** 2 for c in L.contacts) if L.contacts else 0
+                    else:  # torque
+                        tau = dynamics.inverse_dynamics(sym, Q[k], Vv[k], A[k], [points[c] for c in L.contacts],
+                                                        [Fs[k][c] * W for c in L.contacts])
+                        val = ca.sumsqr(tau[controlled] / W) if controlled else 0
+                    acc += wq * h * val
+            f += term.weight * acc
+
+    return HybridNLP(
+        schedule=schedule, sym=sym, rule=rule, x=V.x, f=f, g=G.g,
+        lbx=V.lb, ubx=V.ub, lbg=G.lb, ubg=G.ub, x_labels=V.labels, g_labels=G.labels,
+        phases=layouts, transitions=transitions, q_idx=q_idx, v_idx=v_idx, a_idx=a_idx,
+        f_idx=f_idx, force_scale=W, controlled=controlled, free=free, points=points,
+    )
+
+
+def _depends_only_on(expr, q, fixed: set[int]) -> bool:
+    """True when ``expr`` depends on no coordinate of ``q`` outside ``fixed``."""
+    return all(j in fixed or not ca.depends_on(expr, q[j]) for j in range(q.shape[0]))
