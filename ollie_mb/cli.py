@@ -86,13 +86,15 @@ def print_model_info(model) -> None:
     for j in model.joints():
         lim = "" if j["limits"] is None else f" limits [{j['limits'][0]:g}, {j['limits'][1]:g}]"
         print(f"  {j['name']:<18} {j['type']:<10} {j['parent']} -> {j['child']}{lim}")
+    import pinocchio as pin
+
     q0 = np.zeros(model.nq)
-    print("frames (world position at q = 0, m):")
-    for f in model.frame_names:
-        if f in ("universe",):
+    print("frames (links; world position at q = 0, m):")
+    for fr in model.pinocchio.frames:
+        if fr.type != pin.FrameType.BODY:
             continue
-        p = model.frame_position(f, q0)
-        print(f"  {f:<18} x {p[0]:+.4f}  z {p[2]:+.4f}")
+        p = model.frame_position(fr.name, q0)
+        print(f"  {fr.name:<18} x {p[0]:+.4f}  y {p[1]:+.4f}  z {p[2]:+.4f}")
     _print_contact_configurations(model)
 
 
@@ -135,9 +137,11 @@ def _print_contact_configurations(model) -> None:
         vals = ", ".join(f"{n} = {sol[model.joint_index(n)]:.4f}" for n in free)
         touching = " and ".join(f"{c}" for c in prev.contacts + [td.touchdown])
         print(f"  entering {ph.name} ({td.touchdown} strikes, {touching} on the ground): {vals}")
-        if len(free) >= 3:
-            ang = sol[model.joint_index(free[2])]
-            print(f"  kick-off angle: {free[2]} = {ang:.4f} rad ({np.degrees(ang):.2f} deg)")
+        for n in free:
+            j = model.pinocchio.getJointId(n)
+            if model.pinocchio.joints[j].shortname().startswith("JointModelR"):
+                ang = sol[model.joint_index(n)]
+                print(f"  kick-off angle: {n} = {ang:.4f} rad ({np.degrees(ang):.2f} deg)")
 
 
 # --------------------------------------------------------------------------- solve

@@ -87,7 +87,7 @@ def _validate_urdf(text: str, source: str) -> None:
 
     logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
     try:
-        urdf = yourdfpy.URDF.load(io.StringIO(text), load_meshes=False, build_scene_graph=False)
+        urdf = yourdfpy.URDF.load(io.BytesIO(text.encode()), load_meshes=False, build_scene_graph=False)
     except Exception as exc:
         raise ModelError(f"{source}: not a valid URDF: {exc}") from None
     if not urdf.validate():
@@ -191,7 +191,7 @@ class Model:
         import yourdfpy
 
         logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
-        urdf = yourdfpy.URDF.load(io.StringIO(self.urdf), load_meshes=False, build_scene_graph=False)
+        urdf = yourdfpy.URDF.load(io.BytesIO(self.urdf.encode()), load_meshes=False, build_scene_graph=False)
         out = []
         for link in urdf.robot.links:
             inert = link.inertial
@@ -213,7 +213,7 @@ class Model:
         import yourdfpy
 
         logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
-        urdf = yourdfpy.URDF.load(io.StringIO(self.urdf), load_meshes=False, build_scene_graph=False)
+        urdf = yourdfpy.URDF.load(io.BytesIO(self.urdf.encode()), load_meshes=False, build_scene_graph=False)
         out = []
         for j in urdf.robot.joints:
             lim = j.limit
@@ -303,7 +303,7 @@ def solve_configuration(
         r = z - target
         if np.max(np.abs(r), initial=0.0) < tol:
             return q
-        J = np.array([pin.getFrameJacobian(m, data, f, pin.LOCAL_WORLD_ALIGNED)[2, idx] for f in fids])
+        J = np.array([np.reshape(pin.getFrameJacobian(m, data, f, pin.LOCAL_WORLD_ALIGNED), (6, m.nv))[2, idx] for f in fids])
         step = np.linalg.lstsq(J, -r, rcond=None)[0]
         q[idx] += step
     if np.max(np.abs(r), initial=0.0) < 1e-8:

@@ -63,9 +63,28 @@ def _check_bridge_versions(bridge) -> None:
         )
 
 
-def _import_bridge():
-    from . import _pinocchio_casadi as bridge
+def _required_pins() -> str:
+    """The casadi/Pinocchio requirements of the installed ollie-mb, e.g. 'casadi==3.8.2, pin==4.1.0'."""
+    try:
+        reqs = importlib.metadata.requires("ollie-mb") or []
+    except importlib.metadata.PackageNotFoundError:
+        return "the casadi and Pinocchio it was built against"
+    names = ("casadi", "pin", "libpinocchio")
+    pins = [r.split(";")[0].replace(" ", "") for r in reqs if r.split("=")[0].split("<")[0].split(">")[0].strip() in names]
+    return ", ".join(pins) or "the casadi and Pinocchio it was built against"
 
+
+def _import_bridge():
+    try:
+        from . import _pinocchio_casadi as bridge
+    except ModuleNotFoundError:
+        raise
+    except ImportError as exc:  # e.g. an undefined casadi symbol: another casadi than built against
+        raise ImportError(
+            f"ollie_mb._pinocchio_casadi (the compiled Pinocchio/CasADi bridge) does not load: {exc}. "
+            f"This process has casadi {casadi.__version__} and pinocchio {pinocchio.__version__}; "
+            f"ollie-mb needs {_required_pins()}. Install those versions or rebuild ollie-mb."
+        ) from exc
     _check_bridge_versions(bridge)
     return bridge
 

@@ -252,6 +252,20 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
     def point_z(p, q):
         return sym.position(points[p])(q)[2] - heights[p]
 
+    # points that touch down when the next phase starts: at the phase's last knot
+    # they are held at their height by the transition, not by a clearance row
+    touching_at_end = {
+        L.index - 1: {ev.touchdown for ev in spec.phases[L.index].enter if isinstance(ev, Touchdown)}
+        for L in layouts[1:]
+    }
+    # a contact that lifts off has zero force at the phase's last knot: fix the
+    # variable (a row lambda = 0 beside the bound lambda >= 0 would be degenerate)
+    for L in layouts[1:]:
+        for ev in spec.phases[L.index].enter:
+            if isinstance(ev, Liftoff):
+                V.set_bounds(f_idx[L.start - 1][ev.liftoff], 0.0, 0.0)
+    lbx, ubx = V.lb, V.ub
+
     # --- rows of every knot -------------------------------------------------
     torque_needed = any(js.effort is not None or js.torque_speed is not None for js in spec.joints.values())
     for L in layouts:
@@ -283,6 +297,8 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                         vz = (sym.jacobian(points[c])(q) @ v)[2]
                         G.add(vz, f"phase {pname}, knot {local}: contact {c} does not move off the ground")
                 for c in L.clearance:
+                    if c in touching_at_end.get(L.index, ()) and k == L.start + L.knots - 1:
+                        continue  # held at its height by the touchdown row: no duplicate
                     expr = point_z(c, q)
                     if k in (0, T - 1) and _depends_only_on(expr, q, fixed_at(k)):
                         continue
@@ -314,15 +330,14 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         tr = Transition(L.index, s, td, lifts, stay)
         q = Q[e]
         where = f"entering phase {L.name}"
-        for c in lifts:
-            G.add(Fs[e][c], f"{where}: force of {c} is 0 at lift-off")
         if td is None:
             G.add(Vv[s] - Vv[e], [f"{where}: velocity of {n} continuous" for n in model.joint_names])
         else:
             G.add(point_z(td.touchdown, q), f"{where}: {td.touchdown} touches the ground")
-            vz_minus = (sym.jacobian(points[td.touchdown])(q) @ Vv[e])[2]
-            G.add(vz_minus, f"{where}: {td.touchdown} approaches the ground", -np.inf, 0.0)
             if td.law == "guard":
+                # (under Newton's law, approaching follows from the impulse being >= 0)
+                vz_minus = (sym.jacobian(points[td.touchdown])(q) @ Vv[e])[2]
+                G.add(vz_minus, f"{where}: {td.touchdown} approaches the ground", -np.inf, 0.0)
                 G.add(impacts.guard_rows(Vv[e], Vv[s], jidx[td.joint], td.restitution),
                       [f"{where}: guard law on v[{n}]" for n in model.joint_names])
             else:

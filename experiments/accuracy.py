@@ -1,0 +1,255 @@
+"""Accuracy study: how close the transcription's trajectories are to the model's real motion.
+
+For the default ollie at jump heights 0.3 and 0.5 m, total knots 50 to 1000 (knots
+per phase = total / 5), and each integration rule (euler, trapezoidal), solve
+(warm-starting each finer solve from the previous coarser one of the same height
+and rule), then re-simulate with :mod:`ollie_mb.verify`'s independent dynamics
+(SciPy DOP853 + numeric Pinocchio; no optimizer) the phase holding the apex knot
+(the middle knot, ``report.apex``) from its first written knot, and record:
+
+- ``apex_err_mm``: re-simulated minus written board CoM height y at the apex knot;
+- ``td_pos_err_mm`` / ``td_ang_err_mrad`` / ``td_vel_err``: the state error at the
+  end of the flight phase (the touchdown), the largest length (mm), angle (mrad) and
+  velocity (mm/s or mrad/s) error;
+- ``force_err_rel``: the largest difference between a written contact force and the
+  one the written knot state needs, over the weight (the knot forces' consistency);
+- solve time, iterations, status.
+
+Writes ``experiments/results/accuracy/accuracy[_quick].csv`` and ``.png`` (log-log:
+error against knots and against solve time), prints each rule's observed order
+(slope of log error against log knots) and which rule reaches 1 mm apex error at
+the lowest solve time.
+
+    python experiments/accuracy.py            # the full study (long: up to 1000 knots)
+    python experiments/accuracy.py --quick    # 0.3 m only, 50 / 100 / 200 knots
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ollie_mb.schedule import load_schedule, resolve_knot
+from ollie_mb.solve import Solver
+from ollie_mb.verify import _force_at, _joint_units, resimulate
+
+RESULTS = Path(__file__).resolve().parent / "results" / "accuracy"
+HEIGHTS = (0.3, 0.5)
+TOTAL_KNOTS = (50, 100, 200, 500, 1000)
+RULES = ("euler", "trapezoidal")
+TARGET_MM = 1.0
+FIELDS = ["rule", "jump_height", "total_knots", "knots_per_phase", "success", "status", "iterations", "solve_time_s",
+          "chain_time_s", "build_time_s", "warm_start", "objective", "apex", "apex_err_mm", "td_pos_err_mm",
+          "td_ang_err_mrad", "td_vel_err", "force_err_rel", "flight_step_s"]
+
+
+def measure(traj, sch) -> dict:
+    """Re-simulation errors of one solved trajectory."""
+    spec, model = sch.spec, sch.model
+    names = list(model.joint_names)
+    k_apex = resolve_knot(spec, spec.report["apex"].at) if "apex" in spec.report else sch.total_knots // 2
+    phase = traj.phase[k_apex]
+    R = resimulate(traj, sch, shadow=False, only=[phase, "flight"], one_step=False)
+    iy = names.index("y")
+    apex_err = (R["q"][k_apex, iy] - R["q_written"][k_apex, iy]) * 1000
+    sl = traj.phase_slice("flight")
+    k_td = sl.stop - 1
+    units = _joint_units(model.pinocchio)
+    dq = (R["q"][k_td] - R["q_written"][k_td]) * 1000
+    dv = (R["v"][k_td] - R["v_written"][k_td]) * 1000
+    lin = [i for i, u in enumerate(units) if u == "mm"]
+    ang = [i for i, u in enumerate(units) if u != "mm"]
+    # knot-force consistency: written force against the force the written state needs
+    dyn = R["dyn"]
+    m = model.pinocchio
+    W = float(sum(m.inertias[i].mass for i in range(m.njoints)) * model.gravity)
+    ferr = 0.0
+    for ph in spec.phases:
+        if not ph.contacts:
+            continue
+        s = traj.phase_slice(ph.name)
+        for k in range(s.start, s.stop):
+            for c in ph.contacts:
+                need = _force_at(dyn, R["q_written"][k], R["v_written"][k], R["a_written"][k, R["controlled"]], list(ph.contacts), c)
+                if math.isfinite(need):
+                    ferr = max(ferr, abs(need - float(traj.forces[c][k])) / W)
+    return {
+        "apex": float(R["q_written"][k_apex, iy]),
+        "apex_err_mm": float(abs(apex_err)),
+        "td_pos_err_mm": float(np.max(np.abs(dq[lin]))) if lin else 0.0,
+        "td_ang_err_mrad": float(np.max(np.abs(dq[ang]))) if ang else 0.0,
+        "td_vel_err": float(np.max(np.abs(dv))),
+        "force_err_rel": ferr,
+        "flight_step_s": float(traj.t[sl.start + 1] - traj.t[sl.start]),
+    }
+
+
+def run_chain(rule: str, height: float, totals, log) -> list[dict]:
+    rows, prev, chain = [], None, 0.0
+    for total in totals:
+        n = total // 5
+        sch = load_schedule(None, {"knots": n, "jump_height": height, "rule": rule})
+        solver = Solver.create(sch)
+        traj = solver.run(warm=prev) if prev is not None else solver.run()
+        if not traj.success and prev is not None:  # a warm start that did not help: try the default guess
+            cold = solver.run()
+            if cold.success:
+                cold.info["solve_time_s"] += traj.info["solve_time_s"]
+                traj = cold
+        info = traj.info
+        chain += info["solve_time_s"]
+        row = {"rule": rule, "jump_height": height, "total_knots": 5 * n, "knots_per_phase": n,
+               "success": bool(info["success"]), "status": info["status"], "iterations": info["iterations"],
+               "solve_time_s": info["solve_time_s"], "chain_time_s": chain, "build_time_s": info["build_time_s"],
+               "warm_start": info.get("warm_start", False), "objective": info["objective"]}
+        t0 = time.perf_counter()
+        try:
+            row.update(measure(traj, sch))
+        except Exception as exc:  # noqa: BLE001 - a failed measurement is a result of the study
+            log(f"  measurement failed: {exc}")
+        row["verify_time_s"] = time.perf_counter() - t0
+        rows.append(row)
+        log(f"{rule:<12} h={height:.2f} knots={5 * n:>5}  {'ok ' if row['success'] else 'FAIL'} {info['status']:<28} "
+            f"solve {info['solve_time_s']:7.2f} s ({info['iterations']:>4} it)  apex err {row.get('apex_err_mm', float('nan')):.3g} mm  "
+            f"touchdown {row.get('td_pos_err_mm', float('nan')):.3g} mm / {row.get('td_ang_err_mrad', float('nan')):.3g} mrad  "
+            f"knot forces off by {100 * row.get('force_err_rel', float('nan')):.3g}% W")
+        if traj.success:
+            prev = traj
+    return rows
+
+
+def slope(x, y) -> float:
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    if ok.sum() < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])
+
+
+def summarize(rows, log) -> None:
+    log("")
+    log("observed order (error ~ knots^-p; fit over successful solves):")
+    for rule in RULES:
+        for h in sorted({r["jump_height"] for r in rows}):
+            sel = [r for r in rows if r["rule"] == rule and r["jump_height"] == h and r["success"] and "apex_err_mm" in r]
+            if len(sel) < 2:
+                log(f"  {rule:<12} h={h:.2f}: too few successful solves")
+                continue
+            k = [r["total_knots"] for r in sel]
+            pa = -slope(k, [r["apex_err_mm"] for r in sel])
+            pt = -slope(k, [r["td_pos_err_mm"] for r in sel])
+            pq = -slope(k, [r["td_ang_err_mrad"] for r in sel])
+            pf = -slope(k, [r["force_err_rel"] for r in sel])
+            log(f"  {rule:<12} h={h:.2f}: apex p = {pa:.2f}, touchdown position p = {pt:.2f}, angle p = {pq:.2f}; "
+                f"knot-force error p = {pf:.2f}")
+    log("")
+    log(f"lowest solve time reaching {TARGET_MM:g} mm apex error:")
+    for h in sorted({r["jump_height"] for r in rows}):
+        best = {}
+        for rule in RULES:
+            sel = [r for r in rows if r["rule"] == rule and r["jump_height"] == h and r["success"]
+                   and r.get("apex_err_mm", np.inf) <= TARGET_MM]
+            if sel:
+                b = min(sel, key=lambda r: r["solve_time_s"])
+                best[rule] = b
+                log(f"  h={h:.2f} {rule:<12}: {b['solve_time_s']:.2f} s at {b['total_knots']} knots "
+                    f"(apex error {b['apex_err_mm']:.3g} mm; warm-start chain {b['chain_time_s']:.2f} s)")
+            else:
+                log(f"  h={h:.2f} {rule:<12}: never reaches {TARGET_MM:g} mm in this study")
+        if best:
+            w = min(best.values(), key=lambda r: r["solve_time_s"])
+            log(f"  h={h:.2f}: {w['rule']} reaches {TARGET_MM:g} mm apex error at the lowest solve time")
+
+
+def plot(rows, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(12, 9))
+    styles = {"euler": "o-", "trapezoidal": "s-"}
+    colors = {0.3: "tab:blue", 0.5: "tab:red"}
+    for rule in RULES:
+        for h in sorted({r["jump_height"] for r in rows}):
+            sel = [r for r in rows if r["rule"] == rule and r["jump_height"] == h and "apex_err_mm" in r]
+            if not sel:
+                continue
+            ok = [r for r in sel if r["success"]]
+            lab = f"{rule}, {h:g} m"
+            c = colors.get(h, None)
+            for ax, key in ((axes[0, 0], "apex_err_mm"), (axes[1, 0], "td_pos_err_mm")):
+                ax.loglog([r["total_knots"] for r in ok], [max(r[key], 1e-12) for r in ok], styles[rule], color=c, label=lab)
+                bad = [r for r in sel if not r["success"]]
+                if bad:
+                    ax.loglog([r["total_knots"] for r in bad], [max(r[key], 1e-12) for r in bad], "x", color=c, ms=10)
+            for ax, key in ((axes[0, 1], "apex_err_mm"), (axes[1, 1], "td_pos_err_mm")):
+                ax.loglog([r["solve_time_s"] for r in ok], [max(r[key], 1e-12) for r in ok], styles[rule], color=c, label=lab)
+    # reference slopes
+    ks = np.array([50, 1000], float)
+    for ax in (axes[0, 0], axes[1, 0]):
+        ylo, yhi = ax.get_ylim()
+        y0 = math.sqrt(ylo * yhi) if ylo > 0 else 1.0
+        ax.loglog(ks, y0 * (ks / ks[0]) ** -1, "k:", lw=1, label="order 1")
+        ax.loglog(ks, y0 * (ks / ks[0]) ** -2, "k--", lw=1, label="order 2")
+    for ax in axes.ravel():
+        ax.axhline(TARGET_MM, color="grey", lw=0.8)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[0, 0].set(xlabel="total knots", ylabel="apex height error (mm)", title="apex: re-simulated minus written y")
+    axes[0, 1].set(xlabel="solve time (s)", ylabel="apex height error (mm)", title="apex error against solve time")
+    axes[1, 0].set(xlabel="total knots", ylabel="touchdown position error (mm)", title="end of flight: largest length error")
+    axes[1, 1].set(xlabel="solve time (s)", ylabel="touchdown position error (mm)", title="touchdown error against solve time")
+    fig.suptitle("ollie-mb accuracy: independent re-simulation of the flight phase (x: solver failed)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="jump height 0.3 m only, 50 / 100 / 200 total knots")
+    ap.add_argument("--out", default=str(RESULTS), help=f"output folder (default {RESULTS})")
+    args = ap.parse_args(argv)
+    heights = (0.3,) if args.quick else HEIGHTS
+    totals = (50, 100, 200) if args.quick else TOTAL_KNOTS
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = "accuracy_quick" if args.quick else "accuracy"
+    lines = []
+
+    def log(text=""):
+        print(text, flush=True)
+        lines.append(text)
+
+    t0 = time.perf_counter()
+    rows = []
+    for h in heights:
+        for rule in RULES:
+            rows += run_chain(rule, h, totals, log)
+            _write_csv(rows, out / f"{stem}.csv")  # keep what is done if the study is stopped
+    summarize(rows, log)
+    plot(rows, out / f"{stem}.png")
+    log("")
+    log(f"wrote {out / (stem + '.csv')} and {out / (stem + '.png')} ({time.perf_counter() - t0:.0f} s)")
+    (out / f"{stem}.log").write_text("\n".join(lines) + "\n")
+    return 0
+
+
+def _write_csv(rows, path: Path) -> None:
+    fields = FIELDS + ["verify_time_s"]
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,27 @@
+"""Shared fixtures.  Tests import the *installed* ollie_mb (run `pytest` from the
+repository root; the compiled bridge lives in the installed package)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def repo() -> Path:
+    return REPO
+
+
+@pytest.fixture(scope="session")
+def coarse_ollie():
+    """The default ollie solved on a coarse grid (10 knots per phase), shared by tests."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.solve import solve
+
+    sch = load_schedule(None, {"knots": 10})
+    traj = solve(sch)
+    assert traj.success, traj.info
+    return sch, traj
