@@ -90,24 +90,36 @@ def measure(traj, sch) -> dict:
     }
 
 
-def run_chain(rule: str, height: float, totals, log) -> list[dict]:
+def run_chain(rule: str, height: float, totals, log, done=None, seeds=None) -> list[dict]:
+    """Solve one warm-start chain (coarse to fine) for one rule and height.
+
+    Each solve starts from the previous successful (coarser) one of the chain, else from
+    ``seeds[total]`` (the same knots solved at an earlier height: continuation in the jump
+    height); when that fails the other start and then the default guess are tried, and
+    the solve time counts every attempt.  ``done(rows)`` is called after every solve;
+    successful trajectories are stored back into ``seeds``.
+    """
     rows, prev, chain = [], None, 0.0
+    seeds = {} if seeds is None else seeds
     for total in totals:
         n = total // 5
         sch = load_schedule(None, {"knots": n, "jump_height": height, "rule": rule})
         solver = Solver.create(sch)
-        traj = solver.run(warm=prev) if prev is not None else solver.run()
-        if not traj.success and prev is not None:  # a warm start that did not help: try the default guess
-            cold = solver.run()
-            if cold.success:
-                cold.info["solve_time_s"] += traj.info["solve_time_s"]
-                traj = cold
+        starts = [w for w in (prev, seeds.get(total)) if w is not None] + [None]
+        spent, tries = 0.0, []
+        for w in starts:
+            traj = solver.run(warm=w) if w is not None else solver.run()
+            spent += traj.info["solve_time_s"]
+            tries.append("coarser" if w is prev and w is not None else ("lower height" if w is not None else "default guess"))
+            if traj.success:
+                break
         info = traj.info
-        chain += info["solve_time_s"]
+        info["solve_time_s"] = spent
+        chain += spent
         row = {"rule": rule, "jump_height": height, "total_knots": 5 * n, "knots_per_phase": n,
                "success": bool(info["success"]), "status": info["status"], "iterations": info["iterations"],
-               "solve_time_s": info["solve_time_s"], "chain_time_s": chain, "build_time_s": info["build_time_s"],
-               "warm_start": info.get("warm_start", False), "objective": info["objective"]}
+               "solve_time_s": spent, "chain_time_s": chain, "build_time_s": info["build_time_s"],
+               "warm_start": "+".join(tries), "objective": info["objective"]}
         t0 = time.perf_counter()
         try:
             row.update(measure(traj, sch))
@@ -116,11 +128,15 @@ def run_chain(rule: str, height: float, totals, log) -> list[dict]:
         row["verify_time_s"] = time.perf_counter() - t0
         rows.append(row)
         log(f"{rule:<12} h={height:.2f} knots={5 * n:>5}  {'ok ' if row['success'] else 'FAIL'} {info['status']:<28} "
-            f"solve {info['solve_time_s']:7.2f} s ({info['iterations']:>4} it)  apex err {row.get('apex_err_mm', float('nan')):.3g} mm  "
+            f"solve {spent:7.2f} s ({info['iterations']:>4} it; from {row['warm_start']})  "
+            f"apex err {row.get('apex_err_mm', float('nan')):.3g} mm  "
             f"touchdown {row.get('td_pos_err_mm', float('nan')):.3g} mm / {row.get('td_ang_err_mrad', float('nan')):.3g} mrad  "
             f"knot forces off by {100 * row.get('force_err_rel', float('nan')):.3g}% W")
         if traj.success:
             prev = traj
+            seeds[total] = traj
+        if done is not None:
+            done(rows)
     return rows
 
 
@@ -216,12 +232,20 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="jump height 0.3 m only, 50 / 100 / 200 total knots")
     ap.add_argument("--out", default=str(RESULTS), help=f"output folder (default {RESULTS})")
+    ap.add_argument("--heights", type=float, nargs="+", metavar="M", help=f"jump heights (default {' '.join(map(str, HEIGHTS))})")
+    ap.add_argument("--knots", type=int, nargs="+", metavar="N", help=f"total knots, multiples of 5 (default {' '.join(map(str, TOTAL_KNOTS))})")
+    ap.add_argument("--rules", nargs="+", choices=RULES, help="integration rules (default both)")
+    ap.add_argument("--stem", help="output file name stem (default accuracy, or accuracy_quick with --quick)")
+    ap.add_argument("--from-csv", nargs="+", metavar="CSV", help="do not solve: summarize and plot these CSV files of earlier runs")
     args = ap.parse_args(argv)
-    heights = (0.3,) if args.quick else HEIGHTS
-    totals = (50, 100, 200) if args.quick else TOTAL_KNOTS
+    heights = tuple(args.heights) if args.heights else ((0.3,) if args.quick else HEIGHTS)
+    totals = tuple(args.knots) if args.knots else ((50, 100, 200) if args.quick else TOTAL_KNOTS)
+    rules = tuple(args.rules) if args.rules else RULES
+    if any(t % 5 for t in totals):
+        ap.error("--knots: each total must be a multiple of 5 (five phases)")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    stem = "accuracy_quick" if args.quick else "accuracy"
+    stem = args.stem or ("accuracy_quick" if args.quick else "accuracy")
     lines = []
 
     def log(text=""):
@@ -230,16 +254,46 @@ def main(argv=None) -> int:
 
     t0 = time.perf_counter()
     rows = []
-    for h in heights:
-        for rule in RULES:
-            rows += run_chain(rule, h, totals, log)
-            _write_csv(rows, out / f"{stem}.csv")  # keep what is done if the study is stopped
+    if args.from_csv:
+        for path in args.from_csv:
+            rows += _read_csv(Path(path))
+        _write_csv(rows, out / f"{stem}.csv")
+    else:
+        seeds = {rule: {} for rule in rules}
+        for h in heights:
+            for rule in rules:
+                # keep what is done if the study is stopped
+                rows += run_chain(rule, h, totals, log, done=lambda part: _write_csv(rows + part, out / f"{stem}.csv"),
+                                  seeds=seeds[rule])
+                _write_csv(rows, out / f"{stem}.csv")
     summarize(rows, log)
     plot(rows, out / f"{stem}.png")
     log("")
     log(f"wrote {out / (stem + '.csv')} and {out / (stem + '.png')} ({time.perf_counter() - t0:.0f} s)")
     (out / f"{stem}.log").write_text("\n".join(lines) + "\n")
     return 0
+
+
+def _read_csv(path: Path) -> list[dict]:
+    out = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            row = {}
+            for k, v in r.items():
+                if v in ("", None):
+                    continue
+                if k in ("rule", "status"):
+                    row[k] = v
+                elif k == "warm_start":
+                    row[k] = v
+                elif k == "success":
+                    row[k] = v == "True"
+                elif k in ("total_knots", "knots_per_phase", "iterations"):
+                    row[k] = int(float(v))
+                else:
+                    row[k] = float(v)
+            out.append(row)
+    return out
 
 
 def _write_csv(rows, path: Path) -> None:

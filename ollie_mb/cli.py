@@ -2,14 +2,29 @@
 
 Exit codes: 0 success; 1 the solver (or a check) did not succeed — files are
 still written, marked as failed; 2 bad input (the message names the file, the
-field and the value; no traceback).
+field and the value; no traceback); 130 interrupted (Ctrl-C); 143 terminated
+(SIGTERM).
+
+An interrupted ``solve`` never leaves a folder that looks complete: before
+solving, ``solve`` removes the result files an earlier run left in ``--out``
+(``solution.json`` first), and :meth:`Trajectory.write` writes ``solution.json``
+last.  So a folder holding ``solution.json`` holds one run's complete result,
+and a folder without it is incomplete.  (Chosen over writing a temporary folder
+and renaming it at the end, which would replace a folder the user may keep
+other files in.)  While the solver runs (inside IPOPT, where CasADi would
+swallow the exception a signal raises), SIGINT and SIGTERM end the process at
+once: nothing is being written then.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
+import os
 import signal
 import sys
+import time
 from pathlib import Path
 
 from .errors import InputError, OllieError
@@ -46,19 +61,23 @@ def cmd_model(args) -> int:
     from .trajectory import atomic_write
 
     src = Path(args.source) if args.source else default_model()
+    if not src.is_file():
+        raise InputError(f"{src}: model file not found (expected a .urdf.xacro, or a .urdf with --info)"
+                         if not src.exists() else f"{src}: expected a model file, found a folder")
     over = _overrides(args.set)
     if args.info:
         model = load_model(src, over)
         print_model_info(model)
         return 0
     if not is_xacro(src):
-        raise InputError(f"{src}: expected a .xacro file to compile")
+        raise InputError(f"{src}: expected a .xacro file to compile (a plain .urdf is shown with --info)")
     text = compile_xacro(src, over)
     load_model(src, over)  # validate what we are about to write
     out = Path(args.out) if args.out else (default_urdf() if not over else None)
     if out is None:
         sys.stdout.write(text)
         return 0
+    _check_file_writable(out, "--out")
     try:
         atomic_write(out, text)
     except OSError as exc:
@@ -171,15 +190,28 @@ def cmd_solve(args) -> int:
 
     sch, rule = _load(args)
     out = Path(args.out)
-    _check_writable(out)
-    warm = Trajectory.read(args.warm) if args.warm else None
+    warm = Trajectory.read(args.warm) if args.warm else None  # before --out is cleared: it may be the same folder
+    if args.html:
+        _check_file_writable(Path(args.html), "--html")
+    _prepare_out(out)
+    if args.verbose:
+        spec = sch.spec
+        sch.spec = spec.model_copy(update={"solver": spec.solver.model_copy(update={"print_level": max(5, spec.solver.print_level)})})
+    opts = sch.spec.solver
     print(f"solving '{sch.spec.name}' ({sch.total_knots} knots) on {sch.model.path.name} ...", flush=True)
-    solver = Solver.create(sch, rule=rule)
-    traj = solver.run(warm=warm)
+    with _exit_at_once_on_signals():
+        print("  building the NLP ...", end="", flush=True)
+        t0 = time.perf_counter()
+        solver = Solver.create(sch, rule=rule)
+        print(f" done ({time.perf_counter() - t0:.1f} s)", flush=True)
+        print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s"
+              + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
+        traj = solver.run(warm=warm)
     if not args.no_verify:
         try:
             from .verify import verify_trajectory
 
+            print("  verifying by re-simulation ...", flush=True)
             rep = verify_trajectory(traj, sch)
             traj.info["verify"] = rep
         except ImportError:
@@ -195,47 +227,226 @@ def cmd_solve(args) -> int:
         write_html([traj], Path(args.html), schedule=sch)
     for line in summary_lines(traj):
         print(line)
-    print(f"wrote {out}/")
+    print(f"wrote {out}/" + ("" if traj.success else "  (marked failed: success false in solution.json)"))
+    if not traj.success:
+        print(f"ollie-mb: not solved: {failure_text(traj.info, opts)}", file=sys.stderr)
     return 0 if traj.success else 1
 
 
-def _check_writable(out: Path) -> None:
-    import os
+_STATUS_WORDS = {
+    "Infeasible_Problem_Detected": "the problem is infeasible: IPOPT found no motion that meets every constraint "
+                                   "(is the request within reach of the model and the bounds?)",
+    "Restoration_Failed": "did not converge: IPOPT could not restore feasibility (the problem is likely infeasible)",
+    "Maximum_Iterations_Exceeded": "did not converge within solver.max_iter = {max_iter} iterations",
+    "Maximum_WallTime_Exceeded": "did not converge within solver.max_wall_time = {max_wall_time:g} s",
+    "Maximum_CpuTime_Exceeded": "did not converge within the CPU-time limit",
+    "Search_Direction_Becomes_Too_Small": "did not converge: IPOPT's steps became too small",
+    "Not_Enough_Degrees_Of_Freedom": "the problem has more equality constraints than unknowns (contradictory or "
+                                     "redundant conditions?)",
+    "Diverging_Iterates": "did not converge: the iterates diverged",
+    "Invalid_Number_Detected": "did not converge: a NaN or infinite value appeared in the model's functions",
+    "Error_In_Step_Computation": "did not converge: IPOPT could not compute a step",
+    "User_Requested_Stop": "stopped on request",
+    "NonIpopt_Exception_Thrown": "stopped: an exception was raised during the solve",
+}
 
+
+def failure_text(info: dict, opts=None) -> str:
+    """Why a solve is not a success, in words, with the largest violated constraint."""
+    status = str(info.get("status", "unknown"))
+    fields = {"max_iter": getattr(opts, "max_iter", "?"), "max_wall_time": getattr(opts, "max_wall_time", float("nan"))}
+    if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        why = f"IPOPT stopped ({status}) at a point that does not meet the schedule"
+    else:
+        why = _STATUS_WORDS.get(status, f"did not converge (IPOPT status {status})").format(**fields)
+    viol = info.get("max_violation")
+    worst = info.get("worst_constraint") or "?"
+    if isinstance(viol, (int, float)) and math.isfinite(viol) and viol > 0:
+        why += f"; the largest violation is {viol:.3g} (SI units), at: {worst}"
+    else:
+        why += f"; worst constraint: {worst}"
+    return why + ". The files are written, marked success: false."
+
+
+def _prepare_out(out: Path) -> None:
+    """Create ``out``, prove it writable, and remove an earlier run's result files, ``solution.json`` first."""
+    import tempfile
+
+    from .trajectory import CSV_NAME, JSON_NAME
+
+    _check_writable(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".ollie-mb-write-test.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"{out}: the output folder cannot be written ({exc.strerror or exc}); "
+                         "expected a folder that can be created and written, e.g. --out runs/mine") from None
+    for name in (JSON_NAME, CSV_NAME, "effort.csv", "trajectory.png"):
+        try:
+            (out / name).unlink(missing_ok=True)
+        except IsADirectoryError:
+            raise InputError(f"{out / name}: expected a file the solve may replace, found a folder") from None
+        except OSError as exc:
+            raise InputError(f"{out / name}: cannot replace an earlier result: {exc.strerror or exc}") from None
+
+
+def _check_writable(out: Path) -> None:
     p = out
-    while not p.exists():
+    while not p.exists() and p != p.parent:
         p = p.parent
-    if not p.is_dir() or not os.access(p, os.W_OK):
+    if p == out and not p.is_dir():
+        raise InputError(f"{out}: expected an output folder, found a file")
+    if not p.is_dir():
+        raise InputError(f"{out}: the output folder cannot be created: {p} is a file, not a folder")
+    if not os.access(p, os.W_OK):
         raise InputError(f"{out}: the output folder cannot be written ({p} is not a writable folder)")
 
 
+def _check_file_writable(path: Path, option: str) -> None:
+    """``path`` can be written: its folder exists and takes a new file."""
+    import tempfile
+
+    if path.is_dir():
+        raise InputError(f"{option} {path}: expected a file name, found a folder")
+    folder = path.parent
+    if not folder.is_dir():
+        raise InputError(f"{option} {path}: the folder {folder} does not exist (create it first)")
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".ollie-mb-write-test.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"{option} {path}: the folder {folder} cannot be written ({exc.strerror or exc})") from None
+
+
+@contextlib.contextmanager
+def _exit_at_once_on_signals():
+    """Within: SIGTERM exits 143 and Ctrl-C 130 at once, with a message.
+
+    Inside IPOPT, CasADi catches the exception a Python signal handler raises:
+    the solve goes on (or returns a garbled point), and the interruption is
+    lost.  Nothing is written while the solver runs, so leaving at once loses
+    nothing (the output folder holds no ``solution.json`` then).
+    """
+    def handler(code: int, what: str):
+        def stop(signum, frame):
+            try:
+                sys.stdout.flush()
+                print(f"\nollie-mb: {what} while solving; nothing written (no solution.json)", file=sys.stderr, flush=True)
+            finally:
+                os._exit(code)
+        return stop
+
+    saved = {}
+    try:
+        saved[signal.SIGTERM] = signal.signal(signal.SIGTERM, handler(143, "terminated"))
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when Ctrl-C is ignored
+            saved[signal.SIGINT] = signal.signal(signal.SIGINT, handler(130, "interrupted"))
+    except ValueError:  # not the main thread: signals are not ours to handle
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in saved.items():
+            signal.signal(sig, old)
+
+
+def _finite(unit: str):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number ({unit}), found {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"expected a finite number ({unit}), found {text!r}")
+        return v
+    return parse
+
+
 # --------------------------------------------------------------------------- parser
+EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed, files still written and marked "
+              "failed; 2 bad input (the message names the file, the field and the value); 130 interrupted (Ctrl-C); "
+              "143 terminated (SIGTERM)")
+
+# units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help
+_UNITS = {"jump_height": "m", "e": "restitution, 0..1", "theta_ddot_max": "rad/s^2", "impact_law": "newton|guard",
+          "knots": "knots per phase", "t_min": "s", "t_max": "s", "rule": "euler|trapezoidal",
+          "m_r": "kg", "m_b": "kg", "L": "m", "w": "m", "H": "m", "d": "m", "r": "m", "deck_width": "m",
+          "rider_radius": "m"}
+
+
+def _defaults_text() -> tuple[str, str]:
+    """``name=default (unit)`` lists of the shipped schedule's parameters and the model's xacro arguments."""
+    try:
+        import yaml
+
+        from .model import xacro_arguments
+        from .resources import default_model, default_schedule
+
+        params = (yaml.safe_load(default_schedule().read_text()) or {}).get("parameters") or {}
+        args = xacro_arguments(default_model())
+    except Exception:  # the help must come up whatever the files hold
+        return "", ""
+
+    def item(k, v):
+        unit = _UNITS.get(k)
+        return f"{k}={v}" + (f" ({unit})" if unit else "")
+
+    return ", ".join(item(k, v) for k, v in params.items()), ", ".join(item(k, v) for k, v in args.items())
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .resources import default_schedule
 
     p = argparse.ArgumentParser(
         prog="ollie-mb",
-        description="Optimal hybrid trajectories through planned contact sequences, from a URDF model and a contact-schedule file.",
+        description="Optimal hybrid trajectories through planned contact sequences, from a URDF model and a "
+                    "contact-schedule file. Units are SI (m, s, kg, rad, N). 'ollie-mb COMMAND --help' lists a "
+                    "command's options with their units and defaults.",
+        epilog=EXIT_CODES + ".",
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    params_text, args_text = _defaults_text()
 
     m = sub.add_parser("model", help="compile the xacro model to URDF, or print a model summary",
-                       description="Compile a xacro model to URDF (default: the skateboard to urdf/skateboard.urdf), or print its bodies, masses, frames and kick-off angle with --info.")
-    m.add_argument("source", nargs="?", help="a .urdf.xacro (or .urdf with --info); default: the shipped skateboard xacro")
-    m.add_argument("--set", action="append", metavar="NAME=VALUE", help="xacro argument override, e.g. --set m_r=55 (kg) --set L=0.45 (m); repeatable")
-    m.add_argument("--out", metavar="FILE", help="where to write the URDF (default: urdf/skateboard.urdf without --set, standard output with --set)")
-    m.add_argument("--info", action="store_true", help="print bodies, masses (kg), joints, frames (m) and the impact configurations (rad)")
+                       description="Compile a xacro model to URDF (default: the skateboard to urdf/skateboard.urdf), "
+                                   "or print its bodies, masses (kg), frames (m) and kick-off angle (rad) with --info.",
+                       epilog=EXIT_CODES + ".")
+    m.add_argument("source", nargs="?", help="a .urdf.xacro file (or a .urdf with --info); default: the shipped "
+                                             "skateboard xacro/skateboard.urdf.xacro")
+    m.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override a xacro argument of the model, e.g. --set m_r=55 (kg) --set L=0.45 (m); repeatable. "
+                        + (f"The skateboard's arguments and defaults: {args_text}." if args_text else "")
+                        + " Default: none (the xacro's defaults)")
+    m.add_argument("--out", metavar="FILE", help="where to write the URDF (default: urdf/skateboard.urdf without --set, "
+                                                "standard output with --set)")
+    m.add_argument("--info", action="store_true", help="instead of compiling, print bodies, masses (kg), inertias "
+                                                      "(kg m^2), joints, frames (m) and the impact configurations (rad)")
     m.set_defaults(func=cmd_model)
 
     s = sub.add_parser("solve", help="solve a contact schedule (default: the paper's ollie)",
-                       description="Transcribe a contact schedule into one NLP and solve it with IPOPT. Writes trajectory.csv, effort.csv, solution.json and trajectory.png into --out. Exit 0 solved, 1 not solved (files written, marked failed), 2 bad input.")
-    _schedule_args(s, default_schedule())
-    s.add_argument("--height", type=float, metavar="METRES", help="requested board CoM height at the middle knot, m (sets the parameter jump_height; default from the schedule: 0.3)")
-    s.add_argument("--out", default="out", metavar="DIR", help="output folder (default: ./out)")
-    s.add_argument("--warm", metavar="DIR", help="warm-start from an earlier solution folder")
-    s.add_argument("--html", metavar="FILE", help="also write a self-contained HTML animation (Meshcat) to FILE")
-    s.add_argument("--no-plot", action="store_true", help="do not write trajectory.png")
-    s.add_argument("--no-verify", action="store_true", help="skip the independent re-simulation check")
+                       description="Transcribe a contact schedule into one NLP and solve it with IPOPT. Writes "
+                                   "trajectory.csv, effort.csv, solution.json and trajectory.png into --out "
+                                   "(solution.json last: a folder without it is incomplete; the result files of an "
+                                   "earlier run in --out are removed before solving). Prints progress, then a summary.",
+                       epilog=EXIT_CODES + ".")
+    _schedule_args(s, default_schedule(), params_text, args_text)
+    s.add_argument("--height", type=_finite("m"), metavar="METRES",
+                   help="requested board CoM height at the middle knot, m (sets the parameter jump_height; "
+                        "default: the schedule's, 0.3 m for the shipped ollie)")
+    s.add_argument("--out", default="out", metavar="DIR", help="output folder, created if missing (default: ./out)")
+    s.add_argument("--warm", metavar="DIR", help="warm-start from an earlier solution folder (default: cold start "
+                                                 "from the schedule's initial guess)")
+    s.add_argument("--html", metavar="FILE", help="also write a self-contained HTML animation (Meshcat) to FILE, "
+                                                  "whose folder must exist (default: none)")
+    s.add_argument("--no-plot", action="store_true", help="do not write trajectory.png (default: write it)")
+    s.add_argument("--no-verify", action="store_true", help="skip the independent re-simulation check "
+                                                            "(default: run it and report its verdict)")
+    s.add_argument("--verbose", action="store_true", help="print IPOPT's iteration log (print_level 5: one line per "
+                                                          "iteration with the objective and the violation); "
+                                                          "default: progress lines only")
     s.set_defaults(func=cmd_solve)
 
     for name, helptext in (("sweep", "solve one schedule over a range of a parameter"),
@@ -247,11 +458,18 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _schedule_args(s, default):
-    s.add_argument("--schedule", metavar="FILE", default=None, help=f"contact-schedule YAML (default: the shipped ollie, {default.name})")
+def _schedule_args(s, default, params_text: str = "", args_text: str = ""):
+    s.add_argument("--schedule", metavar="FILE", default=None,
+                   help=f"contact-schedule YAML (default: the shipped ollie, {default.name})")
     s.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="override a schedule parameter (jump_height m, e, theta_ddot_max rad/s^2, knots, impact_law newton|guard, rule euler|trapezoidal, ...) or a xacro argument of the model (m_r kg, L m, ...); repeatable")
-    s.add_argument("--rule", choices=["euler", "trapezoidal"], help="integration rule (default: the schedule's transcription.rule)")
+                   help="override a schedule parameter or a xacro argument of the model; VALUE is read as YAML "
+                        "(a number, a word); repeatable. "
+                        + (f"The shipped ollie's parameters and defaults: {params_text}. " if params_text else
+                           "E.g. jump_height (m), knots (per phase), impact_law newton|guard. ")
+                        + (f"The skateboard's xacro arguments: {args_text}." if args_text else "E.g. m_r (kg), L (m)."))
+    s.add_argument("--rule", choices=["euler", "trapezoidal"],
+                   help="integration rule between knots (default: the schedule's transcription.rule; trapezoidal for "
+                        "the shipped ollie)")
 
 
 def _optional_command(name):
@@ -265,9 +483,12 @@ def _optional_command(name):
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    except ValueError:  # not the main thread (an embedding program's signals are its own)
+        pass
     parser = build_parser()
     args = parser.parse_args(argv)
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
         return int(args.func(args) or 0)
     except OllieError as exc:

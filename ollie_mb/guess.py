@@ -14,17 +14,12 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .errors import ModelError
 from .model import solve_configuration
 from .schedule import Touchdown, resolve_knot
-
-
-def _guess_step(lo: float, hi: float) -> float:
-    return math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)
+from .transcription.formulation import nominal_step
 
 
 def initial_guess(nlp) -> np.ndarray:
@@ -100,7 +95,7 @@ def initial_guess(nlp) -> np.ndarray:
     h = []
     for L in nlp.phases:
         lo, hi = nlp.lbx[L.h_idx], nlp.ubx[L.h_idx]
-        h.append(_guess_step(lo, hi))
+        h.append(nominal_step(lo, hi))
     Vel = np.zeros_like(Q)
     Acc = np.zeros_like(Q)
     for L, hv in zip(nlp.phases, h):

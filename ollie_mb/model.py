@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import io
 import math
-import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -38,8 +37,12 @@ def xacro_arguments(path: Path) -> dict[str, str]:
     path = Path(path)
     try:
         root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as exc:
-        raise ModelError(f"{path}: not a readable XML/xacro file: {exc}") from None
+    except FileNotFoundError:
+        raise ModelError(f"{path}: model file not found") from None
+    except OSError as exc:
+        raise ModelError(f"{path}: cannot read the model: {exc.strerror or exc}") from None
+    except ET.ParseError as exc:
+        raise ModelError(f"{path}: expected a xacro model (XML), but the file does not parse as XML ({exc})") from None
     out: dict[str, str] = {}
     for el in root.iter(f"{{{_XACRO_NS}}}arg"):
         name = el.get("name")
@@ -72,6 +75,9 @@ def compile_xacro(path: Path, args: dict | None = None) -> str:
             + ", ".join(f"'{k}'{did_you_mean(k, declared)}" for k in unknown)
             + f"; declared: {', '.join(declared) or 'none'}"
         )
+    for k, v in args.items():
+        if not isinstance(v, (int, float, str, bool)) or _non_finite(v):
+            raise ModelError(f"{path}: xacro argument {k}: expected a finite number (or a word), found {v!r}")
     try:
         doc = XacroDoc.from_file(path, subargs={k: _format_arg(v) for k, v in args.items()})
         return doc.to_urdf_string()
@@ -79,8 +85,31 @@ def compile_xacro(path: Path, args: dict | None = None) -> str:
         raise ModelError(f"{path}: xacro could not compile the model: {exc}") from None
 
 
+def _non_finite(v) -> bool:
+    if isinstance(v, float):
+        return not math.isfinite(v)
+    if isinstance(v, str):
+        try:
+            return not math.isfinite(float(v))
+        except ValueError:
+            return v.strip().lower().lstrip("+-") in (".nan", ".inf")
+    return False
+
+
+def _check_robot_xml(text: str, source: str) -> None:
+    """The text must be XML whose root element is ``<robot>``."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ModelError(f"{source}: not a URDF: expected XML with a <robot> root element, "
+                         f"but the file does not parse as XML ({exc})") from None
+    tag = root.tag.split("}")[-1]
+    if tag != "robot":
+        raise ModelError(f"{source}: not a URDF: expected a <robot> root element, found <{tag}>")
+
+
 def _validate_urdf(text: str, source: str) -> None:
-    """Check the URDF with yourdfpy (structure, links, joints)."""
+    """Check the URDF with yourdfpy (structure, links, joints) and its masses and inertias."""
     import logging
 
     import yourdfpy
@@ -92,6 +121,17 @@ def _validate_urdf(text: str, source: str) -> None:
         raise ModelError(f"{source}: not a valid URDF: {exc}") from None
     if not urdf.validate():
         raise ModelError(f"{source}: the URDF does not validate (yourdfpy)")
+    for link in urdf.robot.links:
+        inert = link.inertial
+        if inert is None:
+            continue
+        mass = inert.mass
+        if mass is not None and (not np.isfinite(mass) or mass < 0):
+            raise ModelError(f"{source}: link '{link.name}': expected a finite mass >= 0 kg, found {mass:g} kg")
+        if inert.inertia is not None and not np.all(np.isfinite(np.asarray(inert.inertia, float))):
+            raise ModelError(f"{source}: link '{link.name}': expected a finite inertia (kg m^2), found {np.asarray(inert.inertia).tolist()}")
+        if inert.origin is not None and not np.all(np.isfinite(np.asarray(inert.origin, float))):
+            raise ModelError(f"{source}: link '{link.name}': expected a finite centre of mass (m)")
 
 
 @dataclass(frozen=True)
@@ -247,7 +287,11 @@ def load_model(path: str | Path, args: dict | None = None, relative_to: Path | N
     """
     found = find_model_file(path, relative_to)
     if found is None:
-        raise ModelError(f"model file not found: {path}")
+        from .resources import folder
+
+        where = ([f"beside {relative_to}"] if relative_to is not None else []) + ["in the working directory",
+                 f"among the shipped models in {folder('xacro')} and {folder('urdf')}"]
+        raise ModelError(f"{path}: model file not found (looked {', '.join(where)})")
     args = dict(args or {})
     if is_xacro(found):
         declared = xacro_arguments(found)
@@ -257,12 +301,13 @@ def load_model(path: str | Path, args: dict | None = None, relative_to: Path | N
         if args:
             raise ModelError(f"{found}: a plain URDF takes no arguments, got: {', '.join(args)}")
         try:
-            text = found.read_text()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ModelError(f"{found}: cannot read the model: {exc}") from None
+            text = found.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise ModelError(f"{found}: not a URDF: expected an XML text file, found binary data") from None
+        except OSError as exc:
+            raise ModelError(f"{found}: cannot read the model: {exc.strerror or exc}") from None
         values = {}
-    if not re.search(r"<robot\b", text):
-        raise ModelError(f"{found}: not a URDF (no <robot> element)")
+    _check_robot_xml(text, str(found))
     _validate_urdf(text, str(found))
     model = Model(path=found, args=values, urdf=text)
     model.pinocchio  # parse now so errors surface at load time

@@ -17,7 +17,11 @@ found.  References (frames, joints, points) are checked against the model.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import math
+import re
+import types
+import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
@@ -37,7 +41,7 @@ class _Strict(BaseModel):
 
 def _check_range(v: Range | None) -> Range | None:
     if v is not None and v[0] > v[1]:
-        raise ValueError(f"lower bound {v[0]:g} is greater than upper bound {v[1]:g}")
+        raise ValueError(f"expected [lower, upper] with lower <= upper (here lower {v[0]:g} > upper {v[1]:g})")
     return v
 
 
@@ -137,7 +141,7 @@ class Phase(_Strict):
     @classmethod
     def _positive(cls, v):
         if v is not None and v[0] < 0:
-            raise ValueError("time bounds must be >= 0")
+            raise ValueError("expected time bounds >= 0 s")
         return v
 
 
@@ -295,6 +299,25 @@ def field_path(loc) -> str:
     return out or "(top level)"
 
 
+def _short(value, limit: int = 80) -> str:
+    """A value as the user wrote it (YAML-ish), cut to ``limit`` characters."""
+    if isinstance(value, dict):
+        text = "{" + ", ".join(f"{k}: {_short(v, limit)}" for k, v in value.items()) + "}"
+    elif isinstance(value, (list, tuple)):
+        text = "[" + ", ".join(_short(v, limit) for v in value) + "]"
+    elif isinstance(value, float):
+        text = {math.inf: ".inf", -math.inf: "-.inf"}.get(value, ".nan" if value != value else f"{value:g}")
+    elif isinstance(value, bool):
+        text = "true" if value else "false"
+    elif value is None:
+        text = "null"
+    elif isinstance(value, str):
+        text = repr(value)
+    else:
+        text = str(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _evaluate(expr: str, names: dict, where: str, path: Path):
     from simpleeval import EvalWithCompoundTypes, NameNotDefined
 
@@ -304,12 +327,13 @@ def _evaluate(expr: str, names: dict, where: str, path: Path):
         value = EvalWithCompoundTypes(names=names, functions=funcs).eval(expr)
     except NameNotDefined as exc:
         raise ScheduleError(
-            f"{path}: {where}: unknown name '{exc.name}' in '${{{expr}}}'{did_you_mean(exc.name, names)}"
+            f"{path}: {where}: unknown name '{exc.name}' in '${{{expr}}}'{did_you_mean(exc.name, names)}; "
+            f"known: {', '.join(str(n) for n in names)}"
         ) from None
     except Exception as exc:
         raise ScheduleError(f"{path}: {where}: cannot evaluate '${{{expr}}}': {exc}") from None
     if isinstance(value, float) and not math.isfinite(value):
-        raise ScheduleError(f"{path}: {where}: '${{{expr}}}' is {value}, expected a finite number")
+        raise ScheduleError(f"{path}: {where}: '${{{expr}}}' is {_short(value)}, expected a finite number")
     return value
 
 
@@ -325,18 +349,37 @@ def _substitute(node, names: dict, loc: tuple, path: Path):
     return node
 
 
+def _non_finite(value) -> bool:
+    """True for a float (or a text spelling one: ``nan``, ``inf``, ``.inf``) that is not finite."""
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, float):
+        return not math.isfinite(value)
+    if isinstance(value, str):
+        text = value.strip().lower().lstrip("+-")
+        if text in (".nan", ".inf"):
+            return True
+        try:
+            return not math.isfinite(float(value))
+        except ValueError:
+            return False
+    return False
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """``"NAME=VALUE"`` -> ``(NAME, VALUE)``; VALUE is read as YAML (a number, a word, a list)."""
-    if "=" not in text:
-        raise ScheduleError(f"--set {text!r}: expected NAME=VALUE")
-    name, _, raw = text.partition("=")
+    name, sep, raw = text.partition("=")
     name = name.strip()
+    if not sep or not name:
+        raise ScheduleError(f"--set {text!r}: expected NAME=VALUE, e.g. --set jump_height=0.4")
+    if not raw.strip():
+        raise ScheduleError(f"--set {text!r}: expected a value after '{name}=', found nothing")
     try:
         value = yaml.safe_load(raw)
     except yaml.YAMLError:
         value = raw
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ScheduleError(f"--set {name}: expected a finite number, got {raw!r}")
+    if _non_finite(value):
+        raise ScheduleError(f"--set {name}: expected a finite number, found {raw.strip()!r}")
     return name, value
 
 
@@ -369,6 +412,18 @@ class Schedule:
         return out
 
 
+def _problems_error(path: Path, problems: list[str]) -> ScheduleError:
+    """One error for the file: a single line for one problem, else a list."""
+    grouped: dict[str, list[str]] = {}  # the same problem at several places (a point used by every phase): one line
+    for p in dict.fromkeys(problems):
+        where, sep, text = p.partition(": ")
+        grouped.setdefault(text if sep else p, []).append(where if sep else "")
+    problems = [(", ".join(w for w in wheres) + ": " + text) if any(wheres) else text for text, wheres in grouped.items()]
+    if len(problems) == 1:
+        return ScheduleError(f"{path}: {problems[0]}")
+    return ScheduleError(f"{path}: {len(problems)} problems in the schedule:", problems)
+
+
 def load_schedule(path: str | Path | None = None, overrides: dict | None = None) -> Schedule:
     """Read, substitute, validate and cross-check a schedule file.
 
@@ -377,36 +432,75 @@ def load_schedule(path: str | Path | None = None, overrides: dict | None = None)
     :class:`~ollie_mb.errors.ScheduleError` (or ``ModelError``) naming the file,
     the field and the value.
     """
-    from .model import is_xacro, load_model, xacro_arguments
-    from .resources import find_model_file
-
     path = Path(path) if path is not None else default_schedule()
-    overrides = dict(overrides or {})
+    try:
+        return _load_schedule(path, dict(overrides or {}))
+    except RecursionError:
+        raise ScheduleError(f"{path}: the schedule nests too deeply (a recursive YAML alias?)") from None
+
+
+def _load_schedule(path: Path, overrides: dict) -> Schedule:
+    from .errors import ModelError
+    from .model import is_xacro, load_model, xacro_arguments
+    from .resources import find_model_file, folder
+
     try:
         raw_bytes = path.read_bytes()
+    except FileNotFoundError:
+        raise ScheduleError(f"{path}: schedule file not found (expected a YAML file, e.g. experiments/schedules/ollie.yaml)") from None
+    except IsADirectoryError:
+        raise ScheduleError(f"{path}: expected a schedule file (YAML), found a folder") from None
     except OSError as exc:
         raise ScheduleError(f"{path}: cannot read the schedule: {exc.strerror or exc}") from None
     try:
         raw = yaml.safe_load(raw_bytes.decode("utf-8"))
     except UnicodeDecodeError:
-        raise ScheduleError(f"{path}: not a text file (UTF-8 expected)") from None
+        raise ScheduleError(f"{path}: expected a YAML text file (UTF-8), found binary data") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ScheduleError(f"{path}: malformed YAML{where}: {getattr(exc, 'problem', None) or exc}") from None
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        context = getattr(exc, "context", None)
+        raise ScheduleError(f"{path}: malformed YAML{where}: {problem}" + (f" ({context})" if context else "")) from None
     if not isinstance(raw, dict):
-        raise ScheduleError(f"{path}: expected a mapping of schedule fields at the top level, found {type(raw).__name__}")
+        raise ScheduleError(
+            f"{path}: expected a mapping of schedule fields at the top level (name:, model:, phases:, ...), "
+            f"found {'an empty file' if raw is None else _short(raw)}"
+        )
+    bad_keys = [k for k in raw if not isinstance(k, str)]
+    if bad_keys:
+        raise ScheduleError(f"{path}: expected field names (text) at the top level, found {_short(bad_keys[0])}")
 
-    params = raw.get("parameters", {}) or {}
+    params = raw.get("parameters", {})
+    params = {} if params is None else params
     if not isinstance(params, dict):
-        raise ScheduleError(f"{path}: parameters: expected a mapping of NAME: value, found {params!r}")
+        raise ScheduleError(f"{path}: parameters: expected a mapping of NAME: value, found {_short(params)}")
+    for k, v in params.items():
+        if not isinstance(k, str) or not k.isidentifier():
+            raise ScheduleError(f"{path}: parameters: expected a name (letters, digits, _), found {_short(k)}")
+        if _non_finite(v):
+            raise ScheduleError(f"{path}: parameters.{k}: expected a finite number, found {_short(v)}")
+        if not isinstance(v, (int, float, str, bool)):
+            raise ScheduleError(f"{path}: parameters.{k}: expected a number, a word or '${{...}}', found {_short(v)}")
     model_raw = raw.get("model")
     if not isinstance(model_raw, dict) or not isinstance(model_raw.get("path"), str):
-        raise ScheduleError(f"{path}: model.path: expected the model file (a .urdf or .urdf.xacro), found {model_raw!r}")
+        found = "nothing" if model_raw is None else (
+            _short(model_raw.get("path")) if isinstance(model_raw, dict) else _short(model_raw))
+        raise ScheduleError(
+            f"{path}: model.path: expected the model file (a .urdf or .urdf.xacro), e.g. "
+            f"model: {{path: skateboard.urdf.xacro}}; found {found}"
+        )
     model_file = find_model_file(model_raw["path"], path.parent)
     if model_file is None:
-        raise ScheduleError(f"{path}: model.path: model file not found: {model_raw['path']!r}")
-    declared = xacro_arguments(model_file) if is_xacro(model_file) else {}
+        raise ScheduleError(
+            f"{path}: model.path: model file not found: {model_raw['path']!r} (looked beside the schedule in "
+            f"{path.parent.resolve()}, in the working directory, and among the shipped models in "
+            f"{folder('xacro')} and {folder('urdf')})"
+        )
+    try:
+        declared = xacro_arguments(model_file) if is_xacro(model_file) else {}
+    except ModelError as exc:
+        raise ModelError(f"{path}: model.path: {exc}") from None
 
     unknown = [k for k in overrides if k not in params and k not in declared]
     if unknown:
@@ -416,9 +510,6 @@ def load_schedule(path: str | Path | None = None, overrides: dict | None = None)
             + ", ".join(f"'{k}'{did_you_mean(k, known)}" for k in unknown)
             + f"; schedule parameters: {', '.join(params) or 'none'}; model arguments: {', '.join(declared) or 'none'}"
         )
-    for k, v in params.items():
-        if isinstance(v, float) and not math.isfinite(v):
-            raise ScheduleError(f"{path}: parameters.{k}: expected a finite number, found {v}")
     params = {**params, **{k: v for k, v in overrides.items() if k in params}}
     names: dict[str, Any] = {"pi": math.pi}
     # parameters may refer to earlier parameters
@@ -427,9 +518,10 @@ def load_schedule(path: str | Path | None = None, overrides: dict | None = None)
         resolved_params[k] = _substitute(v, {**names, **resolved_params}, ("parameters", k), path)
     names.update(resolved_params)
 
-    model_args_raw = model_raw.get("args", {}) or {}
+    model_args_raw = model_raw.get("args", {})
+    model_args_raw = {} if model_args_raw is None else model_args_raw
     if not isinstance(model_args_raw, dict):
-        raise ScheduleError(f"{path}: model.args: expected a mapping of xacro argument values, found {model_args_raw!r}")
+        raise ScheduleError(f"{path}: model.args: expected a mapping of xacro argument values, found {_short(model_args_raw)}")
     model_args = {k: _substitute(v, names, ("model", "args", k), path) for k, v in model_args_raw.items()}
     model_args.update({k: v for k, v in overrides.items() if k in declared and k not in params})
     bad_args = [k for k in model_args if k not in declared]
@@ -439,46 +531,313 @@ def load_schedule(path: str | Path | None = None, overrides: dict | None = None)
             + ", ".join(f"'{k}'{did_you_mean(k, declared)}" for k in bad_args)
             + f"; it declares: {', '.join(declared) or 'none'}"
         )
-    model = load_model(model_file, model_args)
+    for k, v in model_args.items():
+        if _non_finite(v) or not isinstance(v, (int, float, str, bool)):
+            via = " (from --set)" if k in overrides else ""
+            raise ScheduleError(f"{path}: model.args.{k}: expected a finite number (or a word){via}, found {_short(v)}")
+    try:
+        model = load_model(model_file, model_args)
+    except ModelError as exc:
+        raise ModelError(f"{path}: model: {exc}") from None
     for k, v in model.args.items():
         if isinstance(v, float):
             names.setdefault(k, v)
 
-    body = {k: v for k, v in raw.items() if k != "parameters"}
-    body = _substitute(body, names, (), path)
+    written = {k: v for k, v in raw.items() if k != "parameters"}
+    body = _substitute(written, names, (), path)
     body["parameters"] = resolved_params
-    body["model"] = {"path": str(model_file), "args": model_args}
+    body["model"] = {**{k: v for k, v in model_raw.items() if k not in ("path", "args")},
+                     "path": str(model_file), "args": model_args}
+    written["parameters"] = raw.get("parameters")
     try:
         spec = ScheduleSpec.model_validate(body)
     except ValidationError as exc:
-        problems = []
-        for err in exc.errors():
-            found = err.get("input")
-            found_s = repr(found) if not isinstance(found, dict) else "a mapping"
-            if len(found_s) > 80:
-                found_s = found_s[:77] + "..."
-            msg = err["msg"]
-            if err["type"] == "extra_forbidden":
-                msg = "unknown field (misspelt?)"
-            problems.append(f"{field_path(_clean_loc(err['loc']))}: {msg}; found {found_s}")
-        problems = list(dict.fromkeys(problems))
-        raise ScheduleError(f"{path}: {len(problems)} problem(s) in the schedule:", problems) from None
+        raise _problems_error(path, _validation_problems(exc, body, written, overrides)) from None
 
     problems = check_references(spec, model)
     if problems:
-        raise ScheduleError(f"{path}: {len(problems)} problem(s) in the schedule:", problems)
+        raise _problems_error(path, problems)
     return Schedule(spec, path.resolve(), hashlib.sha256(raw_bytes).hexdigest(), resolved_params, model.args, model)
+
+
+# --------------------------------------------------------------------------
+# Pydantic's errors, in words: the field path, what was expected, what was found
+# --------------------------------------------------------------------------
+
+_MISSING = object()
+
+# how a few types and models are written in a schedule, for "expected ..."
+_MODEL_FORMS = {
+    "Touchdown": "{touchdown: POINT, law: newton|guard, restitution: E, joint: JOINT}",
+    "Liftoff": "{liftoff: POINT}",
+    "PhaseKnot": "{phase: NAME, knot: K}",
+}
+
+
+def _unwrap(t):
+    """Strip ``Annotated`` and ``Optional`` from a type annotation; resolve forward references."""
+    while True:
+        if isinstance(t, (str, typing.ForwardRef)):
+            t = globals().get(t if isinstance(t, str) else t.__forward_arg__)
+            continue
+        if typing.get_origin(t) is Annotated:
+            t = typing.get_args(t)[0]
+            continue
+        if _is_union(t):
+            args = [a for a in typing.get_args(t) if a is not type(None)]
+            if len(args) == 1:
+                t = args[0]
+                continue
+        return t
+
+
+def _is_union(t) -> bool:
+    return typing.get_origin(t) in (Union, types.UnionType)
+
+
+def _branches(t) -> list:
+    return [a for a in typing.get_args(t) if a is not type(None)]
+
+
+def _is_model(t) -> bool:
+    return inspect.isclass(t) and issubclass(t, BaseModel)
+
+
+def _branch_for(tag, branches):
+    """The branch of a union that pydantic names ``tag`` in an error location."""
+    if not isinstance(tag, str):
+        return None
+    for b in branches:
+        u = _unwrap(b)
+        if _is_model(u):
+            if tag == u.__name__ or tag.endswith(f", {u.__name__}]"):
+                return b
+        elif typing.get_origin(u) is Literal:
+            if tag.startswith("literal["):
+                return b
+        elif inspect.isclass(u) and typing.get_origin(u) is None:
+            if tag == u.__name__:
+                return b
+        elif typing.get_origin(u) is not None and tag.startswith(getattr(typing.get_origin(u), "__name__", "?") + "["):
+            return b
+    return None
+
+
+def _walk(loc) -> tuple[list[int], list]:
+    """Walk the schema along an error location.
+
+    Returns the positions in ``loc`` that are pydantic's union-branch tags, and
+    the (unwrapped) type at each prefix of ``loc`` (``len(loc) + 1`` entries).
+    """
+    t = ScheduleSpec
+    tags: list[int] = []
+    at: list = []
+    for i, part in enumerate(loc):
+        t = _unwrap(t) if t is not None else None
+        at.append(t)
+        if t is None or part == "[key]":
+            continue
+        if _is_union(t):
+            b = _branch_for(part, _branches(t))
+            if b is not None:
+                tags.append(i)
+            t = b
+        elif _is_model(t):
+            f = t.model_fields.get(part) if isinstance(part, str) else None
+            t = f.annotation if f is not None else None
+        elif typing.get_origin(t) in (list, tuple):
+            args = typing.get_args(t)
+            if typing.get_origin(t) is tuple and isinstance(part, int) and Ellipsis not in args and part < len(args):
+                t = args[part]
+            else:
+                t = args[0] if args else None
+        elif typing.get_origin(t) is dict:
+            t = typing.get_args(t)[1]
+        else:
+            t = None
+    at.append(_unwrap(t) if t is not None else None)
+    return tags, at
+
+
+def _lookup(node, loc):
+    for part in loc:
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and -len(node) <= part < len(node):
+            node = node[part]
+        else:
+            return _MISSING
+    return node
+
+
+def _describe_type(t) -> str:
+    """How a value of type ``t`` is written, for "expected ...": 'an integer', '{liftoff: POINT}', ..."""
+    t = _unwrap(t)
+    if _is_union(t):
+        return " or ".join(_describe_type(b) for b in _branches(t))
+    if _is_model(t):
+        return _MODEL_FORMS.get(t.__name__) or "a mapping with " + ", ".join(t.model_fields)
+    if typing.get_origin(t) is Literal:
+        vals = [repr(v) if isinstance(v, str) else str(v) for v in typing.get_args(t)]
+        return vals[0] if len(vals) == 1 else ", ".join(vals[:-1]) + " or " + vals[-1]
+    if typing.get_origin(t) is tuple:
+        return "a pair [lower, upper]"
+    if typing.get_origin(t) is list:
+        return "a list"
+    if typing.get_origin(t) is dict:
+        return "a mapping of NAME: value"
+    return {int: "an integer", float: "a finite number", str: "a word (text)", bool: "true or false"}.get(t, str(t))
+
+
+_SHALLOW = ("literal_error", "int_from_float", "model_type", "model_attributes_type", "missing")
+
+
+def _is_shallow(err, end: int) -> bool:
+    """An error about the type of the value itself (the union branch does not fit at all)."""
+    return len(err["loc"]) == end and (err["type"].endswith(("_type", "_parsing")) or err["type"] in _SHALLOW)
+
+
+def _expected(err, t) -> str:
+    """'expected ...' for one pydantic error at a value of type ``t``."""
+    kind, ctx = err["type"], err.get("ctx") or {}
+    noun = "an integer" if t is int else "a number"
+    if kind in ("int_type", "int_parsing"):
+        return "an integer"
+    if kind == "int_from_float":
+        return "an integer (no fractional part)"
+    if kind in ("float_type", "float_parsing", "finite_number"):
+        return "a finite number"
+    if kind == "string_type":
+        return "a word (text)"
+    if kind in ("bool_type", "bool_parsing"):
+        return "true or false"
+    if kind == "literal_error":
+        expected = str(ctx.get("expected", ""))
+        return f"one of {expected}" if " or " in expected else expected
+    if kind == "greater_than_equal":
+        return f"{noun} >= {ctx.get('ge')}"
+    if kind == "greater_than":
+        return f"{noun} > {ctx.get('gt')}"
+    if kind == "less_than_equal":
+        return f"{noun} <= {ctx.get('le')}"
+    if kind == "less_than":
+        return f"{noun} < {ctx.get('lt')}"
+    if kind in ("too_short", "too_long", "tuple_type") and typing.get_origin(t) is tuple:
+        return "a pair [lower, upper]"
+    if kind == "too_short":
+        n = ctx.get("min_length")
+        return f"a list of at least {n} item{'' if n == 1 else 's'}"
+    if kind == "too_long":
+        return f"at most {ctx.get('max_length')} item(s)"
+    if kind in ("list_type", "tuple_type"):
+        return "a list"
+    if kind in ("dict_type", "model_type", "model_attributes_type"):
+        return _describe_type(t) if _is_model(t) else "a mapping of NAME: value"
+    return err["msg"][:1].lower() + err["msg"][1:]
+
+
+def _validation_problems(exc: ValidationError, body: dict, written: dict, overrides: dict) -> list[str]:
+    """One line per problem: the field path, what was expected, what was found (and how it was written)."""
+    errors = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        tags, at = _walk(loc)
+        errors.append({**err, "loc": loc, "tags": list(tags), "alltags": tags, "at": at})
+
+    # Pick the branch of each union that the value was meant to be (the one whose
+    # errors are about its content, fewest first); when none fits, one message.
+    synthetic = []
+    for _ in range(8):  # nesting depth of unions in the schema
+        pending = [e for e in errors if e["tags"]]
+        if not pending:
+            break
+        sites: dict[tuple, dict[str, list]] = {}
+        for e in pending:
+            i = e["tags"][0]
+            sites.setdefault(e["loc"][:i], {}).setdefault(e["loc"][i], []).append(e)
+        for site, by_tag in sites.items():
+            fits = {tag: es for tag, es in by_tag.items() if not any(_is_shallow(e, len(site) + 1) for e in es)}
+            best = min(fits.values(), key=len) if fits else None
+            if best is not None and sum(len(es) == len(best) for es in fits.values()) > 1:
+                best = None
+            for es in by_tag.values():
+                for e in es:
+                    if best is not None and es is best:
+                        e["tags"] = e["tags"][1:]
+                    else:
+                        e["drop"] = True
+            if best is None:
+                first = next(iter(by_tag.values()))[0]
+                clean = _clean(site, first["alltags"])
+                synthetic.append({"type": "union", "clean": clean, "at": first["at"][: len(site) + 1],
+                                  "input": _lookup(body, clean), "union": first["at"][len(site)]})
+        errors = [e for e in errors if not e.get("drop")]
+    for e in errors:
+        e["clean"] = _clean(e["loc"], e["alltags"])
+
+    extras = {}
+    for e in errors:
+        if e["type"] == "extra_forbidden":
+            extras.setdefault(e["clean"][:-1], []).append(e)
+    problems: list[tuple[str, str]] = []
+    for e in errors + synthetic:
+        clean = e["clean"]
+        t = e["at"][-1]
+        parent = e["at"][-2] if len(e["at"]) > 1 else None
+        value = _lookup(body, clean)
+        if e["type"] == "extra_forbidden":
+            key = clean[-1]
+            fields = list(parent.model_fields) if _is_model(parent) else []
+            hint = did_you_mean(str(key), fields)
+            what = f"unknown field '{key}'{hint}"
+            if fields:
+                what += f"; expected one of: {', '.join(fields)}"
+            problems.append((field_path(clean), what))
+            continue
+        if e["type"] == "missing" and typing.get_origin(parent) is tuple:  # [lo] for [lo, hi]
+            problems.append((field_path(clean[:-1]), f"expected a pair [lower, upper]; found {_short(_lookup(body, clean[:-1]))}"))
+            continue
+        if e["type"] == "missing":
+            key = clean[-1]
+            if any(did_you_mean(str(x["clean"][-1]), [key]) for x in extras.get(clean[:-1], [])):
+                continue  # reported as the misspelt field
+            problems.append((field_path(clean), "required field is missing"))
+            continue
+        if e["type"] == "union":
+            text = f"expected {_describe_type(e['union'])}; found {_short(e['input'])}"
+        elif e["type"] in ("value_error", "assertion_error"):
+            msg = str((e.get("ctx") or {}).get("error") or e["msg"])
+            text = f"{msg}; found {_short(value if value is not _MISSING else e.get('input'))}"
+        elif clean and clean[-1] == "[key]":
+            clean = clean[:-1]
+            text = f"expected names (text) as keys; found {_short(e.get('input'))}"
+        else:
+            found = value if value is not _MISSING else e.get("input")
+            text = f"expected {_expected(e, t)}; found {_short(found)}"
+        text += _written_as(written, body, clean, overrides)
+        problems.append((field_path(clean), text))
+
+    return [f"{where}: {text}" for where, text in problems]
+
+
+def _clean(loc, tags) -> tuple:
+    return tuple(p for i, p in enumerate(loc) if i not in tags)
 
 
 def _clean_loc(loc) -> tuple:
     """Drop pydantic's union-branch tags from an error location."""
-    out = []
-    for part in loc:
-        if isinstance(part, str) and ("[" in part or part in ("Touchdown", "Liftoff", "PhaseKnot", "int", "str", "float", "bool")
-                                      or part.startswith("literal") or part.startswith("function")):
-            continue
-        out.append(part)
-    return tuple(out)
+    return _clean(loc, _walk(tuple(loc))[0])
+
+
+def _written_as(written: dict, body: dict, loc: tuple, overrides: dict) -> str:
+    """`` (written '${knots}', --set knots=1)`` when the value came from an expression."""
+    raw = _lookup(written, loc)
+    if raw is _MISSING or _short(raw) == _short(_lookup(body, loc)):
+        return ""
+    text = f" (written {_short(raw)}"
+    used = set(re.findall(r"[A-Za-z_]\w*", str(raw)))
+    sets = [f"--set {k}={_short(v)}" for k, v in overrides.items() if k in used]
+    return text + (", " + ", ".join(sets) if sets else "") + ")"
 
 
 def resolve_knot(spec: ScheduleSpec, ref) -> int:
@@ -506,7 +865,8 @@ def resolve_knot(spec: ScheduleSpec, ref) -> int:
                 raise ValueError(f"knot {ref.knot} is outside phase '{ph.name}' (0..{n - 1})")
             return start + k
         start += ph.knots
-    raise ValueError(f"no phase '{ref.phase}'")
+    names = [ph.name for ph in spec.phases]
+    raise ValueError(f"no phase '{ref.phase}'{did_you_mean(ref.phase, names)}; phases: {', '.join(names)}")
 
 
 def check_references(spec: ScheduleSpec, model) -> list[str]:
@@ -521,23 +881,28 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
 
     def joint_ok(name, where):
         if name not in joints:
-            problems.append(f"{where}: the model has no joint '{name}'{did_you_mean(name, joints)}; joints: {', '.join(joints)}")
+            problems.append(f"{where}: the model {model.path.name} has no joint '{name}'{did_you_mean(name, joints)}; its joints: {', '.join(joints)}")
             return False
         return True
 
     def point_ok(name, where):
         if name not in spec.points:
-            problems.append(f"{where}: no point '{name}'{did_you_mean(name, spec.points)}; points: {', '.join(spec.points) or 'none'}")
+            declared = (f"expected one of the declared points: {', '.join(spec.points)}" if spec.points else
+                        "the schedule declares no points (points: {NAME: {frame: FRAME, height: H}})")
+            problems.append(f"{where}: no point '{name}'{did_you_mean(name, spec.points)}; {declared}")
             return False
         return True
 
     for jn in spec.joints:
         joint_ok(jn, f"joints.{jn}")
+    def frame_problem(name, where):
+        hint = did_you_mean(name, frames)
+        listed = "" if hint else f"; its frames: {', '.join(f for f in model.frame_names if f != 'universe')}"
+        return f"{where}: the model {model.path.name} has no frame '{name}'{hint}{listed}"
+
     for pn, p in spec.points.items():
         if p.frame not in frames:
-            problems.append(
-                f"points.{pn}.frame: the model has no frame '{p.frame}'{did_you_mean(p.frame, frames)}"
-            )
+            problems.append(frame_problem(p.frame, f"points.{pn}.frame"))
     names = [p.name for p in spec.phases]
     for i, n in enumerate(names):
         if names.index(n) != i:
@@ -560,6 +925,7 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
                 w = f"{where}.enter[{j}]"
                 if isinstance(ev, Touchdown):
                     if not point_ok(ev.touchdown, f"{w}.touchdown"):
+                        touched.add(ev.touchdown)  # reported once: not again as an undeclared landing
                         continue
                     if ev.touchdown in prev:
                         problems.append(f"{w}.touchdown: '{ev.touchdown}' is already in contact in phases[{i - 1}]")
@@ -574,6 +940,7 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
                     touched.add(ev.touchdown)
                 else:
                     if not point_ok(ev.liftoff, f"{w}.liftoff"):
+                        lifted.add(ev.liftoff)
                         continue
                     if ev.liftoff not in prev or ev.liftoff in cur:
                         problems.append(f"{w}.liftoff: '{ev.liftoff}' must be a contact of phases[{i - 1}] and not of this phase")
@@ -588,14 +955,28 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
     for section in ("initial", "final"):
         b = getattr(spec, section)
         for kind in ("position", "velocity"):
-            for jn in getattr(b, kind):
-                joint_ok(jn, f"{section}.{kind}.{jn}")
+            for jn, val in getattr(b, kind).items():
+                if joint_ok(jn, f"{section}.{kind}.{jn}"):
+                    bounds = getattr(spec.joints[jn], kind) if jn in spec.joints else None
+                    if bounds is not None and not bounds[0] <= val <= bounds[1]:
+                        problems.append(f"{section}.{kind}.{jn}: {val:g} is outside joints.{jn}.{kind} "
+                                        f"[{bounds[0]:g}, {bounds[1]:g}]; expected a value within the bounds")
+    for i, c in enumerate(spec.constraints):
+        if c.joint is not None and c.joint in spec.joints:
+            bounds = getattr(spec.joints[c.joint], "velocity" if c.derivative else "position")
+            lo, hi = (c.equals, c.equals) if c.equals is not None else (c.min, c.max)
+            if bounds is not None and ((lo is not None and lo > bounds[1]) or (hi is not None and hi < bounds[0])):
+                kind = "velocity" if c.derivative else "position"
+                asked = (f"= {c.equals:g}" if c.equals is not None else
+                         " and ".join(t for t in (c.min is not None and f">= {c.min:g}", c.max is not None and f"<= {c.max:g}") if t))
+                problems.append(f"constraints[{i}]: asks {c.joint} {asked}, outside joints.{c.joint}.{kind} "
+                                f"[{bounds[0]:g}, {bounds[1]:g}]; expected a value the bounds allow")
 
     def quantity_ok(q, where):
         if q.joint is not None:
             joint_ok(q.joint, f"{where}.joint")
         if q.frame is not None and q.frame not in frames:
-            problems.append(f"{where}.frame: the model has no frame '{q.frame}'{did_you_mean(q.frame, frames)}")
+            problems.append(frame_problem(q.frame, f"{where}.frame"))
         if q.at is not None:
             try:
                 resolve_knot(spec, q.at)
@@ -610,7 +991,8 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
     for name, r in spec.report.items():
         if r.phase_start is not None:
             if r.phase_start not in names:
-                problems.append(f"report.{name}.phase_start: no phase '{r.phase_start}'{did_you_mean(r.phase_start, names)}")
+                problems.append(f"report.{name}.phase_start: no phase '{r.phase_start}'{did_you_mean(r.phase_start, names)}; "
+                                f"phases: {', '.join(names)}")
         else:
             quantity_ok(r, f"report.{name}")
     return problems

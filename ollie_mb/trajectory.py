@@ -17,6 +17,7 @@ import csv
 import io
 import json
 import os
+import stat
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,11 +30,28 @@ CSV_NAME = "trajectory.csv"
 JSON_NAME = "solution.json"
 
 
+def _file_mode(path: Path) -> int:
+    """The permissions ``path`` should get: an existing file's own, else a new file's (0o666 less the umask, 0o644 usually)."""
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except OSError:
+        umask = os.umask(0o022)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
 def atomic_write(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder, then rename."""
+    """Write ``text`` to ``path`` through a temporary file in the same folder, then rename.
+
+    The file gets the permissions an ordinary write would give it (those of the
+    file it replaces, or 0o666 less the umask), not ``mkstemp``'s private 0o600.
+    A reader sees the old file or the new one, never a part; an interruption
+    leaves no temporary file behind.
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, _file_mode(path))
         with os.fdopen(fd, "w", newline="") as fh:
             fh.write(text)
             fh.flush()
@@ -145,7 +163,18 @@ class Trajectory:
             raise InputError(f"{folder}: cannot create the output folder: {exc.strerror or exc}") from None
         if not os.access(folder, os.W_OK):
             raise InputError(f"{folder}: the output folder is not writable")
-        # solution.json last: its presence marks a complete folder
+        try:
+            self._write_files(folder)
+        except OSError as exc:
+            where = exc.filename or folder
+            raise InputError(f"{where}: cannot write the trajectory: {exc.strerror or exc}") from None
+        return folder
+
+    def _write_files(self, folder: Path) -> None:
+        # solution.json last: its presence marks a complete folder.  An earlier
+        # run's solution.json goes first, so that an interruption between the
+        # files below never leaves it describing this run's new CSV.
+        (folder / JSON_NAME).unlink(missing_ok=True)
         atomic_write(folder / CSV_NAME, self.to_csv())
         if self.efforts:
             buf = io.StringIO()
@@ -154,8 +183,9 @@ class Trajectory:
             for k in range(len(self.t)):
                 w.writerow([repr(float(self.t[k])), self.phase[k]] + [repr(float(self.efforts[j][k])) for j in self.efforts])
             atomic_write(folder / "effort.csv", buf.getvalue())
+        else:
+            (folder / "effort.csv").unlink(missing_ok=True)  # an earlier run's, not this one's
         atomic_write(folder / JSON_NAME, json.dumps(_jsonable(self.info), indent=2) + "\n")
-        return folder
 
     @classmethod
     def read(cls, folder: str | Path) -> "Trajectory":

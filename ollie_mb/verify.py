@@ -46,7 +46,9 @@ folder (:func:`schedule_of`) and, with numeric Pinocchio and SciPy only:
    forces >= 0 (written and re-simulated), phase durations, knot constraints,
    initial and final conditions.
 4. **Transitions**: positions continuous (shared knot); without an impact, the
-   velocities continuous and the lifting contact's force 0; at an impact, ``v+``
+   velocities continuous and the force the lifting contact's last written state
+   needs near 0 (an impact may lift a loaded contact: there, its velocity after the
+   impact must point up); at an impact, ``v+``
    recomputed from ``v-`` by the declared law (Newton: ``M (v+ - v-) = J^T P`` on
    the free joints with the controlled joints' velocities continuous, the striking
    point's normal velocity reversed by ``-e``, the staying contacts' zero; guard:
@@ -541,16 +543,16 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
     m = model.pinocchio
     names = list(model.joint_names)
     _check_match(traj, schedule)
-    arrays = [traj.t, traj.q, traj.v, traj.a] + list(traj.forces.values())
-    if not all(np.all(np.isfinite(np.asarray(x, float))) for x in arrays):
-        problem = "the trajectory holds NaN or infinite values"
-        from .trajectory import _jsonable
-
-        return _jsonable({"ok": False, "verdict": f"FAIL (1 problem): {problem}", "summary": "", "problems": [problem], "rule": traj.rule,
-                          "weight_N": None, "tolerances": tol, "phases": [], "impacts": [], "transitions": [],
-                          "constraints": [], "report": {}})
     units = _joint_units(m)
     W = float(sum(m.inertias[i].mass for i in range(m.njoints)) * model.gravity) or 1.0
+    arrays = [traj.t, traj.q, traj.v, traj.a] + list(traj.forces.values())
+    if not all(np.all(np.isfinite(np.asarray(x, float))) for x in arrays):
+        from .trajectory import _jsonable
+
+        problem = "the trajectory holds NaN or infinite values"
+        return _jsonable({"ok": False, "verdict": f"FAIL (1 problem): {problem}", "summary": "", "problems": [problem],
+                          "rule": traj.rule, "weight_N": W, "tolerances": tol, "phases": [], "impacts": [],
+                          "transitions": [], "constraints": [], "report": {}})
     heights = {p: float(pt.height) for p, pt in spec.points.items()}
     pos_tol = [tol["position_mm"] if u == "mm" else tol["angle_mrad"] for u in units]
     vel_tol = [tol["velocity_mm_s"] if u == "mm" else tol["angular_mrad_s"] for u in units]
@@ -757,7 +759,12 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
             fr = float(R["forces"][c][e])
             fn = _force_at(dyn, Qw[e], Vw[e], Aw[e, controlled], list(prev.contacts), c)
             item.setdefault("liftoff", {})[c] = {"force_written_N": fw, "force_resim_N": fr, "force_needed_N": fn}
-            flag(abs(fw) > btol * W, f"{where}: force of {c} is {fw:.4g} N at lift-off (should be 0)")
+            if td is None:
+                # a smooth lift-off: the ground's push has gone to zero (an impact's impulse may lift a contact
+                # whose force before is not zero, so that case is judged by the velocity after instead)
+                flag(not abs(fn) <= tol["force_rel"] * W,
+                     f"{where}: {c} lifts off while the written state still needs {fn:.4g} N from the ground "
+                     f"(tol {100 * tol['force_rel']:g}% of the weight)")
         q = Qw[s]
         vm, vp = Vw[e], Vw[s]
         if td is None:
@@ -908,17 +915,25 @@ def _shadow_note(item) -> str:
 
 
 def _summary(phases, impacts, tol, W) -> str:
+    """One line of the judged figures (a shadowed phase counts with its shadowing re-simulation)."""
+    def judged(ph, key):
+        sh = ph.get("shadow") or {}
+        return sh[key] if ph["judged_by"] == "shadowed" and key in sh else ph[key]
+
     def mx(key, unit):
-        vals = [v for ph in phases for j, v in ph[key].items() if ph["units"][j] == unit]
+        vals = [v for ph in phases for j, v in judged(ph, key).items() if ph["units"][j] == unit]
         return max(vals, default=0.0)
 
     f = max((v for ph in phases for v in ph["force_error_rel"].values()), default=0.0)
     pen = max((ph["penetration_mm"] for ph in phases), default=0.0)
     gap = max((v for ph in phases for v in list(ph["contact_gap_written_mm"].values()) + list(ph["contact_gap_resim_mm"].values())), default=0.0)
     imp = max((it.get("velocity_error_max", 0.0) for it in impacts), default=0.0)
+    shadowed = [ph["name"] for ph in phases if ph["judged_by"] == "shadowed"]
     return (f"re-simulation error {mx('state_error_max', 'mm'):.3g} mm / {mx('state_error_max', 'mrad'):.3g} mrad "
             f"(tol {tol['position_mm']:g} / {tol['angle_mrad']:g}), velocity {mx('velocity_error_max', 'mm'):.3g} mm/s / "
-            f"{mx('velocity_error_max', 'mrad'):.3g} mrad/s, force {100 * f:.3g}% of weight (tol {100 * tol['force_rel']:g}%), "
+            f"{mx('velocity_error_max', 'mrad'):.3g} mrad/s"
+            + (f" ({', '.join(shadowed)} shadowed)" if shadowed else "")
+            + f", force {100 * f:.3g}% of weight (tol {100 * tol['force_rel']:g}%), "
             f"penetration {pen:.3g} mm, contact gap {gap:.3g} mm, impact law {imp:.3g} mm/s")
 
 

@@ -108,15 +108,22 @@ def test_written_trajectory_meets_the_schedule(ollie):
     # contacts, forces and clearance, from the model's frames
     heights = {n: pt.height for n, pt in spec.points.items()}
     ftol = TOL * (p["m_r"] + p["m_b"]) * p["g"]  # forces are solved scaled by the total weight
+    drift = 1e-9 if spec.transcription.rule == "euler" else 1e-2
     for k in range(len(tr.t)):
         ph = next(x for x in spec.phases if x.name == tr.phase[k])
+        prev = next(x for x in spec.phases if x.name == tr.phase[k - 1]) if k else ph
         for n, pt in spec.points.items():
             z = model.frame_position(pt.frame, tr.q[k])[2] - heights[n]
             if n in ph.contacts:
-                assert abs(z) < 1e-3, (k, n, z)  # velocity-level contact drifts by O(h^2) at most
+                # Euler holds it exactly; trapezoidal at acceleration level drifts by O(h^2):
+                # up to ~1 cm on this coarse grid (h ~ 0.08 s), sub-mm at 200 knots and more
+                # (test_verify, experiments/accuracy.py)
+                assert abs(z) < drift, (k, n, z)
                 assert tr.forces[n][k] >= -ftol
             else:
-                assert z >= -1e-3, (k, n, z)
+                # a contact that has just lifted off is where its contact phase left it
+                just_lifted = k > 0 and tr.phase[k - 1] != tr.phase[k] and n in prev.contacts
+                assert z >= (-drift if just_lifted else -1e-6), (k, n, z)
                 if n in tr.forces:
                     assert tr.forces[n][k] == 0.0
     # the middle knot is at the requested height

@@ -106,19 +106,14 @@ def test_constrained_dynamics_match_pinocchio(dynamics):
             if contacts:
                 J = dyn.jz(q, contacts)
                 pin.forwardKinematics(m, d, q, v, np.zeros(m.nv))
-                gamma = np.array([pin.getFrameClassicalAcceleration(m, d, m.getFrameId(dyn_frame(dyn, c)),
-                                                                    pin.LOCAL_WORLD_ALIGNED).linear[2] for c in contacts])
+                gamma = np.array([pin.getFrameClassicalAcceleration(m, d, dyn.fid[c], pin.LOCAL_WORLD_ALIGNED).linear[2]
+                                  for c in contacts])
                 a_ref = pin.forwardDynamics(m, d, q, v, tau_in, J, gamma, 0.0)
                 assert np.allclose(lam, d.lambda_c, rtol=1e-8, atol=1e-8)
             else:
                 a_ref = pin.aba(m, d, q, v, tau_in)
             assert np.allclose(a, a_ref, rtol=1e-8, atol=1e-8)
             assert np.allclose(a[dyn.c], a_c)
-
-
-def dyn_frame(dyn, point):
-    fid = dyn.fid[point]
-    return dyn.m.frames[fid].name
 
 
 def test_contact_acceleration_by_finite_differences(dynamics):
@@ -182,10 +177,6 @@ def test_fine_solve_motion_within_tolerances(fine_report):
     json.dumps(rep)  # JSON-able
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "transcription bug (reported): under the trapezoidal rule the single-wheel phases' contact forces alternate "
-    "from knot to knot (checkerboard), forced by 'force of back is 0 at lift-off' before the tail impact; "
-    "remove this mark once formulation.py holds the forces consistently"))
 def test_fine_solve_passes(fine_report):
     assert fine_report["ok"], fine_report["verdict"]
 
@@ -249,7 +240,7 @@ def test_height_shift_fails(fine, baseline_open_loop, tmp_path, capsys):
 def test_broken_bound_fails(fine, baseline_open_loop, tmp_path, capsys):
     folder = _copy(fine[0], tmp_path / "b")
     sch = fine[1]
-    lo, hi = sch.spec.joints["theta"].acceleration
+    hi = sch.spec.joints["theta"].acceleration[1]
 
     def spike(header, rows):
         i = header.index("theta_ddot")

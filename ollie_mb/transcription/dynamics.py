@@ -16,14 +16,16 @@ import casadi as ca
 
 RULES = ("euler", "trapezoidal")
 RULE_ORDER = {"euler": 1, "trapezoidal": 2}
-# How an active contact is held at the knots of a phase, per rule.  Semi-implicit
-# Euler holds the point's height at every knot (the velocities are secants, so the
-# discrete motion stays on the ground exactly).  The trapezoidal rule with a
-# position-level constraint at every knot leaves an alternating (checkerboard)
-# mode in the normal velocity; it holds the normal velocity at zero at every knot
-# instead (index 2), from a first knot on the ground, so the height drifts only by
-# the rule's O(h^2) error.
-CONTACT_LEVEL = {"euler": "position", "trapezoidal": "velocity"}
+# How an active contact is held at the knots of a phase, per rule.
+# - Semi-implicit Euler: the point's height at every knot (its velocities are
+#   secants, so the discrete motion stays on the ground exactly); at the phase's
+#   last knot also zero normal acceleration, which fixes that knot's force.
+# - Trapezoidal: zero normal acceleration at every knot (index 1, like an ODE),
+#   from a first knot on the ground at rest along the normal, so height and
+#   normal velocity drift only by the rule's O(h^2) error.  Position- or
+#   velocity-level rows at every knot would fix only the sum of neighbouring
+#   forces and leave an alternating (checkerboard) force pattern nearly free.
+CONTACT_LEVEL = {"euler": "position", "trapezoidal": "acceleration"}
 
 
 def defects(rule: str, h, q0, v0, a0, q1, v1, a1) -> tuple[ca.SX, ca.SX]:

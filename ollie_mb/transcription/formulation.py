@@ -147,6 +147,11 @@ class HybridNLP:
         return [p for p in self.points if p in used]
 
 
+def nominal_step(lo: float, hi: float) -> float:
+    """A representative time step (s) within ``[lo, hi]``: their geometric mean."""
+    return float(np.sqrt(lo * hi)) if lo > 0 else 0.5 * (lo + hi)
+
+
 def _step_bounds(ph) -> tuple[float, float]:
     lo, hi = ph.step if ph.step is not None else DEFAULT_STEP
     if ph.duration is not None:
@@ -237,6 +242,10 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                 s, i = V.add(f"f[{k}][{c}]", 1, 0.0, np.inf, x0=1.0 / max(len(L.contacts), 1))
                 Fs[k][c], f_idx[k][c] = s, int(i[0])
     h_sym = {L.index: V.x[L.h_idx] for L in layouts}
+    # Integration defects are divided by a nominal step (a constant): in units of
+    # velocity and acceleration their gradients are O(1) in q, v and a alike,
+    # instead of O(h) in v and a, which conditions the KKT system.
+    h_nominal = {L.index: nominal_step(*_step_bounds(spec.phases[L.index])) for L in layouts}
 
     # initial and final conditions (bounds)
     for knot, b in ((0, spec.initial), (T - 1, spec.final)):
@@ -258,12 +267,18 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         L.index - 1: {ev.touchdown for ev in spec.phases[L.index].enter if isinstance(ev, Touchdown)}
         for L in layouts[1:]
     }
-    # a contact that lifts off has zero force at the phase's last knot: fix the
-    # variable (a row lambda = 0 beside the bound lambda >= 0 would be degenerate)
+    # A contact that lifts off smoothly (no impact at that transition) has zero
+    # force at the phase's last knot: fix the variable (a row lambda = 0 beside the
+    # bound lambda >= 0 would be degenerate).  One that lifts off at an impact
+    # leaves by the impulse; its force before the impact is whatever it is.
+    force_free_at_end: dict[int, set] = {}
     for L in layouts[1:]:
-        for ev in spec.phases[L.index].enter:
-            if isinstance(ev, Liftoff):
+        enter = spec.phases[L.index].enter
+        impact = any(isinstance(ev, Touchdown) for ev in enter)
+        for ev in enter:
+            if isinstance(ev, Liftoff) and not impact:
                 V.set_bounds(f_idx[L.start - 1][ev.liftoff], 0.0, 0.0)
+                force_free_at_end.setdefault(L.index - 1, set()).add(ev.liftoff)
     lbx, ubx = V.lb, V.ub
 
     # --- rows of every knot -------------------------------------------------
@@ -278,24 +293,30 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
             tau = dynamics.inverse_dynamics(sym, q, v, a, frames, fvec)
             G.add(tau[free] / W, [f"phase {pname}, knot {local}: dynamics of joint {model.joint_names[j]}" for j in free])
             shared = local == 0 and L.index > 0
+            level = dynamics.CONTACT_LEVEL[rule]
+            last = k == L.start + L.knots - 1
+            for c in L.contacts:
+                az = None
+                if level == "acceleration" or (last and c not in force_free_at_end.get(L.index, ())):
+                    # zero normal acceleration: every knot for the trapezoidal rule (the
+                    # phase starts on the ground at rest along the normal); the last knot
+                    # for Euler, whose position rows leave that knot's force undetermined
+                    az = (sym.jacobian(points[c])(q) @ a + sym.drift(points[c])(q, v))[2]
+                    G.add(az, f"phase {pname}, knot {local}: contact {c} does not accelerate off the ground")
+                if level == "acceleration" or shared:
+                    # shared q: held on the ground by the previous phase's rows (or its touchdown row)
+                    continue
+                expr = point_z(c, q)
+                if k == 0 and _depends_only_on(expr, q, fixed_at(k)):
+                    val = float(ca.Function("z", [q], [expr])(lbx[q_idx[k]]))
+                    if abs(val) > 1e-9:
+                        raise ScheduleError(
+                            f"{schedule.path}: initial.position puts point '{c}' "
+                            f"{val:+.4g} m from its height, but phase '{pname}' holds it on the ground"
+                        )
+                    continue
+                G.add(expr, f"phase {pname}, knot {local}: contact {c} on the ground")
             if not shared:
-                for c in L.contacts:
-                    expr = point_z(c, q)
-                    if k == 0 and _depends_only_on(expr, q, fixed_at(k)):
-                        val = float(ca.Function("z", [q], [expr])(lbx[q_idx[k]]))
-                        if abs(val) > 1e-9:
-                            raise ScheduleError(
-                                f"{schedule.path}: initial.position puts point '{c}' "
-                                f"{val:+.4g} m from its height, but phase '{pname}' holds it on the ground"
-                            )
-                        continue
-                    if dynamics.CONTACT_LEVEL[rule] == "position":
-                        G.add(expr, f"phase {pname}, knot {local}: contact {c} on the ground")
-                    elif k > 0:
-                        # the phase starts on the ground (initial conditions or a touchdown);
-                        # from then on the contact's normal velocity is zero at every knot
-                        vz = (sym.jacobian(points[c])(q) @ v)[2]
-                        G.add(vz, f"phase {pname}, knot {local}: contact {c} does not move off the ground")
                 for c in L.clearance:
                     if c in touching_at_end.get(L.index, ()) and k == L.start + L.knots - 1:
                         continue  # held at its height by the touchdown row: no duplicate
@@ -315,6 +336,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                                   f"phase {pname}, knot {local}: torque-speed limit of {n}", -np.inf, ts.stall)
             if k + 1 < L.start + L.knots:
                 dq, dv = dynamics.defects(rule, h_sym[L.index], q, v, a, Q[k + 1], Vv[k + 1], A[k + 1])
+                dq, dv = dq / h_nominal[L.index], dv / h_nominal[L.index]
                 G.add(dq, [f"phase {pname}, knots {local}-{local + 1}: integration of q[{n}]" for n in model.joint_names])
                 G.add(dv, [f"phase {pname}, knots {local}-{local + 1}: integration of v[{n}]" for n in model.joint_names])
 
