@@ -497,6 +497,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("ollie-mb: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `ollie-mb model --info | head`: the reader left; no traceback
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return 141
 
 
 if __name__ == "__main__":

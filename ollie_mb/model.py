@@ -77,7 +77,7 @@ def compile_xacro(path: Path, args: dict | None = None) -> str:
         )
     for k, v in args.items():
         if not isinstance(v, (int, float, str, bool)) or _non_finite(v):
-            raise ModelError(f"{path}: xacro argument {k}: expected a finite number (or a word), found {v!r}")
+            raise ModelError(f"{path}: xacro argument {k}: expected a finite number (or a word); found {v!r}")
     try:
         doc = XacroDoc.from_file(path, subargs={k: _format_arg(v) for k, v in args.items()})
         return doc.to_urdf_string()
@@ -127,9 +127,9 @@ def _validate_urdf(text: str, source: str) -> None:
             continue
         mass = inert.mass
         if mass is not None and (not np.isfinite(mass) or mass < 0):
-            raise ModelError(f"{source}: link '{link.name}': expected a finite mass >= 0 kg, found {mass:g} kg")
+            raise ModelError(f"{source}: link '{link.name}': expected a finite mass >= 0 kg; found {mass:g} kg")
         if inert.inertia is not None and not np.all(np.isfinite(np.asarray(inert.inertia, float))):
-            raise ModelError(f"{source}: link '{link.name}': expected a finite inertia (kg m^2), found {np.asarray(inert.inertia).tolist()}")
+            raise ModelError(f"{source}: link '{link.name}': expected a finite inertia (kg m^2); found {np.asarray(inert.inertia).tolist()}")
         if inert.origin is not None and not np.all(np.isfinite(np.asarray(inert.origin, float))):
             raise ModelError(f"{source}: link '{link.name}': expected a finite centre of mass (m)")
 

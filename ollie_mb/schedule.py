@@ -333,7 +333,7 @@ def _evaluate(expr: str, names: dict, where: str, path: Path):
     except Exception as exc:
         raise ScheduleError(f"{path}: {where}: cannot evaluate '${{{expr}}}': {exc}") from None
     if isinstance(value, float) and not math.isfinite(value):
-        raise ScheduleError(f"{path}: {where}: '${{{expr}}}' is {_short(value)}, expected a finite number")
+        raise ScheduleError(f"{path}: {where}: expected a finite number; found {_short(value)} (written '${{{expr}}}')")
     return value
 
 
@@ -379,7 +379,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     except yaml.YAMLError:
         value = raw
     if _non_finite(value):
-        raise ScheduleError(f"--set {name}: expected a finite number, found {raw.strip()!r}")
+        raise ScheduleError(f"--set {name}: expected a finite number; found {raw.strip()!r}")
     return name, value
 
 
@@ -477,11 +477,11 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
         raise ScheduleError(f"{path}: parameters: expected a mapping of NAME: value, found {_short(params)}")
     for k, v in params.items():
         if not isinstance(k, str) or not k.isidentifier():
-            raise ScheduleError(f"{path}: parameters: expected a name (letters, digits, _), found {_short(k)}")
+            raise ScheduleError(f"{path}: parameters: expected a name (letters, digits, _); found {_short(k)}")
         if _non_finite(v):
-            raise ScheduleError(f"{path}: parameters.{k}: expected a finite number, found {_short(v)}")
+            raise ScheduleError(f"{path}: parameters.{k}: expected a finite number; found {_short(v)}")
         if not isinstance(v, (int, float, str, bool)):
-            raise ScheduleError(f"{path}: parameters.{k}: expected a number, a word or '${{...}}', found {_short(v)}")
+            raise ScheduleError(f"{path}: parameters.{k}: expected a number, a word or '${{...}}'; found {_short(v)}")
     model_raw = raw.get("model")
     if not isinstance(model_raw, dict) or not isinstance(model_raw.get("path"), str):
         found = "nothing" if model_raw is None else (
@@ -534,7 +534,7 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     for k, v in model_args.items():
         if _non_finite(v) or not isinstance(v, (int, float, str, bool)):
             via = " (from --set)" if k in overrides else ""
-            raise ScheduleError(f"{path}: model.args.{k}: expected a finite number (or a word){via}, found {_short(v)}")
+            raise ScheduleError(f"{path}: model.args.{k}: expected a finite number (or a word){via}; found {_short(v)}")
     try:
         model = load_model(model_file, model_args)
     except ModelError as exc:

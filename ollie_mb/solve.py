@@ -22,7 +22,6 @@ from .trajectory import Trajectory
 from .transcription.formulation import HybridNLP, build_nlp
 
 FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted as "meets the schedule"
-PRESOLVE_KNOTS = 0  # knots per phase of the coarse solve that seeds a cold start (0: off)
 
 
 @dataclass
@@ -32,8 +31,6 @@ class Solver:
     nlp: HybridNLP
     solver: ca.Function
     build_time_s: float
-    presolve_knots: int = PRESOLVE_KNOTS
-    _coarse: "Solver | None" = None
 
     @classmethod
     def create(cls, schedule: Schedule, rule: str | None = None, nlp: HybridNLP | None = None) -> "Solver":
@@ -52,7 +49,7 @@ class Solver:
             "mu_strategy": "adaptive",
         }
         if opts.linear_solver == "mumps":
-            # Measured on the 500-knot ollie (experiments/benchmark.py): MUMPS's default
+            # Measured on the default 500-knot schedule (experiments/benchmark.py): MUMPS's default
             # pivot tolerance (1e-6) delays pivots on these KKT systems until it
             # reallocates its workspace (up to 40x) at every factorization; 1e-8 keeps
             # the factorizations lean (5-20x faster here) without losing convergence.
@@ -65,18 +62,8 @@ class Solver:
     def run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
         nlp = self.nlp
         t0 = time.perf_counter()
-        presolve = None
-        if x0 is None and warm is not None:
-            x0 = warm_start_point(nlp, warm)
-        elif x0 is None:
-            coarse = self._coarse_solver()
-            if coarse is not None:
-                first = coarse.run()
-                presolve = {k: first.info[k] for k in ("status", "iterations", "solve_time_s", "build_time_s", "knots")}
-                if first.success:
-                    x0 = warm_start_point(nlp, first)
-            if x0 is None:
-                x0 = initial_guess(nlp)
+        if x0 is None:
+            x0 = warm_start_point(nlp, warm) if warm is not None else initial_guess(nlp)
         res = self.solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
         wall = time.perf_counter() - t0
         stats = self.solver.stats()
@@ -105,33 +92,8 @@ class Solver:
             "worst_constraint": worst,
             "rule": nlp.rule,
             "warm_start": warm is not None,
-            "presolve": presolve,
         }
         return make_trajectory(nlp, x, info)
-
-
-    def _coarse_solver(self) -> "Solver | None":
-        """A solver for the same schedule on a coarse grid, whose solution seeds a cold start.
-
-        The coarse grid has ``presolve_knots`` knots per phase; knot references by
-        name (start, middle, end, phase-relative) map onto it.  None when the grid
-        is already coarse or the schedule refers to knots by global index.
-        """
-        n = self.presolve_knots
-        spec = self.nlp.schedule.spec
-        if not n or all(ph.knots <= 2 * n for ph in spec.phases):
-            return None
-        refs = [c.at for c in spec.constraints] + [t.at for t in spec.objective] + [r.at for r in spec.report.values()]
-        if any(isinstance(r, int) for r in refs):
-            return None
-        if self._coarse is None:
-            sch = self.nlp.schedule
-            phases = [ph.model_copy(update={"knots": min(ph.knots, n)}) for ph in spec.phases]
-            coarse = Schedule(spec.model_copy(update={"phases": phases}), sch.path, sch.sha256, sch.parameters,
-                              sch.model_args, sch.model)
-            self._coarse = Solver.create(coarse, rule=self.nlp.rule)
-            self._coarse.presolve_knots = 0
-        return self._coarse
 
 
 def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None = None) -> Trajectory:

@@ -21,6 +21,7 @@ parameters:
   t_min: 0.01           # bounds on each phase's duration (s)
   t_max: 1.0
   rule: trapezoidal      # integration rule: euler or trapezoidal
+  landing_gap: 0.02      # nose first: the back axle's clearance when the front wheel lands (m)
 
 joints:
   # The pole is motion-controlled: its acceleration is the control, its motor
@@ -94,6 +95,12 @@ constraints:
   - at: middle
     joint: y
     equals: "${jump_height}"
+  # Nose first: when the front wheel touches down, the back wheel is still in the
+  # air (without this the optimum lands both wheels at once).
+  - at: {phase: flight, knot: end}
+    frame: back_axle
+    axis: z
+    min: "${r + landing_gap}"
 
 objective:
   # Integral of theta_ddot^2 dt, plus a small regularisation of the wheel forces

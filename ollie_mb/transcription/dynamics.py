@@ -24,7 +24,7 @@ RULE_ORDER = {"euler": 1, "trapezoidal": 2}
 #   from a first knot on the ground at rest along the normal, so height and
 #   normal velocity drift only by the rule's O(h^2) error.  Position- or
 #   velocity-level rows at every knot would fix only the sum of neighbouring
-#   forces and leave an alternating (checkerboard) force pattern nearly free.
+#   forces and leave an alternating (sawtooth) force pattern nearly free.
 CONTACT_LEVEL = {"euler": "position", "trapezoidal": "acceleration"}
 
 
