@@ -16,10 +16,11 @@ parallel processes, and writes
 - with ``--html``, ``DIR/sweep.html``: the successful solves animated in one
   place.
 
-Order and warm starts: the values are sorted; one seed value (the middle one, or
-a few spread out with more processes) is solved cold, then the sweep grows
-outward from the solved values, each new value warm-started from its nearest
-successfully solved neighbour.  A warm solve that fails is retried cold; the
+Order and warm starts: the values are sorted; one seed value is solved cold (the
+one nearest the schedule's own value of the parameter, which its author
+presumably solved; the middle one for words; a few more spread out with more
+than 3 processes), then the sweep grows outward from the solved values, each new
+value warm-started from its nearest successfully solved neighbour.  A warm solve that fails is retried cold; the
 summary's ``start`` column records ``cold``, ``warm`` or ``warm>cold``.
 
 Resuming: a value whose folder already holds a complete ``solution.json`` for the
@@ -69,6 +70,8 @@ def parse_values(spec: str) -> list:
     """
     import yaml
 
+    from .schedule import _non_finite
+
     text = str(spec).strip()
     if not text:
         raise InputError("--values: expected start:stop:step or a comma list, found nothing")
@@ -105,7 +108,7 @@ def parse_values(spec: str) -> list:
             v = item
         if isinstance(v, bool) or not isinstance(v, (int, float, str)):
             v = item
-        if isinstance(v, float) and not math.isfinite(v):
+        if _non_finite(v) or _non_finite(item):
             raise InputError(f"--values {spec!r}: {item!r} is not a finite number")
         out.append(v)
     return out
@@ -190,12 +193,31 @@ def _sort_values(values: list) -> list:
     return list(values)
 
 
-def plan(schedule_path, param: str, values: list, sets: dict, out: Path) -> list[Item]:
+def with_solver_options(sch, options: dict | None):
+    """``sch`` with some of its IPOPT settings (``solver:`` of the schedule) replaced; raises InputError."""
+    if not options:
+        return sch
+    from pydantic import ValidationError
+
+    from .schedule import Solver as SolverSpec
+
+    spec = sch.spec
+    try:
+        solver = SolverSpec.model_validate({**spec.solver.model_dump(), **options})
+    except ValidationError as exc:
+        raise InputError("solver options: " + "; ".join(
+            f"{'.'.join(str(x) for x in e['loc'])}: {e['msg']}" for e in exc.errors())) from None
+    sch.spec = spec.model_copy(update={"solver": solver})
+    return sch
+
+
+def plan(schedule_path, param: str, values: list, sets: dict, out: Path, solver: dict | None = None) -> list[Item]:
     """Validate everything up front: the schedule, ``param``, every value; the items in sorted order."""
     from .schedule import load_schedule
 
     base = load_schedule(schedule_path, sets)
     check_param(base, param, sets)
+    with_solver_options(base, solver)
     if not values:
         raise InputError("--values: no values")
     vals = _sort_values(values)
@@ -210,7 +232,7 @@ def plan(schedule_path, param: str, values: list, sets: dict, out: Path) -> list
             sch = load_schedule(base.path, over)
         except InputError as exc:
             raise InputError(f"--values: {param}={format_value(v)}: {exc}", exc.problems) from None
-        items.append(Item(i, v, over, out / folder_name(param, v), sch))
+        items.append(Item(i, v, over, out / folder_name(param, v), with_solver_options(sch, solver)))
     return items
 
 
@@ -222,8 +244,9 @@ def _same(a, b) -> bool:
     return json.loads(json.dumps(_jsonable(a))) == json.loads(json.dumps(_jsonable(b)))
 
 
-def reusable(folder: Path, sch) -> dict | None:
-    """``solution.json`` of ``folder`` when it is complete and was solved from the same schedule, model and values."""
+def reusable(folder: Path, sch, solver: dict | None = None) -> dict | None:
+    """``solution.json`` of ``folder`` when it is complete and was solved from the same schedule, model, values
+    and solver settings (``solver``: the options that replaced the schedule's, if any)."""
     from .trajectory import CSV_NAME, JSON_NAME
 
     try:
@@ -239,6 +262,11 @@ def reusable(folder: Path, sch) -> dict | None:
     if not _same(info.get("parameters"), sch.all_parameters()):
         return None
     if "success" not in info or "status" not in info:
+        return None
+    stored = (info.get("sweep") or {}).get("solver")
+    if stored is None and solver:
+        return None
+    if stored is not None and not _same(stored, sch.spec.solver.model_dump()):
         return None
     return info
 
@@ -264,7 +292,7 @@ def solve_value(task: dict) -> dict:
     folder = Path(task["folder"])
     folder.mkdir(parents=True, exist_ok=True)
     (folder / JSON_NAME).unlink(missing_ok=True)  # a stale result must not look complete meanwhile
-    sch = load_schedule(task["schedule"], task["overrides"])
+    sch = with_solver_options(load_schedule(task["schedule"], task["overrides"]), task.get("solver"))
     solver = Solver.create(sch)
     attempts = []
     traj = None
@@ -290,6 +318,7 @@ def solve_value(task: dict) -> dict:
         "param": task["param"], "value": task["value"], "start": start, "kept": kept,
         "warm_from": task.get("warm_from") if task.get("warm") else None,
         "attempts": attempts, "total_time_s": time.perf_counter() - t0,
+        "solver": sch.spec.solver.model_dump(),
         **({"warm_error": warm_error} if warm_error else {}),
     }
     if task.get("plot", True):
@@ -316,9 +345,12 @@ def _why(info: dict) -> str:
         return ""
     if info.get("error"):
         return str(info["error"])
+    from types import SimpleNamespace
+
     from .cli import failure_text
 
-    return failure_text(info).replace(" The files are written, marked success: false.", "")
+    opts = SimpleNamespace(**((info.get("sweep") or {}).get("solver") or {}))
+    return failure_text(info, opts).replace(" The files are written, marked success: false.", "")
 
 
 def summary_row(info: dict, folder: Path, reused: bool) -> dict:
@@ -394,14 +426,24 @@ def _distance(a: Item, b: Item) -> float:
     return abs(a.index - b.index)
 
 
-def seeds(items: list[Item], jobs: int) -> list[Item]:
-    """The values solved cold first: the middle one, or ``jobs // 2`` spread out (each grows two ways)."""
+def seeds(items: list[Item], jobs: int, anchor=None) -> list[Item]:
+    """The values solved cold first.
+
+    With a numeric ``anchor`` (the schedule's own value of the parameter, which
+    its author presumably solved): the value nearest it, then with more
+    processes others spread over the range.  Otherwise the middle value, or
+    ``jobs // 2`` values spread out (each grows two ways).
+    """
     pending = [it for it in items if it.state == "pending"]
     if not pending or any(it.success for it in items):
         return []
     k = max(1, min(jobs // 2, len(pending)))
     n = len(pending)
-    return [pending[min(n - 1, int((2 * i + 1) * n / (2 * k)))] for i in range(k)]
+    spread = [pending[min(n - 1, int((2 * i + 1) * n / (2 * k)))] for i in range(k)]
+    if _numeric(anchor) and all(_numeric(it.value) for it in pending):
+        first = min(pending, key=lambda it: (abs(float(it.value) - float(anchor)), it.index))
+        spread = [first] + [it for it in spread if it is not first][: k - 1]
+    return spread
 
 
 def pick(items: list[Item], warm: bool) -> tuple[Item, Item | None] | None:
@@ -429,6 +471,9 @@ def pick(items: list[Item], warm: bool) -> tuple[Item, Item | None] | None:
         return best[1], (best[2] if warm else None)
     if running:
         return None
+    tried = [it for it in items if it.state == "done"]
+    if tried:  # next to the values that failed cold (the seeds), the likeliest to be within reach
+        return min(pending, key=lambda it: (min(_distance(it, t) for t in tried), it.index)), None
     mid = (len(items) - 1) / 2
     return min(pending, key=lambda it: abs(it.index - mid)), None
 
@@ -436,12 +481,14 @@ def pick(items: list[Item], warm: bool) -> tuple[Item, Item | None] | None:
 # --------------------------------------------------------------------------- the sweep
 def run_sweep(schedule_path, param: str, values: list, sets: dict | None = None, *, jobs: int | None = None,
               out: str | Path = "sweep", html: bool = False, warm: bool = True, retry_failed: bool = False,
-              plot_joints: list[str] | None = None, progress: bool = True, log=None) -> SweepResult:
+              plot_joints: list[str] | None = None, progress: bool = True, log=None,
+              solver: dict | None = None) -> SweepResult:
     """Solve the schedule at ``schedule_path`` (None: the shipped one) for each value of ``param``.
 
     ``sets`` are further overrides (``--set``); ``jobs`` worker processes (default:
     the number of CPUs); ``warm`` warm-starts from solved neighbours; ``retry_failed``
-    solves again the values whose reused result failed.  Returns a :class:`SweepResult`;
+    solves again the values whose reused result failed; ``solver`` replaces some of the
+    schedule's IPOPT settings (e.g. ``{"max_iter": 300}``).  Returns a :class:`SweepResult`;
     raises :class:`InputError` for bad input before anything is solved.
     """
     from .trajectory import atomic_write
@@ -453,7 +500,7 @@ def run_sweep(schedule_path, param: str, values: list, sets: dict | None = None,
         raise InputError(f"--jobs {jobs}: expected at least 1 process")
     out = Path(out)
     _check_out(out)
-    items = plan(schedule_path, param, values, sets, out)
+    items = plan(schedule_path, param, values, sets, out, solver)
     sch0 = items[0].schedule
     plot_joints = _plot_joints(sch0, plot_joints)
     out.mkdir(parents=True, exist_ok=True)
@@ -461,7 +508,7 @@ def run_sweep(schedule_path, param: str, values: list, sets: dict | None = None,
     say = log or (lambda text: None)
 
     for it in items:
-        info = reusable(it.folder, it.schedule)
+        info = reusable(it.folder, it.schedule, solver)
         if info is not None and (info.get("success") or not retry_failed):
             info.setdefault("sweep", {})["value"] = it.value
             it.row = summary_row(info, it.folder, reused=True)
@@ -477,7 +524,8 @@ def run_sweep(schedule_path, param: str, values: list, sets: dict | None = None,
         say(f"reusing {n_reused} of {len(items)} solved value(s) in {out}/")
     todo = [it for it in items if it.state == "pending"]
     if todo:
-        _solve_all(items, jobs, warm, param, bar, say, write_summary)
+        anchor = _base_value(schedule_path, sets, param)
+        _solve_all(items, jobs, warm, param, bar, say, write_summary, anchor, solver)
     if bar is not None:
         bar.close()
     write_summary()
@@ -490,7 +538,17 @@ def run_sweep(schedule_path, param: str, values: list, sets: dict | None = None,
     return SweepResult(param, rows, out, summary, figures, page, time.perf_counter() - t_start)
 
 
-def _solve_all(items, jobs, warm, param, bar, say, write_summary) -> None:
+def _base_value(schedule_path, sets, param):
+    """The parameter's value in the schedule itself (before the sweep overrides it)."""
+    from .schedule import load_schedule
+
+    try:
+        return load_schedule(schedule_path, sets).all_parameters().get(param)
+    except InputError:
+        return None
+
+
+def _solve_all(items, jobs, warm, param, bar, say, write_summary, anchor=None, solver=None) -> None:
     import multiprocessing as mp
 
     def make_pool():
@@ -499,12 +557,12 @@ def _solve_all(items, jobs, warm, param, bar, say, write_summary) -> None:
 
     pool = make_pool()
     running: dict = {}
-    first = seeds(items, jobs)
+    first = seeds(items, jobs, anchor)
 
     def submit(it: Item, nb: Item | None):
         task = {"schedule": str(it.schedule.path), "overrides": it.overrides, "folder": str(it.folder),
                 "param": param, "value": it.value, "warm": str(nb.folder) if nb is not None else None,
-                "warm_from": nb.value if nb is not None else None, "plot": True}
+                "warm_from": nb.value if nb is not None else None, "plot": True, "solver": solver}
         it.state = "running"
         running[pool.submit(solve_value, task)] = it
 
@@ -691,9 +749,10 @@ def cmd_sweep(args) -> int:
         raise InputError(f"--jobs {args.jobs}: expected at least 1 process")
     plot = [p.strip() for p in args.plot.split(",") if p.strip()] if args.plot else None
     out = Path(args.out) if args.out else Path(f"sweep_{args.param}")
+    solver = {k: v for k, v in (("max_iter", args.max_iter), ("max_wall_time", args.max_wall_time)) if v is not None}
     res = run_sweep(args.schedule, args.param, values, sets, jobs=args.jobs, out=out, html=args.html,
                     warm=not args.cold, retry_failed=args.retry_failed, plot_joints=plot,
-                    progress=not args.no_progress, log=print)
+                    progress=not args.no_progress, log=print, solver=solver)
     for line in table_lines(res):
         print(line)
     n_ok = sum(bool(r.get("success")) for r in res.rows)
@@ -768,6 +827,10 @@ def add_command(subparsers) -> None:
                                                        "solved neighbour, cold when that fails)")
     s.add_argument("--retry-failed", action="store_true",
                    help="solve again the values whose earlier result in DIR failed (default: reuse them as well)")
+    s.add_argument("--max-iter", type=int, default=None, metavar="N",
+                   help="IPOPT iterations per attempt (default: the schedule's solver.max_iter)")
+    s.add_argument("--max-wall-time", type=float, default=None, metavar="S",
+                   help="IPOPT wall-time limit per attempt, s (default: the schedule's solver.max_wall_time)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar (default: a bar on standard error)")
     s.set_defaults(func=cmd_sweep)
 

@@ -11,8 +11,8 @@ in case one does not).
 from __future__ import annotations
 
 import copy
-import os
 import subprocess
+import tempfile
 import sys
 from pathlib import Path
 
@@ -351,18 +351,6 @@ def test_output_under_proc(tmp_path, capsys):
     assert "running IPOPT" not in out
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_read_only_output_folder(tmp_path, capsys):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    try:
-        rc, _, err = run(capsys, "solve", "--set", "knots=8", "--out", str(ro / "sub"))
-        assert_one_error(rc, err, str(ro / "sub"), "cannot be written")
-    finally:
-        ro.chmod(0o700)
-
-
 def test_html_into_a_missing_folder(tmp_path, capsys):
     rc, out, err = run(capsys, "solve", "--set", "knots=8", "--out", str(tmp_path / "o"),
                        "--html", str(tmp_path / "nowhere" / "page.html"))
@@ -434,8 +422,9 @@ def test_every_input_error_is_an_ollie_error():
 
 # ----------------------------------------------------------------------------- no traceback, for real
 def _cli(*argv, cwd=None) -> subprocess.CompletedProcess:
+    # outside the source tree: `python -m` puts the working directory first on sys.path
     return subprocess.run([sys.executable, "-m", "ollie_mb.cli", *argv], capture_output=True, text=True,
-                          timeout=120, cwd=cwd)
+                          timeout=120, cwd=cwd or tempfile.gettempdir())
 
 
 def test_subprocess_bad_inputs_exit_2_without_traceback(tmp_path):

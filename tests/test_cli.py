@@ -14,6 +14,7 @@ import os
 import selectors
 import signal
 import subprocess
+import tempfile
 import sys
 import time
 from pathlib import Path
@@ -222,6 +223,9 @@ def test_interrupted_solve_removes_the_stale_solution(tmp_path, capsys, monkeypa
 
 
 def _start(argv, **kw):
+    # run outside the source tree: `python -m` puts the working directory first on
+    # sys.path, and the source tree has no compiled bridge (the installed package has)
+    kw.setdefault("cwd", tempfile.gettempdir())
     return subprocess.Popen([sys.executable, "-m", "ollie_mb.cli", *argv], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, **kw)
 

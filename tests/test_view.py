@@ -278,8 +278,10 @@ def test_cli_live_serves_until_ctrl_c(folder):
     import time
     import urllib.request
 
+    # cwd outside the source tree: `python -m` puts it first on sys.path
     p = subprocess.Popen([sys.executable, "-m", "ollie_mb.cli", "view", str(folder), "--speed", "2"],
-                         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         cwd=str(folder.parent))
     try:
         sel = selectors.DefaultSelector()
         sel.register(p.stdout, selectors.EVENT_READ)

@@ -282,7 +282,6 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
     lbx, ubx = V.lb, V.ub
 
     # --- rows of every knot -------------------------------------------------
-    torque_needed = any(js.effort is not None or js.torque_speed is not None for js in spec.joints.values())
     for L in layouts:
         pname = L.name
         for k in range(L.start, L.start + L.knots):
