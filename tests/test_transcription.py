@@ -280,3 +280,21 @@ objective: [{{term: effort}}]
     assert check_rule(written, A, free, "trapezoidal") < 1e-6
     # the elbow really is free: it moves although nothing drives it directly
     assert np.ptp(written.joint("joint2")) > 1e-3
+
+
+@pytest.mark.parametrize("rule", ["euler", "trapezoidal"])
+def test_initial_conditions_inconsistent_with_contacts_are_named(rule, tmp_path):
+    """Both wheels down at the start, but the initial height lifts them: an input error, not a solve."""
+    import yaml
+
+    from ollie_mb.errors import ScheduleError
+    from ollie_mb.resources import default_schedule
+    from ollie_mb.transcription.formulation import build_nlp
+
+    raw = yaml.safe_load(default_schedule().read_text())
+    raw["initial"]["position"]["y"] = 0.12  # the model is found by name among the shipped ones
+    path = tmp_path / "lifted.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    sch = load_schedule(path, {"knots": 4, "rule": rule})
+    with pytest.raises(ScheduleError, match=r"initial.position gives point '(front|back)' \+0.02 m"):
+        build_nlp(sch)

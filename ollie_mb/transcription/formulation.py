@@ -230,7 +230,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
     Fs: list[dict] = [dict() for _ in range(T)]
     f_idx: list[dict] = [dict() for _ in range(T)]
     for L in layouts:
-        L.h_idx = int(V.add(f"h[{L.name}]", 1, *_step_bounds(spec.phases[L.index]), x0=np.mean(_step_bounds(spec.phases[L.index])))[1][0])
+        L.h_idx = int(V.add(f"h[{L.name}]", 1, *_step_bounds(spec.phases[L.index]))[1][0])
         for k in range(L.start, L.start + L.knots):
             if k == L.start and L.index > 0:
                 Q[k], q_idx[k] = Q[k - 1], q_idx[k - 1]  # shared with the previous phase's last knot
@@ -271,14 +271,14 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
     # force at the phase's last knot: fix the variable (a row lambda = 0 beside the
     # bound lambda >= 0 would be degenerate).  One that lifts off at an impact
     # leaves by the impulse; its force before the impact is whatever it is.
-    force_free_at_end: dict[int, set] = {}
+    zero_force_at_end: dict[int, set] = {}
     for L in layouts[1:]:
         enter = spec.phases[L.index].enter
         impact = any(isinstance(ev, Touchdown) for ev in enter)
         for ev in enter:
             if isinstance(ev, Liftoff) and not impact:
                 V.set_bounds(f_idx[L.start - 1][ev.liftoff], 0.0, 0.0)
-                force_free_at_end.setdefault(L.index - 1, set()).add(ev.liftoff)
+                zero_force_at_end.setdefault(L.index - 1, set()).add(ev.liftoff)
     lbx, ubx = V.lb, V.ub
 
     # --- rows of every knot -------------------------------------------------
@@ -295,26 +295,33 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
             level = dynamics.CONTACT_LEVEL[rule]
             last = k == L.start + L.knots - 1
             for c in L.contacts:
-                az = None
-                if level == "acceleration" or (last and c not in force_free_at_end.get(L.index, ())):
+                if level == "acceleration" or (last and c not in zero_force_at_end.get(L.index, ())):
                     # zero normal acceleration: every knot for the trapezoidal rule (the
                     # phase starts on the ground at rest along the normal); the last knot
                     # for Euler, whose position rows leave that knot's force undetermined
                     az = (sym.jacobian(points[c])(q) @ a + sym.drift(points[c])(q, v))[2]
                     G.add(az, f"phase {pname}, knot {local}: contact {c} does not accelerate off the ground")
-                if level == "acceleration" or shared:
+                if shared:
                     # shared q: held on the ground by the previous phase's rows (or its touchdown row)
                     continue
-                expr = point_z(c, q)
-                if k == 0 and _depends_only_on(expr, q, fixed_at(k)):
-                    val = float(ca.Function("z", [q], [expr])(lbx[q_idx[k]]))
-                    if abs(val) > 1e-9:
-                        raise ScheduleError(
-                            f"{schedule.path}: initial.position puts point '{c}' "
-                            f"{val:+.4g} m from its height, but phase '{pname}' holds it on the ground"
-                        )
+                if k == 0:
+                    # the trajectory starts on the ground (and, at acceleration level, at rest
+                    # along the normal): rows where the initial conditions leave freedom, a
+                    # check where they fix everything
+                    rows = [("position", "on the ground", point_z(c, q), "m")]
+                    if level == "acceleration":
+                        rows.append(("velocity", "at rest along the normal", (sym.jacobian(points[c])(q) @ v)[2], "m/s"))
+                    for kind, what, expr, unit in rows:
+                        val = _fixed_value(expr, [(q, q_idx[0]), (v, v_idx[0])], lbx, ubx)
+                        if val is None:
+                            G.add(expr, f"phase {pname}, knot 0: contact {c} {what}")
+                        elif abs(val) > 1e-9:
+                            raise ScheduleError(
+                                f"{schedule.path}: initial.{kind} gives point '{c}' {val:+.4g} {unit} where phase "
+                                f"'{pname}' holds it {what}; expected initial conditions consistent with the contacts")
                     continue
-                G.add(expr, f"phase {pname}, knot {local}: contact {c} on the ground")
+                if level == "position":
+                    G.add(point_z(c, q), f"phase {pname}, knot {local}: contact {c} on the ground")
             if not shared:
                 for c in L.clearance:
                     if c in touching_at_end.get(L.index, ()) and k == L.start + L.knots - 1:
@@ -421,6 +428,23 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         phases=layouts, transitions=transitions, q_idx=q_idx, v_idx=v_idx, a_idx=a_idx,
         f_idx=f_idx, force_scale=W, controlled=controlled, free=free, points=points,
     )
+
+
+def _fixed_value(expr, blocks, lbx, ubx) -> float | None:
+    """The value of ``expr`` when every variable it depends on is fixed by its bounds, else None.
+
+    ``blocks`` pairs each symbol vector with its indices into ``x``.
+    """
+    syms, vals = [], []
+    for sym, idx in blocks:
+        for j in range(sym.shape[0]):
+            if ca.depends_on(expr, sym[j]):
+                if lbx[idx[j]] != ubx[idx[j]]:
+                    return None
+            syms.append(sym[j])
+            vals.append(lbx[idx[j]] if np.isfinite(lbx[idx[j]]) else 0.0)
+    f = ca.Function("fixed", [ca.vertcat(*syms)], [expr])
+    return float(f(vals))
 
 
 def _depends_only_on(expr, q, fixed: set[int]) -> bool:
