@@ -241,3 +241,50 @@ def read_folder(path):
     from ollie_mb.trajectory import Trajectory
 
     return Trajectory.read(path)
+
+
+# --------------------------------------------------------------------------- solving outside a sweep
+def solve_folder(schedule, overrides: dict, folder: Path, warm=None, reuse: bool = True):
+    """Solve ``schedule`` with ``overrides`` (warm-started from the Trajectory ``warm``), write ``folder``.
+
+    Reuses ``folder`` when it holds a complete solution of the same schedule, model and values (as the sweep
+    does).  A failed warm solve is retried cold.  Returns the Trajectory (``info["start"]`` says how).
+    """
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.solve import Solver
+    from ollie_mb.sweep import reusable
+    from ollie_mb.trajectory import Trajectory
+
+    folder = Path(folder)
+    sch = load_schedule(schedule, overrides)
+    if reuse and reusable(folder, sch) is not None:
+        tr = Trajectory.read(folder)
+        tr.info["reused"] = True
+        return tr
+    t0 = time.perf_counter()
+    solver = Solver.create(sch)
+    tr = solver.run(warm=warm) if warm is not None else solver.run()
+    start = "warm" if warm is not None else "cold"
+    if warm is not None and not tr.success:
+        cold = solver.run()
+        start = "warm>cold"
+        if cold.success or cold.info["max_violation"] <= tr.info["max_violation"]:
+            tr = cold
+    tr.info["start"] = start
+    tr.info["total_time_s"] = time.perf_counter() - t0
+    tr.write(folder)
+    tr.info["reused"] = False
+    return tr
+
+
+def chain(schedule, overrides: dict, knots: list[int], folder: Path, warm=None):
+    """Solve on each grid of ``knots`` (knots per phase) in turn, each warm-started from the previous one.
+
+    Writes ``folder/knots=K/``; returns the list of Trajectories (the last is the finest).
+    """
+    out = []
+    for k in knots:
+        tr = solve_folder(schedule, {**overrides, "knots": k}, Path(folder) / f"knots={k}", warm=warm)
+        out.append(tr)
+        warm = tr if tr.success else warm
+    return out

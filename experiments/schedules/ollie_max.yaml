@@ -3,8 +3,8 @@
 # sequence allow.  A copy of ollie.yaml (same phases, bounds and events) whose
 # constraint y_{T/2} = jump_height is replaced by the objective term
 # "maximize y at the middle knot", with a small effort term for regularity (its
-# weight is small enough that it lowers the optimum by well under a millimetre:
-# experiments/README.md, "Maximum jump height").
+# weight, 1e-4 per (rad/s^2)^2 s against 1 per metre, lowers the optimum by about
+# 2 mm at 100 knots per phase: experiments/README.md, "Maximum jump height").
 #
 #   ollie-mb solve --schedule experiments/schedules/ollie_max.yaml --set theta_ddot_max=25
 name: ollie_max

@@ -46,7 +46,12 @@ class PhaseLayout:
     knots: int
     contacts: list[str]  # point names
     clearance: list[str]
-    h_idx: int = -1
+    h_all: list = field(default_factory=list)  # indices of the phase's time steps (all equal)
+
+    @property
+    def h_idx(self) -> int:
+        """Index of the phase's first time step."""
+        return self.h_all[0]
 
 
 @dataclass
@@ -109,7 +114,7 @@ class HybridNLP:
             for p, i in self.f_idx[k].items():
                 x[i] = forces.get(p, np.zeros(self.total_knots))[k] / self.force_scale
         for ph, hv in zip(self.phases, h):
-            x[ph.h_idx] = hv
+            x[ph.h_all] = hv
         if impulses is not None:
             for tr, imp in zip(self.transitions, impulses):
                 if len(tr.impulse_idx) and imp is not None:
@@ -229,9 +234,16 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
     a_idx = np.zeros((T, nv), int)
     Fs: list[dict] = [dict() for _ in range(T)]
     f_idx: list[dict] = [dict() for _ in range(T)]
+    # One time step per interval, held equal along the phase by rows h[i+1] = h[i]:
+    # a single step variable per phase would couple every knot of the phase and
+    # fill the KKT factorization; the chain keeps it banded.
+    H: list = [None] * T
     for L in layouts:
-        L.h_idx = int(V.add(f"h[{L.name}]", 1, *_step_bounds(spec.phases[L.index]))[1][0])
+        step_bounds = _step_bounds(spec.phases[L.index])
         for k in range(L.start, L.start + L.knots):
+            if k < L.start + L.knots - 1:
+                H[k], idx = V.add(f"h[{L.name}][{k - L.start}]", 1, *step_bounds)
+                L.h_all.append(int(idx[0]))
             if k == L.start and L.index > 0:
                 Q[k], q_idx[k] = Q[k - 1], q_idx[k - 1]  # shared with the previous phase's last knot
             else:
@@ -241,7 +253,6 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
             for c in L.contacts:
                 s, i = V.add(f"f[{k}][{c}]", 1, 0.0, np.inf, x0=1.0 / max(len(L.contacts), 1))
                 Fs[k][c], f_idx[k][c] = s, int(i[0])
-    h_sym = {L.index: V.x[L.h_idx] for L in layouts}
     # Integration defects are divided by a nominal step (a constant): in units of
     # velocity and acceleration their gradients are O(1) in q, v and a alike,
     # instead of O(h) in v and a, which conditions the KKT system.
@@ -341,7 +352,9 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                             G.add(s1 * tau[j] + s2 * ts.stall * v[j] / ts.free_speed,
                                   f"phase {pname}, knot {local}: torque-speed limit of {n}", -np.inf, ts.stall)
             if k + 1 < L.start + L.knots:
-                dq, dv = dynamics.defects(rule, h_sym[L.index], q, v, a, Q[k + 1], Vv[k + 1], A[k + 1])
+                if k + 2 < L.start + L.knots:
+                    G.add(H[k + 1] - H[k], f"phase {pname}, knots {local}-{local + 2}: equal time steps")
+                dq, dv = dynamics.defects(rule, H[k], q, v, a, Q[k + 1], Vv[k + 1], A[k + 1])
                 dq, dv = dq / h_nominal[L.index], dv / h_nominal[L.index]
                 G.add(dq, [f"phase {pname}, knots {local}-{local + 1}: integration of q[{n}]" for n in model.joint_names])
                 G.add(dv, [f"phase {pname}, knots {local}-{local + 1}: integration of v[{n}]" for n in model.joint_names])
@@ -400,7 +413,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         if term.weight == 0:
             continue
         if term.term == "time":
-            f += term.weight * sum(h_sym[L.index] * (L.knots - 1) for L in layouts)
+            f += term.weight * sum(H[k] for L in layouts for k in range(L.start, L.start + L.knots - 1))
         elif term.term in ("maximize", "minimize"):
             k = resolve_knot(spec, term.at)
             val = _quantity(sym, model, term, Q[k], Vv[k])
@@ -408,9 +421,10 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         else:
             acc = ca.SX(0)
             for L in layouts:
-                h = h_sym[L.index]
+                last = L.start + L.knots - 1
                 for k in range(L.start, L.start + L.knots):
-                    wq = 0.5 if k in (L.start, L.start + L.knots - 1) else 1.0
+                    # trapezoidal quadrature weight of knot k: half of each adjacent step
+                    wh = 0.5 * ((H[k - 1] if k > L.start else 0) + (H[k] if k < last else 0))
                     if term.term == "effort":
                         val = ca.sumsqr(A[k][controlled]) if controlled else 0
                     elif term.term == "force":
@@ -419,7 +433,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                         tau = dynamics.inverse_dynamics(sym, Q[k], Vv[k], A[k], [points[c] for c in L.contacts],
                                                         [Fs[k][c] * W for c in L.contacts])
                         val = ca.sumsqr(tau[controlled] / W) if controlled else 0
-                    acc += wq * h * val
+                    acc += wh * val
             f += term.weight * acc
 
     return HybridNLP(

@@ -1,0 +1,158 @@
+"""The paper's future work: a motor model instead of a constant acceleration bound.
+
+``schedules/ollie_motor.yaml`` is the maximum-height ollie (``ollie_max.yaml``)
+whose pole motor is limited by a torque-speed line,
+``|tau| <= stall (1 - |theta_dot| / free_speed)`` (tau from the dynamics), with
+the acceleration bound widened to 200 rad/s^2.  This script sweeps the stall
+torque for a few no-load speeds (each sweep warm-starts value from value),
+reads off the maximum height of a few assumed motors on that grid, checks one
+of them at 100 knots per phase, and draws
+
+- ``height_vs_stall.png``: maximum height against stall torque, one line per no-load speed;
+- ``torque_speed.png``: the (|theta_dot|, |tau|) points of the named motors' solutions and their lines.
+
+Writes ``results/motor/``.
+
+    python experiments/motor.py            # 40 knots per phase (one check at 100), ~6 min on 2 cores
+    python experiments/motor.py --quick    # 20 knots per phase, a smaller grid, ~1.5 min
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+import exputil as U
+from ollie_mb.sweep import folder_name, parse_values, run_sweep
+
+SCHEDULE = U.SCHEDULES / "ollie_motor.yaml"
+
+# Assumed motors, as (stall torque N m, no-load speed rad/s) at the pole joint: round
+# figures in the range of robot actuators, not datasheets.
+MOTORS = [
+    ("A: quasi-direct-drive leg actuator (~120 N m peak, ~6 rad/s)", 120, 6),
+    ("B: large robot-joint actuator (200 N m, 10 rad/s)", 200, 10),
+    ("C: humanoid-knee-class actuator (~400 N m, 15 rad/s)", 400, 15),
+    ("D: harmonic-drive servo gearmotor (600 N m, 6 rad/s)", 600, 6),
+]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="20 knots per phase and a smaller grid")
+    ap.add_argument("--jobs", type=int, default=2)
+    args = ap.parse_args(argv)
+    rec = U.Record("motor", args.quick, argv)
+    out = rec.dir
+    knots = 20 if args.quick else 40
+    speeds = [6, 10, 15] if args.quick else [6, 10, 15, 24]
+    stalls = "120,200,400,600" if args.quick else "120,160,200,300,400,600"
+    grid = {}
+    rows = []
+    for w0 in speeds:
+        res = run_sweep(SCHEDULE, "stall", parse_values(stalls), {"free_speed": w0, "knots": knots}, jobs=args.jobs,
+                        out=out / f"free_speed={w0:g}_knots={knots}", log=print, progress=False, plot_joints=["y", "theta"])
+        for r in res.rows:
+            grid[(float(r["value"]), float(w0))] = r
+            rows.append({"free_speed": w0, "stall": r["value"], "status": r["status"], "start": r["start"],
+                         "h": r.get("report:apex") if r.get("success") else None,
+                         "peak_effort": r.get("peak_effort_theta") if r.get("success") else None,
+                         "iterations": r.get("iterations"), "time": r.get("total_time_s"), "folder": r["folder"],
+                         "success": r.get("success")})
+    for r in rows:
+        if r["success"]:
+            tr = U.read_folder(r["folder"])
+            th = tr.joint("theta")
+            w = tr.v[:, tr.joints.index("theta")]
+            tau = tr.efforts["theta"]
+            line = r["stall"] * (1 - np.abs(w) / r["free_speed"])
+            r["peak_theta_dot"] = float(np.max(np.abs(w)))
+            r["active_share"] = float(np.mean(np.abs(tau) >= line - 1e-3 * r["stall"]))
+            r["peak_thdd"] = float(np.max(np.abs(tr.a[:, tr.joints.index("theta")])))
+            imp = U.impact_analysis(tr)
+            r["ke_after"], r["work_motor"], r["P_motor"] = imp["ke_after"], imp["work_motor"], imp["motor_impulse"]
+            del th
+    U.write_csv(out / "grid.csv", rows)
+    rec.add(f"### Maximum height on the motor grid ({knots} knots per phase, theta_ddot_max widened to 200 rad/s^2)")
+    rec.add(U.md_table(rows, [("free_speed", "no-load speed (rad/s)"), ("stall", "stall torque (N m)"),
+                              ("status", "IPOPT status"), ("start", "start"), ("h", "max height (m)", ".4f"),
+                              ("peak_effort", "peak abs tau (N m)", ".0f"), ("peak_theta_dot", "peak abs theta_dot (rad/s)", ".2f"),
+                              ("peak_thdd", "peak abs theta_ddot (rad/s^2)", ".0f"),
+                              ("active_share", "share of knots on the motor line", ".2f"),
+                              ("work_motor", "motor impulse work at the strike (J)", ".0f"),
+                              ("iterations", "iterations", "d"), ("time", "time (s)", ".1f")]))
+    # the named motors
+    named = []
+    for name, stall, w0 in MOTORS:
+        r = next((x for x in rows if x["stall"] == stall and x["free_speed"] == w0), None)
+        if r is None:
+            continue
+        named.append({"motor": name, "stall": stall, "free_speed": w0, "status": r["status"], "h": r["h"],
+                      "peak_effort": r["peak_effort"], "peak_theta_dot": r.get("peak_theta_dot"),
+                      "folder": r["folder"], "success": r["success"]})
+    # a check at 100 knots per phase, warm-started from the coarse solution
+    if not args.quick:
+        pick = next((m for m in named if m["success"] and m["stall"] == 200), None) or next((m for m in named if m["success"]), None)
+        if pick is not None:
+            warm = U.read_folder(pick["folder"])
+            tr = U.solve_folder(SCHEDULE, {"stall": pick["stall"], "free_speed": pick["free_speed"], "knots": 100},
+                                out / "check_knots=100" / folder_name("stall", pick["stall"]), warm=warm)
+            pick["h_100"] = tr.info["report"]["apex"] if tr.success else None
+            pick["status_100"] = tr.info["status"]
+    rec.add("### Named (assumed) motors")
+    rec.add(U.md_table(named, [("motor", "motor"), ("stall", "stall (N m)"), ("free_speed", "no-load speed (rad/s)"),
+                               ("status", "IPOPT status"), ("h", f"max height, {knots} knots/phase (m)", ".4f"),
+                               ("h_100", "max height, 100 knots/phase (m)", ".4f"),
+                               ("peak_effort", "peak abs tau (N m)", ".0f"), ("peak_theta_dot", "peak abs theta_dot (rad/s)", ".2f")]))
+    _figures(rows, named, speeds, out)
+    rec.add(f"Figures: {U.rel(out / 'height_vs_stall.png')}, {U.rel(out / 'torque_speed.png')}.")
+    rec.write()
+    return 0
+
+
+def _figures(rows, named, speeds, out):
+    plt = U.mpl()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    for i, w0 in enumerate(speeds):
+        pts = sorted((r["stall"], r["h"]) for r in rows if r["free_speed"] == w0 and r["h"] is not None)
+        bad = [r["stall"] for r in rows if r["free_speed"] == w0 and r["h"] is None]
+        if pts:
+            ax.plot(*zip(*pts), "o-", color=f"C{i}", label=f"no-load speed {w0:g} rad/s")
+        for b in bad:
+            ax.plot(b, 0.2257, "x", color=f"C{i}", ms=8)
+    for m in named:
+        if m["h"] is not None:
+            ax.annotate(m["motor"].split(":")[0], (m["stall"], m["h"]), textcoords="offset points", xytext=(4, 6), fontsize=8)
+    ax.axhline(0.2257, color="grey", ls=":", lw=0.8)
+    ax.text(ax.get_xlim()[0], 0.2257, "  board CoM at the tail strike (x: not solved)", va="bottom", fontsize=7, color="grey")
+    ax.set_xlabel("motor stall torque at the pole joint (N m)")
+    ax.set_ylabel("maximum board CoM height at the middle knot (m)")
+    ax.set_title("Maximum jump height with a torque-speed motor limit", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "height_vs_stall.png", dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    for i, m in enumerate(named):
+        if not m["success"]:
+            continue
+        tr = U.read_folder(m["folder"])
+        w = np.abs(tr.v[:, tr.joints.index("theta")])
+        tau = np.abs(tr.efforts["theta"])
+        ax.plot(w, tau, ".", ms=3, color=f"C{i}", label=m["motor"].split("(")[0].strip())
+        ax.plot([0, m["free_speed"]], [m["stall"], 0], "-", color=f"C{i}", lw=1)
+    ax.set_xlabel("|theta_dot| (rad/s)")
+    ax.set_ylabel("|tau| motor effort (N m)")
+    ax.set_title("Knots of the maximum-height solutions against each motor's torque-speed line", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "torque_speed.png", dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
