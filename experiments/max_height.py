@@ -80,15 +80,23 @@ def main(argv=None) -> int:
             f"{max(ok) if ok else '–'} m, not solved from {min(bad) if bad else '–'} m.")
 
     # 3. the curve against theta_ddot_max
-    bounds = "10,25,50,100" if args.quick else "10,15,20,25,35,50,75,100"
+    bounds = "10,25,50,100" if args.quick else "10,15,17.5,20,25,35,50,75,100"
     res = run_sweep(MAX, "theta_ddot_max", parse_values(bounds), {"knots": coarse}, jobs=args.jobs,
                     out=out / f"curve_knots={coarse}", log=print, progress=False)
+    # the same with the phase-duration bound t_max doubled (at high bounds the flight lasts t_max = 1 s)
+    res2 = run_sweep(MAX, "theta_ddot_max", parse_values(bounds), {"knots": coarse, "t_max": 2.0}, jobs=args.jobs,
+                     out=out / f"curve_knots={coarse}_t_max=2", log=print, progress=False)
+    by2 = {r["value"]: r for r in res2.rows}
     curve = []
     for r in res.rows:
         curve.append({"theta_ddot_max": r["value"], "status": r["status"], "success": r["success"], "start": r["start"],
                       "h_coarse": r.get("report:apex") if r.get("success") else None,
                       "iterations": r.get("iterations"), "time": r.get("total_time_s"),
-                      "peak_effort": r.get("peak_effort_theta") if r.get("success") else None})
+                      "peak_effort": r.get("peak_effort_theta") if r.get("success") else None,
+                      "flight_s": _flight(r["folder"]) if r.get("success") else None,
+                      "h_tmax2": by2[r["value"]].get("report:apex") if by2[r["value"]].get("success") else None,
+                      "status_tmax2": by2[r["value"]]["status"],
+                      "flight_s_tmax2": _flight(by2[r["value"]]["folder"]) if by2[r["value"]].get("success") else None})
     checks = [25.0, 100.0] if not args.quick else [25.0]
     for c in curve:
         if c["theta_ddot_max"] in checks and c["success"] and fine != coarse:
@@ -103,12 +111,22 @@ def main(argv=None) -> int:
     rec.add(U.md_table(curve, [("theta_ddot_max", "theta_ddot_max (rad/s^2)"), ("status", "IPOPT status"),
                                ("start", "start"), ("h_coarse", f"max height, {coarse} knots/phase (m)", ".4f"),
                                ("h_fine", f"max height, {fine} knots/phase (m)", ".4f"),
+                               ("flight_s", "flight (s)", ".3f"),
                                ("peak_effort", "peak motor effort (N m)", ".0f"),
-                               ("iterations", "iterations", "d"), ("time", "time (s)", ".1f")]))
+                               ("iterations", "iterations", "d"), ("time", "time (s)", ".1f"),
+                               ("status_tmax2", "IPOPT status, t_max = 2 s"),
+                               ("h_tmax2", f"max height, t_max = 2 s, {coarse} knots/phase (m)", ".4f"),
+                               ("flight_s_tmax2", "flight, t_max = 2 s (s)", ".3f")]))
     _figure(curve, coarse, fine, out / "curve.png", h_max)
     rec.add(f"Figures: {U.rel(out / 'curve.png')}, {U.rel(out / f'curve_knots={coarse}' / 'family_y.png')}.")
     rec.write({"h_max": h_max})
     return 0
+
+
+def _flight(folder) -> float:
+    tr = U.read_folder(folder)
+    sl = tr.phase_slice("flight")
+    return float(tr.t[sl.stop - 1] - tr.t[sl.start])
 
 
 def _effort(tr) -> float:
@@ -125,11 +143,16 @@ def _figure(curve, coarse, fine, path, h_max):
     plt = U.mpl()
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     ok = [c for c in curve if c["success"]]
-    ax.plot([c["theta_ddot_max"] for c in ok], [c["h_coarse"] for c in ok], "o-", label=f"{coarse} knots per phase")
+    ax.plot([c["theta_ddot_max"] for c in ok], [c["h_coarse"] for c in ok], "o-",
+            label=f"{coarse} knots per phase, phase durations up to t_max = 1 s (the schedule's)")
     f = [c for c in curve if c.get("h_fine") is not None]
     if f:
         ax.plot([c["theta_ddot_max"] for c in f], [c["h_fine"] for c in f], "s", ms=9, mfc="none", mew=1.5,
                 label=f"{fine} knots per phase")
+    t2 = [c for c in curve if c.get("h_tmax2") is not None]
+    if t2:
+        ax.plot([c["theta_ddot_max"] for c in t2], [c["h_tmax2"] for c in t2], "^--", ms=5,
+                label=f"{coarse} knots per phase, phase durations up to t_max = 2 s")
     bad = [c for c in curve if not c["success"]]
     for c in bad:
         ax.axvline(c["theta_ddot_max"], color="r", lw=0.8, ls=":")
