@@ -35,6 +35,7 @@ import exputil as U
 from ollie_mb.sweep import folder_name, format_value, parse_values, run_sweep
 
 OLLIE = U.SCHEDULES / "ollie.yaml"
+MAX = U.SCHEDULES / "ollie_max.yaml"
 
 
 def _from_newton(task):
@@ -128,6 +129,26 @@ def main(argv=None) -> int:
                               ("g_lost", "KE lost (J)", ".1f"), ("g_P", "tail impulse P (N s)", ".2f"),
                               ("g_Pm", "motor impulse (N m s)", ".2f"), ("g_res", "residual (N s)", ".3g"),
                               ("g_px", "change of x momentum (N s)", ".2f")]))
+    # the maximum height under each law (ollie_max.yaml), and the guard's boundary on a coarse grid
+    grids = [20] if args.quick else [20, 100]
+    best = []
+    for law in ("newton", "guard"):
+        trs = U.chain(MAX, {"impact_law": law}, grids, out / f"max_{law}")
+        for tr in trs:
+            best.append({"law": law, "knots": tr.info["knots"] // 5, "status": tr.info["status"], "start": tr.info.get("start", "reused"),
+                         "h": tr.info["report"]["apex"], "success": tr.success, "violation": tr.info["max_violation"],
+                         "iterations": tr.info["iterations"], "time": tr.info.get("total_time_s")})
+    bnd = run_sweep(OLLIE, "jump_height", parse_values("0.26,0.27,0.28"), {"knots": 20, "impact_law": "guard"},
+                    jobs=args.jobs, out=out / "guard_boundary_knots=20", log=print, progress=False, plot_joints=["y"])
+    rec.add("### Maximum height under each law (`ollie_max.yaml --set impact_law=...`; each grid warm-started from the previous)")
+    rec.add(U.md_table(best, [("law", "impact law"), ("knots", "knots per phase", "d"), ("status", "IPOPT status"),
+                              ("start", "start"), ("success", "meets the schedule"), ("h", "max y(T/2) (m)", ".4f"),
+                              ("violation", "max violation", ".1e"), ("iterations", "iterations", "d"),
+                              ("time", "time (s)", ".1f")]))
+    rec.add("Guard, feasibility boundary on 20 knots per phase (`ollie-mb sweep --param jump_height --values 0.26,0.27,0.28 "
+            "--set knots=20 --set impact_law=guard`):")
+    rec.add(U.md_table(bnd.rows, [("value", "jump height (m)"), ("status", "IPOPT status"), ("start", "start"),
+                                  ("iterations", "iterations", "d"), ("total_time_s", "time (s)", ".1f")]))
     _figures(rows, out)
     rec.add(f"Figures: {U.rel(out / 'impact_law.png')}, {U.rel(out / 'y_newton_vs_guard.png')}.")
     rec.write()

@@ -177,7 +177,7 @@ def main(argv=None) -> int:
     res = run_sweep(None, "jump_height", parse_values(args.values), sets, jobs=args.jobs, out=sweep_dir, log=print, progress=False)
     rec.add(f"Sweep: `ollie-mb sweep --param jump_height --values {args.values}"
             + "".join(f" --set {k}={v}" for k, v in sets.items()) + f" --out experiments/{U.rel(sweep_dir)}` "
-            f"({res.wall_time_s:.0f} s here, reusing what was already solved).")
+            f"({res.wall_time_s:.0f} s in this run; values already solved there are reused).")
     rows_sweep = res.rows
     rec.add(U.md_table(rows_sweep, [("value", "jump height (m)"), ("status", "IPOPT status"), ("start", "start"),
                                     ("iterations", "iterations", "d"), ("total_time_s", "time (s)", ".1f"),
@@ -217,8 +217,8 @@ def main(argv=None) -> int:
                               ("t_mid", "t(T/2) (s)", ".3f"), ("t_ymax", "t(max y) (s)", ".3f"),
                               ("liftoff_s", "lift-off (s)", ".3f"), ("t_pivot_start", "y rises 1 mm (s)", ".3f"),
                               ("kickoff_s", "kick-off (s)", ".3f"),
-                              ("flight_s", "flight (s)", ".3f"), ("dy_before_kick_mm", "max |y - y_0.3| before kick-off (mm)", ".1f"),
-                              ("dtheta_before_kick", "max |theta - theta_0.3| before kick-off (rad)", ".3f")]))
+                              ("flight_s", "flight (s)", ".3f"), ("dy_before_kick_mm", "max abs(y - y_0.3 m) before kick-off (mm)", ".1f"),
+                              ("dtheta_before_kick", "max abs(theta - theta_0.3 m) before kick-off (rad)", ".3f")]))
     rec.add("Kick-off and landing:")
     rec.add(U.md_table(rows, [("jump_height", "requested (m)", ".2f"), ("phi_kick", "phi at strike (rad)", ".4f"),
                               ("theta_kick", "theta at strike (rad)", ".3f"),

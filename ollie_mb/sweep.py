@@ -482,13 +482,13 @@ def pick(items: list[Item], warm: bool) -> tuple[Item, Item | None] | None:
 def run_sweep(schedule_path, param: str, values: list, sets: dict | None = None, *, jobs: int | None = None,
               out: str | Path = "sweep", html: bool = False, warm: bool = True, retry_failed: bool = False,
               plot_joints: list[str] | None = None, progress: bool = True, log=None,
-              solver: dict | None = None) -> SweepResult:
+              solver: dict | None = None, reuse: bool = True) -> SweepResult:
     """Solve the schedule at ``schedule_path`` (None: the shipped one) for each value of ``param``.
 
     ``sets`` are further overrides (``--set``); ``jobs`` worker processes (default:
     the number of CPUs); ``warm`` warm-starts from solved neighbours; ``retry_failed``
     solves again the values whose reused result failed; ``solver`` replaces some of the
-    schedule's IPOPT settings (e.g. ``{"max_iter": 300}``).  Returns a :class:`SweepResult`;
+    schedule's IPOPT settings (e.g. ``{"max_iter": 300}``); ``reuse=False`` solves every value again.  Returns a :class:`SweepResult`;
     raises :class:`InputError` for bad input before anything is solved.
     """
     from .trajectory import atomic_write
@@ -508,7 +508,7 @@ def run_sweep(schedule_path, param: str, values: list, sets: dict | None = None,
     say = log or (lambda text: None)
 
     for it in items:
-        info = reusable(it.folder, it.schedule, solver)
+        info = reusable(it.folder, it.schedule, solver) if reuse else None
         if info is not None and (info.get("success") or not retry_failed):
             info.setdefault("sweep", {})["value"] = it.value
             it.row = summary_row(info, it.folder, reused=True)
@@ -752,7 +752,7 @@ def cmd_sweep(args) -> int:
     solver = {k: v for k, v in (("max_iter", args.max_iter), ("max_wall_time", args.max_wall_time)) if v is not None}
     res = run_sweep(args.schedule, args.param, values, sets, jobs=args.jobs, out=out, html=args.html,
                     warm=not args.cold, retry_failed=args.retry_failed, plot_joints=plot,
-                    progress=not args.no_progress, log=print, solver=solver)
+                    progress=not args.no_progress, log=print, solver=solver, reuse=not args.no_reuse)
     for line in table_lines(res):
         print(line)
     n_ok = sum(bool(r.get("success")) for r in res.rows)
@@ -825,6 +825,9 @@ def add_command(subparsers) -> None:
                         "motion-controlled joints)")
     s.add_argument("--cold", action="store_true", help="solve every value cold (default: warm-start from the nearest "
                                                        "solved neighbour, cold when that fails)")
+    s.add_argument("--no-reuse", action="store_true",
+                   help="solve every value again, even those already solved in DIR (default: reuse them; the check "
+                        "compares the schedule file, the model and the values, not the version of ollie-mb)")
     s.add_argument("--retry-failed", action="store_true",
                    help="solve again the values whose earlier result in DIR failed (default: reuse them as well)")
     s.add_argument("--max-iter", type=int, default=None, metavar="N",
