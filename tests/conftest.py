@@ -25,3 +25,15 @@ def coarse_ollie():
     traj = solve(sch)
     assert traj.success, traj.info
     return sch, traj
+
+
+def run_cli(capsys, *argv) -> tuple[int, str, str]:
+    """``ollie-mb ARGV`` in-process: (exit code, stdout, stderr); argparse's exits become codes."""
+    from ollie_mb.cli import main
+
+    try:
+        rc = main(list(argv))
+    except SystemExit as exc:
+        rc = exc.code
+    out, err = capsys.readouterr()
+    return rc, out, err

@@ -17,9 +17,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import run_cli
 import yaml
 
-from ollie_mb.cli import main
 from ollie_mb.errors import InputError, ModelError, OllieError, ScheduleError
 from ollie_mb.model import load_model
 from ollie_mb.resources import default_model, default_schedule
@@ -39,14 +39,7 @@ def schedule(tmp_path: Path, mutate=None, name: str = "bad.yaml", knots: int = 8
     return f
 
 
-def run(capsys, *argv) -> tuple[int, str, str]:
-    """``ollie-mb ARGV`` in-process: (exit code, stdout, stderr); argparse's exits become codes."""
-    try:
-        rc = main(list(argv))
-    except SystemExit as exc:
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
+run = run_cli  # shared with the other CLI tests (conftest.py)
 
 
 def assert_one_error(rc, err, *fragments):

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import run_cli
 import yaml
 
 from ollie_mb import cli
@@ -31,13 +32,7 @@ BASE = yaml.safe_load(default_schedule().read_text())
 FAST = ["--no-plot", "--no-verify"]
 
 
-def run(capsys, *argv) -> tuple[int, str, str]:
-    try:
-        rc = main(list(argv))
-    except SystemExit as exc:
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
+run = run_cli  # shared with the other CLI tests (conftest.py)
 
 
 def schedule(tmp_path: Path, mutate, name="s.yaml") -> Path:
