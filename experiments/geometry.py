@@ -11,8 +11,8 @@ motor effort and the energy at the strike.
 Writes ``results/geometry/`` (``report.md``, ``geometry.csv``, ``geometry.png`` and
 one sweep folder per argument).
 
-    python experiments/geometry.py            # ~4 min on 2 cores
-    python experiments/geometry.py --quick    # 20 knots per phase, m_r and L only, ~1 min
+    python experiments/geometry.py            # ~1.5 min on 2 cores
+    python experiments/geometry.py --quick    # 20 knots per phase, m_r and L only, ~20 s
 """
 
 from __future__ import annotations

@@ -14,8 +14,8 @@
 Writes ``results/max_height/`` (``report.md``, ``curve.csv``, ``curve.png`` and the
 trajectory folders).
 
-    python experiments/max_height.py            # ~8 min on 2 cores
-    python experiments/max_height.py --quick    # 20 knots per phase, 4 bounds, ~1.5 min
+    python experiments/max_height.py            # ~4.5 min on 2 cores
+    python experiments/max_height.py --quick    # 20 knots per phase, 4 bounds, ~35 s
 """
 
 from __future__ import annotations

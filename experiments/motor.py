@@ -13,8 +13,8 @@ again at 100 knots per phase (the coarse grid can miss the best landing), and dr
 
 Writes ``results/motor/``.
 
-    python experiments/motor.py            # grid at 40 knots per phase, named motors at 100, ~8 min on 2 cores
-    python experiments/motor.py --quick    # 20 knots per phase, a smaller grid, ~1.5 min
+    python experiments/motor.py            # grid at 40 knots per phase, named motors at 100, ~5 min on 2 cores
+    python experiments/motor.py --quick    # 20 knots per phase, a smaller grid, ~45 s
 """
 
 from __future__ import annotations

@@ -18,8 +18,8 @@
    ``fig5_y.png`` and ``fig6_theta.png`` with the phase changes marked,
    ``fig_theta_ddot.png``, ``claims.png``).
 
-    python experiments/paper.py            # 500 knots (100 per phase), ~3 min on 2 cores
-    python experiments/paper.py --quick    # 20 knots per phase, ~40 s
+    python experiments/paper.py            # 500 knots (100 per phase), ~2 min on 2 cores (3 s once swept)
+    python experiments/paper.py --quick    # 20 knots per phase, ~20 s
 """
 
 from __future__ import annotations

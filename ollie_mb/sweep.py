@@ -337,7 +337,7 @@ def solve_value(task: dict) -> dict:
 # --------------------------------------------------------------------------- summary
 BASE_COLUMNS = ["value", "status", "success", "reused", "start", "warm_from", "iterations", "solve_time_s",
                 "total_time_s", "objective", "max_violation", "duration_s"]
-TAIL_COLUMNS = ["worst_constraint", "why", "folder"]
+LAST_COLUMNS = ["worst_constraint", "why", "folder"]
 
 
 def _why(info: dict) -> str:
@@ -402,9 +402,9 @@ def summary_csv(rows: list[dict]) -> str:
     extra = []
     for r in rows:
         for k in r:
-            if k not in BASE_COLUMNS and k not in TAIL_COLUMNS and k not in extra:
+            if k not in BASE_COLUMNS and k not in LAST_COLUMNS and k not in extra:
                 extra.append(k)
-    cols = BASE_COLUMNS + extra + TAIL_COLUMNS
+    cols = BASE_COLUMNS + extra + LAST_COLUMNS
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow([c.replace("report:", "") for c in cols])
@@ -712,7 +712,8 @@ def _figures(items, param, joints, out: Path, sch) -> list[Path]:
             continue
         unit = joint_unit(sch.model, j)
         n_fail = sum(not it.success for it in items)
-        title = (f"{sch.spec.name}: {j} against time for each {param} (dotted: kick-off)"
+        # plot_family marks the time the schedule reports as "kickoff" (a dotted line per curve)
+        title = (f"{sch.spec.name}: {j} against time for each {param} (dotted: the reported kickoff time)"
                  if any("kickoff" in (tr.info.get("report") or {}) for _, tr in solved)
                  else f"{sch.spec.name}: {j} against time for each {param}")
         if n_fail:
