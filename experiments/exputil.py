@@ -162,10 +162,20 @@ class Record:
         print(text, flush=True)
 
     def write(self, extra: dict | None = None) -> float:
+        """Write ``report.md``; append this run's wall time to ``wall_time.json`` (every run is kept:
+        a rerun that reuses the solved folders takes seconds, the first run's time stays on record)."""
         wall = time.perf_counter() - self.t0
-        body = f"<!-- {self.command}: {wall:.0f} s wall time -->\n\n" + "\n\n".join(self.parts) + "\n"
+        body = (f"<!-- {self.command}: {wall:.0f} s wall time in this run (every run: wall_time.json) -->\n\n"
+                + "\n\n".join(self.parts) + "\n")
         (self.dir / "report.md").write_text(body)
-        (self.dir / "wall_time.json").write_text(json.dumps({"command": self.command, "wall_time_s": wall, **(extra or {})}, indent=2) + "\n")
+        path = self.dir / "wall_time.json"
+        try:
+            runs = json.loads(path.read_text()).get("runs", [])
+        except (OSError, ValueError, AttributeError):
+            runs = []
+        runs.append({"command": self.command, "wall_time_s": round(wall, 1),
+                     "finished": time.strftime("%Y-%m-%d %H:%M:%S"), **(extra or {})})
+        path.write_text(json.dumps({"runs": runs}, indent=2) + "\n")
         print(f"\n{self.command}: {wall:.1f} s wall time; wrote {self.dir}/report.md", flush=True)
         return wall
 

@@ -196,6 +196,14 @@ def _figures(rows, out):
             n = U.read_folder(n_folder)
             if n.success:
                 ax.plot(n.t, n.joint("y"), "-", color=f"C{i}", lw=1.2, label=f"{r['h']:g} m, Newton")
+    # the maxima of ollie_max.yaml under each law (finest grid solved)
+    for law, style in (("newton", "-"), ("guard", "--")):
+        grids = sorted((out / f"max_{law}").glob("knots=*"), key=lambda p: int(p.name.split("=")[1]))
+        if grids and (grids[-1] / "solution.json").exists():
+            m = U.read_folder(grids[-1])
+            if m.success:
+                ax.plot(m.t, m.joint("y"), style, color="k", lw=1.4,
+                        label=f"maximum, {law}: y(T/2) = {m.info['report']['apex']:.3f} m")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("y (m)")
     ax.set_title("board CoM height: Newton's law (solid) and the guard (dashed)", fontsize=10)

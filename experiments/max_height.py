@@ -25,7 +25,7 @@ import argparse
 import numpy as np
 
 import exputil as U
-from ollie_mb.sweep import parse_values, read_summary, run_sweep
+from ollie_mb.sweep import parse_values, run_sweep
 
 MAX = U.SCHEDULES / "ollie_max.yaml"
 OLLIE = U.SCHEDULES / "ollie.yaml"

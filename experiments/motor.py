@@ -25,7 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 import exputil as U
-from ollie_mb.sweep import folder_name, parse_values, run_sweep
+from ollie_mb.sweep import parse_values, run_sweep
 
 SCHEDULE = U.SCHEDULES / "ollie_motor.yaml"
 
@@ -64,7 +64,6 @@ def main(argv=None) -> int:
     for r in rows:
         if r["success"]:
             tr = U.read_folder(r["folder"])
-            th = tr.joint("theta")
             w = tr.v[:, tr.joints.index("theta")]
             tau = tr.efforts["theta"]
             line = r["stall"] * (1 - np.abs(w) / r["free_speed"])
@@ -75,7 +74,6 @@ def main(argv=None) -> int:
             r["ke_after"], r["work_motor"], r["P_motor"] = imp["ke_after"], imp["work_motor"], imp["motor_impulse"]
             r["flight_s"], r["front_only_s"] = _duration(tr, "flight"), _duration(tr, "front_only")
             r["binds"] = _binding(tr, r["h"])
-            del th
     U.write_csv(out / "grid.csv", rows)
     rec.add(f"### Maximum height on the motor grid ({knots} knots per phase, theta_ddot_max widened to 200 rad/s^2)")
     rec.add(U.md_table(rows, [("free_speed", "no-load speed (rad/s)"), ("stall", "stall torque (N m)"),

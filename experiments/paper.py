@@ -32,7 +32,6 @@ import numpy as np
 import exputil as U
 from ollie_mb.sweep import parse_values, run_sweep
 
-KICKOFF_Y = None  # computed from the model (board CoM height when the tail touches on the back wheel)
 
 
 def kickoff_height(traj) -> float:
@@ -53,7 +52,6 @@ def analyse(traj, ref=None) -> dict:
     lim = float(info["parameters"].get("theta_ddot_max", np.nan))
     k_kick = traj.phase_slice("flight").start
     k_front = traj.phase_slice("front_only").start
-    k_back = traj.phase_slice("both_down_end").start
     kmax = int(np.argmax(y))
     imp = U.impact_analysis(traj)
     row = {
@@ -94,11 +92,9 @@ def analyse(traj, ref=None) -> dict:
     }
     if ref is not None:
         # how alike the motion is before kick-off: y against time on the first two phases (same durations)
-        sl = slice(0, k_kick)
         n = min(k_kick, ref.phase_slice("flight").start)
         row["dy_before_kick_mm"] = 1e3 * float(np.max(np.abs(y[:n] - ref.q[:n, iy]))) if n else float("nan")
         row["dtheta_before_kick"] = float(np.max(np.abs(th[:n] - ref.q[:n, ith]))) if n else float("nan")
-        del sl
     return row
 
 

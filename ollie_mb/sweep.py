@@ -38,7 +38,6 @@ Nothing here knows what the model is: names come from the schedule.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 import json
@@ -450,8 +449,10 @@ def pick(items: list[Item], warm: bool) -> tuple[Item, Item | None] | None:
     """The next value to solve and the solved neighbour to warm-start it from (None: cold), or None to wait.
 
     Prefers the pending value nearest a successful one (the frontier grows
-    outward from the solved values).  With no success yet, waits while solves run,
-    then tries the pending value nearest the middle cold.
+    outward from the solved values; a value whose nearer neighbour is still
+    running comes after those that have a solved one, but does not wait for it).
+    With no success yet, waits while solves run, then tries cold the pending
+    value nearest those that failed (or the middle one).
     """
     pending = [it for it in items if it.state == "pending"]
     if not pending:
@@ -488,8 +489,9 @@ def run_sweep(schedule_path, param: str, values: list, sets: dict | None = None,
     ``sets`` are further overrides (``--set``); ``jobs`` worker processes (default:
     the number of CPUs); ``warm`` warm-starts from solved neighbours; ``retry_failed``
     solves again the values whose reused result failed; ``solver`` replaces some of the
-    schedule's IPOPT settings (e.g. ``{"max_iter": 300}``); ``reuse=False`` solves every value again.  Returns a :class:`SweepResult`;
-    raises :class:`InputError` for bad input before anything is solved.
+    schedule's IPOPT settings (e.g. ``{"max_iter": 300}``); ``reuse=False`` solves every
+    value again.  Returns a :class:`SweepResult`; raises :class:`InputError` for bad
+    input before anything is solved.
     """
     from .trajectory import atomic_write
 
