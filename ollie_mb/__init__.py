@@ -1,0 +1,54 @@
+"""ollie-mb: optimal hybrid trajectories from a URDF model and a contact schedule.
+
+The Python API in ten lines (the same path the ``ollie-mb`` command takes)::
+
+    import ollie_mb as om
+
+    schedule = om.load_schedule()                      # the shipped ollie; or a path, overrides={"jump_height": 0.35}
+    traj = om.solve(schedule)                          # build the NLP, run IPOPT; a failure is a result
+    print(traj.success, traj.info["status"], traj.info["objective"])
+    report = om.verify(traj, schedule)                 # independent re-simulation (numeric Pinocchio, SciPy)
+    print(report["verdict"])
+    traj.write("out")                                  # trajectory.csv, solution.json, effort.csv (MODEL.md)
+    om.write_html([traj], "ollie.html", schedule=schedule)   # a self-contained Meshcat page
+
+``load_model`` loads a URDF or xacro (with argument overrides) on its own;
+``Trajectory.read(folder)`` reads a written result back.  Names are imported on
+first use, so ``import ollie_mb`` stays cheap (the compiled Pinocchio/CasADi
+bridge loads only when a symbolic model is needed).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__all__ = ["load_model", "load_schedule", "solve", "Solver", "verify", "Trajectory", "write_html", "InputError",
+           "ScheduleError", "ModelError"]
+
+# public name -> (module, attribute)
+_EXPORTS = {
+    "load_model": ("ollie_mb.model", "load_model"),
+    "load_schedule": ("ollie_mb.schedule", "load_schedule"),
+    "solve": ("ollie_mb.solve", "solve"),
+    "Solver": ("ollie_mb.solve", "Solver"),
+    "verify": ("ollie_mb.verify", "verify_trajectory"),
+    "Trajectory": ("ollie_mb.trajectory", "Trajectory"),
+    "write_html": ("ollie_mb.view.export", "write_html"),
+    "InputError": ("ollie_mb.errors", "InputError"),
+    "ScheduleError": ("ollie_mb.errors", "ScheduleError"),
+    "ModelError": ("ollie_mb.errors", "ModelError"),
+}
+
+
+def __getattr__(name: str):
+    try:
+        module, attr = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'ollie_mb' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), attr)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
