@@ -1,0 +1,425 @@
+"""Solve one schedule over a grid of values of its parameters (``ollie-mb sweep``).
+
+``ollie-mb sweep --param NAME --values SPEC [--param NAME2 --values SPEC2 ...]``
+solves the schedule once per point of the grid: the cartesian product of the
+axes, or with ``--zip`` the axes read side by side.  A NAME is a schedule
+parameter or a xacro argument of its model.  It writes
+
+- one result folder per point, ``DIR/NAME=VALUE/`` (``DIR/L=0.4,w=0.12/`` for
+  several parameters), in the trajectory format of MODEL.md
+  (``trajectory.csv``, ``effort.csv``, ``trajectory.png``, ``solution.json``
+  written last); ``solution.json["sweep"]`` says how the point was solved (warm
+  or cold start, from which neighbour, on which worker);
+- ``DIR/summary.csv``: one row per point, a column per swept parameter (status,
+  iterations, times, the schedule's report figures, peak forces and efforts,
+  the start, why it failed);
+- figures (:mod:`ollie_mb.sweep.figures`): for one parameter ``family_JOINT.png``
+  and ``report_NAME.png``; for two, ``map_NAME.png`` heat maps of report figures;
+- with ``--html``, ``DIR/sweep.html``: the successful solves animated in one place.
+
+Where the solves run (:mod:`ollie_mb.sweep.executors`): a local process pool
+(default), or Dask (``--scheduler ADDRESS`` or ``OLLIE_MB_SCHEDULER``; ``local``
+starts a LocalCluster).  Workers return each trajectory; this process (the
+client) writes the folders as results arrive.
+
+Order and warm starts (:mod:`ollie_mb.sweep.grid`): seeds are solved cold (the
+point nearest the schedule's own values, which its author presumably solved; a
+few more spread out with more than 3 workers), then the sweep grows outward
+from the solved points, each warm-started from its nearest successfully solved
+neighbour by scaled distance.  A warm solve that fails is retried cold; the
+summary's ``start`` column records ``cold``, ``warm`` or ``warm>cold``.
+
+Resuming: a point whose folder already holds a complete ``solution.json`` for
+the same schedule file (sha256), model (sha256), parameter values and solver
+settings is reused, not solved again (``--retry-failed`` solves the failed ones
+again).  A folder whose ``solution.json`` is missing is incomplete: it is
+written last, atomically, and a stale one is removed before its point is solved
+again.
+
+One point that fails, raises, or whose worker dies does not stop the others (a
+point whose worker died is tried once more, then reported); the summary says
+which failed and why.  Exit codes: 0 every point solved, 1 some did not
+(everything is still written), 2 bad input, 130 interrupted (Ctrl-C cancels
+what runs; finished folders stay).
+
+Nothing here knows what the model is: names come from the schedule.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import InputError, did_you_mean
+from .grid import Item, make_points, pick, scaled_coords, seeds
+from .results import error_row, reusable, summary_csv, summary_row
+from .values import _numeric, format_value, point_name
+
+SUMMARY_NAME = "summary.csv"
+HTML_NAME = "sweep.html"
+
+
+@dataclass
+class SweepResult:
+    """What :func:`run_sweep` did: the rows of ``summary.csv`` (in grid order) and the files written.
+
+    ``param`` is the swept parameter of a one-parameter sweep, the names joined by
+    ``,`` otherwise (``params`` lists them).
+    """
+
+    param: str
+    rows: list[dict]
+    out: Path
+    summary: Path
+    figures: list[Path] = field(default_factory=list)
+    html: Path | None = None
+    wall_time_s: float = 0.0
+    params: list[str] = field(default_factory=list)
+    executor: str = ""
+    solves: int = 0  # points solved in this run (not reused)
+
+    @property
+    def all_succeeded(self) -> bool:
+        return all(r.get("success") for r in self.rows)
+
+
+def known_names(sch) -> tuple[list[str], list[str]]:
+    """The schedule's parameter names and the model's xacro argument names."""
+    return list(sch.parameters), list(sch.model.args)
+
+
+def check_param(sch, param: str, sets: dict) -> None:
+    """``param`` is a schedule parameter or a xacro argument, and not also given with ``--set``."""
+    params, args = known_names(sch)
+    if param not in params and param not in args:
+        raise InputError(
+            f"--param '{param}': not a parameter of the schedule {sch.path.name} nor an argument of its model "
+            f"{sch.model.path.name}{did_you_mean(param, params + args)}; schedule parameters: "
+            f"{', '.join(params) or 'none'}; model arguments: {', '.join(args) or 'none'}")
+    if param in sets:
+        raise InputError(f"--set {param}=...: '{param}' is the swept parameter (--param); give it only in --values")
+
+
+def with_solver_options(sch, options: dict | None):
+    """``sch`` with some of its IPOPT settings (``solver:`` of the schedule) replaced; raises InputError."""
+    if not options:
+        return sch
+    from pydantic import ValidationError
+
+    from ..schedule import Solver as SolverSpec
+
+    spec = sch.spec
+    try:
+        solver = SolverSpec.model_validate({**spec.solver.model_dump(), **options})
+    except ValidationError as exc:
+        raise InputError("solver options: " + "; ".join(
+            f"{'.'.join(str(x) for x in e['loc'])}: {e['msg']}" for e in exc.errors())) from None
+    sch.spec = spec.model_copy(update={"solver": solver})
+    return sch
+
+
+def plan(schedule_path, params: list[str], values: list[list], sets: dict, out: Path, solver: dict | None = None,
+         zipped: bool = False) -> list[Item]:
+    """Validate everything up front: the schedule, each parameter, every point; the items in grid order."""
+    from ..schedule import load_schedule
+
+    base = load_schedule(schedule_path, sets)
+    for p in params:
+        check_param(base, p, sets)
+    with_solver_options(base, solver)
+    points = make_points(params, values, zipped)
+    coords = scaled_coords(points)
+    items = []
+    for i, (pt, xy) in enumerate(zip(points, coords)):
+        over = {**sets, **pt}
+        try:
+            sch = load_schedule(base.path, over)
+        except InputError as exc:
+            label = ", ".join(f"{k}={format_value(v)}" for k, v in pt.items())
+            raise InputError(f"--values: {label}: {exc}", exc.problems) from None
+        items.append(Item(i, pt, xy, over, out / point_name(pt), with_solver_options(sch, solver)))
+    return items
+
+
+def _axes(param, values) -> tuple[list[str], list[list]]:
+    """(names, value lists) from run_sweep's ``param`` (a name or a list) and ``values``."""
+    if isinstance(param, str):
+        return [param], [list(values)]
+    params = list(param)
+    vals = [list(v) for v in values]
+    if len(params) != len(vals):
+        raise InputError(f"{len(params)} parameter(s) but {len(vals)} value list(s); expected one list each")
+    return params, vals
+
+
+# --------------------------------------------------------------------------- the sweep
+def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, jobs: int | None = None,
+              out: str | Path = "sweep", html: bool = False, warm: bool = True, retry_failed: bool = False,
+              plot_joints: list[str] | None = None, progress: bool = True, log=None,
+              solver: dict | None = None, reuse: bool = True, zipped: bool = False, scheduler: str | None = None,
+              maps: list[str] | None = None) -> SweepResult:
+    """Solve the schedule at ``schedule_path`` (None: the shipped one) at each point of a grid.
+
+    ``param`` is one name with ``values`` its values, or a list of names with
+    ``values`` a list of value lists (the cartesian product; ``zipped``: side
+    by side).  ``sets`` are further overrides (``--set``); ``jobs`` worker
+    processes (default: the number of CPUs); ``scheduler`` a Dask scheduler
+    address or ``"local"`` (None: the local process pool); ``warm``
+    warm-starts from solved neighbours; ``retry_failed`` solves again the
+    points whose reused result failed; ``solver`` replaces some of the
+    schedule's IPOPT settings (e.g. ``{"max_iter": 300}``); ``reuse=False``
+    solves every point again; ``maps`` the report figures drawn as heat maps of
+    a 2-D sweep (default: all).  Returns a :class:`SweepResult`; raises
+    :class:`InputError` for bad input before anything is solved.
+    """
+    from ..trajectory import atomic_write
+    from .executors import make_executor
+    from .figures import figures
+
+    t_start = time.perf_counter()
+    sets = dict(sets or {})
+    jobs = int(jobs or os.cpu_count() or 1)
+    if jobs < 1:
+        raise InputError(f"--jobs {jobs}: expected at least 1 process")
+    params, value_lists = _axes(param, values)
+    out = Path(out)
+    _check_out(out)
+    items = plan(schedule_path, params, value_lists, sets, out, solver, zipped)
+    sch0 = items[0].schedule
+    plot_joints = _plot_joints(sch0, plot_joints)
+    maps = _check_maps(sch0, maps)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = out / SUMMARY_NAME
+    say = log or (lambda text: None)
+    name = ",".join(params)
+
+    for it in items:
+        info = reusable(it.folder, it.schedule, solver) if reuse else None
+        if info is not None and (info.get("success") or not retry_failed):
+            it.row = summary_row(info, it.folder, reused=True, point=it.point)
+            it.success, it.state = bool(info.get("success")), "done"
+
+    def write_summary():
+        atomic_write(summary, summary_csv([it.row for it in items if it.row is not None]))
+
+    n_reused = sum(it.state == "done" for it in items)
+    bar = _progress(len(items), n_reused, name, progress)
+    if n_reused:
+        say(f"reusing {n_reused} of {len(items)} solved point(s) in {out}/")
+    todo = [it for it in items if it.state == "pending"]
+    where = ""
+    if todo:
+        anchor = _base_values(schedule_path, sets, params)
+        where = _solve_all(items, make_executor(scheduler, min(jobs, len(todo)), say), warm, bar, say,
+                           write_summary, anchor, solver, sch0)
+    if bar is not None:
+        bar.close()
+    write_summary()
+
+    figs = figures(items, params, plot_joints, out, sch0, maps, zipped)
+    page = None
+    if html:
+        page = _html(items, out, say)
+    rows = [it.row for it in items]
+    return SweepResult(name, rows, out, summary, figs, page, time.perf_counter() - t_start, params, where,
+                       len(todo))
+
+
+def _base_values(schedule_path, sets, params) -> dict:
+    """The swept parameters' values in the schedule itself (before the sweep overrides them)."""
+    from ..schedule import load_schedule
+
+    try:
+        values = load_schedule(schedule_path, sets).all_parameters()
+    except InputError:
+        return {}
+    return {p: values.get(p) for p in params}
+
+
+def _task(it: Item, nb: Item | None, solver, sch0) -> dict:
+    """What a worker needs to solve ``it``: plain data (the warm start's trajectory itself, the schedule's text)."""
+    from .worker import read_warm
+
+    warm = read_warm(nb.folder) if nb is not None else None
+    path = Path(it.schedule.path)
+    return {"schedule": str(path), "schedule_text": path.read_text(encoding="utf-8"),
+            "schedule_sha256": it.schedule.sha256, "overrides": it.overrides, "point": it.point,
+            "warm": warm, "warm_from": nb.point if (nb is not None and warm is not None) else None,
+            "plot": True, "solver": solver}
+
+
+def _write_result(it: Item, result: dict) -> dict:
+    """Write a solved point's folder (figure, CSVs, ``solution.json`` last); its summary row."""
+    traj = result["trajectory"]
+    it.folder.mkdir(parents=True, exist_ok=True)
+    png = it.folder / "trajectory.png"
+    if result.get("png"):
+        fd, tmp = tempfile.mkstemp(dir=it.folder, prefix=".trajectory.", suffix=".png.tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(result["png"])
+            os.replace(tmp, png)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    else:
+        png.unlink(missing_ok=True)
+    traj.write(it.folder)  # solution.json last
+    return summary_row(traj.info, it.folder, reused=False, point=it.point)
+
+
+def _solve_all(items, ex, warm, bar, say, write_summary, anchor, solver, sch0) -> str:
+    """Run the pending items on executor ``ex``, writing each result as it arrives; a description of ``ex``."""
+    first = seeds(items, ex.capacity(), anchor)
+    where = ex.describe()
+    say(f"solving {sum(it.state == 'pending' for it in items)} point(s) on {where}")
+
+    def submit(it: Item, nb: Item | None):
+        (it.folder / "solution.json").unlink(missing_ok=True)  # a stale result must not look complete meanwhile
+        task = _task(it, nb, solver, sch0)
+        it.state = "running"
+        ex.submit(it, task)
+
+    try:
+        while True:
+            cap = ex.capacity()
+            while sum(it.state == "running" for it in items) < cap:
+                if first:
+                    it = first.pop(0)
+                    if it.state == "pending":
+                        submit(it, None)
+                    continue
+                nxt = pick(items, warm)
+                if nxt is None:
+                    break
+                submit(*nxt)
+            if not any(it.state == "running" for it in items):
+                break
+            for it, result, error, lost in ex.poll(0.5):
+                if result is not None:
+                    try:
+                        row = _write_result(it, result)
+                    except InputError as exc:
+                        row = error_row(it.point, it.value, it.folder, f"writing the result: {exc}")
+                elif lost and it.lost < 1:
+                    it.lost += 1
+                    it.state = "pending"
+                    _say(bar, say, f"{it.label}: {error}; solving it again")
+                    continue
+                else:
+                    row = error_row(it.point, it.value, it.folder, error)
+                it.row, it.success, it.state = row, bool(row.get("success")), "done"
+                _log_row(say, it, row, bar)
+                write_summary()
+                if bar is not None:
+                    bar.update(1)
+            if bar is not None:
+                bar.set_postfix_str(_counts(items), refresh=True)
+    except BaseException:
+        ex.terminate()
+        raise
+    ex.close()
+    return where
+
+
+def _counts(items) -> str:
+    done = [it for it in items if it.state == "done"]
+    failed = sum(not it.success for it in done)
+    running = sum(it.state == "running" for it in items)
+    return f"done {len(done) - failed}, failed {failed}, running {running}"
+
+
+def _say(bar, say, text) -> None:
+    if bar is not None:
+        bar.write(text)
+    else:
+        say(text)
+
+
+def _log_row(say, it, row, bar) -> None:
+    if row.get("success"):
+        extra = ", ".join(f"{k.replace('report:', '')} {row[k]:.4g}" for k in row
+                          if k.startswith("report:") and isinstance(row[k], (int, float)))
+        text = (f"{it.label}: solved ({row.get('start')}, {row.get('iterations')} it, "
+                f"{(row.get('total_time_s') or 0):.1f} s)" + (f"; {extra}" if extra else ""))
+    else:
+        text = f"{it.label}: NOT solved ({row.get('start') or '-'}): {row.get('why')}"
+    _say(bar, say, text)
+
+
+def _progress(total: int, initial: int, name: str, enabled: bool):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, initial=initial, desc=f"sweep {name}", unit="point", file=sys.stderr,
+                dynamic_ncols=True, mininterval=0.5)
+
+
+def _check_maps(sch, maps: list[str] | None) -> list[str]:
+    names = list(sch.spec.report)
+    if maps is None:
+        return names
+    bad = [m for m in maps if m not in names]
+    if bad:
+        raise InputError(f"--map: the schedule {sch.path.name} reports no {', '.join(repr(b) for b in bad)}"
+                         f"{did_you_mean(bad[0], names)}; its report figures: {', '.join(names) or 'none'}")
+    return list(maps)
+
+
+def _check_out(out: Path) -> None:
+    p = out
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    if p == out and not p.is_dir():
+        raise InputError(f"--out {out}: expected an output folder, found a file")
+    if not p.is_dir():
+        raise InputError(f"--out {out}: the folder cannot be created: {p} is a file, not a folder")
+    if not os.access(p, os.W_OK):
+        raise InputError(f"--out {out}: the folder cannot be written ({p} is not writable)")
+
+
+def _plot_joints(sch, joints: list[str] | None) -> list[str]:
+    names = list(sch.model.joint_names)
+    if joints:
+        bad = [j for j in joints if j not in names]
+        if bad:
+            raise InputError(f"--plot: the model has no joint {', '.join(repr(b) for b in bad)}"
+                             f"{did_you_mean(bad[0], names)}; its joints: {', '.join(names)}")
+        return list(joints)
+    spec = sch.spec
+    out = [r.joint for r in spec.report.values() if r.joint is not None and not r.derivative]
+    out += [n for n, js in spec.joints.items() if js.control is not None]
+    out = [j for j in dict.fromkeys(out) if j in names]
+    return out or names[:1]
+
+
+def joint_unit(model, joint: str) -> str:
+    kinds = {j["name"]: j["type"] for j in model.joints()}
+    return {"prismatic": "m", "revolute": "rad", "continuous": "rad"}.get(kinds.get(joint), "")
+
+
+def _html(items, out: Path, say) -> Path | None:
+    from .figures import solved_trajectories
+
+    solved = solved_trajectories(items)
+    if not solved:
+        say("--html: no point solved; no page written")
+        return None
+    try:
+        from ..view import write_html
+    except ImportError as exc:
+        raise InputError(f"--html: the viewer is not available ({exc})") from None
+    path = out / HTML_NAME
+    write_html([tr for _, tr in solved], path, overlay=True, names=[point_name(it.point) for it, _ in solved])
+    return path
+
+
+__all__ = ["run_sweep", "plan", "SweepResult", "check_param", "with_solver_options", "known_names", "joint_unit",
+           "SUMMARY_NAME", "HTML_NAME", "_numeric"]

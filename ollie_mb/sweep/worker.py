@@ -1,0 +1,179 @@
+"""One solve of a sweep, as a worker runs it (a process of the local pool or a Dask worker).
+
+:func:`solve_point` takes a plain task (the schedule's path *and* text, the
+overrides, the warm-start trajectory itself) and returns the solved
+:class:`~ollie_mb.trajectory.Trajectory` and its figure as bytes: it writes no
+file of the sweep (the client does, so a worker on another machine needs no
+shared disk).
+
+Worker-local state: each worker process keeps, between tasks, the compiled
+IPOPT solvers of the last few NLP *structures* it built (:data:`CACHE_SIZE`).
+A structure is the NLP's variables, objective and constraint expressions plus
+the solver settings (a sha256 of CasADi's serialization of ``x -> (f, g)``);
+parameters that enter only bounds (``jump_height`` of the ollie: ``y(T/2)`` is a
+constraint row whose bounds are the height) keep the structure, so a sweep over
+them builds IPOPT's solver (its exact Hessian and Jacobian) once per worker; the
+NLP's expressions are still rebuilt per task (about a third of the build) to find
+its structure.  The traced Pinocchio functions are cached per model as well
+(:mod:`ollie_mb.symbolic`), and loaded schedule files per sha256.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import socket
+import tempfile
+import threading
+import time
+from collections import OrderedDict
+from pathlib import Path
+
+from ..errors import InputError
+from .values import format_value
+
+CACHE_SIZE = 4  # IPOPT solvers kept per worker process (one NLP of 500 knots holds ~100 MB)
+
+_solvers: OrderedDict = OrderedDict()
+_schedule_files: dict = {}
+_lock = threading.Lock()
+_stats = {"built": 0, "reused": 0}
+
+
+def structure_key(nlp, solver_spec: dict) -> str:
+    """sha256 of the NLP's expressions ``x -> (f, g)`` and the IPOPT settings: equal keys, one compiled solver."""
+    import casadi as ca
+
+    fg = ca.Function("fg", [nlp.x], [nlp.f, nlp.g])
+    h = hashlib.sha256(fg.serialize().encode())
+    h.update(json.dumps(solver_spec, sort_keys=True, default=str).encode())
+    h.update(str(nlp.rule).encode())
+    return h.hexdigest()
+
+
+def cached_solver(sch):
+    """A :class:`~ollie_mb.solve.Solver` for ``sch``, the compiled IPOPT solver reused when this process has built
+    one for the same structure; returns (solver, reused)."""
+    from ..solve import Solver
+    from ..transcription.formulation import build_nlp
+
+    t0 = time.perf_counter()
+    nlp = build_nlp(sch)
+    key = structure_key(nlp, sch.spec.solver.model_dump())
+    with _lock:
+        hit = _solvers.get(key)
+        if hit is not None:
+            _solvers.move_to_end(key)
+            _stats["reused"] += 1
+    if hit is not None:
+        return Solver(nlp, hit.solver, time.perf_counter() - t0), True
+    solver = Solver.create(sch, nlp=nlp)
+    solver.build_time_s = time.perf_counter() - t0
+    with _lock:
+        _solvers[key] = solver
+        _stats["built"] += 1
+        while len(_solvers) > CACHE_SIZE:
+            _solvers.popitem(last=False)
+    return solver, False
+
+
+def cache_stats() -> dict:
+    """How many solvers this process built and reused (for tests and the benchmark)."""
+    with _lock:
+        return {**_stats, "held": len(_solvers), "pid": os.getpid()}
+
+
+def _schedule_path(task: dict) -> str | None:
+    """The schedule file to load: the client's path when this machine holds the same file, else a copy of its text."""
+    path, text, sha = task.get("schedule"), task.get("schedule_text"), task.get("schedule_sha256")
+    if path is None or text is None:
+        return path
+    try:
+        if hashlib.sha256(Path(path).read_bytes()).hexdigest() == sha:
+            return path
+    except OSError:
+        pass
+    with _lock:
+        copy = _schedule_files.get(sha)
+        if copy is None or not Path(copy).is_file():
+            folder = Path(tempfile.mkdtemp(prefix="ollie-mb-schedule-"))
+            copy = folder / Path(path).name
+            copy.write_bytes(text.encode("utf-8") if isinstance(text, str) else text)
+            _schedule_files[sha] = str(copy)
+    return str(copy)
+
+
+def solve_point(task: dict) -> dict:
+    """Solve one point of a sweep; return ``{"trajectory", "png", "worker", "reused_solver"}``.
+
+    ``task``: ``schedule`` (path), ``schedule_text`` and ``schedule_sha256`` (its content, for a worker that
+    does not share the client's disk), ``overrides``, ``point`` (parameter -> value), ``warm`` (a solved
+    neighbour's :class:`~ollie_mb.trajectory.Trajectory` or None), ``warm_from`` (its point), ``solver``
+    (replaced IPOPT settings), ``plot`` (draw trajectory.png).  A warm solve that fails is retried cold with the
+    same solver; the better of the two is kept.  A solver failure is a result, not an exception.
+    """
+    from ..schedule import load_schedule
+    from .core import with_solver_options
+
+    t0 = time.perf_counter()
+    path = _schedule_path(task)
+    sch = with_solver_options(load_schedule(path, task["overrides"]), task.get("solver"))
+    solver, reused = cached_solver(sch)
+    attempts = []
+    traj = None
+    warm = task.get("warm")
+    if warm is not None:
+        traj = solver.run(warm=warm)
+        attempts.append({"start": "warm", "status": traj.info["status"], "success": traj.success,
+                         "iterations": traj.info["iterations"], "solve_time_s": traj.info["solve_time_s"]})
+    if traj is None or not traj.success:
+        cold = solver.run()
+        attempts.append({"start": "cold", "status": cold.info["status"], "success": cold.success,
+                         "iterations": cold.info["iterations"], "solve_time_s": cold.info["solve_time_s"]})
+        if traj is None or cold.success or cold.info["max_violation"] <= traj.info["max_violation"]:
+            traj = cold
+    start = "+".join(a["start"] for a in attempts).replace("warm+cold", "warm>cold")
+    kept = "warm" if traj.info.get("warm_start") else "cold"
+    point = dict(task["point"])
+    if task.get("schedule") and path != task.get("schedule"):
+        traj.info["schedule"] = {**traj.info["schedule"], "path": str(task["schedule"])}  # the client's file
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    traj.info["sweep"] = {
+        "params": list(point), "point": point, "start": start, "kept": kept,
+        "warm_from": task.get("warm_from") if warm is not None else None,
+        "attempts": attempts, "total_time_s": time.perf_counter() - t0,
+        "solver": sch.spec.solver.model_dump(), "worker": worker, "reused_solver": reused,
+    }
+    if len(point) == 1:
+        (name, value), = point.items()
+        traj.info["sweep"].update(param=name, value=value)
+    png = None
+    if task.get("plot", True):
+        png = _figure_bytes(traj, ", ".join(f"{k} = {format_value(v)}" for k, v in point.items()))
+    return {"trajectory": traj, "png": png, "worker": worker, "reused_solver": reused}
+
+
+def _figure_bytes(traj, label: str) -> bytes | None:
+    try:
+        from ..plots import plot_trajectory
+
+        with tempfile.TemporaryDirectory(prefix="ollie-mb-fig-") as tmp:
+            path = Path(tmp) / "trajectory.png"
+            plot_trajectory(traj, path, title=f"{traj.info.get('schedule_name', '')}, {label}: {traj.info['status']}")
+            return path.read_bytes()
+    except Exception:  # a figure is not worth losing the solve for
+        return None
+
+
+def read_warm(folder) -> object | None:
+    """The trajectory in ``folder`` to warm-start from, or None when it cannot be read."""
+    from ..trajectory import Trajectory
+
+    try:
+        return Trajectory.read(folder)
+    except InputError:
+        return None
+
+
+__all__ = ["solve_point", "cached_solver", "structure_key", "cache_stats", "CACHE_SIZE", "read_warm"]
