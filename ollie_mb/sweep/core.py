@@ -317,7 +317,7 @@ def _solve_all(items, ex, warm, bar, say, write_summary, anchor, solver, sch0) -
                 write_summary()
                 if bar is not None:
                     bar.update(1)
-            if bar is not None:
+            if bar is not None and _counts(items) != bar.postfix:
                 bar.set_postfix_str(_counts(items), refresh=True)
     except BaseException:
         ex.terminate()

@@ -1,0 +1,73 @@
+"""Grids of ``ollie-mb sweep``: points, scaled distances, the warm-start order, bad input (no solves here)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from ollie_mb.errors import InputError
+from ollie_mb.sweep import Item, distance, make_points, pick, scaled_coords, seeds
+from conftest import run_cli
+
+
+def _items(points):
+    return [Item(i, p, c, dict(p), Path(f"/nowhere/{i}")) for i, (p, c) in enumerate(zip(points, scaled_coords(points)))]
+
+
+def test_cartesian_and_zip_points():
+    pts = make_points(["L", "w"], [[0.5, 0.4], [0.12, 0.10, 0.14]])
+    assert len(pts) == 6 and pts[0] == {"L": 0.4, "w": 0.10} and pts[-1] == {"L": 0.5, "w": 0.14}
+    assert [p["w"] for p in pts[:3]] == [0.10, 0.12, 0.14]  # the last axis varies fastest, each axis sorted
+    z = make_points(["stall", "free_speed"], [[300, 200], [10, 12]], zipped=True)
+    assert z == [{"stall": 200, "free_speed": 12}, {"stall": 300, "free_speed": 10}]  # pairs kept together
+    with pytest.raises(InputError, match="different lengths"):
+        make_points(["a", "b"], [[1, 2], [1]], zipped=True)
+    with pytest.raises(InputError, match="more than once"):
+        make_points(["a", "a"], [[1], [2]])
+    with pytest.raises(InputError, match="more than once"):
+        make_points(["a"], [[1, 1.0]])
+
+
+def test_scaled_distance_weighs_axes_by_their_span():
+    # L spans 0.2 m, w spans 0.04 m: one step along either axis (a quarter and a half of its span) ...
+    items = _items(make_points(["L", "w"], [[0.4, 0.45, 0.5, 0.55, 0.6], [0.12, 0.14, 0.16]]))
+    at = {(it.point["L"], it.point["w"]): it for it in items}
+    c = at[(0.5, 0.14)]
+    assert distance(c, at[(0.55, 0.14)]) == pytest.approx(0.25)
+    assert distance(c, at[(0.5, 0.16)]) == pytest.approx(0.5)
+    assert distance(c, at[(0.6, 0.16)]) == pytest.approx(math.hypot(0.5, 0.5))
+    # ... so the point nearest a solved centre is the next L, not the next w, whatever the units
+    c.state, c.success = "done", True
+    nxt, nb = pick(items, warm=True)
+    assert nb is c and nxt.point["w"] == 0.14 and nxt.point["L"] in (0.45, 0.55)
+    assert pick(items, warm=False)[1] is None  # --cold: no neighbour
+
+
+def test_seeds_start_nearest_the_schedule_values_and_spread():
+    items = _items(make_points(["L", "w"], [[0.4, 0.5, 0.6], [0.10, 0.16, 0.22]]))
+    first = seeds(items, jobs=2, anchor={"L": 0.5, "w": 0.16})
+    assert [it.point for it in first] == [{"L": 0.5, "w": 0.16}]
+    four = seeds(items, jobs=8, anchor={"L": 0.41, "w": 0.10})
+    assert four[0].point == {"L": 0.4, "w": 0.10} and four[1].point == {"L": 0.6, "w": 0.22}  # the farthest next
+    assert len({id(it) for it in four}) == 4
+    # a point whose nearer neighbour is still running waits behind one whose solved neighbour is nearest
+    items[4].state, items[4].success = "done", True  # the centre solved
+    items[1].state = "running"  # (0.4, 0.16)
+    nxt, nb = pick(items, warm=True)
+    assert nb is items[4] and nxt is not items[0]
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--param", "L", "--values", "0.4,0.5", "--param", "w"], "--values"),
+    (["--param", "L", "--values", "0.4,0.5", "--param", "w", "--values", "0.1", "--zip"], "different lengths"),
+    (["--param", "L", "--values", "0.4", "--param", "L", "--values", "0.5"], "more than once"),
+    (["--param", "L", "--values", "0.4", "--param", "w", "--values", "0.16", "--map", "apx"], "did you mean 'apex'"),
+    (["--param", "L", "--values", "0.4", "--param", "w_tail", "--values", "0.16"], "w_tail"),
+])
+def test_grid_bad_input_exit_2(tmp_path, capsys, argv, words):
+    rc, out, err = run_cli(capsys, "sweep", *argv, "--set", "knots=6", "--out", str(tmp_path / "s"), "--no-progress")
+    assert rc == 2, (out, err)
+    assert words in err and "Traceback" not in err
+    assert not (tmp_path / "s").exists()
