@@ -16,11 +16,10 @@ import sys
 import time
 from pathlib import Path
 
+import distributed  # a dependency of ollie-mb (dask[distributed])
 import pytest
 
 from ollie_mb.sweep import read_summary
-
-distributed = pytest.importorskip("distributed")  # a dependency of ollie-mb: present wherever it is installed
 
 DASK = str(Path(sys.executable).with_name("dask"))
 GRID = ["--param", "L", "--values", "0.45,0.5", "--param", "w", "--values", "0.14,0.16", "--set", "knots=6"]
@@ -103,6 +102,30 @@ def test_dask_grid_equals_local_and_survives_a_killed_worker(tmp_path, cluster):
     assert used <= pids and used
     assert (tmp_path / "dask" / "map_apex.png").is_file()
 
+    # Ctrl-C (SIGINT to the client) once a point is written: exit 130, the futures cancelled, the folder intact
+    stopped = tmp_path / "interrupted"
+    proc = subprocess.Popen([sys.executable, "-m", "ollie_mb.cli", "sweep", *GRID, "--scheduler", address, "--out",
+                             str(stopped), "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while not list(stopped.glob("*/solution.json")):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+    assert proc.returncode == 130 and "interrupted" in stderr and "Traceback" not in stderr, stderr
+    finished = [p.parent.name for p in stopped.glob("*/solution.json")]
+    assert finished and all(json.loads((stopped / k / "solution.json").read_text())["success"] for k in finished)
+    with distributed.Client(address, timeout=60) as client:
+        deadline = time.monotonic() + 60
+        while any(client.processing().values()):  # nothing of the interrupted sweep still runs
+            assert time.monotonic() < deadline, client.processing()
+            time.sleep(0.2)
+
     # warm starts, and one worker killed (SIGKILL) while it solves a point: no result lost
     out = tmp_path / "killed"
     victim, survivor = workers
@@ -129,3 +152,10 @@ def test_dask_grid_equals_local_and_survives_a_killed_worker(tmp_path, cluster):
     assert {r["start"] for r in rows.values()} >= {"cold", "warm"}
     solved_by = [json.loads((out / k / "solution.json").read_text())["sweep"]["worker"] for k in rows]
     assert any(w.endswith(f":{survivor.pid}") for w in solved_by)
+
+    # the interrupted sweep, run again (one worker left): its finished points reused, the rest solved
+    again = _sweep(stopped, "--scheduler", address)
+    assert again.returncode == 0, again.stderr
+    rows = _rows(stopped)
+    assert len(rows) == 4 and all(r["success"] == "true" for r in rows.values())
+    assert {k for k, r in rows.items() if r["reused"] == "true"} == set(finished)

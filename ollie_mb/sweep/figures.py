@@ -59,17 +59,23 @@ def figures(items, params, joints, out: Path, sch, maps, zipped=False) -> list[P
     return paths
 
 
-def _what(sch, name: str) -> str:
-    """A report figure in words: ``apex (y at middle knot)``."""
+def _what(sch, name: str) -> tuple[str, str]:
+    """A report figure in words and its unit: ``("apex (y at the middle knot, which stands in for the peak)", "m")``."""
+    from .core import joint_unit
+
     r = sch.spec.report.get(name)
     if r is None:
-        return name
+        return name, ""
     if r.phase_start is not None:
-        return f"{name} (start of phase {r.phase_start}, s)"
-    what = r.joint if r.joint is not None else f"{r.frame} {r.axis}"
+        return f"{name} (start of phase {r.phase_start})", "s"
+    if r.joint is not None:
+        what, unit = r.joint, joint_unit(sch.model, r.joint)
+    else:
+        what, unit = f"{r.frame} {r.axis}", "m"
     if r.derivative:
-        what += " velocity"
-    return f"{name} ({what} at knot {r.at})"
+        what, unit = what + " velocity", (unit + "/s" if unit else "")
+    where = "the middle knot, which stands in for the peak" if r.at == "middle" else f"knot {r.at}"
+    return f"{name} ({what} at {where})", unit
 
 
 def _value(row, name):
@@ -110,8 +116,9 @@ def _map(items, params, name, out: Path, sch) -> Path | None:
         return None
     fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 3.0, 0.9 * len(ys) + 2.4))
     im = ax.imshow(np.ma.masked_invalid(Z), origin="lower", cmap="viridis", aspect="auto")
+    what, unit = _what(sch, name)
     cb = fig.colorbar(im, ax=ax)
-    cb.set_label(name)
+    cb.set_label(f"{name} ({unit})" if unit else name)
     lo, hi = np.nanmin(Z), np.nanmax(Z)
     for i in range(len(ys)):
         for j in range(len(xs)):
@@ -121,14 +128,14 @@ def _map(items, params, name, out: Path, sch) -> Path | None:
                 ax.plot(j, i, marker="x", color="#b00020", ms=12, mew=2)
             else:
                 bright = (Z[i, j] - lo) / (hi - lo) > 0.6 if hi > lo else False
-                ax.text(j, i, f"{Z[i, j]:.3g}", ha="center", va="center", fontsize=8,
+                ax.text(j, i, f"{Z[i, j]:.4g}", ha="center", va="center", fontsize=8,
                         color="black" if bright else "white")
     ax.set_xticks(range(len(xs)), [format_value(v) for v in xs])
     ax.set_yticks(range(len(ys)), [format_value(v) for v in ys])
     ax.set_xlabel(px)
     ax.set_ylabel(py)
     n_fail = int(failed.sum())
-    title = f"{sch.spec.name}: {_what(sch, name)}"
+    title = f"{sch.spec.name}: {what}"
     if n_fail:
         title += f"\n{n_fail} of {failed.size} point(s) not solved (hatched, x)"
     ax.set_title(title, fontsize=10)
@@ -156,8 +163,9 @@ def _report_line(items, params, name, out: Path, sch) -> Path | None:
         ax.plot(bad, [lo] * len(bad), "x", color="#b00020", ms=9, mew=2, label="not solved")
         ax.legend()
     ax.set_xlabel(params[0] if one else "point (row of summary.csv)")
-    ax.set_ylabel(name)
-    ax.set_title(f"{sch.spec.name}: {_what(sch, name)}", fontsize=10)
+    what, unit = _what(sch, name)
+    ax.set_ylabel(f"{name} ({unit})" if unit else name)
+    ax.set_title(f"{sch.spec.name}: {what}", fontsize=10)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, plt, path)
