@@ -36,7 +36,7 @@ def table(rows, px, py, lx, ly, figure="apex") -> list[str]:
     xs = list(dict.fromkeys(r[px] for r in rows))
     ys = list(dict.fromkeys(r[py] for r in rows))
     by = {(r[px], r[py]): r for r in rows}
-    out = [f"| {ly} \\\\ {lx} | " + " | ".join(xs) + " |", "|---|" + "---:|" * len(xs)]
+    out = [f"| {ly} \\ {lx} | " + " | ".join(xs) + " |", "|---|" + "---:|" * len(xs)]
     for y in ys[::-1]:
         cells = []
         for x in xs:

@@ -71,3 +71,23 @@ def test_grid_bad_input_exit_2(tmp_path, capsys, argv, words):
     assert rc == 2, (out, err)
     assert words in err and "Traceback" not in err
     assert not (tmp_path / "s").exists()
+
+
+def test_worker_reuses_a_compiled_solver_only_for_the_same_structure():
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.solve import Solver
+    from ollie_mb.sweep import worker
+
+    worker._solvers.clear()
+    a, reused_a = worker.cached_solver(load_schedule(None, {"knots": 6, "jump_height": 0.3}))
+    b_sch = load_schedule(None, {"knots": 6, "jump_height": 0.32})  # a bound of one row: the same structure
+    b, reused_b = worker.cached_solver(b_sch)
+    c, reused_c = worker.cached_solver(load_schedule(None, {"knots": 6, "jump_height": 0.3, "L": 0.45}))  # the model
+    assert (reused_a, reused_b, reused_c) == (False, True, False)
+    assert b.solver is a.solver and c.solver is not a.solver
+    # the reused solver answers the new bounds exactly as a solver built for them
+    got, fresh = b.run(), Solver.create(b_sch).run()
+    assert got.success and fresh.success
+    assert got.info["iterations"] == fresh.info["iterations"]
+    assert got.info["report"]["apex"] == pytest.approx(0.32, abs=1e-9)
+    assert got.info["objective"] == pytest.approx(fresh.info["objective"], rel=1e-10)
