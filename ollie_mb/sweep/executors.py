@@ -137,6 +137,10 @@ class DaskExecutor:
         self.running: dict = {}
         self._cap, self._cap_t = 0, 0.0
         if address == "local":
+            import dask
+
+            # the workers' statistical profiler samples every thread's stack every 10 ms: not worth it here
+            dask.config.set({"distributed.worker.profile.enabled": False})
             self.cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                                     host="127.0.0.1", dashboard_address=None,
                                                     silence_logs=logging.ERROR)

@@ -167,7 +167,8 @@ def pick(items: list[Item], warm: bool) -> tuple[Item, Item | None] | None:
     outward from the solved points; a point whose nearer neighbour is still
     running comes after those that have a solved one, but does not wait for it).
     With no success yet, waits while solves run, then tries cold the pending
-    point nearest those that failed (or the middle one).
+    point nearest those that failed (or the middle one).  With ``warm`` False
+    (``--cold``) never waits: the pending point nearest the grid's centre.
     """
     pending = [it for it in items if it.state == "pending"]
     if not pending:
@@ -175,6 +176,8 @@ def pick(items: list[Item], warm: bool) -> tuple[Item, Item | None] | None:
     solved = [it for it in items if it.state == "done" and it.success]
     running = [it for it in items if it.state == "running"]
     centre = [0.5] * len(pending[0].coords)
+    if not warm:  # every point cold: nothing to wait for
+        return min(pending, key=lambda it: (math.dist(it.coords, centre), it.index)), None
     if solved:
         best = None
         for it in pending:
@@ -185,7 +188,7 @@ def pick(items: list[Item], warm: bool) -> tuple[Item, Item | None] | None:
             key = (d > d_run + 1e-12, round(d, 12), math.dist(it.coords, centre), it.index)
             if best is None or key < best[0]:
                 best = (key, it, nb)
-        return best[1], (best[2] if warm else None)
+        return best[1], best[2]
     if running:
         return None
     tried = [it for it in items if it.state == "done"]
