@@ -91,3 +91,18 @@ def test_worker_reuses_a_compiled_solver_only_for_the_same_structure():
     assert got.info["iterations"] == fresh.info["iterations"]
     assert got.info["report"]["apex"] == pytest.approx(0.32, abs=1e-9)
     assert got.info["objective"] == pytest.approx(fresh.info["objective"], rel=1e-10)
+
+
+def test_unreachable_scheduler_is_bad_input(tmp_path, capsys, monkeypatch):
+    import socket
+
+    from ollie_mb.sweep import executors
+
+    monkeypatch.setattr(executors, "CONNECT_TIMEOUT_S", 2.0)
+    with socket.socket() as s:  # a free port on which nothing listens
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    rc, out, err = run_cli(capsys, "sweep", "--param", "jump_height", "--values", "0.3", "--set", "knots=6",
+                           "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path / "s"), "--no-progress")
+    assert rc == 2 and "cannot reach a Dask scheduler" in err and "Traceback" not in err
+    assert not (tmp_path / "s").exists()

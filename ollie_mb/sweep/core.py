@@ -192,7 +192,6 @@ def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, j
     sch0 = items[0].schedule
     plot_joints = _plot_joints(sch0, plot_joints)
     maps = _check_maps(sch0, maps)
-    out.mkdir(parents=True, exist_ok=True)
     summary = out / SUMMARY_NAME
     say = log or (lambda text: None)
     name = ",".join(params)
@@ -207,15 +206,17 @@ def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, j
         atomic_write(summary, summary_csv([it.row for it in items if it.row is not None]))
 
     n_reused = sum(it.state == "done" for it in items)
+    todo = [it for it in items if it.state == "pending"]
+    # connect first: an unreachable scheduler is bad input, and leaves no folder behind
+    ex = make_executor(scheduler, min(jobs, len(todo)), say) if todo else None
+    out.mkdir(parents=True, exist_ok=True)
     bar = _progress(len(items), n_reused, name, progress)
     if n_reused:
         say(f"reusing {n_reused} of {len(items)} solved point(s) in {out}/")
-    todo = [it for it in items if it.state == "pending"]
     where = ""
-    if todo:
+    if ex is not None:
         anchor = _base_values(schedule_path, sets, params)
-        where = _solve_all(items, make_executor(scheduler, min(jobs, len(todo)), say), warm, bar, say,
-                           write_summary, anchor, solver, sch0)
+        where = _solve_all(items, ex, warm, bar, say, write_summary, anchor, solver, sch0)
     if bar is not None:
         bar.close()
     write_summary()
