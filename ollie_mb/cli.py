@@ -179,9 +179,26 @@ def summary_lines(traj) -> list[str]:
         unit = "s" if k in ("kickoff", "liftoff") or k.endswith("_time") else ""
         lines.append(f"{k:<11} {v:.4f} {unit}".rstrip())
     lines.append(f"duration    {i['duration_s']:.4f} s over {i['knots']} knots ({i['rule']})")
+    for n, v in ((i.get("design") or {}).get("values") or {}).items():
+        d = i["design"]
+        lo, hi = d["bounds"][n]
+        side = d.get("at_bound", {}).get(n)
+        lines.append(f"design      {n} = {v:.6g}  (bounds [{lo:g}, {hi:g}], start {d['start'][n]:g}"
+                     + (f"; at the {side} bound)" if side else ")"))
     if "verify" in i:
         lines.append(f"verify      {i['verify']['verdict']}")
     return lines
+
+
+def optimal_design_schedule(sch, traj):
+    """``sch`` with its model at the solution's design (a fixed model), or ``sch`` itself without a design."""
+    values = (traj.info.get("design") or {}).get("values")
+    if not values:
+        return sch
+    from .schedule import Schedule
+
+    model = sch.model.at_design(values)
+    return Schedule(sch.spec, sch.path, sch.sha256, sch.parameters, model.args, model)
 
 
 def cmd_solve(args) -> int:
@@ -207,16 +224,21 @@ def cmd_solve(args) -> int:
         print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s"
               + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
         traj = solver.run(warm=warm)
+    optimal = optimal_design_schedule(sch, traj)
     if not args.no_verify:
         try:
             from .verify import verify_trajectory
 
             print("  verifying by re-simulation ...", flush=True)
-            rep = verify_trajectory(traj, sch)
+            rep = verify_trajectory(traj, optimal)
             traj.info["verify"] = rep
         except ImportError:
             pass
     traj.write(out)
+    if optimal is not sch:
+        from .trajectory import atomic_write
+
+        atomic_write(out / "model.urdf", optimal.model.urdf)
     if not args.no_plot:
         from .plots import plot_trajectory
 

@@ -103,7 +103,7 @@ def initial_guess(nlp) -> np.ndarray:
         Vel[sl] = np.gradient(Q[sl], hv, axis=0)
         Acc[sl] = np.gradient(Vel[sl], hv, axis=0)
     forces = {p: np.zeros(T) for p in nlp.contact_points}
-    sym = nlp.sym
+    sym = nlp.numeric_sym()  # at the start design, if any (the model's numbers are at it too)
     for L in nlp.phases:
         if not L.contacts:
             continue

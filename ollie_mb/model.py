@@ -144,11 +144,14 @@ class Model:
     args : xacro argument values used (all declared arguments, defaults filled in;
            numbers as floats); empty for a plain URDF
     urdf : the URDF text
+    design : the design variables (:class:`ollie_mb.design.DesignMap`) or None; then
+             ``urdf`` and ``args`` are at the design's start values
     """
 
     path: Path
     args: dict
     urdf: str = field(repr=False)
+    design: object = field(default=None, repr=False, compare=False)
 
     @cached_property
     def pinocchio(self) -> pin.Model:
@@ -213,7 +216,13 @@ class Model:
 
         for f in frames:
             self.require_frame(f)
-        return SymbolicModel(self.urdf, frames=tuple(frames), source=str(self.path))
+        return SymbolicModel(self.urdf, frames=tuple(frames), source=str(self.path), design=self.design)
+
+    def at_design(self, values: dict) -> "Model":
+        """This model with the design variables at ``values`` (name -> value; a fixed model, no design)."""
+        from .design import model_at
+
+        return model_at(self, values)
 
     # --- numeric helpers -------------------------------------------------
     def frame_position(self, frame: str, q) -> np.ndarray:

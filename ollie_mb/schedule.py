@@ -204,7 +204,8 @@ class Term(_Strict):
     - ``torque``: integral of the sum of squared motion-controlled efforts dt, over (total weight x 1 m)^2;
     - ``force``: integral of the sum of squared contact forces dt, over (total weight)^2;
     - ``time``: total duration (s);
-    - ``maximize`` / ``minimize``: a quantity at a knot.
+    - ``maximize`` / ``minimize``: a quantity at a knot, or ``design:`` an expression
+      of the design variables (e.g. ``"L + 2*w"``, in their units).
     """
 
     term: Literal["effort", "torque", "force", "time", "maximize", "minimize"]
@@ -214,12 +215,51 @@ class Term(_Strict):
     frame: str | None = None
     axis: Literal["x", "y", "z"] = "z"
     at: KnotRef | None = None
+    design: str | None = None
 
     @model_validator(mode="after")
     def _quantity(self):
-        if self.term in ("maximize", "minimize"):
+        if self.term in ("maximize", "minimize") and self.design is not None:
+            if self.joint is not None or self.frame is not None or self.at is not None:
+                raise ValueError(f"term {self.term} with design takes no joint, frame or at")
+        elif self.term in ("maximize", "minimize"):
             if (self.joint is None) == (self.frame is None) or self.at is None:
                 raise ValueError(f"term {self.term} needs one of joint or frame, and at")
+        return self
+
+
+class DesignVar(_Strict):
+    """A design variable (a decision variable of the NLP that changes the model).
+
+    For a xacro model its name is a declared xacro argument; for a plain URDF,
+    ``urdf`` names the number it sets: ``"joint NAME origin x|y|z"``,
+    ``"link NAME mass"``, ``"link NAME com x|y|z"`` or ``"link NAME inertia ixx|..."``.
+    ``bounds`` and ``start`` are in the argument's units (default start: the
+    model's value, or ``--set NAME=VALUE``).
+    """
+
+    bounds: Range
+    start: Number | None = None
+    urdf: str | None = None
+
+    @field_validator("bounds")
+    @classmethod
+    def _bounds_ok(cls, v):
+        return _check_range(v)
+
+
+class DesignConstraint(_Strict):
+    """``expr`` (an expression of design variables, e.g. ``"L + 2*w"``) equals a value or lies in ``[min, max]``."""
+
+    expr: str
+    equals: Number | None = None
+    min: Number | None = None
+    max: Number | None = None
+
+    @model_validator(mode="after")
+    def _bound(self):
+        if self.equals is None and self.min is None and self.max is None:
+            raise ValueError("give equals, or min and/or max")
         return self
 
 
@@ -272,6 +312,8 @@ class ScheduleSpec(_Strict):
     constraints: list[KnotConstraint] = []
     objective: list[Term] = [Term(term="effort")]
     report: dict[str, ReportItem] = {}
+    design: dict[str, DesignVar] = {}
+    design_constraints: list[DesignConstraint] = []
     transcription: Transcription = Transcription()
     solver: Solver = Solver()
 
@@ -502,7 +544,9 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     except ModelError as exc:
         raise ModelError(f"{path}: model.path: {exc}") from None
 
-    unknown = [k for k in overrides if k not in params and k not in declared]
+    design_raw = raw.get("design")
+    design_names = [k for k in design_raw if isinstance(k, str)] if isinstance(design_raw, dict) else []
+    unknown = [k for k in overrides if k not in params and k not in declared and k not in design_names]
     if unknown:
         known = list(params) + list(declared)
         raise ScheduleError(
@@ -535,10 +579,27 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
         if _non_finite(v) or not isinstance(v, (int, float, str, bool)):
             via = " (from --set)" if k in overrides else ""
             raise ScheduleError(f"{path}: model.args.{k}: expected a finite number (or a word){via}; found {_short(v)}")
+    design_vars = _design_variables(design_raw, names, overrides, model_args, declared, is_xacro(model_file), path)
     try:
         model = load_model(model_file, model_args)
+        if design_vars is not None:
+            from .design import read_urdf_number, with_design
+
+            if not is_xacro(model_file):
+                design_vars = [v if v.start is not None else
+                               type(v)(v.name, v.lower, v.upper, read_urdf_number(model.urdf, v.locator, str(model_file)), v.locator)
+                               for v in design_vars]
+                for v in design_vars:
+                    if not v.lower <= v.start <= v.upper:
+                        raise ScheduleError(f"{path}: design.{v.name}: the start value {v.start:g} is outside the bounds "
+                                            f"[{v.lower:g}, {v.upper:g}]; give design.{v.name}.start")
+            model = with_design(model, design_vars)
     except ModelError as exc:
         raise ModelError(f"{path}: model: {exc}") from None
+    if design_vars:
+        used = _design_references(raw, {v.name for v in design_vars}, ())
+        if used:
+            raise _problems_error(path, used)
     for k, v in model.args.items():
         if isinstance(v, float):
             names.setdefault(k, v)
@@ -558,6 +619,77 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     if problems:
         raise _problems_error(path, problems)
     return Schedule(spec, path.resolve(), hashlib.sha256(raw_bytes).hexdigest(), resolved_params, model.args, model)
+
+
+def _design_variables(design_raw, names: dict, overrides: dict, model_args: dict, declared: dict, xacro: bool, path: Path):
+    """The schedule's design variables (``design.NAME: {bounds, start, urdf}``), their start
+    values set into ``model_args`` for a xacro model; None when the section is absent or
+    malformed (the schema check then reports it)."""
+    from .design import DesignVariable, parse_locator
+
+    if not design_raw or not isinstance(design_raw, dict):
+        return None
+    body = _substitute(design_raw, names, ("design",), path)
+    try:
+        specs = {k: DesignVar.model_validate(v) for k, v in body.items()}
+    except ValidationError:
+        return None  # reported with the whole schedule's validation
+    out = []
+    for name, d in specs.items():
+        where = f"{path}: design.{name}"
+        lo, hi = d.bounds
+        start = d.start
+        if name in overrides:
+            try:
+                start = float(overrides[name])
+            except (TypeError, ValueError):
+                raise ScheduleError(f"{where}: --set {name}: expected a number; found {_short(overrides[name])}") from None
+        loc = None
+        if xacro:
+            if d.urdf is not None:
+                raise ScheduleError(f"{where}.urdf: the model is a xacro: a design variable is one of its arguments "
+                                    f"({', '.join(declared)}), named by the key; drop urdf:")
+            if name not in declared:
+                raise ScheduleError(f"{where}: the model declares no xacro argument '{name}'{did_you_mean(name, declared)}; "
+                                    f"it declares: {', '.join(declared) or 'none'}")
+            if start is None:
+                given = model_args.get(name, declared[name])
+                try:
+                    start = float(given)
+                except (TypeError, ValueError):
+                    raise ScheduleError(f"{where}: the argument's value {_short(given)} is not a number") from None
+            model_args[name] = start
+        else:
+            if d.urdf is None:
+                raise ScheduleError(f"{where}.urdf: a plain URDF's design variable names its number, e.g. "
+                                    f"urdf: 'joint elbow origin z' or 'link forearm mass'")
+            try:
+                loc = parse_locator(d.urdf)
+            except ValueError as exc:
+                raise ScheduleError(f"{where}.urdf: {exc}") from None
+        if start is not None and not lo <= start <= hi:
+            raise ScheduleError(f"{where}: the start value {start:g} is outside the bounds [{lo:g}, {hi:g}]")
+        out.append(DesignVariable(name, float(lo), float(hi), None if start is None else float(start), loc))
+    return out
+
+
+def _design_references(node, design: set, loc: tuple) -> list[str]:
+    """Fields whose ``${...}`` expressions use a design variable (they would be fixed at its start value)."""
+    out = []
+    if isinstance(node, str) and "${" in node:
+        hit = sorted(set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", node)) & design)
+        if hit:
+            out.append(f"{field_path(loc)}: {node!r} uses the design variable(s) {', '.join(hit)}, which would be "
+                       f"fixed at the start value; a field of the schedule cannot follow a design variable")
+    elif isinstance(node, dict):
+        for k, v in node.items():
+            if loc == () and k in ("design", "design_constraints", "model"):
+                continue
+            out += _design_references(v, design, loc + (k,))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            out += _design_references(v, design, loc + (i,))
+    return out
 
 
 # --------------------------------------------------------------------------
@@ -985,9 +1117,24 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
 
     for i, c in enumerate(spec.constraints):
         quantity_ok(c, f"constraints[{i}]")
+    design = getattr(model, "design", None)
+    design_names = list(design.names) if design is not None else []
+
+    def design_ok(text, where):
+        from .design import design_expression
+
+        try:
+            design_expression(text, {n: 1.0 for n in design_names})
+        except (ValueError, ZeroDivisionError) as exc:
+            problems.append(f"{where}: {exc}")
+
     for i, t in enumerate(spec.objective):
-        if t.term in ("maximize", "minimize"):
+        if t.term in ("maximize", "minimize") and t.design is not None:
+            design_ok(t.design, f"objective[{i}].design")
+        elif t.term in ("maximize", "minimize"):
             quantity_ok(t, f"objective[{i}]")
+    for i, c in enumerate(spec.design_constraints):
+        design_ok(c.expr, f"design_constraints[{i}].expr")
     for name, r in spec.report.items():
         if r.phase_start is not None:
             if r.phase_start not in names:

@@ -108,7 +108,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     d = nlp.unpack(x)
     names = list(model.joint_names)
     phase_names = [spec.phases[i].name for i in d["phase"]]
-    sym = nlp.sym
+    sym = nlp.numeric_sym(x)  # bound to the solution's design, if any
     controlled = [names[j] for j in nlp.controlled]
     efforts = {n: np.zeros(len(d["t"])) for n in controlled}
     for L in nlp.phases:
@@ -152,7 +152,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         jump_height=params.get("jump_height"),
         apex=report.get("apex"),
         impact_law=_impact_law(spec),
-        model={"path": str(model.path), "sha256": model.sha256, "args": model.args},
+        model={"path": str(model.path), "sha256": model.sha256, "args": {**model.args, **nlp.design_values(x)}},
         schedule={"path": str(sch.path), "sha256": sch.sha256},
         report=report,
         knots=len(d["t"]),
@@ -163,8 +163,31 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         peak_forces={p: float(np.max(f)) if len(f) else 0.0 for p, f in d["forces"].items()},
         peak_effort={n: float(np.max(np.abs(e))) for n, e in efforts.items()},
     )
+    if nlp.design_names:
+        info["design"] = design_report(nlp, x)
     return Trajectory(joints=names, controlled=controlled, t=d["t"], phase=phase_names, q=d["q"], v=d["v"], a=d["a"],
                       forces=d["forces"], efforts=efforts, info=info, rule=nlp.rule)
+
+
+def design_report(nlp: HybridNLP, x: np.ndarray) -> dict:
+    """The optimal design: ``values`` (name -> value), ``start``, ``bounds`` and the variables
+    ``at_bound`` (within 1e-6 of the bound's width), in the arguments' units."""
+    dm = nlp.sym.design
+    values = nlp.design_values(x)
+    at_bound = {}
+    for n, lo, hi in zip(dm.names, dm.lower, dm.upper):
+        tol = 1e-6 * max(hi - lo, 1e-12)
+        if values[n] <= lo + tol:
+            at_bound[n] = "lower"
+        elif values[n] >= hi - tol:
+            at_bound[n] = "upper"
+    return {
+        "values": values,
+        "start": dict(zip(dm.names, map(float, dm.start))),
+        "bounds": {n: [float(lo), float(hi)] for n, lo, hi in zip(dm.names, dm.lower, dm.upper)},
+        "at_bound": at_bound,
+        "fit_max_relative_error": float(dm.max_error),
+    }
 
 
 def kinetic_energy(sym, q, v) -> float:
@@ -209,4 +232,8 @@ def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
         if hv > 0:
             acc = np.gradient(V[sl], hv, axis=0)
             A[sl][:, nlp.free] = acc[:, nlp.free]
-    return nlp.pack(Q, V, A, forces, h)
+    design = None
+    if nlp.design_names:
+        wd = ((warm.info or {}).get("design") or {}).get("values") or {}
+        design = {n: float(wd.get(n, s)) for n, s in zip(nlp.design_names, nlp.sym.design.start)}
+    return nlp.pack(Q, V, A, forces, h, design=design)

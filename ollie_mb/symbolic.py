@@ -135,8 +135,15 @@ def _numeric_model(urdf_xml: str, floating_base: bool):
     return pinocchio.buildModelFromXML(urdf_xml)
 
 
-def _trace_bridge(urdf_xml: str, floating_base: bool, frames: tuple[str, ...]) -> dict:
-    serialized = _backend_module.build(urdf_xml, floating_base, list(frames))
+def _trace_bridge(urdf_xml: str, floating_base: bool, frames: tuple[str, ...], design: str = "") -> dict:
+    if design:
+        try:
+            serialized = _backend_module.build(urdf_xml, floating_base, list(frames), design=design)
+        except TypeError as exc:  # a bridge built before design variables existed
+            raise ImportError(f"the compiled bridge ollie_mb._pinocchio_casadi takes no design ({exc}); "
+                              f"rebuild ollie-mb (pip install -e .) to use design variables") from None
+    else:
+        serialized = _backend_module.build(urdf_xml, floating_base, list(frames))
     out = {}
     for key, text in serialized.items():  # casadi's serialization is ASCII text
         out[key] = casadi.Function.deserialize(text)
@@ -204,14 +211,33 @@ def _trace_cpin(urdf_xml: str, floating_base: bool, frames: tuple[str, ...]) -> 
 
 
 @functools.lru_cache(maxsize=64)
-def _trace(urdf_xml: str, floating_base: bool, frames: tuple[str, ...]) -> dict:
+def _trace(urdf_xml: str, floating_base: bool, frames: tuple[str, ...], design: str = "") -> dict:
     """Traced functions, keyed as the bridge keys them; once per process per argument tuple.
 
+    ``design``: a serialized design Function (see :mod:`ollie_mb.design`); then every
+    function takes the design vector ``p`` as its last input.
     Raises KeyError (unknown frame) or ValueError (URDF does not parse).
     """
     if BACKEND == "bridge":
-        return _trace_bridge(urdf_xml, floating_base, frames)
+        return _trace_bridge(urdf_xml, floating_base, frames, design)
+    if design:
+        raise ModelError("design variables need the compiled bridge (OLLIE_MB_BACKEND=bridge); "
+                         "the pinocchio.casadi backend does not support them")
     return _trace_cpin(urdf_xml, floating_base, frames)
+
+
+class _Bound:
+    """A traced function with its last input (the design vector ``p``) fixed: called like the
+    function without ``p``.  ``p`` may be numeric or a CasADi symbol."""
+
+    def __init__(self, fn: casadi.Function, p):
+        self.fn, self.p = fn, p
+
+    def __call__(self, *args):
+        return self.fn(*args, self.p)
+
+    def __repr__(self) -> str:
+        return f"{self.fn.name()} with p bound"
 
 
 # --- the model ---------------------------------------------------------------
@@ -236,6 +262,10 @@ class SymbolicModel:
     b : (q, v) -> nv nonlinear effects (Coriolis/centrifugal + gravity): ``M a + b = tau + J^T f``
     rnea : (q, v, a) -> nv inverse dynamics torques
     frames : the frames traced so far
+    design : the :class:`ollie_mb.design.DesignMap` or None.  With a design every
+        traced function takes the design vector ``p`` last; the attributes and
+        methods above present them with ``p`` bound (to the design's start values,
+        or to what :meth:`bind` was given), so callers use one interface either way.
     """
 
     def __init__(
@@ -244,6 +274,7 @@ class SymbolicModel:
         frames: Sequence[str] = (),
         floating_base: bool = False,
         source: str = "<string>",
+        design=None,
     ):
         if isinstance(frames, str):
             frames = (frames,)
@@ -251,18 +282,45 @@ class SymbolicModel:
         self._floating_base = bool(floating_base)
         self.source = str(source)
         self.backend = BACKEND
+        self.design = design
+        self._design_text = design.serialized if design is not None else ""
+        self._p = None if design is None else casadi.DM(design.start)
         wanted = tuple(dict.fromkeys(str(f) for f in frames))  # unique, in order
         self._fns = dict(self._traced(wanted))
-        self.M: casadi.Function = self._fns["M"]
-        self.b: casadi.Function = self._fns["b"]
-        self.rnea: casadi.Function = self._fns["rnea"]
-        self.nq: int = int(self.M.size1_in(0))
-        self.nv: int = int(self.M.size1_out(0))
+        self.nq: int = int(self._fns["M"].size1_in(0))
+        self.nv: int = int(self._fns["M"].size1_out(0))
         self.frames: tuple[str, ...] = wanted
+        self._bind_public()
+
+    def _public(self, fn):
+        return fn if self.design is None else _Bound(fn, self._p)
+
+    def _bind_public(self) -> None:
+        self.M = self._public(self._fns["M"])
+        self.b = self._public(self._fns["b"])
+        self.rnea = self._public(self._fns["rnea"])
+
+    @property
+    def design_size(self) -> int:
+        """Number of design variables (0 without a design)."""
+        return 0 if self.design is None else self.design.size
+
+    def bind(self, p) -> "SymbolicModel":
+        """This model with the design vector bound to ``p`` (numbers, or a CasADi column of design variables)."""
+        if self.design is None:
+            if p is not None and casadi.SX(p).numel() > 0:
+                raise ModelError(f"{self.source}: the model has no design variables to bind")
+            return self
+        import copy
+
+        out = copy.copy(self)  # shares the traced functions
+        out._p = p
+        out._bind_public()
+        return out
 
     def _traced(self, frames: tuple[str, ...]) -> dict:
         try:
-            return _trace(self._urdf, self._floating_base, frames)
+            return _trace(self._urdf, self._floating_base, frames, self._design_text)
         except KeyError:
             raise self._frame_error(frames) from None
         except ValueError as exc:
@@ -286,7 +344,7 @@ class SymbolicModel:
             self._fns.update({k: f for k, f in traced.items() if ":" in k})
             self.frames = self.frames + (frame,)
             fn = self._fns[key]
-        return fn
+        return self._public(fn)
 
     def position(self, frame: str) -> casadi.Function:
         """(q) -> 3: world position (m) of ``frame``."""
@@ -308,5 +366,6 @@ class SymbolicModel:
     def __repr__(self) -> str:
         return (
             f"SymbolicModel(source={self.source!r}, nq={self.nq}, nv={self.nv}, "
-            f"floating_base={self._floating_base}, frames={self.frames!r}, backend={self.backend!r})"
+            f"floating_base={self._floating_base}, frames={self.frames!r}, backend={self.backend!r}"
+            + (f", design={self.design.names!r})" if self.design is not None else ")")
         )

@@ -8,7 +8,7 @@
 // casadi.Function.deserialize.
 //
 // Python interface (CPython limited API, abi3):
-//   build(urdf_xml: str, floating_base: bool, frames: Sequence[str]) -> dict[str, str]
+//   build(urdf_xml: str, floating_base: bool, frames: Sequence[str], design: str = "") -> dict[str, str]
 //     "M"      (q)       -> nv x nv joint-space inertia, symmetrized
 //     "b"      (q, v)    -> nv, nonlinear effects (Coriolis/centrifugal + gravity)
 //     "rnea"   (q, v, a) -> nv, inverse dynamics
@@ -17,11 +17,22 @@
 //     "J:"+f   (q)       -> 6 x nv, frame Jacobian, LOCAL_WORLD_ALIGNED, linear rows first
 //     "a:"+f   (q, v)    -> 6, classical acceleration of f at zero joint
 //                           acceleration (Jdot v), LOCAL_WORLD_ALIGNED, linear first
+//   design (optional): a serialized casadi Function of one input p (np x 1, the
+//     design vector) with three outputs, the model's quantities as functions of p:
+//       joints   12 x njoints: per joint i, the placement in its parent
+//                (translation; then rotation, column-major)
+//       inertias 10 x njoints: per joint i, the body's dynamic parameters
+//                (Pinocchio's order: m, m c, I about the joint frame xx xy yy xz yz zz)
+//       frames   12 x nframes: per frame f, model.frames[f].placement
+//     Every column that is not constant is set into the SX-cast model (constant
+//     columns keep the parsed values), and every function then takes p as its
+//     last input (named "design"): M (q, p), b (q, v, p), rnea (q, v, a, p), p:f (q, p), R:f (q, p),
+//     J:f (q, p), a:f (q, v, p).
 //   casadi_version, pinocchio_version: versions built against (str)
 //   casadi_runtime_version(): version reported by the libcasadi loaded now
 //
 // Errors: unknown frame -> KeyError (message names the frame); URDF that does
-// not parse -> ValueError with Pinocchio's message; anything else ->
+// not parse, or a design function of the wrong shape -> ValueError; anything else ->
 // RuntimeError.  No C++ exception crosses into Python.
 
 #define PY_SSIZE_T_CLEAN
@@ -161,8 +172,59 @@ ModelD parse_urdf(const std::string &urdf_xml, bool floating_base) {
 
 using Serialized = std::vector<std::pair<std::string, std::string>>;
 
+struct DesignError : std::runtime_error {
+  explicit DesignError(const std::string &what) : std::runtime_error(what) {}
+};
+
+// Set the p-dependent placements and inertias of `ms` from the design function;
+// returns the symbol p (empty when there is no design).
+SX apply_design(ModelS &ms, const std::string &design) {
+  if (design.empty()) return SX(0, 1);
+  casadi::Function fn;
+  try {
+    fn = casadi::Function::deserialize(design);
+  } catch (const std::exception &e) {
+    throw DesignError(std::string("design: not a casadi Function serialization: ") + e.what());
+  }
+  if (fn.n_in() != 1 || fn.n_out() != 3 || fn.size2_in(0) != 1)
+    throw DesignError("design: expected a Function of one column p with three outputs (joints, inertias, frames)");
+  const casadi_int nj = ms.njoints, nf = static_cast<casadi_int>(ms.frames.size());
+  auto check = [&](int k, casadi_int rows, casadi_int cols, const char *what) {
+    if (fn.size1_out(k) != rows || fn.size2_out(k) != cols)
+      throw DesignError(std::string("design: output ") + what + " is " + std::to_string(fn.size1_out(k)) + "x" +
+                        std::to_string(fn.size2_out(k)) + ", the model needs " + std::to_string(rows) + "x" +
+                        std::to_string(cols));
+  };
+  check(0, 12, nj, "joints");
+  check(1, 10, nj, "inertias");
+  check(2, 12, nf, "frames");
+  SX p = SX::sym("p", fn.size1_in(0));
+  std::vector<SX> res = fn(std::vector<SX>{p});
+  for (auto &r : res) r = SX::densify(r);
+  auto set_placement = [](pinocchio::SE3Tpl<SX> &M, const SX &col) {
+    for (int r = 0; r < 3; ++r) M.translation()[r] = col(r);
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r) M.rotation()(r, c) = col(3 + r + 3 * c);
+  };
+  for (casadi_int i = 1; i < nj; ++i) {
+    const SX jc = res[0](casadi::Slice(), i);
+    if (!jc.is_constant()) set_placement(ms.jointPlacements[i], jc);
+    const SX ic = res[1](casadi::Slice(), i);
+    if (!ic.is_constant()) {
+      Eigen::Matrix<SX, 10, 1> dp;
+      for (int r = 0; r < 10; ++r) dp[r] = ic(r);
+      ms.inertias[i] = pinocchio::InertiaTpl<SX>::FromDynamicParameters(dp);
+    }
+  }
+  for (casadi_int f = 0; f < nf; ++f) {
+    const SX fc = res[2](casadi::Slice(), f);
+    if (!fc.is_constant()) set_placement(ms.frames[f].placement, fc);
+  }
+  return p;
+}
+
 Serialized build_functions(const std::string &urdf_xml, bool floating_base,
-                           const std::vector<std::string> &frames) {
+                           const std::vector<std::string> &frames, const std::string &design) {
   const ModelD model = parse_urdf(urdf_xml, floating_base);
 
   std::vector<pinocchio::FrameIndex> frame_ids;
@@ -171,7 +233,9 @@ Serialized build_functions(const std::string &urdf_xml, bool floating_base,
     frame_ids.push_back(model.getFrameId(f));
   }
 
-  const ModelS ms = model.cast<SX>();
+  ModelS ms = model.cast<SX>();
+  const SX p = apply_design(ms, design);
+  const bool with_p = p.size1() > 0;
   const int nq = model.nq, nv = model.nv;
 
   SX q = SX::sym("q", nq), v = SX::sym("v", nv), a = SX::sym("a", nv);
@@ -183,9 +247,13 @@ Serialized build_functions(const std::string &urdf_xml, bool floating_base,
 
   const casadi::Dict opts{{"cse", true}};
   Serialized out;
-  auto add = [&](const std::string &key, const std::string &name, const std::vector<SX> &in,
-                 const std::vector<std::string> &names_in, const SX &ex,
+  auto add = [&](const std::string &key, const std::string &name, std::vector<SX> in,
+                 std::vector<std::string> names_in, const SX &ex,
                  const std::string &name_out) {
+    if (with_p) {  // the design vector is the last input
+      in.push_back(p);
+      names_in.push_back("design");
+    }
     casadi::Function fun(name, in, {ex}, names_in, {name_out}, opts);
     out.emplace_back(key, fun.serialize());
   };
@@ -251,22 +319,28 @@ bool is_ascii(const std::string &s) {
 // --------------------------------------------------------------------------
 
 const char *build_doc =
-  "build(urdf_xml, floating_base, frames) -> dict[str, str]\n\n"
+  "build(urdf_xml, floating_base, frames, design='') -> dict[str, str]\n\n"
   "Parse a URDF string with Pinocchio, trace its algorithms over casadi.SX and return\n"
   "casadi.Function serializations (casadi.Function.deserialize turns them back):\n"
   "'M' (q), 'b' (q, v), 'rnea' (q, v, a), and for each frame f 'p:f' (q), 'R:f' (q),\n"
   "'J:f' (q) and 'a:f' (q, v); Jacobians and accelerations LOCAL_WORLD_ALIGNED, linear\n"
-  "first. KeyError for a frame the model lacks, ValueError for a URDF that does not parse.";
+  "first. KeyError for a frame the model lacks, ValueError for a URDF that does not parse.\n"
+  "design: a serialized casadi Function p -> (joints 12 x njoints, inertias 10 x njoints,\n"
+  "frames 12 x nframes) giving placements and dynamic parameters as functions of the design\n"
+  "vector p; then every function takes p as its last input.";
 
 PyObject *py_build(PyObject * /*self*/, PyObject *args, PyObject *kwargs) {
-  static const char *kwlist[] = {"urdf_xml", "floating_base", "frames", nullptr};
+  static const char *kwlist[] = {"urdf_xml", "floating_base", "frames", "design", nullptr};
   const char *xml = nullptr;
   Py_ssize_t xml_len = 0;
   int floating_base = 0;
   PyObject *frames_obj = nullptr;
-  if (!PyArg_ParseTupleAndKeywords(args, kwargs, "s#pO:build", const_cast<char **>(kwlist), &xml,
-                                   &xml_len, &floating_base, &frames_obj))
+  const char *design_c = nullptr;
+  Py_ssize_t design_len = 0;
+  if (!PyArg_ParseTupleAndKeywords(args, kwargs, "s#pO|s#:build", const_cast<char **>(kwlist), &xml,
+                                   &xml_len, &floating_base, &frames_obj, &design_c, &design_len))
     return nullptr;
+  const std::string design = design_c ? std::string(design_c, static_cast<std::size_t>(design_len)) : std::string();
   if (PyUnicode_Check(frames_obj) || PyBytes_Check(frames_obj)) {
     PyErr_SetString(PyExc_TypeError, "frames must be a sequence of str, not a single string");
     return nullptr;
@@ -303,10 +377,13 @@ PyObject *py_build(PyObject * /*self*/, PyObject *args, PyObject *kwargs) {
   std::string message;
   Py_BEGIN_ALLOW_THREADS
   try {
-    result = build_functions(urdf, floating_base != 0, frames);
+    result = build_functions(urdf, floating_base != 0, frames, design);
   } catch (const FrameNotFound &e) {
     exc_type = PyExc_KeyError;
     message = std::string("frame '") + e.what() + "' is not in the model";
+  } catch (const DesignError &e) {
+    exc_type = PyExc_ValueError;
+    message = e.what();
   } catch (const UrdfError &e) {
     exc_type = PyExc_ValueError;
     message = e.what();

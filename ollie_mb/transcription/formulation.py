@@ -15,7 +15,13 @@ Rows of the NLP (each labelled in words):
 - transition: the striking point is at its height before the impact; the impact
   law; a lifting contact's force is 0 at the phase's last knot;
 - knot constraints and the initial and final conditions (as bounds);
-- effort limits of the motion-controlled joints (constant or torque-speed line).
+- effort limits of the motion-controlled joints (constant or torque-speed line);
+- design constraints (expressions of the design variables).
+
+Design variables (the model's ``design``, see :mod:`ollie_mb.design`) are decision
+variables like the others: the symbolic model is bound to them, so every row that
+uses the dynamics or a frame depends on them with exact derivatives.  The scale
+``W`` (total weight) is the start design's, a constant.
 
 Nothing here knows what the model is: names come from the schedule.
 """
@@ -98,14 +104,29 @@ class HybridNLP:
     controlled: list[int]
     free: list[int]
     points: dict[str, str]  # point -> frame
+    design_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # design variables in x
+    design_names: tuple = ()
+
+    def design_values(self, x) -> dict:
+        """The design variables' values in ``x`` (name -> value; empty without a design)."""
+        x = np.asarray(x, float).ravel()
+        return {n: float(x[i]) for n, i in zip(self.design_names, self.design_idx)}
+
+    def numeric_sym(self, x=None):
+        """The symbolic model bound to the design in ``x`` (its start without ``x``), for numeric use."""
+        if not len(self.design_idx):
+            return self.sym
+        p = self.sym.design.start if x is None else np.asarray(x, float).ravel()[self.design_idx]
+        return self.sym.bind(ca.DM(p))
 
     @property
     def total_knots(self) -> int:
         return len(self.q_idx)
 
     # --- packing and unpacking -------------------------------------------
-    def pack(self, q, v, a, forces: dict[str, np.ndarray], h: list[float], impulses=None) -> np.ndarray:
-        """A vector ``x`` from knot arrays (``q, v, a``: T x n; ``forces[point]``: T, N; ``h``: per phase)."""
+    def pack(self, q, v, a, forces: dict[str, np.ndarray], h: list[float], impulses=None, design=None) -> np.ndarray:
+        """A vector ``x`` from knot arrays (``q, v, a``: T x n; ``forces[point]``: T, N; ``h``: per phase;
+        ``design``: name -> value, default the start design)."""
         x = np.zeros(self.x.shape[0])
         for k in range(self.total_knots):
             x[self.q_idx[k]] = q[k]
@@ -113,6 +134,8 @@ class HybridNLP:
             x[self.a_idx[k]] = a[k]
             for p, i in self.f_idx[k].items():
                 x[i] = forces.get(p, np.zeros(self.total_knots))[k] / self.force_scale
+        if len(self.design_idx):
+            x[self.design_idx] = self.sym.design.start if design is None else [design[n] for n in self.design_names]
         for ph, hv in zip(self.phases, h):
             x[ph.h_all] = hv
         if impulses is not None:
@@ -204,6 +227,13 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
 
     V = VariableSet()
     G = ConstraintSet()
+    design_idx, design_syms = np.zeros(0, int), {}
+    if getattr(sym, "design_size", 0):
+        dm = sym.design
+        P, design_idx = V.add("design", dm.size, dm.lower, dm.upper, x0=dm.start)
+        V._labels[-dm.size:] = [f"design {n}" for n in dm.names]
+        design_syms = {n: P[i] for i, n in enumerate(dm.names)}
+        sym = sym.bind(P)
 
     # --- layout ---------------------------------------------------------
     layouts: list[PhaseLayout] = []
@@ -407,6 +437,16 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         else:
             G.add(expr, label, -np.inf if c.min is None else c.min, np.inf if c.max is None else c.max)
 
+    for i, c in enumerate(spec.design_constraints):
+        from ..design import design_expression
+
+        expr = design_expression(c.expr, design_syms)
+        label = f"design_constraints[{i}]: {c.expr}"
+        if c.equals is not None:
+            G.add(expr, label, c.equals, c.equals)
+        else:
+            G.add(expr, label, -np.inf if c.min is None else c.min, np.inf if c.max is None else c.max)
+
     # --- objective ------------------------------------------------------------
     f = ca.SX(0)
     for term in spec.objective:
@@ -414,6 +454,11 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
             continue
         if term.term == "time":
             f += term.weight * sum(H[k] for L in layouts for k in range(L.start, L.start + L.knots - 1))
+        elif term.term in ("maximize", "minimize") and term.design is not None:
+            from ..design import design_expression
+
+            val = design_expression(term.design, design_syms)
+            f += (-1 if term.term == "maximize" else 1) * term.weight * val
         elif term.term in ("maximize", "minimize"):
             k = resolve_knot(spec, term.at)
             val = _quantity(sym, model, term, Q[k], Vv[k])
@@ -441,6 +486,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         lbx=V.lb, ubx=V.ub, lbg=G.lb, ubg=G.ub, x_labels=V.labels, g_labels=G.labels,
         phases=layouts, transitions=transitions, q_idx=q_idx, v_idx=v_idx, a_idx=a_idx,
         f_idx=f_idx, force_scale=W, controlled=controlled, free=free, points=points,
+        design_idx=np.asarray(design_idx, int), design_names=tuple(design_syms),
     )
 
 

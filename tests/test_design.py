@@ -1,0 +1,165 @@
+"""Design variables (ollie_mb.design): the symbolic model with a design vector p against
+numeric Pinocchio of the URDF regenerated at p, the refusal of dependencies no
+polynomial represents, and a coarse co-design solve against re-solving at its optimum."""
+
+from __future__ import annotations
+
+import importlib.metadata
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ollie_mb.design import DesignVariable, parse_locator, read_urdf_number, with_design
+from ollie_mb.errors import ModelError
+from ollie_mb.model import load_model
+
+TOL = 1e-10
+
+
+def _robots_dir() -> Path:
+    dist = importlib.metadata.distribution("example-robot-data")
+    return Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
+
+
+def _compare(model_d, frames, rng, n_designs=3, n_states=3):
+    """Symbolic functions bound to random designs == numeric Pinocchio of the regenerated URDF."""
+    sym = model_d.symbolic(frames)
+    dm = model_d.design
+    worst = 0.0
+    for _ in range(n_designs):
+        p = rng.uniform(dm.lower, dm.upper)
+        num = model_d.at_design(dict(zip(dm.names, p))).pinocchio
+        sb = sym.bind(ca.DM(p))
+        for _ in range(n_states):
+            q = rng.uniform(-1.5, 1.5, num.nq)
+            v = rng.uniform(-2, 2, num.nv)
+            d = num.createData()
+            M = pin.crba(num, d, q)
+            M = np.triu(M) + np.triu(M, 1).T
+            b = pin.nonLinearEffects(num, num.createData(), q, v)
+            d = num.createData()
+            pin.computeJointJacobians(num, d, q)
+            pin.framesForwardKinematics(num, d, q)
+            pairs = [(np.asarray(sb.M(q)), M, "M"), (np.asarray(sb.b(q, v)).ravel(), b, "b")]
+            for f in frames:
+                fid = num.getFrameId(f)
+                pairs.append((np.asarray(sb.position(f)(q)).ravel(), d.oMf[fid].translation, f"position of {f}"))
+                pairs.append((np.asarray(sb.jacobian(f)(q)), pin.getFrameJacobian(num, d, fid, pin.LOCAL_WORLD_ALIGNED),
+                              f"Jacobian of {f}"))
+            for got, want, what in pairs:
+                scale = max(1.0, float(np.abs(want).max()))
+                err = float(np.abs(got - want).max()) / scale
+                worst = max(worst, err)
+                assert err < TOL, f"{what} at design {dict(zip(dm.names, p))}: error {err:.3g}"
+    return worst
+
+
+def test_skateboard_design_matches_regenerated_urdf():
+    model = load_model("skateboard.urdf.xacro")
+    md = with_design(model, [DesignVariable("L", 0.35, 0.6, 0.5), DesignVariable("w", 0.10, 0.25, 0.16),
+                             DesignVariable("m_b", 3.0, 8.0, 5.0), DesignVariable("H", 0.6, 1.0, 0.85)])
+    # the deck inertia m_b (L + 2 w)^2 / 12 is cubic: found as such, not approximated
+    assert max(md.design.degrees.values()) == 3
+    _compare(md, ["tail_tip", "nose_tip", "front_axle", "back_axle", "rider"], np.random.default_rng(7))
+
+
+def test_design_changes_the_model():
+    """Not a vacuous comparison: the mass matrix moves with the design."""
+    model = load_model("skateboard.urdf.xacro")
+    md = with_design(model, [DesignVariable("w", 0.10, 0.25, 0.16)])
+    sym = md.symbolic(["tail_tip"])
+    q = np.array([0.0, 0.1, 0.2, 1.5])
+    M1 = np.asarray(sym.bind(ca.DM([0.10])).M(q))
+    M2 = np.asarray(sym.bind(ca.DM([0.25])).M(q))
+    assert abs(M1[2, 2] - M2[2, 2]) > 0.05
+    # start-bound functions equal the fixed model's
+    np.testing.assert_allclose(np.asarray(sym.M(q)), np.asarray(model.symbolic().M(q)), atol=1e-12)
+
+
+def test_example_robot_data_ur5_length_and_mass():
+    """UR5 (plain URDF): the upper-arm length (elbow joint origin z) and the forearm mass free."""
+    path = _robots_dir() / "ur_description" / "urdf" / "ur5_robot.urdf"
+    model = load_model(path)
+    locs = {"upper_arm": parse_locator("joint elbow_joint origin z"), "forearm_mass": parse_locator("link forearm_link mass")}
+    start = {k: read_urdf_number(model.urdf, loc, str(path)) for k, loc in locs.items()}
+    md = with_design(model, [DesignVariable("upper_arm", 0.3, 0.55, start["upper_arm"], locs["upper_arm"]),
+                             DesignVariable("forearm_mass", 1.0, 4.0, start["forearm_mass"], locs["forearm_mass"])])
+    _compare(md, ["tool0", "wrist_2_link", "elbow_joint"], np.random.default_rng(3))
+
+
+def test_non_polynomial_dependency_is_refused(tmp_path):
+    """An angle in an rpy enters the rotation through cos/sin: refused, naming the element and argument."""
+    xacro = tmp_path / "tilt.urdf.xacro"
+    xacro.write_text("""<?xml version="1.0"?>
+<robot name="tilt" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:arg name="tilt" default="0.3"/>
+  <link name="base"/>
+  <link name="arm"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="hinge" type="revolute">
+    <parent link="base"/><child link="arm"/><origin xyz="0 0 0.5" rpy="0 $(arg tilt) 0"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+</robot>
+""")
+    model = load_model(xacro)
+    with pytest.raises(ModelError) as err:
+        with_design(model, [DesignVariable("tilt", 0.0, 1.0, 0.3)])
+    msg = str(err.value)
+    assert "joint 'hinge'" in msg and "rotation" in msg and "tilt" in msg and str(xacro) in msg
+
+
+def _codesign_schedule(tmp_path, repo, design: str, knots: int, extra: str = "") -> Path:
+    text = (repo / "experiments" / "schedules" / "ollie_max.yaml").read_text()
+    text = text.replace("knots: 100 ", f"knots: {knots} ")
+    path = tmp_path / "codesign.yaml"
+    path.write_text(text + "\ndesign:\n" + design + extra)
+    return path
+
+
+def test_coarse_codesign_interior_optimum_and_fixed_resolve(tmp_path, repo):
+    """w free in [0.10, 0.25]: an interior optimum; the fixed-w solve at it reproduces the objective."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.solve import Solver
+
+    path = _codesign_schedule(tmp_path, repo, "  w: {bounds: [0.10, 0.25], start: 0.16}\n", 10)
+    sch = load_schedule(path)
+    traj = Solver.create(sch).run()
+    assert traj.success, traj.info
+    w = traj.info["design"]["values"]["w"]
+    assert 0.10 + 1e-3 < w < 0.25 - 1e-3 and not traj.info["design"]["at_bound"]
+    assert traj.info["model"]["args"]["w"] == w
+    fixed = load_schedule(repo / "experiments" / "schedules" / "ollie_max.yaml", {"knots": 10, "w": w})
+    again = Solver.create(fixed).run()
+    assert again.success, again.info
+    assert abs(again.info["objective"] - traj.info["objective"]) < 1e-6
+    assert abs(again.info["apex"] - traj.info["apex"]) < 1e-4
+    # the design cannot do worse than its start
+    start = Solver.create(load_schedule(repo / "experiments" / "schedules" / "ollie_max.yaml", {"knots": 10})).run()
+    assert traj.info["objective"] <= start.info["objective"] + 1e-9
+
+
+def test_design_field_using_a_design_variable_is_refused(tmp_path, repo):
+    from ollie_mb.errors import ScheduleError
+    from ollie_mb.schedule import load_schedule
+
+    path = _codesign_schedule(tmp_path, repo, "  r: {bounds: [0.02, 0.04]}\n", 10)
+    with pytest.raises(ScheduleError, match=r"points\.front\.height.*design variable\(s\) r"):
+        load_schedule(path)
+
+
+def test_design_constraint_and_unknown_name(tmp_path, repo):
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.errors import ScheduleError
+    from ollie_mb.transcription.formulation import build_nlp
+
+    design = "  L: {bounds: [0.35, 0.6]}\n  w: {bounds: [0.10, 0.25]}\n"
+    path = _codesign_schedule(tmp_path, repo, design, 4, "design_constraints:\n  - {expr: 'L + 2*w', max: 0.8}\n")
+    nlp = build_nlp(load_schedule(path))
+    assert nlp.design_names == ("L", "w")
+    assert nlp.g_labels[-1] == "design_constraints[0]: L + 2*w" and nlp.ubg[-1] == 0.8
+    bad = _codesign_schedule(tmp_path, repo, design, 4, "design_constraints:\n  - {expr: 'L + 2*ww', max: 0.8}\n")
+    with pytest.raises(ScheduleError, match=r"design_constraints\[0\]\.expr: unknown name 'ww'"):
+        load_schedule(bad)
