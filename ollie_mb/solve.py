@@ -31,6 +31,7 @@ class Solver:
     nlp: HybridNLP
     solver: ca.Function
     build_time_s: float
+    ipopt: dict | None = None  # the options ``solver`` was built with
 
     @classmethod
     def create(cls, schedule: Schedule, rule: str | None = None, nlp: HybridNLP | None = None) -> "Solver":
@@ -57,16 +58,22 @@ class Solver:
         ipopt.update(opts.options)
         problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
         solver = ca.nlpsol("hybrid", "ipopt", problem, {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
-        return cls(nlp, solver, time.perf_counter() - t0)
+        return cls(nlp, solver, time.perf_counter() - t0, ipopt)
 
     def run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
         nlp = self.nlp
         t0 = time.perf_counter()
+        staged = None
+        solver, extra = self.solver, {}
         if x0 is None:
             x0 = warm_start_point(nlp, warm) if warm is not None else initial_guess(nlp)
-        res = self.solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+            if warm is None and len(nlp.design_idx):
+                x0, extra, staged = self._fixed_design_stage(x0)
+                if extra:
+                    solver = self._warm_solver()
+        res = solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **extra)
         wall = time.perf_counter() - t0
-        stats = self.solver.stats()
+        stats = solver.stats()
         x = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel()
         viol_g = np.maximum(nlp.lbg - g, g - nlp.ubg)
@@ -93,7 +100,42 @@ class Solver:
             "rule": nlp.rule,
             "warm_start": warm is not None,
         }
+        if staged is not None:
+            info["fixed_design_stage"] = staged
         return make_trajectory(nlp, x, info)
+
+
+    def _fixed_design_stage(self, x0: np.ndarray) -> tuple[np.ndarray, dict, dict]:
+        """Solve first with the design variables held at their start (the same NLP, their bounds
+        closed); the co-design then starts from that motion and its multipliers with IPOPT's warm
+        start (small barrier), so it improves on the start design's optimum.  From the default
+        guess directly, the free design steers IPOPT into poorer basins of this nonconvex problem
+        (experiments/README.md, "Co-design").  Returns (initial point, warm-start arguments, report)."""
+        nlp = self.nlp
+        di = nlp.design_idx
+        lbx, ubx = nlp.lbx.copy(), nlp.ubx.copy()
+        lbx[di] = ubx[di] = np.clip(x0[di], nlp.lbx[di], nlp.ubx[di])
+        res = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        stats = self.solver.stats()
+        ok = bool(stats.get("success", False))
+        report = {"status": str(stats.get("return_status", "unknown")), "iterations": int(stats.get("iter_count", -1)),
+                  "objective": float(res["f"]), "used": ok}
+        if not ok:
+            return x0, {}, report
+        lam_x = np.asarray(res["lam_x"]).ravel()
+        lam_x[di] = 0.0  # the design's bounds open: no active-bound multiplier
+        return np.asarray(res["x"]).ravel(), {"lam_x0": lam_x, "lam_g0": res["lam_g"]}, report
+
+    def _warm_solver(self) -> ca.Function:
+        """The same NLP under IPOPT's warm-start options (built once, on first use)."""
+        if getattr(self, "_warm", None) is None:
+            ipopt = dict(self.ipopt or {})
+            ipopt.update({"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
+                          "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
+            nlp = self.nlp
+            self._warm = ca.nlpsol("hybrid_warm", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g},
+                                   {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
+        return self._warm
 
 
 def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None = None) -> Trajectory:

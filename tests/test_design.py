@@ -120,25 +120,30 @@ def _codesign_schedule(tmp_path, repo, design: str, knots: int, extra: str = "")
 
 
 def test_coarse_codesign_interior_optimum_and_fixed_resolve(tmp_path, repo):
-    """w free in [0.10, 0.25]: an interior optimum; the fixed-w solve at it reproduces the objective."""
+    """w free in [0.10, 0.25]: an interior optimum; the fixed-w solve at it reproduces the objective.
+
+    (20 knots per phase: on 10 the problem has several local optima per w, and a cold
+    re-solve may land in another one.)"""
     from ollie_mb.schedule import load_schedule
     from ollie_mb.solve import Solver
 
-    path = _codesign_schedule(tmp_path, repo, "  w: {bounds: [0.10, 0.25], start: 0.16}\n", 10)
+    path = _codesign_schedule(tmp_path, repo, "  w: {bounds: [0.10, 0.25], start: 0.16}\n", 20)
     sch = load_schedule(path)
     traj = Solver.create(sch).run()
     assert traj.success, traj.info
     w = traj.info["design"]["values"]["w"]
     assert 0.10 + 1e-3 < w < 0.25 - 1e-3 and not traj.info["design"]["at_bound"]
     assert traj.info["model"]["args"]["w"] == w
-    fixed = load_schedule(repo / "experiments" / "schedules" / "ollie_max.yaml", {"knots": 10, "w": w})
-    again = Solver.create(fixed).run()
+    # the co-design starts from the start design's optimum and cannot end worse than it
+    stage = traj.info["fixed_design_stage"]
+    assert stage["used"] and traj.info["objective"] <= stage["objective"] + 1e-9
+    # ollie_max.yaml with w fixed at the optimum (no design): the same objective and height
+    fixed = load_schedule(repo / "experiments" / "schedules" / "ollie_max.yaml", {"knots": 20, "w": w})
+    assert fixed.model.design is None
+    again = Solver.create(fixed).run()  # from the default guess
     assert again.success, again.info
-    assert abs(again.info["objective"] - traj.info["objective"]) < 1e-6
-    assert abs(again.info["apex"] - traj.info["apex"]) < 1e-4
-    # the design cannot do worse than its start
-    start = Solver.create(load_schedule(repo / "experiments" / "schedules" / "ollie_max.yaml", {"knots": 10})).run()
-    assert traj.info["objective"] <= start.info["objective"] + 1e-9
+    assert abs(again.info["objective"] - traj.info["objective"]) < 1e-7
+    assert abs(again.info["apex"] - traj.info["apex"]) < 1e-6
 
 
 def test_design_field_using_a_design_variable_is_refused(tmp_path, repo):

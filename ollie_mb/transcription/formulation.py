@@ -227,12 +227,13 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
 
     V = VariableSet()
     G = ConstraintSet()
-    design_idx, design_syms = np.zeros(0, int), {}
+    design_idx, design_syms, design_block = np.zeros(0, int), {}, []
     if getattr(sym, "design_size", 0):
         dm = sym.design
         P, design_idx = V.add("design", dm.size, dm.lower, dm.upper, x0=dm.start)
         V._labels[-dm.size:] = [f"design {n}" for n in dm.names]
         design_syms = {n: P[i] for i, n in enumerate(dm.names)}
+        design_block = [(P, design_idx)]
         sym = sym.bind(P)
 
     # --- layout ---------------------------------------------------------
@@ -353,7 +354,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                     if level == "acceleration":
                         rows.append(("velocity", "at rest along the normal", (sym.jacobian(points[c])(q) @ v)[2], "m/s"))
                     for kind, what, expr, unit in rows:
-                        val = _fixed_value(expr, [(q, q_idx[0]), (v, v_idx[0])], lbx, ubx)
+                        val = _fixed_value(expr, [(q, q_idx[0]), (v, v_idx[0])] + design_block, lbx, ubx)
                         if val is None:
                             G.add(expr, f"phase {pname}, knot 0: contact {c} {what}")
                         elif abs(val) > 1e-9:
@@ -368,7 +369,8 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                     if c in touching_at_end.get(L.index, ()) and k == L.start + L.knots - 1:
                         continue  # held at its height by the touchdown row: no duplicate
                     expr = point_z(c, q)
-                    if k in (0, T - 1) and _depends_only_on(expr, q, fixed_at(k)):
+                    if (k in (0, T - 1) and _depends_only_on(expr, q, fixed_at(k))
+                            and not (design_block and ca.depends_on(expr, design_block[0][0]))):
                         continue
                     G.add(expr, f"phase {pname}, knot {local}: clearance of {c}", 0.0, np.inf)
             for n, js in spec.joints.items():
