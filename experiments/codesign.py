@@ -10,6 +10,12 @@ variables with bounds, their effect on the model exact (ollie_mb/design.py).
 2. ``L`` free in [0.35, 0.60] m: the optimum sits on the bound (the sweep is monotone).
 3. ``L, w`` free with the deck's total length ``L + 2 w`` at most Table 1's 0.82 m.
 4. ``L, w, H`` free (H in [0.6, 1.1] m) with the same deck bound: the gain over Table 1.
+5. The objective maximised is the height minus a small effort term (weight 1e-4, as in
+   ollie_max.yaml), so the co-design's w maximises that, not the height alone: the
+   fixed-w solves at the sweep's w give both figures; then the same with the effort
+   weight at 1e-6 (objective ~ height).
+6. ``H`` free in [0.6, 1.1] m for the minimum peak motor torque at the paper's 0.3 m
+   (ollie.yaml with the objective ``peak_torque`` + 1e-6 effort), against fixed H.
 
 Each design schedule is written beside its result (``results/codesign/<case>.yaml``);
 every solve writes its folder with ``model.urdf`` (the optimal model).  Writes
@@ -102,23 +108,69 @@ def main(argv=None) -> int:
                               ("time", "time incl. build (s)", ".1f")]))
 
     # w: against the sweep, and re-solved with w fixed at the optimum
-    tw = results["w"]
-    if tw.success:
+    for weight in (1e-4, 1e-6):
+        tag = "" if weight == 1e-4 else "_e6"
+        o = {**over, "effort_weight": weight}
+        if weight == 1e-4:
+            tw = results["w"]
+        else:
+            tw, _ = solve(rec, write_schedule(out, "w", CASES[0][1], ""), o, out / f"w{tag}_knots={knots}")
+        if not tw.success:
+            rec.add(f"w free (effort weight {weight:g}): {tw.info['status']}")
+            continue
         w_opt = tw.info["design"]["values"]["w"]
-        fixed, t_fixed = solve(rec, BASE, {**over, "w": w_opt}, out / f"w_fixed_knots={knots}")
-        rec.add(
-            f"**w free**: w* = {w_opt:.4f} m, height {tw.info['apex']:.4f} m; the sweep's best "
-            f"(w = 0.10, 0.13, ..., 0.22 m, 40 knots) is w = {SWEEP_BEST_W[0]} m at {SWEEP_BEST_W[1]:.4f} m.  "
-            f"ollie_max.yaml re-solved with w = {w_opt:.6f} fixed (`ollie-mb solve --schedule "
-            f"experiments/schedules/ollie_max.yaml --set knots={knots} --set w={w_opt:.6f}`, from the default guess): "
-            f"{fixed.info['status']}, height {fixed.info['apex']:.4f} m "
-            f"(difference {1e3 * (fixed.info['apex'] - tw.info['apex']):+.3f} mm, objective "
-            f"{fixed.info['objective']:.8f} against {tw.info['objective']:.8f}), {fixed.info['iterations']} iterations.")
+        wrows = [{"w": f"{w_opt:.4f} (co-design)", "h": tw.info["apex"], "obj": tw.info["objective"],
+                  "iterations": tw.info["iterations"], "status": tw.info["status"],
+                  "starts": ", ".join(f"{k} {v['objective']:.6f}" for k, v in tw.info.get("codesign_starts", {}).items()
+                                      if k in ("direct", "fixed_first"))}]
+        for w in (0.13, 0.16, 0.19, round(w_opt, 6)):
+            fx, _ = solve(rec, BASE, {**o, "w": w}, out / f"w{tag}_fixed_{w:g}_knots={knots}")
+            wrows.append({"w": f"{w:g} (fixed)", "h": fx.info.get("apex") if fx.success else None,
+                          "obj": fx.info["objective"], "iterations": fx.info["iterations"], "status": fx.info["status"]})
+        rec.add(f"### w free in [0.10, 0.25] m against w fixed (effort weight {weight:g}; {knots} knots; fixed: "
+                f"`ollie-mb solve --schedule experiments/schedules/ollie_max.yaml --set knots={knots} "
+                f"--set effort_weight={weight:g} --set w=W`, from the default guess)")
+        rec.add(U.md_table(wrows, [("w", "w (m)"), ("status", "IPOPT status"), ("h", "max height (m)", ".4f"),
+                                   ("obj", "objective", ".6f"), ("iterations", "iterations", "d"),
+                                   ("starts", "co-design starts: objective")]))
+        last = wrows[-1]
+        if last["h"] is not None:
+            rec.add(f"Re-solved with w = {w_opt:.6f} fixed: height {last['h']:.4f} m against {tw.info['apex']:.4f} m "
+                    f"(difference {1e3 * (last['h'] - tw.info['apex']):+.3f} mm), objective {last['obj']:.8f} against "
+                    f"{tw.info['objective']:.8f}.")
     tl = results["L"]
     if tl.success:
         rec.add(f"**L free**: L* = {tl.info['design']['values']['L']:.4f} m "
                 f"({tl.info['design'].get('at_bound', {}).get('L', 'interior')} bound of [0.35, 0.60]), height "
                 f"{tl.info['apex']:.4f} m; the sweep's L = 0.60 m gives 0.5680 m (monotone in L).")
+
+    # H for the minimum peak torque at 0.3 m
+    text = (U.SCHEDULES / "ollie.yaml").read_text()
+    old = "  - term: effort\n    weight: 1.0\n"
+    if old in text:
+        text = text.replace("name: ollie", "name: peak_torque_H", 1).replace(
+            old, "  - term: peak_torque\n    weight: 1.0\n  - term: effort\n    weight: 1.0e-6\n")
+        fixed_path = out / "peak_torque.yaml"
+        cd_path = out / "peak_torque_H.yaml"
+        for path, body in ((fixed_path, text), (cd_path, text + "\ndesign:\n  H: {bounds: [0.6, 1.1], start: 0.85}\n")):
+            if not path.exists() or path.read_text() != body:
+                path.write_text(body)
+        th, _ = solve(rec, cd_path, over, out / f"H_peak_knots={knots}")
+        hrows = []
+        if th.success:
+            h_opt = th.info["design"]["values"]["H"]
+            hrows.append({"H": f"{h_opt:.4f} (co-design)", "peak": th.info["peak_effort"]["theta"], "obj": th.info["objective"],
+                          "iterations": th.info["iterations"], "status": th.info["status"]})
+            for H in (0.6, 0.85, 1.1, round(h_opt, 6)):
+                fx, _ = solve(rec, fixed_path, {**over, "H": H}, out / f"H_fixed_{H:g}_knots={knots}")
+                hrows.append({"H": f"{H:g} (fixed)", "peak": fx.info["peak_effort"]["theta"] if fx.success else None,
+                              "obj": fx.info["objective"], "iterations": fx.info["iterations"], "status": fx.info["status"]})
+        else:
+            hrows.append({"H": "co-design", "status": th.info["status"]})
+        rec.add(f"### Pole length H for the minimum peak motor torque at 0.3 m ({knots} knots; ollie.yaml with "
+                f"objective peak_torque + 1e-6 effort: {U.rel(cd_path)})")
+        rec.add(U.md_table(hrows, [("H", "H (m)"), ("status", "IPOPT status"), ("peak", "peak motor torque (N m)", ".2f"),
+                                   ("obj", "objective", ".6f"), ("iterations", "iterations", "d")]))
     U.write_csv(out / "codesign.csv", rows)
     rec.write()
     return 0

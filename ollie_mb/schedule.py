@@ -204,11 +204,13 @@ class Term(_Strict):
     - ``torque``: integral of the sum of squared motion-controlled efforts dt, over (total weight x 1 m)^2;
     - ``force``: integral of the sum of squared contact forces dt, over (total weight)^2;
     - ``time``: total duration (s);
+    - ``peak_torque``: the largest |effort| of the motion-controlled joints over every knot,
+      over (total weight x 1 m) (an epigraph variable bounds each knot's effort);
     - ``maximize`` / ``minimize``: a quantity at a knot, or ``design:`` an expression
       of the design variables (e.g. ``"L + 2*w"``, in their units).
     """
 
-    term: Literal["effort", "torque", "force", "time", "maximize", "minimize"]
+    term: Literal["effort", "torque", "force", "time", "maximize", "minimize", "peak_torque"]
     weight: Number = 1.0
     joint: str | None = None
     derivative: Literal[0, 1] = 0

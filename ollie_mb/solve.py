@@ -68,12 +68,11 @@ class Solver:
         if x0 is None:
             x0 = warm_start_point(nlp, warm) if warm is not None else initial_guess(nlp)
             if warm is None and len(nlp.design_idx):
-                x0, extra, staged = self._fixed_design_stage(x0)
-                if extra:
-                    solver = self._warm_solver()
-        res = solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **extra)
+                res, stats, staged = self._codesign_starts(x0)
+        if staged is None:
+            res = solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **extra)
+            stats = solver.stats()
         wall = time.perf_counter() - t0
-        stats = solver.stats()
         x = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel()
         viol_g = np.maximum(nlp.lbg - g, g - nlp.ubg)
@@ -101,7 +100,7 @@ class Solver:
             "warm_start": warm is not None,
         }
         if staged is not None:
-            info["fixed_design_stage"] = staged
+            info["codesign_starts"] = staged
         return make_trajectory(nlp, x, info)
 
 
@@ -125,6 +124,34 @@ class Solver:
         lam_x = np.asarray(res["lam_x"]).ravel()
         lam_x[di] = 0.0  # the design's bounds open: no active-bound multiplier
         return np.asarray(res["x"]).ravel(), {"lam_x0": lam_x, "lam_g0": res["lam_g"]}, report
+
+    def _codesign_starts(self, x0: np.ndarray):
+        """A co-design from the default guess, two ways, keeping the better solved one:
+        ``direct`` (design free from the start) and ``fixed_first`` (the start design's optimum
+        first, then the design freed under IPOPT's warm start).  The problem is nonconvex and
+        neither way finds the better local optimum every time (experiments/README.md, "Co-design").
+        Returns (IPOPT result, its stats, what each way gave)."""
+        nlp = self.nlp
+        runs = {}
+        res = self.solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        runs["direct"] = (res, self.solver.stats())
+        x1, extra, stage = self._fixed_design_stage(x0)
+        if extra:
+            w = self._warm_solver()
+            res = w(x0=x1, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **extra)
+            runs["fixed_first"] = (res, w.stats())
+
+        def ok(r):
+            res, st = r
+            return bool(st.get("success", False)) and np.all(np.isfinite(np.asarray(res["x"])))
+
+        report = {k: {"status": str(st.get("return_status")), "iterations": int(st.get("iter_count", -1)),
+                      "objective": float(r["f"]), "success": ok((r, st))} for k, (r, st) in runs.items()}
+        report["fixed_design_stage"] = stage
+        good = [k for k in runs if ok(runs[k])] or list(runs)
+        best = min(good, key=lambda k: float(runs[k][0]["f"]))
+        report["chosen"] = best
+        return runs[best][0], runs[best][1], report
 
     def _warm_solver(self) -> ca.Function:
         """The same NLP under IPOPT's warm-start options (built once, on first use)."""

@@ -135,8 +135,10 @@ def test_coarse_codesign_interior_optimum_and_fixed_resolve(tmp_path, repo):
     assert 0.10 + 1e-3 < w < 0.25 - 1e-3 and not traj.info["design"]["at_bound"]
     assert traj.info["model"]["args"]["w"] == w
     # the co-design starts from the start design's optimum and cannot end worse than it
-    stage = traj.info["fixed_design_stage"]
-    assert stage["used"] and traj.info["objective"] <= stage["objective"] + 1e-9
+    starts = traj.info["codesign_starts"]
+    assert starts["fixed_design_stage"]["used"]
+    assert traj.info["objective"] <= starts["fixed_design_stage"]["objective"] + 1e-9
+    assert traj.info["objective"] == min(v["objective"] for k, v in starts.items() if k in ("direct", "fixed_first"))
     # ollie_max.yaml with w fixed at the optimum (no design): the same objective and height
     fixed = load_schedule(repo / "experiments" / "schedules" / "ollie_max.yaml", {"knots": 20, "w": w})
     assert fixed.model.design is None

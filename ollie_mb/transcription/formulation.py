@@ -110,13 +110,14 @@ class HybridNLP:
     def design_values(self, x) -> dict:
         """The design variables' values in ``x`` (name -> value; empty without a design)."""
         x = np.asarray(x, float).ravel()
-        return {n: float(x[i]) for n, i in zip(self.design_names, self.design_idx)}
+        # IPOPT may end a hair outside a bound (bound_relax_factor): the design is read within them
+        return {n: float(np.clip(x[i], self.lbx[i], self.ubx[i])) for n, i in zip(self.design_names, self.design_idx)}
 
     def numeric_sym(self, x=None):
         """The symbolic model bound to the design in ``x`` (its start without ``x``), for numeric use."""
         if not len(self.design_idx):
             return self.sym
-        p = self.sym.design.start if x is None else np.asarray(x, float).ravel()[self.design_idx]
+        p = self.sym.design.start if x is None else list(self.design_values(x).values())
         return self.sym.bind(ca.DM(p))
 
     @property
@@ -323,6 +324,11 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                 zero_force_at_end.setdefault(L.index - 1, set()).add(ev.liftoff)
     lbx, ubx = V.lb, V.ub
 
+    # the largest |effort| of the controlled joints (over W x 1 m), when an objective term asks for it
+    peak = None
+    if any(t.term == "peak_torque" and t.weight != 0 for t in spec.objective) and controlled:
+        peak, _ = V.add("peak_torque", 1, 0.0, np.inf, x0=0.0)
+
     # --- rows of every knot -------------------------------------------------
     for L in layouts:
         pname = L.name
@@ -373,6 +379,10 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                             and not (design_block and ca.depends_on(expr, design_block[0][0]))):
                         continue
                     G.add(expr, f"phase {pname}, knot {local}: clearance of {c}", 0.0, np.inf)
+            if peak is not None:
+                for j in controlled:
+                    G.add(tau[j] / W - peak, f"phase {pname}, knot {local}: peak torque bounds {model.joint_names[j]}", -np.inf, 0.0)
+                    G.add(tau[j] / W + peak, f"phase {pname}, knot {local}: peak torque bounds -{model.joint_names[j]}", 0.0, np.inf)
             for n, js in spec.joints.items():
                 j = jidx[n]
                 if js.effort is not None:
@@ -453,6 +463,9 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
     f = ca.SX(0)
     for term in spec.objective:
         if term.weight == 0:
+            continue
+        if term.term == "peak_torque":
+            f += term.weight * (peak if peak is not None else 0)
             continue
         if term.term == "time":
             f += term.weight * sum(H[k] for L in layouts for k in range(L.start, L.start + L.knots - 1))
