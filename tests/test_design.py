@@ -170,3 +170,29 @@ def test_design_constraint_and_unknown_name(tmp_path, repo):
     bad = _codesign_schedule(tmp_path, repo, design, 4, "design_constraints:\n  - {expr: 'L + 2*ww', max: 0.8}\n")
     with pytest.raises(ScheduleError, match=r"design_constraints\[0\]\.expr: unknown name 'ww'"):
         load_schedule(bad)
+
+
+def test_bad_design_sections_are_clear_errors(tmp_path, repo, capsys):
+    from conftest import run_cli
+    from ollie_mb.errors import ScheduleError
+    from ollie_mb.schedule import load_schedule
+
+    bad = _codesign_schedule(tmp_path, repo, "  LL: {bounds: [0.35, 0.6]}\n", 4)
+    with pytest.raises(ScheduleError, match=r"design\.LL: the model declares no xacro argument 'LL'"):
+        load_schedule(bad)
+    bad.write_text(bad.read_text().replace("LL: {bounds: [0.35, 0.6]}", "L: {bounds: [0.35, 0.6], start: 0.7}"))
+    with pytest.raises(ScheduleError, match=r"design\.L: the start value 0\.7 is outside the bounds \[0\.35, 0\.6\]"):
+        load_schedule(bad)
+    rc, out, err = run_cli(capsys, "solve", "--schedule", str(bad), "--out", str(tmp_path / "o"))
+    assert rc == 2 and "design.L" in err and "Traceback" not in err
+    # a plain URDF: the number must be named in a known form
+    urdf = _robots_dir() / "ur_description" / "urdf" / "ur5_robot.urdf"
+    plain = tmp_path / "plain.yaml"
+    plain.write_text(f"""
+model: {{path: {urdf}}}
+phases: [{{name: p, knots: 3, duration: [0.5, 1]}}]
+design:
+  arm: {{bounds: [0.3, 0.5], urdf: "joint elbow_joint length"}}
+""")
+    with pytest.raises(ScheduleError, match=r"design\.arm\.urdf: expected one of"):
+        load_schedule(plain)
