@@ -362,7 +362,7 @@ class _PhaseSim:
             if samples and sol is not None:
                 for tt in np.linspace(self.t[i], self.t[i + 1], SAMPLES_PER_INTERVAL + 2)[1:-1]:
                     z.append(self.dyn.heights(sol.sol(tt)[: self.n], self.points))
-        return S, np.array(z).reshape(-1, len(self.points))
+        return S, np.array(z, dtype=float).reshape(len(z), len(self.points))  # (also with no points)
 
     def one_step(self, Sw):
         """Ends of each interval integrated from the written knot state (K-1 x 2n)."""

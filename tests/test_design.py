@@ -196,3 +196,59 @@ design:
 """)
     with pytest.raises(ScheduleError, match=r"design\.arm\.urdf: expected one of"):
         load_schedule(plain)
+
+
+def _pendulum_schedule(tmp_path, objective: str, design: str = "") -> Path:
+    urdf = _robots_dir() / "double_pendulum_description" / "urdf" / "double_pendulum_simple.urdf"
+    path = tmp_path / "swing.yaml"
+    path.write_text(f"""
+name: swing
+model: {{path: {urdf}}}
+joints:
+  joint1: {{control: acceleration, acceleration: [-20, 20]}}
+phases:
+  - {{name: swing, knots: 20, duration: [0.5, 1.5]}}
+initial: {{position: {{joint1: 0, joint2: 0}}, velocity: {{joint1: 0, joint2: 0}}}}
+final: {{position: {{joint1: 0.6}}, velocity: {{joint1: 0}}}}
+objective: {objective}
+""" + design)
+    return path
+
+
+def test_plain_urdf_codesign_through_the_cli(tmp_path, capsys):
+    """A link mass of a plain URDF free: summary, solution.json design, model.urdf at the optimum, verify runs."""
+    import json
+
+    from conftest import run_cli
+
+    sched = _pendulum_schedule(tmp_path, "[{term: torque}]",
+                               'design:\n  m2: {urdf: "link link2 mass", bounds: [0.2, 2.0]}\n')
+    out = tmp_path / "o"
+    rc, stdout, err = run_cli(capsys, "solve", "--schedule", str(sched), "--out", str(out), "--no-plot")
+    assert rc in (0, 1) and "Traceback" not in err, err
+    info = json.loads((out / "solution.json").read_text())
+    m2 = info["design"]["values"]["m2"]
+    assert "design      m2 = " in stdout and info["model"]["args"]["m2"] == m2
+    # less mass to swing, less torque: the optimum is on the lower bound
+    assert info["design"]["at_bound"] == {"m2": "lower"}
+    assert "verdict" in info["verify"]
+    urdf = (out / "model.urdf").read_text()
+    assert read_urdf_number(urdf, parse_locator("link link2 mass"), "model.urdf") == pytest.approx(m2, abs=1e-12)
+
+
+def test_peak_torque_term_bounds_every_knot(tmp_path):
+    """objective peak_torque: its variable is the largest |effort| / W over the knots at the optimum."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.solve import Solver
+
+    sch = load_schedule(_pendulum_schedule(tmp_path, "[{term: peak_torque}]"))
+    solver = Solver.create(sch)
+    assert "peak_torque[0]" in solver.nlp.x_labels
+    traj = solver.run()
+    assert traj.success, traj.info
+    W = solver.nlp.force_scale
+    peak = traj.info["peak_effort"]["joint1"]  # recomputed from the dynamics at every knot
+    assert traj.info["objective"] == pytest.approx(peak / W, rel=1e-6)
+    # and it is lower than the peak of the minimum-effort motion
+    effort = Solver.create(load_schedule(_pendulum_schedule(tmp_path, "[{term: effort}]"))).run()
+    assert peak < effort.info["peak_effort"]["joint1"]
