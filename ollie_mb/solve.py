@@ -213,7 +213,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
             else:
                 ax = "xyz".index(r.axis)
                 report[name] = float(np.asarray(sym.position(r.frame)(d["q"][k])).ravel()[ax])
-    params = sch.all_parameters()
+    params = {**sch.all_parameters(), **nlp.design_values(x)}  # a design argument: its optimal value (start: info["design"])
     info = dict(info)
     info.update(
         schedule_name=spec.name,

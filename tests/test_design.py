@@ -133,7 +133,7 @@ def test_coarse_codesign_interior_optimum_and_fixed_resolve(tmp_path, repo):
     assert traj.success, traj.info
     w = traj.info["design"]["values"]["w"]
     assert 0.10 + 1e-3 < w < 0.25 - 1e-3 and not traj.info["design"]["at_bound"]
-    assert traj.info["model"]["args"]["w"] == w
+    assert traj.info["model"]["args"]["w"] == w and traj.info["parameters"]["w"] == w
     # the co-design starts from the start design's optimum and cannot end worse than it
     starts = traj.info["codesign_starts"]
     assert starts["fixed_design_stage"]["used"]
