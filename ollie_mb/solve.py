@@ -31,6 +31,7 @@ class Solver:
     nlp: HybridNLP
     solver: ca.Function
     build_time_s: float
+    ipopt: dict | None = None  # the options ``solver`` was built with
 
     @classmethod
     def create(cls, schedule: Schedule, rule: str | None = None, nlp: HybridNLP | None = None) -> "Solver":
@@ -57,16 +58,21 @@ class Solver:
         ipopt.update(opts.options)
         problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
         solver = ca.nlpsol("hybrid", "ipopt", problem, {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
-        return cls(nlp, solver, time.perf_counter() - t0)
+        return cls(nlp, solver, time.perf_counter() - t0, ipopt)
 
     def run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
         nlp = self.nlp
         t0 = time.perf_counter()
+        staged = None
+        solver, extra = self.solver, {}
         if x0 is None:
             x0 = warm_start_point(nlp, warm) if warm is not None else initial_guess(nlp)
-        res = self.solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+            if warm is None and len(nlp.design_idx):
+                res, stats, staged = self._codesign_starts(x0)
+        if staged is None:
+            res = solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **extra)
+            stats = solver.stats()
         wall = time.perf_counter() - t0
-        stats = self.solver.stats()
         x = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel()
         viol_g = np.maximum(nlp.lbg - g, g - nlp.ubg)
@@ -93,7 +99,70 @@ class Solver:
             "rule": nlp.rule,
             "warm_start": warm is not None,
         }
+        if staged is not None:
+            info["codesign_starts"] = staged
         return make_trajectory(nlp, x, info)
+
+
+    def _fixed_design_stage(self, x0: np.ndarray) -> tuple[np.ndarray, dict, dict]:
+        """Solve first with the design variables held at their start (the same NLP, their bounds
+        closed); the co-design then starts from that motion and its multipliers with IPOPT's warm
+        start (small barrier), so it improves on the start design's optimum.  From the default
+        guess directly, the free design steers IPOPT into poorer basins of this nonconvex problem
+        (experiments/README.md, "Co-design").  Returns (initial point, warm-start arguments, report)."""
+        nlp = self.nlp
+        di = nlp.design_idx
+        lbx, ubx = nlp.lbx.copy(), nlp.ubx.copy()
+        lbx[di] = ubx[di] = np.clip(x0[di], nlp.lbx[di], nlp.ubx[di])
+        res = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        stats = self.solver.stats()
+        ok = bool(stats.get("success", False))
+        report = {"status": str(stats.get("return_status", "unknown")), "iterations": int(stats.get("iter_count", -1)),
+                  "objective": float(res["f"]), "used": ok}
+        if not ok:
+            return x0, {}, report
+        lam_x = np.asarray(res["lam_x"]).ravel()
+        lam_x[di] = 0.0  # the design's bounds open: no active-bound multiplier
+        return np.asarray(res["x"]).ravel(), {"lam_x0": lam_x, "lam_g0": res["lam_g"]}, report
+
+    def _codesign_starts(self, x0: np.ndarray):
+        """A co-design from the default guess, two ways, keeping the better solved one:
+        ``direct`` (design free from the start) and ``fixed_first`` (the start design's optimum
+        first, then the design freed under IPOPT's warm start).  The problem is nonconvex and
+        neither way finds the better local optimum every time (experiments/README.md, "Co-design").
+        Returns (IPOPT result, its stats, what each way gave)."""
+        nlp = self.nlp
+        runs = {}
+        res = self.solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        runs["direct"] = (res, self.solver.stats())
+        x1, extra, stage = self._fixed_design_stage(x0)
+        if extra:
+            w = self._warm_solver()
+            res = w(x0=x1, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **extra)
+            runs["fixed_first"] = (res, w.stats())
+
+        def ok(r):
+            res, st = r
+            return bool(st.get("success", False)) and np.all(np.isfinite(np.asarray(res["x"])))
+
+        report = {k: {"status": str(st.get("return_status")), "iterations": int(st.get("iter_count", -1)),
+                      "objective": float(r["f"]), "success": ok((r, st))} for k, (r, st) in runs.items()}
+        report["fixed_design_stage"] = stage
+        good = [k for k in runs if ok(runs[k])] or list(runs)
+        best = min(good, key=lambda k: float(runs[k][0]["f"]))
+        report["chosen"] = best
+        return runs[best][0], runs[best][1], report
+
+    def _warm_solver(self) -> ca.Function:
+        """The same NLP under IPOPT's warm-start options (built once, on first use)."""
+        if getattr(self, "_warm", None) is None:
+            ipopt = dict(self.ipopt or {})
+            ipopt.update({"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
+                          "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
+            nlp = self.nlp
+            self._warm = ca.nlpsol("hybrid_warm", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g},
+                                   {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
+        return self._warm
 
 
 def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None = None) -> Trajectory:
@@ -108,7 +177,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     d = nlp.unpack(x)
     names = list(model.joint_names)
     phase_names = [spec.phases[i].name for i in d["phase"]]
-    sym = nlp.sym
+    sym = nlp.numeric_sym(x)  # bound to the solution's design, if any
     controlled = [names[j] for j in nlp.controlled]
     efforts = {n: np.zeros(len(d["t"])) for n in controlled}
     for L in nlp.phases:
@@ -144,7 +213,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
             else:
                 ax = "xyz".index(r.axis)
                 report[name] = float(np.asarray(sym.position(r.frame)(d["q"][k])).ravel()[ax])
-    params = sch.all_parameters()
+    params = {**sch.all_parameters(), **nlp.design_values(x)}  # a design argument: its optimal value (start: info["design"])
     info = dict(info)
     info.update(
         schedule_name=spec.name,
@@ -152,7 +221,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         jump_height=params.get("jump_height"),
         apex=report.get("apex"),
         impact_law=_impact_law(spec),
-        model={"path": str(model.path), "sha256": model.sha256, "args": model.args},
+        model={"path": str(model.path), "sha256": model.sha256, "args": {**model.args, **nlp.design_values(x)}},
         schedule={"path": str(sch.path), "sha256": sch.sha256},
         report=report,
         knots=len(d["t"]),
@@ -163,8 +232,31 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         peak_forces={p: float(np.max(f)) if len(f) else 0.0 for p, f in d["forces"].items()},
         peak_effort={n: float(np.max(np.abs(e))) for n, e in efforts.items()},
     )
+    if nlp.design_names:
+        info["design"] = design_report(nlp, x)
     return Trajectory(joints=names, controlled=controlled, t=d["t"], phase=phase_names, q=d["q"], v=d["v"], a=d["a"],
                       forces=d["forces"], efforts=efforts, info=info, rule=nlp.rule)
+
+
+def design_report(nlp: HybridNLP, x: np.ndarray) -> dict:
+    """The optimal design: ``values`` (name -> value), ``start``, ``bounds`` and the variables
+    ``at_bound`` (within 1e-6 of the bound's width), in the arguments' units."""
+    dm = nlp.sym.design
+    values = nlp.design_values(x)
+    at_bound = {}
+    for n, lo, hi in zip(dm.names, dm.lower, dm.upper):
+        tol = 1e-6 * max(hi - lo, 1e-12)
+        if values[n] <= lo + tol:
+            at_bound[n] = "lower"
+        elif values[n] >= hi - tol:
+            at_bound[n] = "upper"
+    return {
+        "values": values,
+        "start": dict(zip(dm.names, map(float, dm.start))),
+        "bounds": {n: [float(lo), float(hi)] for n, lo, hi in zip(dm.names, dm.lower, dm.upper)},
+        "at_bound": at_bound,
+        "fit_max_relative_error": float(dm.max_error),
+    }
 
 
 def kinetic_energy(sym, q, v) -> float:
@@ -209,4 +301,8 @@ def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
         if hv > 0:
             acc = np.gradient(V[sl], hv, axis=0)
             A[sl][:, nlp.free] = acc[:, nlp.free]
-    return nlp.pack(Q, V, A, forces, h)
+    design = None
+    if nlp.design_names:
+        wd = ((warm.info or {}).get("design") or {}).get("values") or {}
+        design = {n: float(wd.get(n, s)) for n, s in zip(nlp.design_names, nlp.sym.design.start)}
+    return nlp.pack(Q, V, A, forces, h, design=design)

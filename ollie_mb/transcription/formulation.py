@@ -15,7 +15,13 @@ Rows of the NLP (each labelled in words):
 - transition: the striking point is at its height before the impact; the impact
   law; a lifting contact's force is 0 at the phase's last knot;
 - knot constraints and the initial and final conditions (as bounds);
-- effort limits of the motion-controlled joints (constant or torque-speed line).
+- effort limits of the motion-controlled joints (constant or torque-speed line);
+- design constraints (expressions of the design variables).
+
+Design variables (the model's ``design``, see :mod:`ollie_mb.design`) are decision
+variables like the others: the symbolic model is bound to them, so every row that
+uses the dynamics or a frame depends on them with exact derivatives.  The scale
+``W`` (total weight) is the start design's, a constant.
 
 Nothing here knows what the model is: names come from the schedule.
 """
@@ -98,14 +104,30 @@ class HybridNLP:
     controlled: list[int]
     free: list[int]
     points: dict[str, str]  # point -> frame
+    design_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # design variables in x
+    design_names: tuple = ()
+
+    def design_values(self, x) -> dict:
+        """The design variables' values in ``x`` (name -> value; empty without a design)."""
+        x = np.asarray(x, float).ravel()
+        # IPOPT may end a hair outside a bound (bound_relax_factor): the design is read within them
+        return {n: float(np.clip(x[i], self.lbx[i], self.ubx[i])) for n, i in zip(self.design_names, self.design_idx)}
+
+    def numeric_sym(self, x=None):
+        """The symbolic model bound to the design in ``x`` (its start without ``x``), for numeric use."""
+        if not len(self.design_idx):
+            return self.sym
+        p = self.sym.design.start if x is None else list(self.design_values(x).values())
+        return self.sym.bind(ca.DM(p))
 
     @property
     def total_knots(self) -> int:
         return len(self.q_idx)
 
     # --- packing and unpacking -------------------------------------------
-    def pack(self, q, v, a, forces: dict[str, np.ndarray], h: list[float], impulses=None) -> np.ndarray:
-        """A vector ``x`` from knot arrays (``q, v, a``: T x n; ``forces[point]``: T, N; ``h``: per phase)."""
+    def pack(self, q, v, a, forces: dict[str, np.ndarray], h: list[float], impulses=None, design=None) -> np.ndarray:
+        """A vector ``x`` from knot arrays (``q, v, a``: T x n; ``forces[point]``: T, N; ``h``: per phase;
+        ``design``: name -> value, default the start design)."""
         x = np.zeros(self.x.shape[0])
         for k in range(self.total_knots):
             x[self.q_idx[k]] = q[k]
@@ -113,6 +135,8 @@ class HybridNLP:
             x[self.a_idx[k]] = a[k]
             for p, i in self.f_idx[k].items():
                 x[i] = forces.get(p, np.zeros(self.total_knots))[k] / self.force_scale
+        if len(self.design_idx):
+            x[self.design_idx] = self.sym.design.start if design is None else [design[n] for n in self.design_names]
         for ph, hv in zip(self.phases, h):
             x[ph.h_all] = hv
         if impulses is not None:
@@ -204,6 +228,14 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
 
     V = VariableSet()
     G = ConstraintSet()
+    design_idx, design_syms, design_block = np.zeros(0, int), {}, []
+    if getattr(sym, "design_size", 0):
+        dm = sym.design
+        P, design_idx = V.add("design", dm.size, dm.lower, dm.upper, x0=dm.start)
+        V._labels[-dm.size:] = [f"design {n}" for n in dm.names]
+        design_syms = {n: P[i] for i, n in enumerate(dm.names)}
+        design_block = [(P, design_idx)]
+        sym = sym.bind(P)
 
     # --- layout ---------------------------------------------------------
     layouts: list[PhaseLayout] = []
@@ -292,6 +324,11 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                 zero_force_at_end.setdefault(L.index - 1, set()).add(ev.liftoff)
     lbx, ubx = V.lb, V.ub
 
+    # the largest |effort| of the controlled joints (over W x 1 m), when an objective term asks for it
+    peak = None
+    if any(t.term == "peak_torque" and t.weight != 0 for t in spec.objective) and controlled:
+        peak, _ = V.add("peak_torque", 1, 0.0, np.inf, x0=0.0)
+
     # --- rows of every knot -------------------------------------------------
     for L in layouts:
         pname = L.name
@@ -323,7 +360,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                     if level == "acceleration":
                         rows.append(("velocity", "at rest along the normal", (sym.jacobian(points[c])(q) @ v)[2], "m/s"))
                     for kind, what, expr, unit in rows:
-                        val = _fixed_value(expr, [(q, q_idx[0]), (v, v_idx[0])], lbx, ubx)
+                        val = _fixed_value(expr, [(q, q_idx[0]), (v, v_idx[0])] + design_block, lbx, ubx)
                         if val is None:
                             G.add(expr, f"phase {pname}, knot 0: contact {c} {what}")
                         elif abs(val) > 1e-9:
@@ -338,9 +375,14 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                     if c in touching_at_end.get(L.index, ()) and k == L.start + L.knots - 1:
                         continue  # held at its height by the touchdown row: no duplicate
                     expr = point_z(c, q)
-                    if k in (0, T - 1) and _depends_only_on(expr, q, fixed_at(k)):
+                    if (k in (0, T - 1) and _depends_only_on(expr, q, fixed_at(k))
+                            and not (design_block and ca.depends_on(expr, design_block[0][0]))):
                         continue
                     G.add(expr, f"phase {pname}, knot {local}: clearance of {c}", 0.0, np.inf)
+            if peak is not None:
+                for j in controlled:
+                    G.add(tau[j] / W - peak, f"phase {pname}, knot {local}: peak torque bounds {model.joint_names[j]}", -np.inf, 0.0)
+                    G.add(tau[j] / W + peak, f"phase {pname}, knot {local}: peak torque bounds -{model.joint_names[j]}", 0.0, np.inf)
             for n, js in spec.joints.items():
                 j = jidx[n]
                 if js.effort is not None:
@@ -407,13 +449,31 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         else:
             G.add(expr, label, -np.inf if c.min is None else c.min, np.inf if c.max is None else c.max)
 
+    for i, c in enumerate(spec.design_constraints):
+        from ..design import design_expression
+
+        expr = design_expression(c.expr, design_syms)
+        label = f"design_constraints[{i}]: {c.expr}"
+        if c.equals is not None:
+            G.add(expr, label, c.equals, c.equals)
+        else:
+            G.add(expr, label, -np.inf if c.min is None else c.min, np.inf if c.max is None else c.max)
+
     # --- objective ------------------------------------------------------------
     f = ca.SX(0)
     for term in spec.objective:
         if term.weight == 0:
             continue
+        if term.term == "peak_torque":
+            f += term.weight * (peak if peak is not None else 0)
+            continue
         if term.term == "time":
             f += term.weight * sum(H[k] for L in layouts for k in range(L.start, L.start + L.knots - 1))
+        elif term.term in ("maximize", "minimize") and term.design is not None:
+            from ..design import design_expression
+
+            val = design_expression(term.design, design_syms)
+            f += (-1 if term.term == "maximize" else 1) * term.weight * val
         elif term.term in ("maximize", "minimize"):
             k = resolve_knot(spec, term.at)
             val = _quantity(sym, model, term, Q[k], Vv[k])
@@ -441,6 +501,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         lbx=V.lb, ubx=V.ub, lbg=G.lb, ubg=G.ub, x_labels=V.labels, g_labels=G.labels,
         phases=layouts, transitions=transitions, q_idx=q_idx, v_idx=v_idx, a_idx=a_idx,
         f_idx=f_idx, force_scale=W, controlled=controlled, free=free, points=points,
+        design_idx=np.asarray(design_idx, int), design_names=tuple(design_syms),
     )
 
 
