@@ -372,7 +372,7 @@ EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed,
 
 # units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help
 _UNITS = {"jump_height": "m", "e": "restitution, 0..1", "theta_ddot_max": "rad/s^2", "impact_law": "newton|guard",
-          "knots": "knots per phase", "t_min": "s", "t_max": "s", "rule": "euler|trapezoidal",
+          "knots": "knots per phase", "t_min": "s", "t_max": "s", "rule": "euler|trapezoidal|hermite_simpson",
           "m_r": "kg", "m_b": "kg", "L": "m", "w": "m", "H": "m", "d": "m", "r": "m", "deck_width": "m",
           "rider_radius": "m"}
 
@@ -467,7 +467,7 @@ def _schedule_args(s, default, params_text: str = "", args_text: str = ""):
                         + (f"The shipped ollie's parameters and defaults: {params_text}. " if params_text else
                            "E.g. jump_height (m), knots (per phase), impact_law newton|guard. ")
                         + (f"The skateboard's xacro arguments: {args_text}." if args_text else "E.g. m_r (kg), L (m)."))
-    s.add_argument("--rule", choices=["euler", "trapezoidal"],
+    s.add_argument("--rule", choices=["euler", "trapezoidal", "hermite_simpson"],
                    help="integration rule between knots (default: the schedule's transcription.rule; trapezoidal for "
                         "the shipped ollie)")
 

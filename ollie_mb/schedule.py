@@ -242,9 +242,10 @@ class ReportItem(_Strict):
 
 
 class Transcription(_Strict):
-    """The integration rule between knots: ``euler`` (semi-implicit, first order) or ``trapezoidal`` (second order)."""
+    """The integration rule between knots: ``euler`` (semi-implicit, first order), ``trapezoidal`` (second order)
+    or ``hermite_simpson`` (separated form with a midpoint per interval, fourth order)."""
 
-    rule: Literal["euler", "trapezoidal"] = "trapezoidal"
+    rule: Literal["euler", "trapezoidal", "hermite_simpson"] = "trapezoidal"
 
 
 class Solver(_Strict):

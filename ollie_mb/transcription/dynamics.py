@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import casadi as ca
 
-RULES = ("euler", "trapezoidal")
-RULE_ORDER = {"euler": 1, "trapezoidal": 2}
+RULES = ("euler", "trapezoidal", "hermite_simpson")
+RULE_ORDER = {"euler": 1, "trapezoidal": 2, "hermite_simpson": 4}
+# Rules with a midpoint per interval (variables and rows of their own: see hermite_simpson.py).
+MIDPOINT_RULES = ("hermite_simpson",)
 # How an active contact is held at the knots of a phase, per rule.
 # - Semi-implicit Euler: the point's height at every knot (its velocities are
 #   secants, so the discrete motion stays on the ground exactly); at the phase's
@@ -25,7 +27,8 @@ RULE_ORDER = {"euler": 1, "trapezoidal": 2}
 #   normal velocity drift only by the rule's O(h^2) error.  Position- or
 #   velocity-level rows at every knot would fix only the sum of neighbouring
 #   forces and leave an alternating (sawtooth) force pattern nearly free.
-CONTACT_LEVEL = {"euler": "position", "trapezoidal": "acceleration"}
+# - Hermite-Simpson: as trapezoidal, at the knots and at the midpoints.
+CONTACT_LEVEL = {"euler": "position", "trapezoidal": "acceleration", "hermite_simpson": "acceleration"}
 
 
 def defects(rule: str, h, q0, v0, a0, q1, v1, a1) -> tuple[ca.SX, ca.SX]:
@@ -35,11 +38,16 @@ def defects(rule: str, h, q0, v0, a0, q1, v1, a1) -> tuple[ca.SX, ca.SX]:
       ``v1 = v0 + h a0``, ``q1 = q0 + h v1``.
     - ``trapezoidal``: second order:
       ``v1 = v0 + h (a0 + a1) / 2``, ``q1 = q0 + h (v0 + v1) / 2``.
+
+    ``hermite_simpson`` needs the interval's midpoint: see
+    :func:`ollie_mb.transcription.hermite_simpson.defects`.
     """
     if rule == "euler":
         return q1 - q0 - h * v1, v1 - v0 - h * a0
     if rule == "trapezoidal":
         return q1 - q0 - 0.5 * h * (v0 + v1), v1 - v0 - 0.5 * h * (a0 + a1)
+    if rule in MIDPOINT_RULES:
+        raise ValueError(f"rule {rule!r} has midpoint defects (hermite_simpson.defects)")
     raise ValueError(f"unknown integration rule {rule!r}; known: {', '.join(RULES)}")
 
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import ScheduleError
 from ..schedule import Liftoff, Schedule, Touchdown, resolve_knot
-from . import dynamics, impacts
+from . import dynamics, hermite_simpson, impacts
 from .variables import ConstraintSet, VariableSet
 
 DEFAULT_STEP = (1e-4, 0.1)
@@ -98,6 +98,8 @@ class HybridNLP:
     controlled: list[int]
     free: list[int]
     points: dict[str, str]  # point -> frame
+    # per knot k: the midpoint of the interval k -> k+1 (Hermite-Simpson), else None
+    midpoints: list = field(default_factory=list)
 
     @property
     def total_knots(self) -> int:
@@ -115,6 +117,16 @@ class HybridNLP:
                 x[i] = forces.get(p, np.zeros(self.total_knots))[k] / self.force_scale
         for ph, hv in zip(self.phases, h):
             x[ph.h_all] = hv
+            for k in range(ph.start, ph.start + ph.knots - 1):
+                mid = self.midpoints[k] if self.midpoints else None
+                if mid is None:
+                    continue
+                fk = {p: forces.get(p, np.zeros(self.total_knots))[k] for p in mid.f_idx}
+                fk1 = {p: forces.get(p, np.zeros(self.total_knots))[k + 1] for p in mid.f_idx}
+                qm, vm, am, fm = hermite_simpson.midpoint_values(hv, q[k], v[k], a[k], q[k + 1], v[k + 1], a[k + 1], fk, fk1)
+                x[mid.q_idx], x[mid.v_idx], x[mid.a_idx] = qm, vm, am
+                for p, i in mid.f_idx.items():
+                    x[i] = fm[p] / self.force_scale
         if impulses is not None:
             for tr, imp in zip(self.transitions, impulses):
                 if len(tr.impulse_idx) and imp is not None:
@@ -238,6 +250,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
     # a single step variable per phase would couple every knot of the phase and
     # fill the KKT factorization; the chain keeps it banded.
     H: list = [None] * T
+    mids: list = [None] * T  # Hermite-Simpson: the midpoint of the interval k -> k+1
     for L in layouts:
         step_bounds = _step_bounds(spec.phases[L.index])
         for k in range(L.start, L.start + L.knots):
@@ -253,6 +266,8 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
             for c in L.contacts:
                 s, i = V.add(f"f[{k}][{c}]", 1, 0.0, np.inf, x0=1.0 / max(len(L.contacts), 1))
                 Fs[k][c], f_idx[k][c] = s, int(i[0])
+            if rule in dynamics.MIDPOINT_RULES and k < L.start + L.knots - 1:
+                mids[k] = hermite_simpson.add_variables(V, f"{k}+1/2", nv, (qlb, qub), (vlb, vub), (alb, aub), L.contacts)
     # Integration defects are divided by a nominal step (a constant): in units of
     # velocity and acceleration their gradients are O(1) in q, v and a alike,
     # instead of O(h) in v and a, which conditions the KKT system.
@@ -354,6 +369,13 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
             if k + 1 < L.start + L.knots:
                 if k + 2 < L.start + L.knots:
                     G.add(H[k + 1] - H[k], f"phase {pname}, knots {local}-{local + 2}: equal time steps")
+                if mids[k] is not None:
+                    where = f"phase {pname}, knots {local}-{local + 1}"
+                    hermite_simpson.add_rows(G, sym, mids[k], f"{where}, midpoint", model.joint_names, free, L.contacts,
+                                             points, W, spec.joints, jidx)
+                    for what, d in hermite_simpson.defects(H[k], q, v, a, mids[k], Q[k + 1], Vv[k + 1], A[k + 1]):
+                        G.add(d / h_nominal[L.index], [f"{where}: {what}[{n}]" for n in model.joint_names])
+                    continue
                 dq, dv = dynamics.defects(rule, H[k], q, v, a, Q[k + 1], Vv[k + 1], A[k + 1])
                 dq, dv = dq / h_nominal[L.index], dv / h_nominal[L.index]
                 G.add(dq, [f"phase {pname}, knots {local}-{local + 1}: integration of q[{n}]" for n in model.joint_names])
@@ -419,28 +441,33 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
             val = _quantity(sym, model, term, Q[k], Vv[k])
             f += (-1 if term.term == "maximize" else 1) * term.weight * val
         else:
+            def running(q, v, a, fs, contacts, term=term):
+                if term.term == "effort":
+                    return ca.sumsqr(a[controlled]) if controlled else 0
+                if term.term == "force":
+                    return sum(fs[c] ** 2 for c in contacts) if contacts else 0
+                tau = dynamics.inverse_dynamics(sym, q, v, a, [points[c] for c in contacts],  # torque
+                                                [fs[c] * W for c in contacts])
+                return ca.sumsqr(tau[controlled] / W) if controlled else 0
+
             acc = ca.SX(0)
+            simpson = rule in dynamics.MIDPOINT_RULES
             for L in layouts:
                 last = L.start + L.knots - 1
                 for k in range(L.start, L.start + L.knots):
-                    # trapezoidal quadrature weight of knot k: half of each adjacent step
-                    wh = 0.5 * ((H[k - 1] if k > L.start else 0) + (H[k] if k < last else 0))
-                    if term.term == "effort":
-                        val = ca.sumsqr(A[k][controlled]) if controlled else 0
-                    elif term.term == "force":
-                        val = sum(Fs[k][c] ** 2 for c in L.contacts) if L.contacts else 0
-                    else:  # torque
-                        tau = dynamics.inverse_dynamics(sym, Q[k], Vv[k], A[k], [points[c] for c in L.contacts],
-                                                        [Fs[k][c] * W for c in L.contacts])
-                        val = ca.sumsqr(tau[controlled] / W) if controlled else 0
-                    acc += wh * val
+                    # quadrature weight of knot k: half (trapezoidal) or a sixth (Simpson) of each adjacent step
+                    wh = (1 / 6 if simpson else 0.5) * ((H[k - 1] if k > L.start else 0) + (H[k] if k < last else 0))
+                    acc += wh * running(Q[k], Vv[k], A[k], Fs[k], L.contacts)
+                    if mids[k] is not None:  # Simpson: 4/6 of the step at the midpoint
+                        m = mids[k]
+                        acc += (4 / 6) * H[k] * running(m.q, m.v, m.a, m.f, L.contacts)
             f += term.weight * acc
 
     return HybridNLP(
         schedule=schedule, sym=sym, rule=rule, x=V.x, f=f, g=G.g,
         lbx=V.lb, ubx=V.ub, lbg=G.lb, ubg=G.ub, x_labels=V.labels, g_labels=G.labels,
         phases=layouts, transitions=transitions, q_idx=q_idx, v_idx=v_idx, a_idx=a_idx,
-        f_idx=f_idx, force_scale=W, controlled=controlled, free=free, points=points,
+        f_idx=f_idx, force_scale=W, controlled=controlled, free=free, points=points, midpoints=mids,
     )
 
 
