@@ -176,10 +176,31 @@ class _Dynamics:
         self.c = list(controlled)
         self.f = [i for i in range(model.nv) if i not in self.c]
         self.zero = np.zeros(model.nv)
+        # index arrays for the KKT assembly, computed once (numpy's per-call overhead, not
+        # Pinocchio's microseconds, is the cost of one right-hand side for small models)
+        self._ff = np.ix_(self.f, self.f)
+        self._fc = np.ix_(self.f, self.c)
+        self._fa = np.asarray(self.f, int)
+        self._ca = np.asarray(self.c, int)
+        self._lower = np.tril_indices(model.nv, -1)
+        from scipy.linalg import lapack
+
+        self._dgesv = lapack.dgesv
+
+    def _gesv(self, K, rhs):
+        """``(x, info)`` of ``K x = rhs`` by LAPACK's dgesv (info != 0: singular); numpy's
+        ``linalg.solve`` costs several times more in call overhead on these small systems."""
+        _, _, x, info = self._dgesv(K, rhs)
+        return x, info
+
+    def _symmetric(self, M):
+        """The full mass matrix from Pinocchio's upper triangle (a copy)."""
+        M = np.array(M)
+        M[self._lower] = M.T[self._lower]
+        return M
 
     def mass(self, q):
-        M = np.array(self.pin.crba(self.m, self.d, q))
-        return np.triu(M) + np.triu(M, 1).T
+        return self._symmetric(self.pin.crba(self.m, self.d, q))
 
     def jz(self, q, points):
         """Vertical rows of the points' Jacobians (LOCAL_WORLD_ALIGNED), len(points) x nv."""
@@ -196,30 +217,44 @@ class _Dynamics:
         return np.array([self.d.oMf[self.fid[p]].translation[2] for p in points])
 
     def solve(self, q, v, a_c, contacts):
-        """``(a, lambda, tau)``: full accelerations, contact forces (N), joint efforts."""
-        pin = self.pin
-        gamma = np.zeros(len(contacts))
-        if contacts:
-            pin.forwardKinematics(self.m, self.d, q, v, self.zero)
-            gamma = np.array([pin.getFrameClassicalAcceleration(self.m, self.d, self.fid[p], pin.LOCAL_WORLD_ALIGNED).linear[2]
-                              for p in contacts])
-        J = self.jz(q, contacts)
-        M = self.mass(q)
-        b = np.array(pin.nonLinearEffects(self.m, self.d, q, v))
-        f, c = self.f, self.c
-        nf, nc = len(f), len(contacts)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        """``(a, lambda, tau)``: full accelerations, contact forces (N), joint efforts.
+
+        One ``pin.computeAllTerms`` (mass matrix, nonlinear effects, joint Jacobians and
+        the joints' accelerations at zero joint acceleration), then the contact frames'
+        vertical Jacobian rows and classical accelerations ``gamma``.
+        """
+        pin, m, d = self.pin, self.m, self.d
+        q = np.asarray(q, float)
+        v = np.asarray(v, float)
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise SimulationFailure("the state is not finite")
+        pin.computeAllTerms(m, d, q, v)
+        M = self._symmetric(d.M)
+        b = np.array(d.nle)
+        nc = len(contacts)
+        J = np.zeros((nc, self.nv))
+        gamma = np.zeros(nc)
+        if nc:
+            pin.updateFramePlacements(m, d)
+            for i, p in enumerate(contacts):
+                fid = self.fid[p]
+                J[i] = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)[2]
+                gamma[i] = pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED).linear[2]
+        f, c = self._fa, self._ca
+        nf = len(f)
+        a_c = np.asarray(a_c, float)
         K = np.zeros((nf + nc, nf + nc))
-        K[:nf, :nf] = M[np.ix_(f, f)]
-        K[:nf, nf:] = -J[:, f].T
-        K[nf:, :nf] = J[:, f]
-        rhs = np.concatenate([-(M[np.ix_(f, c)] @ a_c + b[f]), -(J[:, c] @ a_c + gamma)])
-        try:
-            sol = np.linalg.solve(K, rhs)
-        except np.linalg.LinAlgError:
-            raise SimulationFailure(f"the constrained dynamics are singular (contacts {', '.join(contacts)})") from None
-        a = np.zeros(self.nv)
+        K[:nf, :nf] = M[self._ff]
+        Jf = J[:, f]
+        K[:nf, nf:] = -Jf.T
+        K[nf:, :nf] = Jf
+        rhs = np.empty(nf + nc)
+        rhs[:nf] = -(M[self._fc] @ a_c + b[f])
+        rhs[nf:] = -(J[:, c] @ a_c + gamma)
+        sol, info = self._gesv(K, rhs)
+        if info != 0:
+            raise SimulationFailure(f"the constrained dynamics are singular (contacts {', '.join(contacts)})")
+        a = np.empty(self.nv)
         a[f], a[c] = sol[:nf], a_c
         lam = sol[nf:]
         tau = M @ a + b - J.T @ lam
@@ -303,21 +338,69 @@ def _tolerances(tolerances) -> dict:
     return tol
 
 
-def _accel_fn(rule, t0, t1, a0, a1):
-    """The controlled joints' acceleration on ``[t0, t1]`` as the rule assumes it."""
-    if rule == "euler":
-        return lambda t: a0
+def _accel_fn(rule, t0, t1, a0, a1, v0=None, v1=None):
+    """The controlled joints' acceleration on ``[t0, t1]`` as the rule defines their motion.
+
+    Each rule's two defects on the interval are met exactly by integrating this
+    acceleration from the knot ``(q0, v0)``, so a re-simulation reproduces the
+    controlled joints' written knots whenever the written knots obey the rule:
+
+    - ``euler`` (``v1 = v0 + h a0``, ``q1 = q0 + h v1``): the linear acceleration
+      ``a0 (4 - 6 s / h)`` (its integral is ``h a0``, its moment ``h^2 a0``; the rule
+      itself jumps the velocity at the interval's start);
+    - ``trapezoidal`` (``v1 - v0 = h (a0 + a1) / 2``, ``q1 - q0 = h (v0 + v1) / 2``): the
+      constant ``(a0 + a1) / 2`` (velocity linear, as the rule's interpolant);
+    - ``hermite_simpson``: the quadratic through ``a0``, ``a_m``, ``a1``, with the
+      midpoint acceleration (not written) recovered from the written velocities by
+      Simpson's defect ``v1 - v0 = h (a0 + 4 a_m + a1) / 6``.
+
+    Any other rule: linear between the knots.
+    """
     h = t1 - t0
+    a0, a1 = np.asarray(a0, float), np.asarray(a1, float)
+    if rule == "euler":
+        return lambda t: a0 * (4.0 - 6.0 * (t - t0) / h)
+    if rule == "trapezoidal":
+        mean = 0.5 * (a0 + a1)
+        return lambda t: mean
+    if rule == "hermite_simpson" and v0 is not None:
+        am = (6.0 * (np.asarray(v1, float) - np.asarray(v0, float)) / h - a0 - a1) / 4.0
+        # Lagrange basis on s in [0, 1] through s = 0, 1/2, 1
+        return lambda t: (lambda s: a0 * (2 * s - 1) * (s - 1) + am * 4 * s * (1 - s) + a1 * s * (2 * s - 1))((t - t0) / h)
     return lambda t: a0 + (a1 - a0) * ((t - t0) / h)
 
 
 class _PhaseSim:
-    """Re-simulation of one phase: knot times ``t`` (K), controlled accelerations ``ac`` (K x nc)."""
+    """Re-simulation of one phase: knot times ``t`` (K), controlled accelerations ``ac`` and
+    velocities ``vc`` (K x nc, written)."""
 
-    def __init__(self, dyn, t, ac, contacts, rule, points):
+    def __init__(self, dyn, t, ac, contacts, rule, points, vc=None):
         self.dyn, self.t, self.ac, self.contacts, self.rule, self.points = dyn, np.asarray(t, float), ac, list(contacts), rule, points
+        self.vc = vc
         self.n = dyn.nv
         self.evaluations = 0
+
+    def _accel(self, i):
+        t0, t1 = float(self.t[i]), float(self.t[i + 1])
+        vc = (None, None) if self.vc is None else (self.vc[i], self.vc[i + 1])
+        return _accel_fn(self.rule, t0, t1, self.ac[i], self.ac[i + 1], *vc)
+
+    def rk4(self, i, s):
+        """One classical Runge-Kutta step over interval ``i`` from ``s`` (for linearizations only)."""
+        t0, t1 = float(self.t[i]), float(self.t[i + 1])
+        h, n, dyn, contacts = t1 - t0, self.n, self.dyn, self.contacts
+        acc = self._accel(i)
+
+        def f(t, x):
+            return np.concatenate([x[n:], dyn.solve(x[:n], x[n:], acc(t), contacts)[0]])
+
+        s = np.asarray(s, float)
+        k1 = f(t0, s)
+        k2 = f(t0 + h / 2, s + h / 2 * k1)
+        k3 = f(t0 + h / 2, s + h / 2 * k2)
+        k4 = f(t1, s + h * k3)
+        self.evaluations += 4
+        return s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
     def interval(self, i, s, dense=False):
         """Integrate interval ``i`` (knot i to i+1) from state ``s``; ``(end state, solution or None)``."""
@@ -327,7 +410,7 @@ class _PhaseSim:
         if t1 <= t0:
             return np.array(s, float), None
         n, dyn, contacts = self.n, self.dyn, self.contacts
-        acc = _accel_fn(self.rule, t0, t1, self.ac[i], self.ac[i + 1])
+        acc = self._accel(i)
         count = [0]
 
         def rhs(t, x):
@@ -338,7 +421,10 @@ class _PhaseSim:
             return np.concatenate([x[n:], a])
 
         try:
-            sol = solve_ivp(rhs, (t0, t1), np.asarray(s, float), method="DOP853", rtol=RTOL, atol=ATOL, dense_output=dense)
+            # first try the whole interval in one step (the error control shortens it when needed):
+            # saves the initial-step search's evaluations on these short intervals
+            sol = solve_ivp(rhs, (t0, t1), np.asarray(s, float), method="DOP853", rtol=RTOL, atol=ATOL, dense_output=dense,
+                            first_step=t1 - t0)
         finally:
             self.evaluations += count[0]
         if not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
@@ -362,7 +448,7 @@ class _PhaseSim:
             if samples and sol is not None:
                 for tt in np.linspace(self.t[i], self.t[i + 1], SAMPLES_PER_INTERVAL + 2)[1:-1]:
                     z.append(self.dyn.heights(sol.sol(tt)[: self.n], self.points))
-        return S, np.array(z).reshape(-1, len(self.points))
+        return S, np.asarray(z, float).reshape(len(z), len(self.points))
 
     def one_step(self, Sw):
         """Ends of each interval integrated from the written knot state (K-1 x 2n)."""
@@ -374,15 +460,22 @@ class _PhaseSim:
                 pass
         return out
 
-    def jacobians(self, Sw, ends, eps=1e-6):
-        """One-step state-transition matrices ``A_i`` about the written knots (finite differences)."""
+    def jacobians(self, Sw, eps=1e-6):
+        """One-step state-transition matrices ``A_i`` about the written knots: finite differences of
+        one classical Runge-Kutta step per interval (the intervals are short against the motion's
+        time scales, so these agree with the adaptive integrator's to ~1e-7; they only steer the
+        shadowing search, whose result is judged on the adaptive re-simulation)."""
         K, m = len(self.t), 2 * self.n
         A = np.zeros((K - 1, m, m))
         for i in range(K - 1):
+            if self.t[i + 1] <= self.t[i]:
+                A[i] = np.eye(m)
+                continue
+            end = self.rk4(i, Sw[i])
             for j in range(m):
                 s = Sw[i].copy()
                 s[j] += eps
-                A[i, :, j] = (self.interval(i, s)[0] - ends[i]) / eps
+                A[i, :, j] = (self.rk4(i, s) - end) / eps
         return A
 
     def tangent(self, s, free, heights, eps=1e-7):
@@ -455,7 +548,8 @@ def resimulate(traj, schedule, weights=None, shadow=True, only=None, one_step=Tr
             continue
         sl = traj.phase_slice(ph.name)
         ks = np.arange(sl.start, sl.stop)
-        sim = _PhaseSim(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], ph.contacts, traj.rule, pnames)
+        sim = _PhaseSim(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], ph.contacts, traj.rule, pnames,
+                        vc=v_w[np.ix_(ks, controlled)])
         Sw = Sw_all[ks]
         plain, z_plain = sim.run(Sw[0], samples=True)
         ends = sim.one_step(Sw) if one_step else np.full((len(ks) - 1, 2 * n), np.nan)
@@ -471,7 +565,8 @@ def resimulate(traj, schedule, weights=None, shadow=True, only=None, one_step=Tr
                 except (SimulationFailure, np.linalg.LinAlgError):
                     sh = None
                 if sh is not None and sh["error"] <= 1.0 and sh["correction"] <= 1.0:
-                    res["accepted"], res["samples"] = sim.run(sh["s0"], samples=True)
+                    # the shadowing search's own re-simulation from that start (no second run)
+                    res["accepted"], res["samples"] = sh.pop("states"), sh.pop("samples")
                     res["judged_by"] = "shadowed"
         S = res["accepted"]
         for i, k in enumerate(ks):
@@ -494,7 +589,7 @@ def _shadow(sim, Sw, ends, defects, weights, free, contact_heights, iterations=4
     open-loop-sensitive phase closest to the written knots (weighted least squares on the
     linearization about the written knots, then chord iterations on the real re-simulation)."""
     K, mdim = Sw.shape
-    A = sim.jacobians(Sw, ends)
+    A = sim.jacobians(Sw)
     N = sim.tangent(Sw[0], free, contact_heights)
     # linearized error from the written first knot: e_{i+1} = A_i e_i + d_i; sensitivity P_i = dE_i / d alpha
     E = np.zeros((K, mdim))
@@ -511,14 +606,14 @@ def _shadow(sim, Sw, ends, defects, weights, free, contact_heights, iterations=4
     best = None
     for _ in range(iterations):
         s0 = Sw[0] + N @ alpha
-        S, _ = sim.run(s0)
+        S, z = sim.run(s0, samples=True)
         if sim.failure is not None:
             break
         r = (S - Sw) * weights
         err = float(np.max(np.abs(r)))
         corr = float(np.max(np.abs((s0 - Sw[0]) * weights)))
         if best is None or err < best["error"]:
-            best = {"s0": s0, "error": err, "correction": corr, "correction_state": s0 - Sw[0]}
+            best = {"s0": s0, "error": err, "correction": corr, "correction_state": s0 - Sw[0], "states": S, "samples": z}
         if err <= 1.0:
             break
         alpha = alpha + np.linalg.lstsq(G, -r.ravel(), rcond=None)[0]
