@@ -1,7 +1,7 @@
 """Accuracy study: how close the transcription's trajectories are to the model's real motion.
 
 For the default ollie at jump heights 0.3 and 0.5 m, total knots 50 to 1000 (knots
-per phase = total / 5), and each integration rule (euler, trapezoidal), solve
+per phase = total / 5), and each integration rule (euler, trapezoidal, hermite_simpson), solve
 (warm-starting each finer solve from the previous coarser one of the same height
 and rule), then re-simulate with :mod:`ollie_mb.verify`'s independent dynamics
 (SciPy DOP853 + numeric Pinocchio; no optimizer) the phase holding the apex knot
@@ -42,10 +42,10 @@ from ollie_mb.verify import _force_at, _joint_units, resimulate
 RESULTS = Path(__file__).resolve().parent / "results" / "accuracy"
 HEIGHTS = (0.3, 0.5)
 TOTAL_KNOTS = (50, 100, 200, 500, 1000)
-RULES = ("euler", "trapezoidal")
+RULES = ("euler", "trapezoidal", "hermite_simpson")
 TARGET_MM = 1.0
 FIELDS = ["rule", "jump_height", "total_knots", "knots_per_phase", "success", "status", "iterations", "solve_time_s",
-          "chain_time_s", "build_time_s", "warm_start", "objective", "apex", "apex_err_mm", "td_pos_err_mm",
+          "chain_time_s", "build_time_s", "total_time_s", "warm_start", "objective", "apex", "apex_err_mm", "td_pos_err_mm",
           "td_ang_err_mrad", "td_vel_err", "force_err_rel", "flight_step_s"]
 
 
@@ -119,6 +119,7 @@ def run_chain(rule: str, height: float, totals, log, done=None, seeds=None) -> l
         row = {"rule": rule, "jump_height": height, "total_knots": 5 * n, "knots_per_phase": n,
                "success": bool(info["success"]), "status": info["status"], "iterations": info["iterations"],
                "solve_time_s": spent, "chain_time_s": chain, "build_time_s": info["build_time_s"],
+               "total_time_s": spent + info["build_time_s"],
                "warm_start": "+".join(tries), "objective": info["objective"]}
         t0 = time.perf_counter()
         try:
@@ -152,6 +153,8 @@ def summarize(rows, log) -> None:
     log("")
     log("observed order (error ~ knots^-p; fit over successful solves):")
     for rule in RULES:
+        if not any(r["rule"] == rule for r in rows):
+            continue
         for h in sorted({r["jump_height"] for r in rows}):
             sel = [r for r in rows if r["rule"] == rule and r["jump_height"] == h and r["success"] and "apex_err_mm" in r]
             if len(sel) < 2:
@@ -165,22 +168,28 @@ def summarize(rows, log) -> None:
             log(f"  {rule:<12} h={h:.2f}: apex p = {pa:.2f}, touchdown position p = {pt:.2f}, angle p = {pq:.2f}; "
                 f"knot-force error p = {pf:.2f}")
     log("")
-    log(f"lowest solve time reaching {TARGET_MM:g} mm apex error:")
+    log(f"lowest total time (NLP build + solve) reaching {TARGET_MM:g} mm apex error:")
     for h in sorted({r["jump_height"] for r in rows}):
         best = {}
         for rule in RULES:
             sel = [r for r in rows if r["rule"] == rule and r["jump_height"] == h and r["success"]
                    and r.get("apex_err_mm", np.inf) <= TARGET_MM]
             if sel:
-                b = min(sel, key=lambda r: r["solve_time_s"])
+                b = min(sel, key=_total)
                 best[rule] = b
-                log(f"  h={h:.2f} {rule:<12}: {b['solve_time_s']:.2f} s at {b['total_knots']} knots "
-                    f"(apex error {b['apex_err_mm']:.3g} mm; warm-start chain {b['chain_time_s']:.2f} s)")
-            else:
-                log(f"  h={h:.2f} {rule:<12}: never reaches {TARGET_MM:g} mm in this study")
+                log(f"  h={h:.2f} {rule:<16}: {_total(b):.2f} s at {b['total_knots']} knots (build {b['build_time_s']:.2f} s "
+                    f"+ solve {b['solve_time_s']:.2f} s, {b['iterations']} it; apex error {b['apex_err_mm']:.3g} mm; "
+                    f"warm-start chain {b['chain_time_s']:.2f} s)")
+            elif any(r["rule"] == rule and r["jump_height"] == h for r in rows):
+                log(f"  h={h:.2f} {rule:<16}: never reaches {TARGET_MM:g} mm in this study")
         if best:
-            w = min(best.values(), key=lambda r: r["solve_time_s"])
-            log(f"  h={h:.2f}: {w['rule']} reaches {TARGET_MM:g} mm apex error at the lowest solve time")
+            w = min(best.values(), key=_total)
+            log(f"  h={h:.2f}: {w['rule']} reaches {TARGET_MM:g} mm apex error at the lowest total time")
+
+
+def _total(r) -> float:
+    """Build + solve time (s) of one row (older CSVs have no build + solve column)."""
+    return float(r.get("total_time_s", r["solve_time_s"] + r.get("build_time_s", 0.0)))
 
 
 def plot(rows, path: Path) -> None:
@@ -190,7 +199,7 @@ def plot(rows, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 2, figsize=(12, 9))
-    styles = {"euler": "o-", "trapezoidal": "s-"}
+    styles = {"euler": "o-", "trapezoidal": "s-", "hermite_simpson": "^-"}
     colors = {0.3: "tab:blue", 0.5: "tab:red"}
     for rule in RULES:
         for h in sorted({r["jump_height"] for r in rows}):
@@ -214,6 +223,7 @@ def plot(rows, path: Path) -> None:
         y0 = math.sqrt(ylo * yhi) if ylo > 0 else 1.0
         ax.loglog(ks, y0 * (ks / ks[0]) ** -1, "k:", lw=1, label="order 1")
         ax.loglog(ks, y0 * (ks / ks[0]) ** -2, "k--", lw=1, label="order 2")
+        ax.loglog(ks, y0 * (ks / ks[0]) ** -4, "k-.", lw=1, label="order 4")
     for ax in axes.ravel():
         ax.axhline(TARGET_MM, color="grey", lw=0.8)
         ax.grid(True, which="both", alpha=0.3)
@@ -234,7 +244,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(RESULTS), help=f"output folder (default {RESULTS})")
     ap.add_argument("--heights", type=float, nargs="+", metavar="M", help=f"jump heights (default {' '.join(map(str, HEIGHTS))})")
     ap.add_argument("--knots", type=int, nargs="+", metavar="N", help=f"total knots, multiples of 5 (default {' '.join(map(str, TOTAL_KNOTS))})")
-    ap.add_argument("--rules", nargs="+", choices=RULES, help="integration rules (default both)")
+    ap.add_argument("--rules", nargs="+", choices=RULES, help="integration rules (default all)")
     ap.add_argument("--stem", help="output file name stem (default accuracy, or accuracy_quick with --quick)")
     ap.add_argument("--from-csv", nargs="+", metavar="CSV", help="do not solve: summarize and plot these CSV files of earlier runs")
     args = ap.parse_args(argv)
