@@ -90,14 +90,15 @@ def measure(traj, sch) -> dict:
     }
 
 
-def run_chain(rule: str, height: float, totals, log, done=None, seeds=None) -> list[dict]:
+def run_chain(rule: str, height: float, totals, log, done=None, seeds=None, cold=False) -> list[dict]:
     """Solve one warm-start chain (coarse to fine) for one rule and height.
 
     Each solve starts from the previous successful (coarser) one of the chain, else from
     ``seeds[total]`` (the same knots solved at an earlier height: continuation in the jump
     height); when that fails the other start and then the default guess are tried, and
     the solve time counts every attempt.  ``done(rows)`` is called after every solve;
-    successful trajectories are stored back into ``seeds``.
+    successful trajectories are stored back into ``seeds``.  ``cold``: every solve starts
+    from the schedule's default guess (no chain, no continuation).
     """
     rows, prev, chain = [], None, 0.0
     seeds = {} if seeds is None else seeds
@@ -105,7 +106,7 @@ def run_chain(rule: str, height: float, totals, log, done=None, seeds=None) -> l
         n = total // 5
         sch = load_schedule(None, {"knots": n, "jump_height": height, "rule": rule})
         solver = Solver.create(sch)
-        starts = [w for w in (prev, seeds.get(total)) if w is not None] + [None]
+        starts = ([] if cold else [w for w in (prev, seeds.get(total)) if w is not None]) + [None]
         spent, tries = 0.0, []
         for w in starts:
             traj = solver.run(warm=w) if w is not None else solver.run()
@@ -245,6 +246,7 @@ def main(argv=None) -> int:
     ap.add_argument("--heights", type=float, nargs="+", metavar="M", help=f"jump heights (default {' '.join(map(str, HEIGHTS))})")
     ap.add_argument("--knots", type=int, nargs="+", metavar="N", help=f"total knots, multiples of 5 (default {' '.join(map(str, TOTAL_KNOTS))})")
     ap.add_argument("--rules", nargs="+", choices=RULES, help="integration rules (default all)")
+    ap.add_argument("--cold", action="store_true", help="every solve from the default guess (no warm-start chain)")
     ap.add_argument("--stem", help="output file name stem (default accuracy, or accuracy_quick with --quick)")
     ap.add_argument("--from-csv", nargs="+", metavar="CSV", help="do not solve: summarize and plot these CSV files of earlier runs")
     args = ap.parse_args(argv)
@@ -274,7 +276,7 @@ def main(argv=None) -> int:
             for rule in rules:
                 # keep what is done if the study is stopped
                 rows += run_chain(rule, h, totals, log, done=lambda part: _write_csv(rows + part, out / f"{stem}.csv"),
-                                  seeds=seeds[rule])
+                                  seeds=seeds[rule], cold=args.cold)
                 _write_csv(rows, out / f"{stem}.csv")
     summarize(rows, log)
     plot(rows, out / f"{stem}.png")

@@ -6,16 +6,20 @@ folder (:func:`schedule_of`) and, with numeric Pinocchio and SciPy only:
 
 1. **Re-simulates every phase** from the phase's first written knot with
    ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10, atol 1e-12), interval by
-   interval.  The motion-controlled joints follow the written accelerations,
-   interpolated as the transcription rule assumes them (``trapezoidal``: piecewise
-   linear between knots; ``euler``: piecewise constant, ``a_k`` on
-   ``[t_k, t_{k+1})``); the free joints' accelerations ``a_f`` and the contact
-   forces ``lambda`` of the phase's active contacts solve the constrained dynamics
+   interval.  The motion-controlled joints follow the written accelerations as the
+   transcription's rule defines their motion between two knots (:func:`_accel_fn`:
+   ``trapezoidal`` the interval's mean ``(a_k + a_{k+1}) / 2``; ``hermite_simpson``
+   the quadratic through ``a_k``, the midpoint acceleration Simpson's defect gives,
+   and ``a_{k+1}``; ``euler`` the linear acceleration that meets both of its
+   defects), so that a correct solve's controlled joints are reproduced exactly and
+   only the free joints' motion is under test; the free joints' accelerations
+   ``a_f`` and the contact forces ``lambda`` of the phase's active contacts solve
+   the constrained dynamics
 
        [ M_ff   -J_f^T ] [ a_f    ]   [ -(M_fc a_c + b_f)  ]
        [ J_f     0     ] [ lambda ] = [ -(J_c a_c + gamma) ]
 
-   (``M`` from ``pin.crba``, ``b`` from ``pin.nonLinearEffects``, ``J`` the
+   (``M``, ``b`` and the joint Jacobians from one ``pin.computeAllTerms``, ``J`` the
    vertical rows of ``pin.getFrameJacobian(LOCAL_WORLD_ALIGNED)``, ``gamma`` the
    vertical ``pin.getFrameClassicalAcceleration`` at zero acceleration: the contact
    points' normal accelerations are zero, their forces vertical, frictionless).
@@ -31,8 +35,10 @@ folder (:func:`schedule_of`) and, with numeric Pinocchio and SciPy only:
    leaves any tolerance from local errors of micrometres.  When the plain
    re-simulation leaves the tolerances, verify looks for a *shadowing* start: a
    correction of the first knot's free coordinates (tangent to the active
-   contacts, linearized about the written knots, then refined on the real
-   re-simulation) that keeps the re-simulation closest to the written knots.  If
+   contacts, linearized about the written knots by finite differences of one
+   Runge-Kutta step per interval, then refined on the real re-simulation, stopping
+   at the first start whose re-simulation meets the tolerances) that keeps the
+   re-simulation closest to the written knots.  If
    that start is within the tolerances of the written first knot and the
    re-simulation from it stays within them at every knot, the phase is judged
    "shadowed": an exact motion of the model follows the written one within the
