@@ -47,7 +47,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=3, help="runs per height (median reported; default 3)")
     ap.add_argument("--heights", type=float, nargs="+", default=[0.3, 0.5], help="jump heights, m (default 0.3 0.5)")
-    ap.add_argument("--rule", choices=["euler", "trapezoidal"], help="integration rule (default: the schedule's)")
+    ap.add_argument("--rule", choices=["euler", "trapezoidal", "hermite_simpson"], help="integration rule (default: the schedule's)")
     ap.add_argument("--knots", type=int, help="knots per phase (default: the schedule's, 100 -> 500 in all)")
     args = ap.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}; "
