@@ -372,7 +372,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                 if mids[k] is not None:
                     where = f"phase {pname}, knots {local}-{local + 1}"
                     hermite_simpson.add_rows(G, sym, mids[k], f"{where}, midpoint", model.joint_names, free, L.contacts,
-                                             points, W, spec.joints, jidx)
+                                             points, W, spec.joints, jidx, L.clearance, point_z)
                     for what, d in hermite_simpson.defects(H[k], q, v, a, mids[k], Q[k + 1], Vv[k + 1], A[k + 1]):
                         G.add(d / h_nominal[L.index], [f"{where}: {what}[{n}]" for n in model.joint_names])
                     continue

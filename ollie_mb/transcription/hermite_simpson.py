@@ -4,7 +4,8 @@ Between knots ``0`` and ``1`` of a phase (step ``h``, s) the rule adds a midpoin
 ``m`` at ``t0 + h/2`` holding its own ``q_m, v_m, a_m`` (all joints) and the
 normal force of every active contact.  The dynamics rows (free joints'
 ``M a + b = sum_c J_c^T f_c``), the contacts' zero normal acceleration and the
-controlled joints' effort limits hold at the midpoint as at the knots, and four
+controlled joints' effort limits and the clearance of the points not in contact
+hold at the midpoint as at the knots, and four
 defects tie the three points:
 
     v_m = (v0 + v1) / 2 + h (a0 - a1) / 8          (Hermite: midpoint velocity)
@@ -70,11 +71,13 @@ def defects(h, q0, v0, a0, m: Midpoint, q1, v1, a1) -> list[tuple[str, ca.SX]]:
 
 
 def add_rows(G, sym, m: Midpoint, where: str, joint_names, free: list[int], contacts: list[str], frames: dict,
-             W: float, joints: dict, jidx: dict) -> ca.SX:
-    """Dynamics, contact and effort rows at the midpoint; returns the joint efforts there (N, N m).
+             W: float, joints: dict, jidx: dict, clearance=(), height=None) -> ca.SX:
+    """Dynamics, contact, clearance and effort rows at the midpoint; returns the joint efforts there (N, N m).
 
     ``frames`` maps contact points to model frames; ``joints`` is the schedule's
-    joint table (effort and torque-speed limits), ``jidx`` joint name -> index.
+    joint table (effort and torque-speed limits), ``jidx`` joint name -> index;
+    ``clearance`` the points that must stay at or above their height, ``height(p, q)``
+    a point's height above its touching height (m).
     """
     fvec = [m.f[c] * W for c in contacts]
     tau = dynamics.inverse_dynamics(sym, m.q, m.v, m.a, [frames[c] for c in contacts], fvec)
@@ -82,6 +85,8 @@ def add_rows(G, sym, m: Midpoint, where: str, joint_names, free: list[int], cont
     for c in contacts:
         az = (sym.jacobian(frames[c])(m.q) @ m.a + sym.drift(frames[c])(m.q, m.v))[2]
         G.add(az, f"{where}: contact {c} does not accelerate off the ground")
+    for c in clearance:
+        G.add(height(c, m.q), f"{where}: clearance of {c}", 0.0, np.inf)
     for n, js in joints.items():
         j = jidx[n]
         if js.effort is not None:
