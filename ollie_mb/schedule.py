@@ -258,6 +258,19 @@ class Solver(_Strict):
     options: dict[str, Union[Number, str, int]] = {}
 
 
+class Tracking(_Strict):
+    """Weights of the tracking controller (``ollie-mb track``), as Bryson scales: the error of each kind that
+    costs as much as the control ``control`` (default: the magnitude of each controlled joint's acceleration
+    bound); ``terminal`` multiplies the state weight at the plan's end."""
+
+    position: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.01  # m
+    angle: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.02  # rad
+    velocity: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.1  # m/s
+    angular_velocity: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.2  # rad/s
+    control: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None  # rad/s^2 or m/s^2
+    terminal: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 10.0
+
+
 class ScheduleSpec(_Strict):
     """The whole schedule file, after parameters are substituted."""
 
@@ -274,6 +287,7 @@ class ScheduleSpec(_Strict):
     report: dict[str, ReportItem] = {}
     transcription: Transcription = Transcription()
     solver: Solver = Solver()
+    tracking: Tracking | None = None
 
 
 PhaseKnot.model_rebuild()

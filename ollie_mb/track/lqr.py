@@ -1,0 +1,329 @@
+"""Time-varying LQR along a solved hybrid trajectory, phase by phase.
+
+State ``x = (q, v)`` (all joints, the model's order; SI), input ``u`` = the
+motion-controlled joints' accelerations (rad/s^2 or m/s^2).  In each phase the
+dynamics are the phase's *constrained* dynamics ``x' = f(x, u) = (v, a(q, v, u))``
+with ``a`` from numeric Pinocchio's KKT system (the active contacts held at
+acceleration level, :meth:`ollie_mb.verify._Dynamics.solve`).
+
+*Coordinates.*  The LQR works in the full state with the constraint-consistent
+linearization: ``A = df/dx``, ``B = df/du`` by central finite differences of the
+constrained dynamics at each knot of the plan (step 1e-6).  Because the contacts
+are held at acceleration level, an error that leaves the contact manifold (a gap
+or a normal velocity at an active contact) evolves as a double integrator that no
+input can reach and the tangent errors do not drive it; in the simulation the
+state stays on the manifold (the plant holds the same contacts), so the gains'
+columns along those directions multiply zero.  The Riccati equation stays bounded
+on each finite phase in spite of these uncontrollable directions (and of the
+horizontal centre of mass, which no internal motor can move on frictionless
+ground): no infinite-horizon (algebraic) Riccati solution exists for this system,
+so the plan's end gets a terminal weight ``terminal * Q`` instead.
+
+*Riccati.*  The continuous differential Riccati equation
+
+    -P' = A^T P + P A - P B R^-1 B^T P + Q
+
+is integrated backwards over each phase with ``scipy.integrate.solve_ivp``
+(RK45, rtol 1e-8), ``A(t), B(t)`` linear between knots.  At a transition the
+terminal value of the phase before is the next phase's initial cost mapped back
+through the *saltation matrix* of the transition (the linearized reset including
+the change of the switching time, ``Xi = DR + (f+ - DR f-) Dg / (Dg f-)``, with
+``g`` the striking point's height and ``R`` the impact map, numerically
+differentiated); a smooth lift-off has ``Xi = I`` (the force is zero at the
+switch, so ``f+ = f-``).  The gains are ``K = R^-1 B^T P``; the control is
+``u = u_ref - K (x - x_ref)``, saturated to the schedule's acceleration bounds.
+
+*Weights* (Bryson): ``Q = diag(1 / scale^2)`` with the ``tracking`` section's
+scales (position m, angle rad, velocity m/s, angular velocity rad/s; defaults
+0.01, 0.02, 0.1, 0.2), ``R = diag(1 / control^2)`` (default: each acceleration
+bound's magnitude), terminal factor 10.
+
+The file ``gains.npz`` (numpy ``.npz``, written to a temporary file and renamed):
+
+==============  ==========================  ===================================
+key             shape                       meaning
+==============  ==========================  ===================================
+t               (T,)                        knot times (s), as trajectory.csv
+stage           (T,)                        phase index per knot
+phase           (T,) str                    phase name per knot
+K               (T, nu, 2n)                 feedback gain per knot (SI)
+P               (T, 2n, 2n)                 Riccati solution (cost-to-go) per knot
+x_ref, u_ref    (T, 2n), (T, nu)            the plan in these coordinates
+state_names     (2n,) str                   ``q`` then ``v`` names (x, ..., x_dot, ...)
+input_names     (nu,) str                   ``theta_ddot``, ...
+Q, R, Qf        (2n,2n), (nu,nu), (2n,2n)   the weights
+u_min, u_max    (nu,)                       the saturation bounds
+info            () str                      JSON: scales, method, rule
+==============  ==========================  ===================================
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .dynamics import PlantDynamics
+
+GAINS_NAME = "gains.npz"
+FD_STEP = 1e-6
+DEFAULT_SCALES = {"position": 0.01, "angle": 0.02, "velocity": 0.1, "angular_velocity": 0.2, "control": None,
+                  "terminal": 10.0}
+
+
+def plan_dynamics(plan, model=None) -> PlantDynamics:
+    """Numeric constrained dynamics of ``model`` (default: the plan's) with the plan's points and controlled joints."""
+    m = (model or plan.schedule.model).pinocchio
+    return PlantDynamics(m, plan.points, plan.controlled)
+
+
+def weights(plan, overrides: dict | None = None):
+    """``(Q, R, Qf, scales)`` from the schedule's ``tracking`` section, then ``overrides`` (non-None values)."""
+    from ..verify import _joint_units
+
+    sc = dict(DEFAULT_SCALES)
+    tr = plan.schedule.spec.tracking
+    if tr is not None:
+        sc.update({k: v for k, v in tr.model_dump().items() if v is not None})
+    for k, v in (overrides or {}).items():
+        if k not in sc:
+            raise InputError(f"unknown tracking weight '{k}'; known: {', '.join(sc)}")
+        if v is not None:
+            v = float(v)
+            if not np.isfinite(v) or v <= 0:
+                raise InputError(f"tracking weight {k}: expected a number > 0, got {v}")
+            sc[k] = v
+    units = _joint_units(plan.schedule.model.pinocchio)
+    qs = [sc["position"] if u == "mm" else sc["angle"] for u in units]
+    vs = [sc["velocity"] if u == "mm" else sc["angular_velocity"] for u in units]
+    Q = np.diag(1.0 / np.square(qs + vs))
+    if sc["control"] is not None:
+        us = np.full(len(plan.controlled), sc["control"])
+    else:
+        us = np.maximum(np.abs(plan.u_min), np.abs(plan.u_max))
+        if not np.all(np.isfinite(us)):
+            raise InputError("tracking: a controlled joint has no acceleration bound; give tracking.control (rad/s^2)")
+    R = np.diag(1.0 / np.square(us))
+    return Q, R, sc["terminal"] * Q, sc
+
+
+def linearize(dyn: PlantDynamics, x, u, contacts, eps: float = FD_STEP):
+    """``(A, B)`` of ``x' = (v, a(q, v, u))`` under ``contacts`` (central differences)."""
+    n = dyn.nv
+    x = np.asarray(x, float)
+    u = np.asarray(u, float)
+
+    def f(xx, uu):
+        a, _, _ = dyn.solve(xx[:n], xx[n:], uu, list(contacts))
+        return np.concatenate([xx[n:], a])
+
+    A = np.zeros((2 * n, 2 * n))
+    B = np.zeros((2 * n, len(u)))
+    for j in range(2 * n):
+        d = np.zeros(2 * n)
+        d[j] = eps
+        A[:, j] = (f(x + d, u) - f(x - d, u)) / (2 * eps)
+    for j in range(len(u)):
+        d = np.zeros(len(u))
+        d[j] = eps
+        B[:, j] = (f(x, u + d) - f(x, u - d)) / (2 * eps)
+    return A, B
+
+
+def saltation(dyn: PlantDynamics, plan, s: int, hold="hold", eps: float = FD_STEP) -> np.ndarray:
+    """Saltation matrix of the transition into stage ``s`` (identity without an impact)."""
+    st, prev = plan.stages[s], plan.stages[s - 1]
+    n = dyn.nv
+    if st.touchdown is None:
+        return np.eye(2 * n)
+    td = st.touchdown
+    p = td.touchdown
+    stay = [c for c in prev.contacts if c in st.contacts]
+    xm = prev.X[-1]
+
+    def reset(x):
+        vp, _, _ = dyn.impact(x[:n], x[n:], p, stay, td.restitution, hold)
+        return np.concatenate([x[:n], vp])
+
+    DR = np.zeros((2 * n, 2 * n))
+    for j in range(2 * n):
+        d = np.zeros(2 * n)
+        d[j] = eps
+        DR[:, j] = (reset(xm + d) - reset(xm - d)) / (2 * eps)
+    am, _, _ = dyn.solve(xm[:n], xm[n:], prev.U[-1], list(prev.contacts))
+    fm = np.concatenate([xm[n:], am])
+    xp = reset(xm)
+    ap, _, _ = dyn.solve(xp[:n], xp[n:], st.U[0], list(st.contacts))
+    fp = np.concatenate([xp[n:], ap])
+    Dg = np.concatenate([dyn.jz(xm[:n], [p])[0], np.zeros(n)])
+    rate = float(Dg @ fm)
+    if abs(rate) < 1e-9:
+        return DR
+    return DR + np.outer(fp - DR @ fm, Dg) / rate
+
+
+@dataclass
+class Gains:
+    """Per-knot gains along the plan (see the module docstring for the file)."""
+
+    t: np.ndarray
+    stage: np.ndarray
+    phase: list
+    K: np.ndarray
+    P: np.ndarray
+    x_ref: np.ndarray
+    u_ref: np.ndarray
+    state_names: list
+    input_names: list
+    Q: np.ndarray
+    R: np.ndarray
+    Qf: np.ndarray
+    u_min: np.ndarray
+    u_max: np.ndarray
+    info: dict
+
+    def stage_gains(self, s: int):
+        idx = np.flatnonzero(self.stage == s)
+        return self.t[idx], self.K[idx]
+
+    def write(self, folder) -> Path:
+        path = Path(folder) / GAINS_NAME
+        buf = io.BytesIO()
+        np.savez(buf, t=self.t, stage=self.stage, phase=np.array(self.phase), K=self.K, P=self.P, x_ref=self.x_ref,
+                 u_ref=self.u_ref, state_names=np.array(self.state_names), input_names=np.array(self.input_names),
+                 Q=self.Q, R=self.R, Qf=self.Qf, u_min=self.u_min, u_max=self.u_max, info=np.array(json.dumps(self.info)))
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(buf.getvalue())
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, path)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+            raise
+        return path
+
+    @classmethod
+    def read(cls, folder) -> "Gains":
+        path = Path(folder) / GAINS_NAME
+        try:
+            z = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise InputError(f"{path}: unreadable gains: {exc}") from None
+        return cls(t=z["t"], stage=z["stage"], phase=[str(p) for p in z["phase"]], K=z["K"], P=z["P"], x_ref=z["x_ref"],
+                   u_ref=z["u_ref"], state_names=[str(s) for s in z["state_names"]],
+                   input_names=[str(s) for s in z["input_names"]], Q=z["Q"], R=z["R"], Qf=z["Qf"], u_min=z["u_min"],
+                   u_max=z["u_max"], info=json.loads(str(z["info"])))
+
+
+def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP):
+    """``(ind, dep, N)``: the state coordinates kept (``ind``) and eliminated (``dep``) in stage ``st``, and per knot
+    the basis ``N`` (2n x m) with ``dx = N dx[ind]`` on the linearized contact manifold (heights and normal
+    velocities of the active contacts fixed).  The eliminated coordinates are the free joints' positions (and their
+    velocities) chosen by a column-pivoted QR of the contacts' vertical Jacobian at the phase's middle knot."""
+    from scipy.linalg import qr
+
+    n = dyn.nv
+    K = len(st.t)
+    if not st.contacts:
+        return list(range(2 * n)), [], np.repeat(np.eye(2 * n)[None], K, axis=0)
+    free = [j for j in range(n) if j not in dyn.c]
+    Xm = st.X[K // 2]
+    J = dyn.jz(Xm[:n], st.contacts)[:, free]
+    _, _, piv = qr(J, pivoting=True)
+    depq = sorted(free[i] for i in piv[: len(st.contacts)])
+    dep = depq + [n + j for j in depq]
+    ind = [i for i in range(2 * n) if i not in dep]
+
+    def g(x):
+        return np.concatenate([dyn.heights(x[:n], st.contacts), dyn.jz(x[:n], st.contacts) @ x[n:]])
+
+    N = np.zeros((K, 2 * n, len(ind)))
+    for k in range(K):
+        x = st.X[k]
+        Dg = np.zeros((2 * len(st.contacts), 2 * n))
+        for j in range(2 * n):
+            d = np.zeros(2 * n)
+            d[j] = eps
+            Dg[:, j] = (g(x + d) - g(x - d)) / (2 * eps)
+        N[k][ind] = np.eye(len(ind))
+        N[k][dep] = -np.linalg.solve(Dg[:, dep], Dg[:, ind])
+    return ind, dep, N
+
+
+def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
+          chain: bool = False) -> Gains:
+    """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
+    coordinates (see :func:`minimal_coordinates` and the module docstring)."""
+    from scipy.integrate import solve_ivp
+
+    dyn = dyn or plan_dynamics(plan)
+    Q, R, Qf, scales = weights(plan, overrides)
+    Rinv = np.linalg.inv(R)
+    mfull = 2 * plan.n
+    T = len(plan.traj.t)
+    K = np.zeros((T, len(plan.controlled), mfull))
+    P = np.zeros((T, mfull, mfull))
+    coords = {}
+    Pnext = None  # cost-to-go at the start of the next stage, in its minimal coordinates
+    ind_next = None
+    for s in range(len(plan.stages) - 1, -1, -1):
+        st = plan.stages[s]
+        ind, dep, N = minimal_coordinates(dyn, plan, st)
+        coords[st.name] = {"kept": [plan.state_names[i] for i in ind], "eliminated": [plan.state_names[i] for i in dep]}
+        m = len(ind)
+        lin = [linearize(dyn, st.X[k], st.U[k], st.contacts) for k in range(len(st.t))]
+        As = np.array([a[ind] @ N[k] for k, (a, _) in enumerate(lin)])
+        Bs = np.array([b[ind] for _, b in lin])
+        Qs = np.array([N[k].T @ Q @ N[k] for k in range(len(st.t))])
+        if Pnext is None or not chain:
+            PT = N[-1].T @ Qf @ N[-1]
+        else:
+            Xi = saltation(dyn, plan, s + 1, hold)
+            Mx = Xi[ind_next] @ N[-1]
+            PT = Mx.T @ Pnext @ Mx
+        if st.t1 > st.t0:
+            def rhs(t, p, As=As, Bs=Bs, Qs=Qs, tk=st.t, m=m):
+                k = int(np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2))
+                w = (t - tk[k]) / (tk[k + 1] - tk[k])
+                A = (1 - w) * As[k] + w * As[k + 1]
+                B = (1 - w) * Bs[k] + w * Bs[k + 1]
+                Qt = (1 - w) * Qs[k] + w * Qs[k + 1]
+                Pm = p.reshape(m, m)
+                Pm = 0.5 * (Pm + Pm.T)
+                dP = -(A.T @ Pm + Pm @ A - Pm @ B @ Rinv @ B.T @ Pm + Qt)
+                return dP.ravel()
+
+            sol = solve_ivp(rhs, (st.t1, st.t0), PT.ravel(), method="RK45", rtol=rtol,
+                            atol=1e-8 * max(1.0, float(np.max(np.abs(PT)))), t_eval=st.t[::-1])
+            if not sol.success:
+                raise RuntimeError(f"the Riccati equation of phase {st.name} failed: {sol.message}")
+            Ps = sol.y.T[::-1].reshape(-1, m, m)
+        else:
+            Ps = np.repeat(PT[None], len(st.t), axis=0)
+        Ps = 0.5 * (Ps + np.transpose(Ps, (0, 2, 1)))
+        for i, k in enumerate(st.knots):
+            P[k][np.ix_(ind, ind)] = Ps[i]
+            K[k][:, ind] = Rinv @ Bs[i].T @ Ps[i]
+        Pnext, ind_next = Ps[0], ind
+    stage = np.zeros(T, int)
+    for st in plan.stages:
+        stage[st.knots] = st.index
+    info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain,
+            "method": "continuous differential Riccati equation backwards per phase (solve_ivp RK45) on minimal "
+                      "coordinates; saltation matrices at impacts; terminal weight terminal x Q",
+            "linearization": f"central differences of the constrained dynamics, step {FD_STEP:g}"}
+    return Gains(t=plan.traj.t.copy(), stage=stage, phase=list(plan.traj.phase), K=K, P=P, x_ref=plan.X.copy(),
+                 u_ref=plan.U.copy(), state_names=plan.state_names, input_names=plan.input_names, Q=Q, R=R, Qf=Qf,
+                 u_min=plan.u_min, u_max=plan.u_max, info=info)

@@ -1,0 +1,120 @@
+"""The plan a controller tracks: a solved trajectory cut into its phases, in the model's coordinates.
+
+:class:`Plan` holds, per phase (a *stage* of the tracking controller), the knot times
+(s), the knot states ``x = (q, v)`` in the model's joint order (SI), the planned
+controls ``u`` (the motion-controlled joints' accelerations), the active contacts and
+the events that enter it (from the schedule).  :meth:`Plan.reference` interpolates
+within one phase consistently with the transcription rule (trapezoidal: cubic
+Hermite positions, linear velocities and controls; Euler: linear positions,
+piecewise-constant velocities and controls), reusing
+:meth:`ollie_mb.trajectory.Trajectory.state` on the phase's own knots, so a clock
+clipped to a phase's end never reads the next phase's post-impact state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..schedule import Touchdown
+from ..trajectory import Trajectory
+
+
+@dataclass
+class Stage:
+    """One phase of the plan: ``t`` (K), ``X`` (K x 2n), ``U`` (K x nu), contacts, entry events."""
+
+    name: str
+    index: int
+    knots: np.ndarray  # global knot indices
+    t: np.ndarray
+    X: np.ndarray
+    U: np.ndarray
+    contacts: list
+    touchdown: object = None  # the schedule's Touchdown entering this phase, or None
+    liftoffs: list = field(default_factory=list)
+    sub: object = None  # Trajectory of this phase's knots only
+
+    @property
+    def t0(self) -> float:
+        return float(self.t[0])
+
+    @property
+    def t1(self) -> float:
+        return float(self.t[-1])
+
+
+class Plan:
+    """A solved trajectory and its schedule, as the tracking controller reads them."""
+
+    def __init__(self, traj: Trajectory, schedule):
+        spec, model = schedule.spec, schedule.model
+        self.traj, self.schedule = traj, schedule
+        self.names = list(model.joint_names)
+        n = self.n = len(self.names)
+        self.controlled = sorted(model.joint_index(j) for j, js in spec.joints.items() if js.control == "acceleration")
+        self.input_names = [self.names[j] + "_ddot" for j in self.controlled]
+        self.state_names = self.names + [j + "_dot" for j in self.names]
+        self.rule = traj.rule
+        order = [self.names.index(j) for j in traj.joints]
+        T = len(traj.t)
+        q, v, a = np.zeros((T, n)), np.zeros((T, n)), np.zeros((T, n))
+        q[:, order], v[:, order], a[:, order] = traj.q, traj.v, traj.a
+        self.X = np.hstack([q, v])
+        self.U = a[:, self.controlled]
+        self.points = {p: pt.frame for p, pt in spec.points.items()}
+        self.heights = {p: float(pt.height) for p, pt in spec.points.items()}
+        self.stages: list[Stage] = []
+        for i, ph in enumerate(spec.phases):
+            sl = traj.phase_slice(ph.name)
+            ks = np.arange(sl.start, sl.stop)
+            td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
+            lifts = [ev.liftoff for ev in ph.enter if not isinstance(ev, Touchdown)]
+            sub = Trajectory(joints=self.names, controlled=[self.names[j] for j in self.controlled], t=traj.t[ks],
+                             phase=[ph.name] * len(ks), q=q[ks], v=v[ks], a=a[ks], forces={}, rule=traj.rule)
+            self.stages.append(Stage(ph.name, i, ks, traj.t[ks].copy(), self.X[ks], self.U[ks], list(ph.contacts),
+                                     td, lifts, sub))
+        # restitution of each point that the schedule lets touch down (the first declaration), for the simulation
+        self.restitution: dict[str, float] = {}
+        for st in self.stages:
+            if st.touchdown is not None:
+                self.restitution.setdefault(st.touchdown.touchdown, float(st.touchdown.restitution))
+        self.contact_points = sorted({c for st in self.stages for c in st.contacts})
+        lo, hi = [], []
+        for j in self.controlled:
+            js = spec.joints[self.names[j]]
+            rng = js.acceleration or (-np.inf, np.inf)
+            lo.append(rng[0])
+            hi.append(rng[1])
+        self.u_min, self.u_max = np.array(lo, float), np.array(hi, float)
+        self.effort_bounds = []
+        for j in self.controlled:
+            js = spec.joints[self.names[j]]
+            self.effort_bounds.append((js.effort, js.torque_speed))
+
+    @property
+    def duration(self) -> float:
+        return float(self.traj.t[-1] - self.traj.t[0])
+
+    @property
+    def t_start(self) -> float:
+        return float(self.traj.t[0])
+
+    @property
+    def t_end(self) -> float:
+        return float(self.traj.t[-1])
+
+    def reference(self, s: int, tau: float):
+        """``(x_ref, u_ref)`` of stage ``s`` at plan time ``tau`` (clipped to the phase's span)."""
+        st = self.stages[s]
+        tau = min(max(tau, st.t0), st.t1)
+        q, v = st.sub.state(tau)
+        if len(st.t) < 2 or st.t1 <= st.t0:
+            return np.concatenate([q, v]), st.U[0].copy()
+        if self.rule == "trapezoidal":
+            u = np.array([np.interp(tau, st.t, st.U[:, i]) for i in range(st.U.shape[1])])
+        else:
+            k = min(int(np.searchsorted(st.t, tau, side="right") - 1), len(st.t) - 1)
+            u = st.U[k].copy()
+        return np.concatenate([q, v]), u

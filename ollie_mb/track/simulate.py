@@ -1,0 +1,353 @@
+"""Event-triggered closed-loop simulation of a plan with numeric Pinocchio and SciPy.
+
+:func:`simulate` integrates the *plant* (a model, possibly not the plan's: rider mass,
+pole length through xacro arguments) with ``scipy.integrate.solve_ivp`` (DOP853)
+and terminal *events* that the simulated state triggers:
+
+- a point not in contact reaches its touching height moving down (``touchdown``):
+  Newton's impact law with the restitution the schedule declares for that point
+  (:meth:`~ollie_mb.track.dynamics.PlantDynamics.impact`: non-negative impulses,
+  the staying contacts held unless they would pull, the motion-controlled joints
+  ``hold`` / ``free`` / bounded through the impact); a point landing with
+  restitution 0 (or slower than ``REST_SPEED``) becomes a contact if the schedule
+  ever uses it as one, otherwise it bounces; a point the schedule never lets touch
+  the ground ends the run (a crash);
+- an active contact's normal force reaches zero going negative (``liftoff``).
+
+The contacts are what the state says, not what the plan says.  The controller
+(:class:`Controller`) tracks stage ``s`` of the plan (one phase) on a clock
+``tau = t - t_switch + t0(s)`` that restarts at the phase's planned start when the
+event that enters the next phase is detected (the touchdown of the declared point,
+or the declared lift-off giving the next phase's contacts); past a phase's planned
+end it holds the phase's last reference.  Any other contact change is recorded as
+*unscheduled*.  The control is ``u = u_ref(tau) - K(tau) (x - x_ref(tau))``
+(``K = 0``: open loop, the plan's controls on the same clock), saturated to the
+acceleration bounds; the motor effort is the one the *controller's* model (the
+plan's) needs for ``u`` at the sensed contacts (computed torque), clipped to the
+schedule's effort / torque-speed limits, plus effort noise; the plant moves under
+that effort.  With the plan's model, no noise and no effort limits this equals
+prescribing ``u`` (and is done so, one KKT solve per evaluation).
+
+Perturbations (:class:`Perturbation`): an initial-state offset (projected onto the
+first phase's contacts: positions by Gauss-Newton on the contact heights, velocities
+by the minimum-norm correction), model arguments of the plant, effort noise
+(Gaussian samples at ``noise_rate`` Hz, linearly interpolated, N m), and ground
+offsets under points (``{point: dz}``: the ground under the point is ``dz`` m higher;
+negative delays that point's strike).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..verify import SimulationFailure
+from .dynamics import PlantDynamics
+
+RTOL, ATOL = 1e-8, 1e-10
+REST_SPEED = 1e-3  # m/s: a point landing slower than this after its impact stays down (no Zeno bouncing)
+MAX_EVENTS = 200
+MAX_EVALUATIONS = 2_000_000
+TOUCH_TOL = 1e-7  # m: a point touches down when it is this far below its height (a lifted contact starts at 0)
+BLEND = 0.02  # s: bumpless transfer at a smooth (lift-off) stage switch
+
+
+@dataclass
+class Perturbation:
+    """What differs from the plan (all zero: the nominal run)."""
+
+    offset: np.ndarray | None = None  # initial state offset (2n, SI), before projection on the contacts
+    model_args: dict = field(default_factory=dict)  # xacro arguments of the plant
+    effort_noise: float = 0.0  # N m (or N), standard deviation
+    noise_rate: float = 100.0  # Hz
+    ground: dict = field(default_factory=dict)  # point -> ground height offset (m)
+    seed: int = 0
+
+    @property
+    def nominal_model(self) -> bool:
+        return not self.model_args
+
+
+class Controller:
+    """Stage-switching tracking controller on the plan (``gains`` None: open loop)."""
+
+    def __init__(self, plan, gains=None):
+        self.plan, self.gains = plan, gains
+        self.stage = 0
+        self.t_switch = plan.t_start
+        self.log = []  # (t, stage)
+        self.blend = None
+        self._k = {}
+        if gains is not None:
+            for st in plan.stages:
+                self._k[st.index] = (gains.t[st.knots], gains.K[st.knots])
+
+    def clock(self, t: float) -> float:
+        return t - self.t_switch + self.plan.stages[self.stage].t0
+
+    def switch(self, s: int, t: float, x=None, keep_clock: bool = False) -> None:
+        """Track stage ``s`` from ``t``; with the state ``x``, a bumpless transfer: the difference between the old and
+        the new stage's commands at ``t`` fades out linearly over ``BLEND`` s (the command stays continuous)."""
+        if x is not None:
+            old = self._raw(t, x)
+        tau = self.clock(t)
+        self.stage, self.t_switch = s, t
+        if keep_clock:  # the plan's clock runs on through the switch: clock(t) unchanged
+            self.t_switch = t + self.plan.stages[s].t0 - tau
+        self.blend = None
+        if x is not None:
+            self.blend = (t, old - self._raw(t, x))
+        self.log.append((t, s))
+
+    def gain(self, s: int, tau: float):
+        tk, Kk = self._k[s]
+        if len(tk) < 2 or tau <= tk[0]:
+            return Kk[0]
+        if tau >= tk[-1]:
+            return Kk[-1]
+        k = int(np.searchsorted(tk, tau, side="right") - 1)
+        w = (tau - tk[k]) / (tk[k + 1] - tk[k])
+        return (1 - w) * Kk[k] + w * Kk[k + 1]
+
+    def _raw(self, t: float, x) -> np.ndarray:
+        s = self.stage
+        tau = self.clock(t)
+        x_ref, u_ref = self.plan.reference(s, tau)
+        return u_ref if self.gains is None else u_ref - self.gain(s, tau) @ (np.asarray(x) - x_ref)
+
+    def command(self, t: float, x) -> np.ndarray:
+        """The saturated control (the motion-controlled joints' accelerations) at ``t`` in state ``x``."""
+        u = self._raw(t, x)
+        if self.blend is not None and t < self.blend[0] + BLEND:
+            u = u + self.blend[1] * max(0.0, 1.0 - (t - self.blend[0]) / BLEND)
+        return np.clip(u, self.plan.u_min, self.plan.u_max)
+
+
+@dataclass
+class Segment:
+    t0: float
+    t1: float
+    sol: object  # dense output
+    contacts: tuple
+    stage: int
+    t_switch: float
+
+
+@dataclass
+class Run:
+    """A simulated run: dense segments, events, and how it ended."""
+
+    segments: list
+    events: list  # dicts: t, kind, point, scheduled, stage, impulses, ...
+    status: str  # "completed" (reached t_end) or "failed: ..."
+    x_end: np.ndarray
+    contacts_end: tuple
+    stage_end: int
+    t_end: float
+    evaluations: int = 0
+
+    def sample(self, times):
+        """States (len(times) x 2n), contacts and stage at ``times`` (within the simulated span)."""
+        X, C, S, TS = [], [], [], []
+        for t in times:
+            seg = next((g for g in self.segments if g.t0 <= t <= g.t1), self.segments[-1])
+            tt = min(max(t, seg.t0), seg.t1)
+            X.append(seg.sol(tt) if seg.sol is not None else np.full(0, np.nan))
+            C.append(seg.contacts)
+            S.append(seg.stage)
+            TS.append(seg.t_switch)
+        return np.array(X), C, np.array(S), np.array(TS)
+
+
+def project_initial(plan, model, x0, contacts, heights):
+    """``x0`` moved onto ``contacts`` (free joints' positions by Gauss-Newton, velocities by least squares)."""
+    from ..model import solve_configuration
+
+    n = plan.n
+    x = np.array(x0, float)
+    if not contacts:
+        return x
+    free = [plan.names[j] for j in range(n) if j not in plan.controlled]
+    frames = {plan.points[c]: heights[c] for c in contacts}
+    x[:n] = solve_configuration(model, x[:n], frames, free)
+    dyn = PlantDynamics(model.pinocchio, plan.points, plan.controlled)
+    J = dyn.jz(x[:n], list(contacts))
+    fj = [j for j in range(n) if j not in plan.controlled]
+    dv = np.linalg.lstsq(J[:, fj], -(J @ x[n:]), rcond=None)[0]
+    x[n + np.array(fj)] += dv
+    return x
+
+
+def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle: float = 0.5, hold="hold",
+             rtol: float = RTOL, atol: float = ATOL, plant_model=None, x0=None) -> Run:
+    """Simulate ``plan`` under ``gains`` (None: open loop) from the plan's first knot (plus the perturbation's
+    offset) to the plan's end plus ``settle`` s.  ``plant_model``: the plant's :class:`~ollie_mb.model.Model`
+    (default: the plan's with the perturbation's model arguments)."""
+    from scipy.integrate import solve_ivp
+
+    from ..model import load_model
+
+    pert = perturbation or Perturbation()
+    nominal = plan.schedule.model
+    if plant_model is None:
+        plant_model = nominal if pert.nominal_model else load_model(nominal.path, {**nominal.args, **pert.model_args})
+    plant = PlantDynamics(plant_model.pinocchio, plan.points, plan.controlled)
+    ctrl_dyn = plant if plant_model is nominal else PlantDynamics(nominal.pinocchio, plan.points, plan.controlled)
+    ctrl = Controller(plan, gains)
+    n = plan.n
+    heights = {p: h + float(pert.ground.get(p, 0.0)) for p, h in plan.heights.items()}
+    limited = any(e is not None or ts is not None for e, ts in plan.effort_bounds)
+    exact = plant_model is nominal and pert.effort_noise == 0 and not limited
+    t_end = plan.t_end + settle
+    rng = np.random.default_rng(pert.seed)
+    if pert.effort_noise > 0:
+        nt = np.arange(plan.t_start, t_end + 2.0 / pert.noise_rate, 1.0 / pert.noise_rate)
+        nw = rng.normal(0.0, pert.effort_noise, size=(len(nt), len(plan.controlled)))
+    stage0 = plan.stages[0]
+    contacts = tuple(stage0.contacts)
+    if x0 is None:
+        x0 = plan.X[0] + (pert.offset if pert.offset is not None else 0.0)
+        x0 = project_initial(plan, plant_model, x0, contacts, heights)
+    x = np.array(x0, float)
+    count = [0]
+
+    def effort(t, q, v, u, C):
+        _, _, tau = ctrl_dyn.solve(q, v, u, list(C))
+        tc = tau[plan.controlled]
+        for i, (rng_e, ts) in enumerate(plan.effort_bounds):
+            if rng_e is not None:
+                tc[i] = min(max(tc[i], rng_e[0]), rng_e[1])
+            if ts is not None:
+                lim = max(0.0, ts.stall * (1 - abs(v[plan.controlled[i]]) / ts.free_speed))
+                tc[i] = min(max(tc[i], -lim), lim)
+        if pert.effort_noise > 0:
+            tc = tc + np.array([np.interp(t, nt, nw[:, i]) for i in range(len(tc))])
+        return tc
+
+    def dynamics(t, y, C):
+        count[0] += 1
+        if count[0] > MAX_EVALUATIONS:
+            raise SimulationFailure(f"more than {MAX_EVALUATIONS} evaluations")
+        q, v = y[:n], y[n:]
+        u = ctrl.command(t, y)
+        if exact:
+            a, lam, _ = plant.solve(q, v, u, list(C))
+        else:
+            a, lam = plant.forward(q, v, effort(t, q, v, u, C), list(C))
+        return a, lam
+
+    segments, events = [], []
+    status = "completed"
+    t = plan.t_start
+    while t < t_end - 1e-12:
+        C = contacts
+        # a contact whose force would pull at the start of a mode leaves at once
+        try:
+            for _ in range(len(C) + 1):
+                _, lam = dynamics(t, x, C)
+                neg = [c for c, l in zip(C, lam) if l < 0]
+                if not neg:
+                    break
+                c = C[int(np.argmin(lam))]
+                C = tuple(p for p in C if p != c)
+                events.append(_event(t, "liftoff", c, ctrl, False, note="force negative at a mode start"))
+        except SimulationFailure as exc:
+            status = f"failed: {exc}"
+            break
+        contacts = C
+        others = [p for p in plan.points if p not in C]
+
+        def rhs(tt, y, C=C):
+            a, _ = dynamics(tt, y, C)
+            return np.concatenate([y[n:], a])
+
+        evs = []
+        for i, c in enumerate(C):
+            def lift(tt, y, i=i, C=C):
+                return dynamics(tt, y, C)[1][i]
+            lift.terminal, lift.direction = True, -1
+            evs.append(lift)
+        for p in others:
+            def touch(tt, y, p=p):
+                return plant.heights(y[:n], [p])[0] - heights[p] + TOUCH_TOL
+            touch.terminal, touch.direction = True, -1
+            evs.append(touch)
+        try:
+            sol = solve_ivp(rhs, (t, t_end), x, method="DOP853", rtol=rtol, atol=atol, events=evs, dense_output=True)
+        except SimulationFailure as exc:
+            status = f"failed: {exc}"
+            break
+        if sol.status == -1:
+            status = f"failed: {sol.message}"
+            break
+        segments.append(Segment(t, float(sol.t[-1]), sol.sol, C, ctrl.stage, ctrl.t_switch))
+        x = sol.y[:, -1].copy()
+        t = float(sol.t[-1])
+        if sol.status == 0:
+            break
+        # which event
+        fired = [i for i, te in enumerate(sol.t_events) if len(te)]
+        i = fired[0]
+        if len(events) > MAX_EVENTS:
+            status = f"failed: more than {MAX_EVENTS} contact events"
+            break
+        if i < len(C):
+            c = C[i]
+            contacts = tuple(p for p in C if p != c)
+            ev = _event(t, "liftoff", c, ctrl, False)
+            _advance(plan, ctrl, ev, contacts, t, x)
+            events.append(ev)
+            continue
+        p = others[i - len(C)]
+        if p not in plan.restitution:
+            events.append(_event(t, "touchdown", p, ctrl, False, note="a point the schedule never lets touch the ground"))
+            status = f"failed: {p} touched the ground at t = {t:.4f} s"
+            break
+        e = plan.restitution[p]
+        q, vm = x[:n], x[n:]
+        try:
+            vp, P, released = plant.impact(q, vm, p, list(C), e, hold)
+        except SimulationFailure as exc:
+            status = f"failed: {exc}"
+            break
+        vn = float(plant.normal_velocity(q, vp, [p])[0])
+        new = [c for c in C if c not in released]
+        if p in plan.contact_points and (e == 0 or vn < REST_SPEED):
+            new.append(p)
+            if e > 0:
+                vp, P, released = plant.impact(q, vm, p, list(C), 0.0, hold)
+                new = [c for c in C if c not in released] + [p]
+        x = np.concatenate([q, vp])
+        contacts = tuple(new)
+        ev = _event(t, "touchdown", p, ctrl, False, impulses=P, released=released, approach=float(plant.normal_velocity(q, vm, [p])[0]),
+                    kinetic_before=plant.kinetic(q, vm), kinetic_after=plant.kinetic(q, vp))
+        _advance(plan, ctrl, ev, contacts, t)
+        events.append(ev)
+    return Run(segments=segments, events=events, status=status, x_end=x, contacts_end=tuple(contacts),
+               stage_end=ctrl.stage, t_end=t, evaluations=count[0])
+
+
+def _event(t, kind, point, ctrl, scheduled, **extra):
+    return {"t": float(t), "kind": kind, "point": point, "scheduled": scheduled, "stage": ctrl.stage,
+            "plan_clock": float(ctrl.clock(t)), **extra}
+
+
+def _advance(plan, ctrl, ev, contacts, t, x=None):
+    """Switch the controller to the next stage when ``ev`` is the event that enters it."""
+    s = ctrl.stage + 1
+    if s >= len(plan.stages):
+        return
+    st = plan.stages[s]
+    if ev["kind"] == "touchdown" and st.touchdown is not None and st.touchdown.touchdown == ev["point"]:
+        ok = True
+    elif ev["kind"] == "liftoff" and st.touchdown is None and ev["point"] in st.liftoffs and set(contacts) == set(st.contacts):
+        ok = True
+    else:
+        ok = False
+    if ok:
+        ev["scheduled"] = True
+        ev["planned_t"] = st.t0
+        ev["contacts_match"] = set(contacts) == set(st.contacts)
+        ctrl.switch(s, t, x, keep_clock=ev["kind"] == "liftoff")
+        ev["stage"] = s
