@@ -1,0 +1,102 @@
+"""Tracking: the event-triggered simulation against closed forms, the gains file, the CLI."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+G = 9.81
+BLOCK_URDF = """<?xml version="1.0"?>
+<robot name="block">
+  <link name="world"/>
+  <link name="slider"/>
+  <joint name="z" type="prismatic">
+    <parent link="world"/><child link="block"/>
+    <axis xyz="0 0 1"/><limit lower="-10" upper="10" effort="0" velocity="100"/>
+  </joint>
+  <link name="block">
+    <inertial><mass value="2.0"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="bottom_joint" type="fixed"><parent link="block"/><child link="bottom"/><origin xyz="0 0 -0.05"/></joint>
+  <link name="bottom"/>
+</robot>
+"""
+
+
+def block_plan(tmp_path, second_phase: str, e: float, h0: float, duration: float):
+    """A two-phase plan of a block dropped with its bottom at height ``h0``: free fall, then ``second_phase``
+    (``rest``: the bottom lands plastically and stays; ``bounce``: it strikes with restitution ``e`` and flies)."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.track.plan import Plan
+    from ollie_mb.trajectory import Trajectory
+
+    (tmp_path / "block.urdf").write_text(BLOCK_URDF.replace('<link name="slider"/>\n', ""))
+    contacts = "[bottom]" if second_phase == "rest" else "[]"
+    (tmp_path / "block.yaml").write_text(f"""
+name: block
+model: {{path: block.urdf}}
+points: {{bottom: {{frame: bottom, height: 0}}}}
+phases:
+  - {{name: fall, knots: 20}}
+  - {{name: {second_phase}, knots: 20, contacts: {contacts}, enter: [{{touchdown: bottom, law: newton, restitution: {e}}}]}}
+""")
+    sch = load_schedule(tmp_path / "block.yaml")
+    t1 = math.sqrt(2 * h0 / G)
+    tf = np.linspace(0, t1, 20)
+    zf = h0 + 0.05 - 0.5 * G * tf ** 2
+    vf = -G * tf
+    tr_ = np.linspace(t1, duration, 20)
+    zr = np.full(20, 0.05)
+    vr = np.zeros(20)
+    traj = Trajectory(joints=["z"], controlled=[], t=np.concatenate([tf, tr_]), phase=["fall"] * 20 + [second_phase] * 20,
+                      q=np.concatenate([zf, zr])[:, None], v=np.concatenate([vf, vr])[:, None], a=np.zeros((40, 1)),
+                      forces={"bottom": np.zeros(40)})
+    return Plan(traj, sch)
+
+
+def test_dropped_block_bounces_as_the_closed_form(tmp_path):
+    """Impact times, rebound speed e v and apex heights e^(2k) h0 from g and e alone."""
+    from ollie_mb.track.simulate import simulate
+
+    h0, e = 0.5, 0.7
+    plan = block_plan(tmp_path, "bounce", e, h0, duration=1.0)
+    run = simulate(plan, None, settle=0.9, rtol=1e-10, atol=1e-12)
+    hits = [ev for ev in run.events if ev["kind"] == "touchdown"]
+    assert len(hits) >= 3
+    t_hit, v = math.sqrt(2 * h0 / G), math.sqrt(2 * G * h0)
+    for k, ev in enumerate(hits[:4]):
+        assert ev["t"] == pytest.approx(t_hit, abs=1e-6), k
+        assert ev["approach"] == pytest.approx(-v, rel=1e-6)
+        v_after = ev["impulses"]["bottom"] / 2.0 + ev["approach"]  # P = m (v+ - v-)
+        assert v_after == pytest.approx(e * v, rel=1e-6)
+        # apex between this impact and the next, from the dense output
+        t_next = t_hit + 2 * e * v / G
+        ts = np.linspace(ev["t"], min(t_next, run.t_end), 2001)
+        X, _, _, _ = run.sample(ts)
+        apex = X[:, 0].max() - 0.05
+        if t_next < run.t_end:
+            assert apex == pytest.approx(e ** (2 * (k + 1)) * h0, rel=1e-5)
+        t_hit, v = t_next, e * v
+    assert hits[0]["stage"] == 1 and hits[0]["scheduled"]  # the controller's stage follows the strike
+
+
+def test_a_contact_that_lands_early_switches_the_controller_then(tmp_path):
+    """The ground 2 cm higher: the block lands when it reaches it (earlier than planned), plastically, and the
+    controller's stage switches at that moment, not at the planned time."""
+    from ollie_mb.track.simulate import Perturbation, simulate
+
+    h0, bump = 0.5, 0.02
+    plan = block_plan(tmp_path, "rest", 0.0, h0, duration=0.6)
+    run = simulate(plan, None, Perturbation(ground={"bottom": bump}), settle=0.1, rtol=1e-10, atol=1e-12)
+    assert run.status == "completed", run.status
+    (ev,) = [ev for ev in run.events if ev["kind"] == "touchdown"]
+    t_land = math.sqrt(2 * (h0 - bump) / G)
+    assert ev["t"] == pytest.approx(t_land, abs=1e-6)
+    assert ev["t"] < ev["planned_t"] - 1e-3
+    assert ev["scheduled"] and ev["stage"] == 1
+    assert run.contacts_end == ("bottom",)
+    assert run.x_end[0] - 0.05 == pytest.approx(bump, abs=1e-6) and abs(run.x_end[1]) < 1e-9
+    X, C, S, _ = run.sample([t_land - 1e-3, t_land + 1e-3])
+    assert list(S) == [0, 1] and C[1] == ("bottom",)
