@@ -451,7 +451,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     for name, helptext in (("sweep", "solve one schedule over a range of a parameter"),
                            ("view", "show a solved trajectory in Meshcat, live or as an HTML page"),
-                           ("verify", "check a written trajectory by independent re-simulation")):
+                           ("verify", "check a written trajectory by independent re-simulation"),
+                           ("track", "time-varying LQR, closed-loop simulation and robustness")):
         extra = _optional_command(name)
         if extra is not None:
             extra(sub)

@@ -1,0 +1,149 @@
+"""Monte Carlo robustness of a tracked plan: seeded perturbed runs, their outcome, a figure and an overlay page.
+
+A run *completes the trick* when the simulation reaches its end (the plan's end
+plus the settling time), every stage of the plan was entered by its own event in
+order, no contact changed otherwise (an unscheduled lift-off means the scheduled
+mode would have needed a pulling force; an unscheduled touchdown, a point below
+the ground), it ends on the last phase's contacts and at rest (every joint speed
+below ``REST`` m/s or rad/s).  Reported per run: the outcome and its reason, the
+apex (the largest value over the run of the schedule's ``report.apex`` joint, if
+any), the worst deviation from the plan per coordinate (mm / mrad, against the
+stage-synchronized reference), the event times against the planned ones.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .simulate import Perturbation, simulate
+
+REST = 0.05  # m/s or rad/s
+
+
+def draw(plan, rng, seed, offset_position=0.0, offset_angle=0.0, vary=None, effort_noise=0.0, strike_depth=0.0):
+    """One seeded perturbation: uniform offsets in [-size, size] of every position coordinate (lengths / angles,
+    velocities unperturbed: the trick starts at rest), each ``vary`` xacro argument scaled by 1 + U(-f, f), effort
+    noise, and the ground under the plan's first striking point lowered by U(0, strike_depth) (a delayed strike)."""
+    from ..verify import _joint_units
+
+    units = _joint_units(plan.schedule.model.pinocchio)
+    n = plan.n
+    off = np.zeros(2 * n)
+    for j, u in enumerate(units):
+        size = offset_position if u == "mm" else offset_angle
+        off[j] = rng.uniform(-size, size) if size > 0 else 0.0
+    args = {}
+    for k, f in (vary or {}).items():
+        base = plan.schedule.model.args[k]
+        args[k] = float(base) * (1 + rng.uniform(-f, f))
+    ground = {}
+    first = next((st.touchdown.touchdown for st in plan.stages if st.touchdown is not None), None)
+    if strike_depth > 0 and first is not None:
+        ground[first] = -rng.uniform(0, strike_depth)
+    return Perturbation(offset=off, model_args=args, effort_noise=effort_noise, ground=ground, seed=seed)
+
+
+def evaluate(plan, run, samples: int = 1500) -> dict:
+    """The outcome of one run (see the module docstring)."""
+    from ..verify import _joint_units
+
+    units = _joint_units(plan.schedule.model.pinocchio)
+    last = plan.stages[-1]
+    reasons = []
+    if run.status != "completed":
+        reasons.append(run.status)
+    if run.stage_end != last.index:
+        reasons.append(f"stopped in phase {plan.stages[run.stage_end].name}")
+    bad = [e for e in run.events if not e["scheduled"]]
+    if bad:
+        e = bad[0]
+        reasons.append(f"unscheduled {e['kind']} of {e['point']} at t = {e['t']:.4f} s ({len(bad)} in all)")
+    if set(run.contacts_end) != set(last.contacts):
+        reasons.append(f"ends on {list(run.contacts_end)}, not {last.contacts}")
+    speed = float(np.max(np.abs(run.x_end[plan.n:])))
+    if speed > REST:
+        reasons.append(f"not at rest (speed {speed:.3g})")
+    ts = np.linspace(plan.t_start, run.t_end, samples)
+    X, C, S, TS = run.sample(ts)
+    err = np.array([X[i] - plan.reference(S[i], ts[i] - TS[i] + plan.stages[S[i]].t0)[0] for i in range(len(ts))])
+    scale = np.array([1000.0] * plan.n)
+    worst = {plan.names[j]: float(np.max(np.abs(err[:, j])) * scale[j]) for j in range(plan.n)}
+    apex = None
+    rep = plan.schedule.spec.report.get("apex")
+    if rep is not None and rep.joint is not None:
+        apex = float(np.max(X[:, plan.names.index(rep.joint)]))
+    events = [{k: v for k, v in e.items() if k in ("t", "kind", "point", "scheduled", "planned_t")} for e in run.events]
+    return {"success": not reasons, "reasons": reasons, "apex": apex, "worst_deviation": worst,
+            "units": dict(zip(plan.names, units)), "events": events, "t_end": run.t_end, "evaluations": run.evaluations,
+            "_t": ts, "_X": X, "_S": S}
+
+
+def monte_carlo(plan, gains, runs: int, seed: int = 0, rtol: float = 1e-7, hold="hold", progress=None, **sizes) -> list:
+    """``runs`` seeded perturbed runs (seeds ``seed .. seed + runs - 1``); ``sizes`` as :func:`draw`."""
+    out = []
+    for i in range(runs):
+        rng = np.random.default_rng(seed + i)
+        pert = draw(plan, rng, seed + i, **sizes)
+        run = simulate(plan, gains, pert, rtol=rtol, atol=rtol * 1e-2, hold=hold)
+        res = evaluate(plan, run)
+        res["seed"] = seed + i
+        res["perturbation"] = {"offset": pert.offset.tolist(), "model_args": pert.model_args, "ground": pert.ground,
+                               "effort_noise": pert.effort_noise}
+        out.append(res)
+        if progress:
+            progress(i, res)
+    return out
+
+
+def summary(results: list) -> dict:
+    ok = [r for r in results if r["success"]]
+    apex = [r["apex"] for r in results if r["apex"] is not None]
+    worst = {}
+    for r in results:
+        for j, v in r["worst_deviation"].items():
+            worst[j] = max(worst.get(j, 0.0), v)
+    return {"runs": len(results), "completed": len(ok), "fraction": len(ok) / max(1, len(results)),
+            "apex_min": min(apex) if apex else None, "apex_max": max(apex) if apex else None,
+            "worst_deviation": worst, "worst_deviation_completed": {
+                j: max((r["worst_deviation"][j] for r in ok), default=0.0) for j in worst}}
+
+
+def plot(plan, results: list, path, title: str = "") -> None:
+    """Each joint against time: the plan (black) and the runs (green completed, red not)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = plan.n
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.0 * n), sharex=True)
+    for j, ax in enumerate(np.atleast_1d(axes)):
+        for r in results:
+            ax.plot(r["_t"], r["_X"][:, j], color="tab:green" if r["success"] else "tab:red", lw=0.6, alpha=0.5)
+        ax.plot(plan.traj.t, plan.X[:, j], color="k", lw=1.5)
+        ax.set_ylabel(plan.names[j])
+    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    from pathlib import Path
+
+    tmp = Path(path).with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def as_trajectory(plan, res, rate: float = 100.0):
+    """A run as a :class:`~ollie_mb.trajectory.Trajectory` (sampled at ``rate`` Hz) for the Meshcat page."""
+    from ..trajectory import Trajectory
+
+    t = res["_t"]
+    ts = np.arange(t[0], t[-1], 1.0 / rate)
+    X = np.array([np.interp(ts, t, res["_X"][:, j]) for j in range(2 * plan.n)]).T
+    S = np.interp(ts, t, res["_S"]).round().astype(int)
+    info = dict(plan.traj.info)
+    info["model"] = {**(info.get("model") or {}), "args": {**plan.schedule.model.args, **res["perturbation"]["model_args"]}}
+    return Trajectory(joints=plan.names, controlled=[plan.names[j] for j in plan.controlled], t=ts,
+                      phase=[plan.stages[s].name for s in S], q=X[:, :plan.n], v=X[:, plan.n:], a=np.zeros((len(ts), plan.n)),
+                      forces={p: np.zeros(len(ts)) for p in plan.traj.forces}, info=info)
