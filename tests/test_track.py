@@ -100,3 +100,28 @@ def test_a_contact_that_lands_early_switches_the_controller_then(tmp_path):
     assert run.x_end[0] - 0.05 == pytest.approx(bump, abs=1e-6) and abs(run.x_end[1]) < 1e-9
     X, C, S, _ = run.sample([t_land - 1e-3, t_land + 1e-3])
     assert list(S) == [0, 1] and C[1] == ("bottom",)
+
+
+def test_gains_file_and_command(coarse_ollie, tmp_path, capsys):
+    """gains.npz: one gain per knot, zero on the coordinates a phase's contacts eliminate, read back unchanged;
+    the command rejects an unknown model argument with exit 2."""
+    from conftest import run_cli
+    from ollie_mb.track.lqr import GAINS_NAME, Gains, tvlqr
+    from ollie_mb.track.plan import Plan
+
+    sch, traj = coarse_ollie
+    plan = Plan(traj, sch)
+    g = tvlqr(plan)
+    assert g.K.shape == (len(traj.t), 1, 8) and np.all(np.isfinite(g.K))
+    for st in plan.stages:
+        elim = g.info["coordinates"][st.name]["eliminated"]
+        cols = [plan.state_names.index(c) for c in elim]
+        assert np.all(g.K[st.knots][:, :, cols] == 0)
+        assert len(elim) == 2 * len(st.contacts)
+    folder = traj.write(tmp_path / "run")
+    g.write(folder)
+    back = Gains.read(folder)
+    assert np.array_equal(back.K, g.K) and back.phase == g.phase and back.state_names == plan.state_names
+    assert not [p for p in folder.iterdir() if p.name.startswith(f".{GAINS_NAME}")]
+    rc, out, err = run_cli(capsys, "track", str(folder), "--vary", "nope=0.1")
+    assert rc == 2 and "nope" in err and "Traceback" not in err

@@ -187,6 +187,7 @@ class Gains:
     u_min: np.ndarray
     u_max: np.ndarray
     info: dict
+    parts: dict | None = None  # stage index -> (t, K) of that stage's own knots (a knot two stages share has both)
 
     def stage_gains(self, s: int):
         idx = np.flatnonzero(self.stage == s)
@@ -225,6 +226,20 @@ class Gains:
                    u_ref=z["u_ref"], state_names=[str(s) for s in z["state_names"]],
                    input_names=[str(s) for s in z["input_names"]], Q=z["Q"], R=z["R"], Qf=z["Qf"], u_min=z["u_min"],
                    u_max=z["u_max"], info=json.loads(str(z["info"])))
+
+
+def symmetries(dyn: PlantDynamics, plan, lins, tol: float = 1e-9) -> list[int]:
+    """Joint coordinates along which the plan is invariant (cyclic): no phase's linearized dynamics depend on them
+    and no point's height does (for the ollie: the horizontal position on flat frictionless ground)."""
+    n = plan.n
+    out = []
+    for j in range(n):
+        dyn_free = all(np.max(np.abs(A[:, j])) <= tol * max(1.0, np.max(np.abs(A))) for L in lins.values() for A, _ in L)
+        h_free = all(np.max(np.abs(dyn.jz(st.X[k][:n], list(plan.points))[:, j]), initial=0.0) <= tol
+                     for st in plan.stages for k in (0, len(st.t) - 1))
+        if dyn_free and h_free:
+            out.append(j)
+    return out
 
 
 def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP):
@@ -270,12 +285,17 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
 
     dyn = dyn or plan_dynamics(plan)
     Q, R, Qf, scales = weights(plan, overrides)
+    lins = {st.index: [linearize(dyn, st.X[k], st.U[k], st.contacts) for k in range(len(st.t))] for st in plan.stages}
+    sym = symmetries(dyn, plan, lins)
+    for j in sym:  # an error along a symmetry of the plan is no error: not weighted, not corrected
+        Q[j, j] = Qf[j, j] = 0.0
     Rinv = np.linalg.inv(R)
     mfull = 2 * plan.n
     T = len(plan.traj.t)
     K = np.zeros((T, len(plan.controlled), mfull))
     P = np.zeros((T, mfull, mfull))
     coords = {}
+    parts = {}
     Pnext = None  # cost-to-go at the start of the next stage, in its minimal coordinates
     ind_next = None
     for s in range(len(plan.stages) - 1, -1, -1):
@@ -283,7 +303,7 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
         ind, dep, N = minimal_coordinates(dyn, plan, st)
         coords[st.name] = {"kept": [plan.state_names[i] for i in ind], "eliminated": [plan.state_names[i] for i in dep]}
         m = len(ind)
-        lin = [linearize(dyn, st.X[k], st.U[k], st.contacts) for k in range(len(st.t))]
+        lin = lins[st.index]
         As = np.array([a[ind] @ N[k] for k, (a, _) in enumerate(lin)])
         Bs = np.array([b[ind] for _, b in lin])
         Qs = np.array([N[k].T @ Q @ N[k] for k in range(len(st.t))])
@@ -313,17 +333,22 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
         else:
             Ps = np.repeat(PT[None], len(st.t), axis=0)
         Ps = 0.5 * (Ps + np.transpose(Ps, (0, 2, 1)))
+        Kst = np.zeros((len(st.t), len(plan.controlled), mfull))
         for i, k in enumerate(st.knots):
-            P[k][np.ix_(ind, ind)] = Ps[i]
-            K[k][:, ind] = Rinv @ Bs[i].T @ Ps[i]
+            Kst[i][:, ind] = Rinv @ Bs[i].T @ Ps[i]
+            if i == 0 or not np.any(K[k]):  # a shared knot keeps the later stage's gain
+                P[k][np.ix_(ind, ind)] = Ps[i]
+                K[k] = Kst[i]
+        parts[st.index] = (st.t.copy(), Kst)
         Pnext, ind_next = Ps[0], ind
     stage = np.zeros(T, int)
     for st in plan.stages:
         stage[st.knots] = st.index
     info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain,
+            "symmetries": [plan.state_names[j] for j in sym],
             "method": "continuous differential Riccati equation backwards per phase (solve_ivp RK45) on minimal "
                       "coordinates; saltation matrices at impacts; terminal weight terminal x Q",
             "linearization": f"central differences of the constrained dynamics, step {FD_STEP:g}"}
     return Gains(t=plan.traj.t.copy(), stage=stage, phase=list(plan.traj.phase), K=K, P=P, x_ref=plan.X.copy(),
                  u_ref=plan.U.copy(), state_names=plan.state_names, input_names=plan.input_names, Q=Q, R=R, Qf=Qf,
-                 u_min=plan.u_min, u_max=plan.u_max, info=info)
+                 u_min=plan.u_min, u_max=plan.u_max, info=info, parts=parts)

@@ -20,6 +20,8 @@ import numpy as np
 from ..schedule import Touchdown
 from ..trajectory import Trajectory
 
+GRAZE = 1e-6  # m: a declared lift-off point within this of its height still rests on the ground
+
 
 @dataclass
 class Stage:
@@ -35,6 +37,8 @@ class Stage:
     touchdown: object = None  # the schedule's Touchdown entering this phase, or None
     liftoffs: list = field(default_factory=list)
     sub: object = None  # Trajectory of this phase's knots only
+    phase: str = ""  # the schedule's phase this stage is (part of)
+    resting: list = field(default_factory=list)  # points the plan keeps on the ground with no force in this stage
 
     @property
     def t0(self) -> float:
@@ -66,15 +70,38 @@ class Plan:
         self.points = {p: pt.frame for p, pt in spec.points.items()}
         self.heights = {p: float(pt.height) for p, pt in spec.points.items()}
         self.stages: list[Stage] = []
-        for i, ph in enumerate(spec.phases):
+        import pinocchio as pin
+
+        m = model.pinocchio
+        data = m.createData()
+
+        def gap(k, p):
+            pin.framesForwardKinematics(m, data, q[k])
+            return data.oMf[m.getFrameId(self.points[p])].translation[2] - self.heights[p]
+
+        def add(name, ks, contacts, td, lifts, phase, resting=()):
+            sub = Trajectory(joints=self.names, controlled=[self.names[j] for j in self.controlled], t=traj.t[ks],
+                             phase=[phase] * len(ks), q=q[ks], v=v[ks], a=a[ks], forces={}, rule=traj.rule)
+            self.stages.append(Stage(name, len(self.stages), ks, traj.t[ks].copy(), self.X[ks], self.U[ks], list(contacts),
+                                     td, list(lifts), sub, phase, list(resting)))
+
+        for ph in spec.phases:
             sl = traj.phase_slice(ph.name)
             ks = np.arange(sl.start, sl.stop)
             td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
             lifts = [ev.liftoff for ev in ph.enter if not isinstance(ev, Touchdown)]
-            sub = Trajectory(joints=self.names, controlled=[self.names[j] for j in self.controlled], t=traj.t[ks],
-                             phase=[ph.name] * len(ks), q=q[ks], v=v[ks], a=a[ks], forces={}, rule=traj.rule)
-            self.stages.append(Stage(ph.name, i, ks, traj.t[ks].copy(), self.X[ks], self.U[ks], list(ph.contacts),
-                                     td, lifts, sub))
+            # a lift-off the plan only declares: the point stays on its height (no force) for the phase's first knots;
+            # the plan's real lift-off is where it leaves (the phase before sat on its duration bound, typically)
+            resting = [p for p in lifts if td is None and len(ks) > 2 and abs(gap(ks[1], p)) < GRAZE]
+            if resting:
+                last = 0
+                while last + 1 < len(ks) - 1 and all(abs(gap(ks[last + 1], p)) < GRAZE for p in resting):
+                    last += 1
+                add(f"{ph.name} ({', '.join(resting)} resting)", ks[: last + 1], list(ph.contacts) + resting, None, [],
+                    ph.name, resting)
+                add(ph.name, ks[last:], ph.contacts, None, lifts, ph.name)
+            else:
+                add(ph.name, ks, ph.contacts, td, lifts, ph.name)
         # restitution of each point that the schedule lets touch down (the first declaration), for the simulation
         self.restitution: dict[str, float] = {}
         for st in self.stages:

@@ -18,6 +18,30 @@ import numpy as np
 from .simulate import Perturbation, simulate
 
 REST = 0.05  # m/s or rad/s
+HOP = 1e-3  # m: an unscheduled lift-off and landing of a point that never rises more than this is a graze, not a failure
+
+
+def _hop(plan, run, ev) -> bool:
+    """``ev`` (an unscheduled lift-off, or the touchdown that ends one) is part of a hop below ``HOP``."""
+    evs = run.events
+    i = evs.index(ev)
+    p = ev["point"]
+    if ev["kind"] == "touchdown":
+        prev = [e for e in evs[:i] if e["point"] == p]
+        if not prev or prev[-1]["kind"] != "liftoff" or prev[-1]["scheduled"]:
+            return False
+        ev = prev[-1]
+        i = evs.index(ev)
+    elif ev["kind"] != "liftoff":
+        return False
+    nxt = next((e for e in evs[i + 1:] if e["point"] == p and e["kind"] == "touchdown"), None)
+    t1 = nxt["t"] if nxt is not None else run.t_end
+    from .lqr import plan_dynamics
+
+    dyn = plan_dynamics(plan)
+    X, _, _, _ = run.sample(np.linspace(ev["t"], t1, 50))
+    gap = max(dyn.heights(x[: plan.n], [p])[0] - plan.heights[p] for x in X)
+    return bool(gap < HOP)
 
 
 def draw(plan, rng, seed, offset_position=0.0, offset_angle=0.0, vary=None, effort_noise=0.0, strike_depth=0.0):
@@ -54,7 +78,7 @@ def evaluate(plan, run, samples: int = 1500) -> dict:
         reasons.append(run.status)
     if run.stage_end != last.index:
         reasons.append(f"stopped in phase {plan.stages[run.stage_end].name}")
-    bad = [e for e in run.events if not e["scheduled"]]
+    bad = [e for e in run.events if not e["scheduled"] and not _hop(plan, run, e)]
     if bad:
         e = bad[0]
         reasons.append(f"unscheduled {e['kind']} of {e['point']} at t = {e['t']:.4f} s ({len(bad)} in all)")

@@ -50,7 +50,7 @@ REST_SPEED = 1e-3  # m/s: a point landing slower than this after its impact stay
 MAX_EVENTS = 200
 MAX_EVALUATIONS = 2_000_000
 TOUCH_TOL = 1e-7  # m: a point touches down when it is this far below its height (a lifted contact starts at 0)
-BLEND = 0.02  # s: bumpless transfer at a smooth (lift-off) stage switch
+BLEND = 0.0  # s: bumpless transfer at a switch on a lift-off event (0: none)
 
 
 @dataclass
@@ -78,10 +78,12 @@ class Controller:
         self.t_switch = plan.t_start
         self.log = []  # (t, stage)
         self.blend = None
+        self.handed_over = False  # entered the current stage at its planned time; its lift-off is still to come
         self._k = {}
         if gains is not None:
             for st in plan.stages:
-                self._k[st.index] = (gains.t[st.knots], gains.K[st.knots])
+                self._k[st.index] = (gains.parts[st.index] if gains.parts and st.index in gains.parts
+                                     else (gains.t[st.knots], gains.K[st.knots]))
 
     def clock(self, t: float) -> float:
         return t - self.t_switch + self.plan.stages[self.stage].t0
@@ -251,7 +253,9 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
                     break
                 c = C[int(np.argmin(lam))]
                 C = tuple(p for p in C if p != c)
-                events.append(_event(t, "liftoff", c, ctrl, False, note="force negative at a mode start"))
+                ev = _event(t, "liftoff", c, ctrl, False, note="force negative at a mode start")
+                _advance(plan, ctrl, ev, C, t, x)
+                events.append(ev)
         except SimulationFailure as exc:
             status = f"failed: {exc}"
             break
@@ -268,11 +272,22 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
                 return dynamics(tt, y, C)[1][i]
             lift.terminal, lift.direction = True, -1
             evs.append(lift)
+        handover = None
+        s_next = ctrl.stage + 1
+        if s_next < len(plan.stages) and plan.stages[s_next].touchdown is None:
+            end = plan.stages[ctrl.stage].t1
+
+            def handover(tt, y, end=end):
+                return ctrl.clock(tt) - end
+            handover.terminal, handover.direction = True, 1
         for p in others:
             def touch(tt, y, p=p):
                 return plant.heights(y[:n], [p])[0] - heights[p] + TOUCH_TOL
             touch.terminal, touch.direction = True, -1
             evs.append(touch)
+        n_phys = len(evs)
+        if handover is not None and ctrl.clock(t) < plan.stages[ctrl.stage].t1:
+            evs.append(handover)
         try:
             sol = solve_ivp(rhs, (t, t_end), x, method="DOP853", rtol=rtol, atol=atol, events=evs, dense_output=True)
         except SimulationFailure as exc:
@@ -292,6 +307,13 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
         if len(events) > MAX_EVENTS:
             status = f"failed: more than {MAX_EVENTS} contact events"
             break
+        if i >= n_phys:  # the plan's clock reached the end of a phase the controller leaves by a lift-off
+            ev = _event(t, "handover", None, ctrl, True)
+            ctrl.switch(ctrl.stage + 1, t, keep_clock=True)
+            ctrl.handed_over = True
+            ev["stage"] = ctrl.stage
+            events.append(ev)
+            continue
         if i < len(C):
             c = C[i]
             contacts = tuple(p for p in C if p != c)
@@ -334,7 +356,19 @@ def _event(t, kind, point, ctrl, scheduled, **extra):
 
 
 def _advance(plan, ctrl, ev, contacts, t, x=None):
-    """Switch the controller to the next stage when ``ev`` is the event that enters it."""
+    """Switch the controller to the next stage when ``ev`` is the event that enters it (or label the lift-off that
+    completes a phase the controller entered at its planned time)."""
+    cur = plan.stages[ctrl.stage]
+    if ev["kind"] == "liftoff" and ev["point"] in cur.resting:
+        ev["graze"] = True  # the plan keeps it on the ground here: not a change of stage
+        return
+    if (ctrl.handed_over and ev["kind"] == "liftoff" and ev["point"] in cur.liftoffs
+            and set(contacts) == set(cur.contacts)):
+        ev["scheduled"] = True
+        ev["planned_t"] = cur.t0
+        ev["contacts_match"] = True
+        ctrl.handed_over = False
+        return
     s = ctrl.stage + 1
     if s >= len(plan.stages):
         return
@@ -349,5 +383,6 @@ def _advance(plan, ctrl, ev, contacts, t, x=None):
         ev["scheduled"] = True
         ev["planned_t"] = st.t0
         ev["contacts_match"] = set(contacts) == set(st.contacts)
-        ctrl.switch(s, t, x, keep_clock=ev["kind"] == "liftoff")
+        ctrl.switch(s, t, x if BLEND > 0 else None, keep_clock=ev["kind"] == "liftoff")
+        ctrl.handed_over = False
         ev["stage"] = s
