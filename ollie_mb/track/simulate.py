@@ -48,6 +48,7 @@ from .dynamics import PlantDynamics
 RTOL, ATOL = 1e-8, 1e-10
 REST_SPEED = 1e-3  # m/s: a point landing slower than this after its impact stays down (no Zeno bouncing)
 MAX_EVENTS = 200
+METHOD = "LSODA"  # stiff-aware: the closed loop on one wheel is stiff (gains of 1e5 rad/s^2 per rad)
 MAX_EVALUATIONS = 2_000_000
 TOUCH_TOL = 1e-7  # m: a point touches down when it is this far below its height (a lifted contact starts at 0)
 BLEND = 0.0  # s: bumpless transfer at a switch on a lift-off event (0: none)
@@ -289,7 +290,7 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
         if handover is not None and ctrl.clock(t) < plan.stages[ctrl.stage].t1:
             evs.append(handover)
         try:
-            sol = solve_ivp(rhs, (t, t_end), x, method="DOP853", rtol=rtol, atol=atol, events=evs, dense_output=True)
+            sol = solve_ivp(rhs, (t, t_end), x, method=METHOD, rtol=rtol, atol=atol, events=evs, dense_output=True)
         except SimulationFailure as exc:
             status = f"failed: {exc}"
             break
