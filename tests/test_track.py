@@ -116,7 +116,7 @@ def test_gains_file_and_command(coarse_ollie, tmp_path, capsys):
     for st in plan.stages:
         elim = g.info["coordinates"][st.name]["eliminated"]
         cols = [plan.state_names.index(c) for c in elim]
-        assert np.all(g.K[st.knots][:, :, cols] == 0)
+        assert np.all(g.parts[st.index][1][:, :, cols] == 0)
         assert len(elim) == 2 * len(st.contacts)
     folder = traj.write(tmp_path / "run")
     g.write(folder)

@@ -19,18 +19,26 @@ horizontal centre of mass, which no internal motor can move on frictionless
 ground): no infinite-horizon (algebraic) Riccati solution exists for this system,
 so the plan's end gets a terminal weight ``terminal * Q`` instead.
 
+*Symmetries.*  A joint coordinate that no phase's linearized dynamics and no point's
+height depend on (cyclic: the horizontal position on flat frictionless ground, where
+no internal motor can move the centre of mass) gets zero weight: an error along it is
+a shifted copy of the plan, not an error, and the gains ignore it.
+
 *Riccati.*  The continuous differential Riccati equation
 
     -P' = A^T P + P A - P B R^-1 B^T P + Q
 
 is integrated backwards over each phase with ``scipy.integrate.solve_ivp``
-(RK45, rtol 1e-8), ``A(t), B(t)`` linear between knots.  At a transition the
-terminal value of the phase before is the next phase's initial cost mapped back
+(RK45, rtol 1e-8), ``A(t), B(t)`` linear between knots.  Each phase ends on the
+terminal weight ``terminal * Q`` (default).  With ``chain=True`` the terminal
+value of the phase before is the next phase's initial cost mapped back
 through the *saltation matrix* of the transition (the linearized reset including
 the change of the switching time, ``Xi = DR + (f+ - DR f-) Dg / (Dg f-)``, with
 ``g`` the striking point's height and ``R`` the impact map, numerically
 differentiated); a smooth lift-off has ``Xi = I`` (the force is zero at the
-switch, so ``f+ = f-``).  The gains are ``K = R^-1 B^T P``; the control is
+switch, so ``f+ = f-``).  Chaining gives gains of 1e6-1e7 in the last knots before a
+one-wheel phase (its cost-to-go is huge), which turn knot-level plan errors into
+saturated commands; hence the default.  The gains are ``K = R^-1 B^T P``; the control is
 ``u = u_ref - K (x - x_ref)``, saturated to the schedule's acceleration bounds.
 
 *Weights* (Bryson): ``Q = diag(1 / scale^2)`` with the ``tracking`` section's

@@ -9,6 +9,13 @@ Hermite positions, linear velocities and controls; Euler: linear positions,
 piecewise-constant velocities and controls), reusing
 :meth:`ollie_mb.trajectory.Trajectory.state` on the phase's own knots, so a clock
 clipped to a phase's end never reads the next phase's post-impact state.
+
+*Resting contacts.*  A point a phase declares lifted (``enter: [{liftoff: P}]``) may
+stay on the ground with zero force for the phase's first knots (the phase before sat
+on its duration bound; its clearance bound is active): the plan's real lift-off is
+later.  Such a phase becomes two stages: ``NAME (P resting)`` with P held as a contact
+(the constrained dynamics the plan actually follows there), then ``NAME`` from the
+knot where P leaves its height by more than ``GRAZE``.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ def _hop(plan, run, ev) -> bool:
     p = ev["point"]
     if ev["kind"] == "touchdown":
         prev = [e for e in evs[:i] if e["point"] == p]
-        if not prev or prev[-1]["kind"] != "liftoff" or prev[-1]["scheduled"]:
+        if not prev or prev[-1]["kind"] != "liftoff" or (prev[-1]["scheduled"] and not prev[-1].get("graze")):
             return False
         ev = prev[-1]
         i = evs.index(ev)

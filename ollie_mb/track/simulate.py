@@ -15,12 +15,20 @@ and terminal *events* that the simulated state triggers:
 - an active contact's normal force reaches zero going negative (``liftoff``).
 
 The contacts are what the state says, not what the plan says.  The controller
-(:class:`Controller`) tracks stage ``s`` of the plan (one phase) on a clock
-``tau = t - t_switch + t0(s)`` that restarts at the phase's planned start when the
-event that enters the next phase is detected (the touchdown of the declared point,
-or the declared lift-off giving the next phase's contacts); past a phase's planned
-end it holds the phase's last reference.  Any other contact change is recorded as
-*unscheduled*.  The control is ``u = u_ref(tau) - K(tau) (x - x_ref(tau))``
+(:class:`Controller`) tracks stage ``s`` of the plan (a phase, or part of one: see
+:class:`~ollie_mb.track.plan.Plan`) on a clock ``tau = t - t_switch + t0(s)``:
+
+- an *impact* is the world's event: the controller switches when the touchdown of the
+  declared point is detected, and its clock restarts at the next phase's planned start;
+- a smooth *lift-off* is the controller's own doing (it unloads the contact): the
+  controller hands over to the next stage when its clock reaches the phase's planned
+  end (its clock runs on), and the contact leaves when its force reaches zero; a
+  lift-off detected earlier switches at once (clock running on).  (Switching only on
+  the force's zero makes the new stage's command push the wheel straight back down:
+  the plan's lift-off is grazing, with zero force, velocity and acceleration.)
+
+Past a phase's planned end the controller holds the phase's last reference.  Any other
+contact change is recorded as *unscheduled*.  The control is ``u = u_ref(tau) - K(tau) (x - x_ref(tau))``
 (``K = 0``: open loop, the plan's controls on the same clock), saturated to the
 acceleration bounds; the motor effort is the one the *controller's* model (the
 plan's) needs for ``u`` at the sensed contacts (computed torque), clipped to the
@@ -361,7 +369,13 @@ def _advance(plan, ctrl, ev, contacts, t, x=None):
     completes a phase the controller entered at its planned time)."""
     cur = plan.stages[ctrl.stage]
     if ev["kind"] == "liftoff" and ev["point"] in cur.resting:
-        ev["graze"] = True  # the plan keeps it on the ground here: not a change of stage
+        # the plan keeps it on the ground until this stage's end: no change of stage; it is the lift-off the plan
+        # has coming (early) when it leaves the next stage's contacts
+        ev["graze"] = True
+        nxt = plan.stages[ctrl.stage + 1] if ctrl.stage + 1 < len(plan.stages) else None
+        if nxt is not None and ev["point"] in nxt.liftoffs and set(contacts) == set(nxt.contacts):
+            ev["scheduled"] = True
+            ev["planned_t"] = nxt.t0
         return
     if (ctrl.handed_over and ev["kind"] == "liftoff" and ev["point"] in cur.liftoffs
             and set(contacts) == set(cur.contacts)):
