@@ -179,8 +179,31 @@ def summary_lines(traj) -> list[str]:
         unit = "s" if k in ("kickoff", "liftoff") or k.endswith("_time") else ""
         lines.append(f"{k:<11} {v:.4f} {unit}".rstrip())
     lines.append(f"duration    {i['duration_s']:.4f} s over {i['knots']} knots ({i['rule']})")
+    lines += physics_summary_lines(i)
     if "verify" in i:
         lines.append(f"verify      {i['verify']['verdict']}")
+    return lines
+
+
+def physics_summary_lines(i: dict) -> list[str]:
+    """The idealisations of a result: true peaks, durations on a bound, actuator impulses and work at impacts."""
+    lines = []
+    for k, p in (i.get("peaks") or {}).items():
+        req = f"requested {p['requested']:.4f} {p['unit']}, " if p.get("requested") is not None else ""
+        lines.append(f"peak        {k}: {req}{p['value_at_knot']:.4f} {p['unit']} at knot {p['knot']} (t = {p['t_knot_s']:.3f} s); "
+                     f"true peak {p['peak']:.4f} {p['unit']} at t = {p['t_peak_s']:.3f} s ({p['phase_peak']})")
+    for ph in i.get("phases") or []:
+        if "duration_s" not in ph:
+            continue
+        lo, hi = ph["bounds_s"]
+        on = f"  ON ITS {ph['at_bound'].upper()} BOUND" if ph.get("at_bound") else ""
+        lines.append(f"phase       {ph['name']:<14} {ph['duration_s']:.4f} s in [{lo:.4g}, {hi:.4g}] s{on}")
+    for tr in i.get("transitions") or []:
+        for n, a in (tr.get("actuators") or {}).items():
+            law = a["law"] + (f" (bound {a['duration_s']:g} s x effort limit)" if a.get("duration_s") and a["law"] == "hold" else "")
+            law += "" if a.get("declared", True) else " (default)"
+            lines.append(f"impact      {tr['touchdown']} -> {tr['phase']} (t = {tr['t']:.3f} s): {n} {law}: impulse "
+                         f"{a['impulse']:+.4g} {a['impulse_unit']}, work {a['work_J']:+.4g} J")
     return lines
 
 

@@ -93,14 +93,42 @@ class Point(_Strict):
     height: Number = 0.0
 
 
+class ImpactActuator(_Strict):
+    """What a motion-controlled joint's actuator does during an impact (which takes no time).
+
+    ``law: hold`` — the joint is locked: its velocity is continuous through the
+    impact and the actuator delivers whatever impulse (N m s for a revolute
+    joint, N s for a prismatic one) that needs.  With ``duration`` (s, the
+    impact's real duration, an idealisation declared in the schedule) that
+    impulse is bounded by the joint's effort limit times the duration:
+    ``effort`` gives ``[lo, hi] x duration``; ``torque_speed`` gives
+    ``|impulse| <= duration x stall (1 - |velocity| / free_speed)`` at the held
+    velocity.  A joint with an effort limit cannot hold without ``duration``.
+    ``law: free`` — no impulsive effort: the joint's row of the momentum balance
+    holds with zero impulse (its velocity jumps as the impact makes it);
+    ``duration`` is then only recorded.
+    """
+
+    law: Literal["hold", "free"]
+    duration: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+
+
+DEFAULT_ACTUATOR = ImpactActuator(law="hold")  # a joint without an effort limit that a touchdown does not name
+
+
 class Touchdown(_Strict):
     """A point reaches the ground at the start of a phase, with an impact.
 
     ``law: newton`` — Newton's restitution at the point: its normal velocity after
     is ``-restitution`` times the one before, by a non-negative normal impulse;
-    motion-controlled joints keep their velocity (the motor takes an impulse).
+    each motion-controlled joint does what ``actuators`` declares for it
+    (:class:`ImpactActuator`: ``hold``, ``free``, or ``hold`` with an impulse
+    bound ``duration``); a joint it does not name holds (the paper's
+    assumption), unless the joint has an effort limit: then it must be named.
     ``law: guard`` — the paper's guard: the velocity of ``joint`` is multiplied by
-    ``-restitution``, every other velocity is unchanged.
+    ``-restitution``, every other velocity is unchanged (motion-controlled joints
+    hold).  It cannot keep contacts that stay down at rest, so it is refused
+    where a contact stays down through the impact.
     A point that is a contact of the new phase must land plastically
     (``restitution: 0``); otherwise it strikes and leaves.
     """
@@ -109,6 +137,14 @@ class Touchdown(_Strict):
     law: Literal["newton", "guard"] = "newton"
     restitution: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 0.0
     joint: str | None = None
+    actuators: dict[str, Union[Literal["hold", "free"], ImpactActuator]] = {}
+
+    def actuator(self, joint: str) -> tuple[ImpactActuator, bool]:
+        """``(law, declared)`` of a motion-controlled joint at this impact."""
+        a = self.actuators.get(joint)
+        if a is None:
+            return DEFAULT_ACTUATOR, False
+        return (ImpactActuator(law=a) if isinstance(a, str) else a), True
 
     @model_validator(mode="after")
     def _guard_joint(self):
@@ -568,7 +604,8 @@ _MISSING = object()
 
 # how a few types and models are written in a schedule, for "expected ..."
 _MODEL_FORMS = {
-    "Touchdown": "{touchdown: POINT, law: newton|guard, restitution: E, joint: JOINT}",
+    "Touchdown": "{touchdown: POINT, law: newton|guard, restitution: E, joint: JOINT, actuators: {JOINT: hold|free}}",
+    "ImpactActuator": "hold | free | {law: hold|free, duration: S}",
     "Liftoff": "{liftoff: POINT}",
     "PhaseKnot": "{phase: NAME, knot: K}",
 }
@@ -937,6 +974,7 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
                         joint_ok(ev.joint, f"{w}.joint")
                     if ev.law == "newton" and ev.joint is not None and ev.joint not in joints:
                         joint_ok(ev.joint, f"{w}.joint")
+                    problems += impact_actuator_problems(spec, ev, w, prev & cur)
                     touched.add(ev.touchdown)
                 else:
                     if not point_ok(ev.liftoff, f"{w}.liftoff"):
@@ -995,4 +1033,44 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
                                 f"phases: {', '.join(names)}")
         else:
             quantity_ok(r, f"report.{name}")
+    return problems
+
+
+def torque_limited(js: JointSpec) -> bool:
+    """True when the joint's effort is bounded (``effort`` or ``torque_speed``)."""
+    return js.effort is not None or js.torque_speed is not None
+
+
+def impact_actuator_problems(spec: ScheduleSpec, ev: Touchdown, where: str, stay: set[str]) -> list[str]:
+    """What is wrong with a touchdown's actuator declarations (and the guard's scope)."""
+    problems = []
+    controlled = [n for n, js in spec.joints.items() if js.control == "acceleration"]
+    for jn in ev.actuators:
+        if jn not in controlled:
+            problems.append(f"{where}.actuators.{jn}: '{jn}' is not a motion-controlled joint{did_you_mean(jn, controlled)}; "
+                            f"expected one of: {', '.join(controlled) or '(none: no joint has control: acceleration)'}")
+    if ev.law == "guard":
+        if stay:
+            problems.append(f"{where}.law: guard changes only v[{ev.joint}] and keeps every other velocity, so it cannot keep "
+                            f"{', '.join(sorted(stay))} (staying down through the impact) at rest on the ground; "
+                            f"expected law: newton here (it zeroes the staying contacts' normal velocity)")
+        for jn in controlled:
+            act, declared = ev.actuator(jn)
+            if declared and act.law == "free":
+                problems.append(f"{where}.actuators.{jn}: the guard keeps v[{jn}] (hold); found free; expected law: newton for a free actuator")
+            elif torque_limited(spec.joints[jn]):
+                problems.append(f"{where}.law: guard keeps v[{jn}] by an unbounded impulse, but joints.{jn} is torque-limited; "
+                                f"expected law: newton with actuators: {{{jn}: free}} or {{{jn}: {{law: hold, duration: S}}}}")
+        return problems
+    for jn in controlled:
+        act, declared = ev.actuator(jn)
+        limited = torque_limited(spec.joints[jn])
+        if act.law == "hold" and act.duration is None and limited:
+            found = "hold with no duration" if declared else "nothing (the default is an unbounded hold)"
+            problems.append(f"{where}.actuators.{jn}: joints.{jn} is torque-limited, so it cannot take an unbounded impulse at the "
+                            f"impact; found {found}; expected {jn}: free or {jn}: {{law: hold, duration: S}} "
+                            f"(impulse <= effort limit x S)")
+        if act.law == "hold" and act.duration is not None and not limited:
+            problems.append(f"{where}.actuators.{jn}.duration: a bounded hold needs an effort limit on joints.{jn} "
+                            f"(effort or torque_speed); found none")
     return problems

@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from .guess import initial_guess
+from .physics_report import impact_record, phase_timing, report_peaks
 from .schedule import Schedule, resolve_knot
 from .trajectory import Trajectory
 from .transcription.formulation import HybridNLP, build_nlp
@@ -129,6 +130,9 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
             item.update(kinetic_energy_before=kin[0], kinetic_energy_after=kin[1], energy_lost=kin[0] - kin[1])
             if imp is not None:
                 item["impulses"] = {p: float(val) for p, val in zip([tr.touchdown.touchdown] + tr.stay, imp)}
+            rec = impact_record(sym, model, d["q"][k], d["v"][k - 1], d["v"][k], nlp.points, tr.touchdown.touchdown,
+                                tr.stay, imp, tr.actuators, spec)
+            item.update(actuators=rec["actuators"], contacts=rec["contacts"], unexplained_work_J=rec["unexplained_work_J"])
         if tr.liftoffs:
             item["liftoff"] = tr.liftoffs
         transitions.append(item)
@@ -158,7 +162,9 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         knots=len(d["t"]),
         duration_s=float(d["t"][-1] - d["t"][0]),
         phases=[{"name": L.name, "knots": L.knots, "start_time_s": float(d["t"][L.start]), "step_s": h,
-                 "contacts": L.contacts} for L, h in zip(nlp.phases, d["h"])],
+                 "contacts": L.contacts, **{k: v for k, v in tm.items() if k != "name"}}
+                for L, h, tm in zip(nlp.phases, d["h"], phase_timing(nlp, d["h"]))],
+        peaks=report_peaks(spec, model, sym, d["t"], phase_names, d["q"], d["v"]),
         transitions=transitions,
         peak_forces={p: float(np.max(f)) if len(f) else 0.0 for p, f in d["forces"].items()},
         peak_effort={n: float(np.max(np.abs(e))) for n, e in efforts.items()},

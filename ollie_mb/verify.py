@@ -225,12 +225,14 @@ class _Dynamics:
         tau = M @ a + b - J.T @ lam
         return a, lam, tau
 
-    def newton(self, q, v_minus, strike, stay, e):
-        """``(v+, impulses)`` by Newton's law (controlled velocities continuous)."""
+    def newton(self, q, v_minus, strike, stay, e, held=None):
+        """``(v+, impulses)`` by Newton's law: the ``held`` motion-controlled joints (default: all) keep
+        their velocity; every other row of the momentum balance holds with no actuator impulse."""
         pts = [strike] + list(stay)
         J = self.jz(q, pts)
         M = self.mass(q)
-        f, c = self.f, self.c
+        c = list(self.c) if held is None else list(held)
+        f = [i for i in range(self.nv) if i not in c]
         nf, ni = len(f), len(pts)
         K = np.zeros((nf + ni, nf + ni))
         K[:nf, :nf] = M[np.ix_(f, f)]
@@ -789,7 +791,10 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
             v_law[jg] = -td.restitution * vm[jg]
             P, resid = dyn.impulses_for(q, vm, vp, [strike] + stay)
         else:
-            v_law, P = dyn.newton(q, vm, strike, stay, td.restitution)
+            # the declared actuator law of each motion-controlled joint (hold, free, bounded hold)
+            acts = {names[j]: td.actuator(names[j])[0] for j in controlled}
+            held = [j for j in controlled if acts[names[j]].law == "hold"]
+            v_law, P = dyn.newton(q, vm, strike, stay, td.restitution, held=held)
             _, resid = dyn.impulses_for(q, vm, vp, [strike] + stay)
         # the part of the written jump's momentum change (free joints) no vertical ground impulse can give
         item["unproducible_momentum_Ns"] = resid
@@ -823,6 +828,8 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
         item.update(kinetic_energy_before=Kb, kinetic_energy_after=Ka,
                     contact_work=float(contact @ mean_v), motor_work=float(motor[controlled] @ mean_v[controlled]),
                     motor_impulse={names[j]: float(motor[j]) for j in controlled})
+        if td.law == "newton":
+            _check_actuator_impulses(spec, td, names, controlled, motor, vm, imp_tol, item, flag, where)
         item["problems"] = problems[nprob:]
         item["ok"] = len(problems) == nprob
         impacts.append(item)
@@ -896,6 +903,27 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
         "constraints": constraints,
         "report": report,
     })
+
+
+def _check_actuator_impulses(spec, td, names, controlled, motor, vm, imp_tol, item, flag, where) -> None:
+    """Each motion-controlled joint's impulse at an impact against its declared law: zero when free,
+    within effort limit x duration for a bounded hold (``motor``: the joint rows of M dv - J^T P)."""
+    from .transcription.formulation import impulse_bounds
+
+    law = {}
+    for j in controlled:
+        n = names[j]
+        act, declared = td.actuator(n)
+        lo, hi = impulse_bounds(spec.joints[n], act, float(vm[j]))
+        x = float(motor[j])
+        law[n] = {"law": act.law, "declared": declared, "duration_s": act.duration, "impulse": x,
+                  "bounds": [lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None]}
+        if act.law == "free":
+            flag(not abs(x) <= slack, f"{where}: {n} is free at the impact but takes an impulse of {x:+.4g} (tol {slack:.3g})")
+        elif not (lo - slack <= x <= hi + slack):
+            flag(True, f"{where}: {n}'s impulse {x:+.4g} is outside its declared bound [{lo:.4g}, {hi:.4g}] "
+                       f"(effort limit x {act.duration:g} s)")
+    item["actuators"] = law
 
 
 def _force_at(dyn, q, v, a_c, contacts, point) -> float:

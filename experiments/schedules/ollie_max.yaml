@@ -20,6 +20,8 @@ parameters:
   e: 0.8                 # coefficient of restitution at the tail strike
   theta_ddot_max: 25.0   # bound on |theta_ddot| (rad/s^2)
   impact_law: newton     # newton (Newton's law at the tail) or guard (paper: phi_dot+ = -e phi_dot-)
+  pole_at_impact: hold   # the pole motor during every impact: hold (the paper's assumption: theta_dot
+                         # continuous, by an unbounded impulsive torque, reported) or free (no impulsive torque)
   knots: 100             # knots per phase: 5 x 100 = the paper's T = 500
   t_min: 0.01           # bounds on each phase's duration (s)
   t_max: 1.0
@@ -62,6 +64,7 @@ phases:
         law: "${impact_law}"
         restitution: "${e}"
         joint: phi                # the velocity the guard law reverses
+        actuators: {theta: "${pole_at_impact}"}
       - liftoff: back
     guess: {phi: -0.3}    # hint: nose-down pitch at the landing (rad)
   - name: front_only
@@ -72,6 +75,7 @@ phases:
       - touchdown: front          # nose-first landing, plastic
         law: newton
         restitution: 0
+        actuators: {theta: "${pole_at_impact}"}
   - name: both_down_end
     contacts: [front, back]
     knots: "${knots}"
@@ -80,6 +84,7 @@ phases:
       - touchdown: back
         law: newton
         restitution: 0
+        actuators: {theta: "${pole_at_impact}"}
 
 initial:
   position: {x: 0, y: "${d}", phi: 0, theta: "${pi/2}"}

@@ -8,8 +8,11 @@
 #
 #   ollie-mb solve --schedule experiments/schedules/ollie_motor.yaml --set stall=300 --set free_speed=10
 #
-# Note: at the impacts the motor keeps theta_dot (Newton's law with a
-# motion-controlled joint) by an impulse that the line above does not limit.
+# At the impacts the motor either holds theta_dot with an impulse bounded by
+# stall x impact_duration (the torque-speed line at the held speed, times the
+# impact's duration: pole_at_impact: hold, the default) or gives no impulse
+# (pole_at_impact: free).  It never takes an unbounded impulse: the loader
+# refuses an unbounded hold on a torque-limited joint.
 name: ollie_motor
 
 model:
@@ -25,6 +28,10 @@ parameters:
   stall: 300.0           # motor stall torque at the joint (N m)
   free_speed: 10.0       # motor no-load speed at the joint (rad/s)
   impact_law: newton     # newton (Newton's law at the tail) or guard (paper: phi_dot+ = -e phi_dot-)
+  pole_at_impact: hold   # the pole motor during every impact: hold (theta_dot continuous) with its impulse
+                         # bounded by stall torque x impact_duration (a torque-limited motor cannot give
+                         # an unbounded impulse), or free (no impulsive torque)
+  impact_duration: 0.01  # duration of each impact (s), an idealisation: bounds the held impulse
   knots: 100             # knots per phase: 5 x 100 = the paper's T = 500
   t_min: 0.01           # bounds on each phase's duration (s)
   t_max: 1.0
@@ -68,6 +75,7 @@ phases:
         law: "${impact_law}"
         restitution: "${e}"
         joint: phi                # the velocity the guard law reverses
+        actuators: {theta: {law: "${pole_at_impact}", duration: "${impact_duration}"}}
       - liftoff: back
     guess: {phi: -0.3}    # hint: nose-down pitch at the landing (rad)
   - name: front_only
@@ -78,6 +86,7 @@ phases:
       - touchdown: front          # nose-first landing, plastic
         law: newton
         restitution: 0
+        actuators: {theta: {law: "${pole_at_impact}", duration: "${impact_duration}"}}
   - name: both_down_end
     contacts: [front, back]
     knots: "${knots}"
@@ -86,6 +95,7 @@ phases:
       - touchdown: back
         law: newton
         restitution: 0
+        actuators: {theta: {law: "${pole_at_impact}", duration: "${impact_duration}"}}
 
 initial:
   position: {x: 0, y: "${d}", phi: 0, theta: "${pi/2}"}

@@ -64,6 +64,7 @@ class Transition:
     liftoffs: list[str]
     stay: list[str]
     impulse_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    actuators: dict = field(default_factory=dict)  # controlled joint name -> (ImpactActuator, declared)
 
 
 @dataclass
@@ -375,6 +376,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
             G.add(Vv[s] - Vv[e], [f"{where}: velocity of {n} continuous" for n in model.joint_names])
         else:
             G.add(point_z(td.touchdown, q), f"{where}: {td.touchdown} touches the ground")
+            tr.actuators = impact_actuators(spec, td, model)
             if td.law == "guard":
                 # (under Newton's law, approaching follows from the impulse being >= 0)
                 vz_minus = (sym.jacobian(points[td.touchdown])(q) @ Vv[e])[2]
@@ -384,13 +386,22 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
             else:
                 imp, tr.impulse_idx = V.add(f"impulse[{L.name}]", 1 + len(stay), 0.0, np.inf)
                 lbx, ubx = V.lb, V.ub
-                bal, cont, rest, stays = impacts.newton_rows(
+                held = [jidx[n] for n, (act, _) in tr.actuators.items() if act.law == "hold"]
+                held = sorted(held)
+                unheld = sorted(set(free) | (set(controlled) - set(held)))
+                bal, cont, rest, stays, held_imp = impacts.newton_rows(
                     sym, q, Vv[e], Vv[s], free, controlled, points[td.touchdown],
-                    [points[c] for c in stay], imp * W * IMPULSE_TIME, td.restitution)
-                G.add(bal / (W * IMPULSE_TIME), [f"{where}: impact momentum of joint {model.joint_names[j]}" for j in free])
-                G.add(cont, [f"{where}: motor keeps v[{model.joint_names[j]}]" for j in controlled])
+                    [points[c] for c in stay], imp * W * IMPULSE_TIME, td.restitution, held_rows=held)
+                names = model.joint_names
+                G.add(bal / (W * IMPULSE_TIME), [
+                    f"{where}: impact momentum of joint {names[j]}" + (" (actuator free: zero impulse)" if j in controlled else "")
+                    for j in unheld])
+                G.add(cont, [f"{where}: actuator holds v[{names[j]}]" for j in held])
                 G.add(rest, f"{where}: restitution at {td.touchdown}")
                 G.add(stays, [f"{where}: {c} stays on the ground" for c in stay])
+                for j, pj in zip(held, ca.vertsplit(held_imp)):
+                    _impulse_bound_rows(G, spec.joints[names[j]], tr.actuators[names[j]][0], pj, Vv[e][j], W,
+                                        f"{where}: impulse of {names[j]} within its effort limit x impact duration")
             for c in lifts:
                 vz = (sym.jacobian(points[c])(q) @ Vv[s])[2]
                 G.add(vz, f"{where}: {c} leaves the ground upward", 0.0, np.inf)
@@ -442,6 +453,46 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         phases=layouts, transitions=transitions, q_idx=q_idx, v_idx=v_idx, a_idx=a_idx,
         f_idx=f_idx, force_scale=W, controlled=controlled, free=free, points=points,
     )
+
+
+def impact_actuators(spec, td: Touchdown, model) -> dict:
+    """``{joint: (ImpactActuator, declared)}`` for every motion-controlled joint at touchdown ``td``."""
+    return {n: td.actuator(n) for n in model.joint_names if n in spec.joints and spec.joints[n].control == "acceleration"}
+
+
+def impulse_bounds(js, act, velocity: float = 0.0) -> tuple[float, float]:
+    """Numeric bounds (N m s or N s) on a held joint's impulse at an impact; ``velocity`` is the held one.
+
+    ``(-inf, inf)`` for an unbounded hold; ``(0, 0)`` for a free joint.
+    """
+    if act.law == "free":
+        return 0.0, 0.0
+    lo, hi = -np.inf, np.inf
+    if act.duration is None:
+        return lo, hi
+    if js.effort is not None:
+        lo, hi = js.effort[0] * act.duration, js.effort[1] * act.duration
+    if js.torque_speed is not None:
+        ts = js.torque_speed
+        cap = act.duration * ts.stall * max(0.0, 1.0 - abs(velocity) / ts.free_speed)
+        lo, hi = max(lo, -cap), min(hi, cap)
+    return lo, hi
+
+
+def _impulse_bound_rows(G, js, act, impulse, velocity, W, label) -> None:
+    """Rows bounding a held joint's impulse by its effort limit times the impact's duration (scaled by W x 0.1 s)."""
+    if act.duration is None:
+        return
+    scale = W * IMPULSE_TIME
+    if js.effort is not None:
+        G.add(impulse / scale, label, js.effort[0] * act.duration / scale, js.effort[1] * act.duration / scale)
+    if js.torque_speed is not None:
+        ts = js.torque_speed
+        cap = act.duration * ts.stall
+        for s1 in (1, -1):
+            for s2 in (1, -1):
+                G.add((s1 * impulse + s2 * cap * velocity / ts.free_speed) / scale, label + " (torque-speed line)",
+                      -np.inf, cap / scale)
 
 
 def _fixed_value(expr, blocks, lbx, ubx) -> float | None:
