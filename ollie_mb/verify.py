@@ -905,7 +905,7 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
     })
 
 
-def _check_actuator_impulses(spec, td, names, controlled, motor, vm, imp_tol, item, flag, where) -> None:
+def _check_actuator_impulses(spec, td, names, controlled, motor, vm, slack, item, flag, where) -> None:
     """Each motion-controlled joint's impulse at an impact against its declared law: zero when free,
     within effort limit x duration for a bounded hold (``motor``: the joint rows of M dv - J^T P)."""
     from .transcription.formulation import impulse_bounds

@@ -22,6 +22,7 @@ parameters:
   knots: 100             # knots per phase: 5 x 100 = the paper's T = 500
   t_min: 0.01           # bounds on each phase's duration (s)
   t_max: 1.0
+  time_weight: 0.0       # weight of the total duration in the objective (per s); 0: the paper's objective
   rule: trapezoidal      # integration rule: euler or trapezoidal
   landing_gap: 0.02      # nose first: the back axle's clearance when the front wheel lands (m)
 
@@ -112,6 +113,8 @@ objective:
   # (normalised by the weight of the system).
   - term: effort
     weight: 1.0
+  - term: time           # the total duration (s): an idealisation that stands in for the rider's wish
+    weight: "${time_weight}"   # to get the trick done (without it the phases stretch to t_max)
   - term: force
     weight: 1.0e-3
 
