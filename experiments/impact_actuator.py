@@ -82,6 +82,12 @@ def _chain(schedule, param, values, start, sets, folder, anchor=None):
     return [done[v] for v in vals]
 
 
+# the pole motor at (the tail strike, the two landings)
+LAWS = {"hold": ("hold", "hold"), "free": ("free", "free"), "free_strike": ("free", "hold")}
+LAW_WORDS = {"hold": "hold (every impact)", "free": "free (every impact)",
+             "free_strike": "free at the tail strike, hold at the landings"}
+SELECTED = list(LAWS)
+
 COMMON = [("status", "IPOPT status"), ("apex", "y(T/2) (m)", ".4f"), ("true_peak", "true peak of y (m)", ".4f"),
           ("t_peak", "at t (s)", ".3f"), ("kickoff", "tail strike (s)", ".3f"), ("landing", "landing (s)", ".3f"),
           ("P_theta_tail", "pole impulse at the tail strike (N m s)", ".3g"), ("W_theta_tail", "its work (J)", ".3g"),
@@ -91,12 +97,15 @@ COMMON = [("status", "IPOPT status"), ("apex", "y(T/2) (m)", ".4f"), ("true_peak
 def study_max_height(knots, rec):
     rows = []
     values = [10.0, 15.0, 20.0, 25.0, 35.0, 50.0, 75.0, 100.0]
-    for law in ("hold", "free"):
-        trs = _chain(MAX, "theta_ddot_max", values, 25.0, {"knots": knots, "pole_at_impact": law},
-                     OUT / "runs" / f"max_height_{law}_knots={knots}")
+    for key in SELECTED:
+        strike, landing = LAWS[key]
+        law = LAW_WORDS[key]
+        trs = _chain(MAX, "theta_ddot_max", values, 25.0 if strike == "hold" else 50.0,
+                     {"knots": knots, "pole_at_impact": strike, "pole_at_landing": landing},
+                     OUT / "runs" / f"max_height_{strike}_{landing}_knots={knots}")
         rows += [_row(tr, law=law, theta_ddot_max=v) for v, tr in zip(values, trs)]
-    U.write_csv(OUT / "max_height.csv", rows)
-    rec.append(f"### Maximum height against theta_ddot_max, pole `hold` and `free` at every impact "
+    U.write_csv(OUT / f"max_height_{'_'.join(SELECTED)}.csv", rows)
+    rec.append(f"### Maximum height against theta_ddot_max, pole `hold` or `free` at the impacts "
                f"(`ollie_max.yaml`, {knots} knots per phase)")
     rec.append(U.md_table(rows, [("law", "pole at impacts"), ("theta_ddot_max", "theta_ddot_max (rad/s^2)")] + COMMON))
     return rows
@@ -105,28 +114,45 @@ def study_max_height(knots, rec):
 def study_motor(knots, rec):
     rows = []
     stalls = [100.0, 200.0, 300.0, 400.0]
-    for law in ("free", "hold"):
+    free = {}
+    for w0 in (10.0, 15.0):
+        trs = _chain(MOTOR, "stall", stalls, 300.0, {"knots": knots, "pole_at_impact": "free", "free_speed": w0},
+                     OUT / "runs" / f"motor_free_free_speed={w0:g}_knots={knots}")
+        for s, tr in zip(stalls, trs):
+            free[(s, w0)] = tr
+            rows.append(_row(tr, law="free", stall=s, free_speed=w0, impact_duration=None))
+    # the bounded hold: each motor warm-started from its free solution (the hold's cold starts fail more often)
+    for dur in (0.01, 0.05):
         for w0 in (10.0, 15.0):
-            trs = _chain(MOTOR, "stall", stalls, 300.0, {"knots": knots, "pole_at_impact": law, "free_speed": w0},
-                         OUT / "runs" / f"motor_{law}_free_speed={w0:g}_knots={knots}")
-            rows += [_row(tr, law=law if law == "free" else "hold, |P| <= 0.01 s x line", stall=s, free_speed=w0)
-                     for s, tr in zip(stalls, trs)]
+            for s in stalls:
+                warm = free[(s, w0)] if free[(s, w0)].success else None
+                tr = U.solve_folder(MOTOR, {"knots": knots, "pole_at_impact": "hold", "free_speed": w0, "stall": s,
+                                            "impact_duration": dur},
+                                    OUT / "runs" / f"motor_hold_d={dur:g}_knots={knots}" / f"stall={s:g}_free_speed={w0:g}",
+                                    warm=warm)
+                print(f"  hold d={dur:g} stall={s:g} free_speed={w0:g}: {tr.info['status']}", flush=True)
+                rows.append(_row(tr, law=f"hold, |P| <= {dur:g} s x line", stall=s, free_speed=w0, impact_duration=dur))
     U.write_csv(OUT / "motor.csv", rows)
     rec.append(f"### Motor study (`ollie_motor.yaml`, {knots} knots per phase): stall torque x no-load speed, "
-               f"pole `free` or `hold` bounded by (torque-speed line at the held speed) x impact_duration = 0.01 s")
+               f"pole `free`, or `hold` with its impulse bounded by the torque-speed line at the held speed x "
+               f"impact_duration (0.01 s, the schedule's default, or 0.05 s); the bounded holds warm-started from the "
+               f"free solution of the same motor")
     rec.append(U.md_table(rows, [("law", "pole at impacts"), ("stall", "stall (N m)"), ("free_speed", "no-load speed (rad/s)")]
-                          + COMMON))
+                          + COMMON + [("P_theta_front", "pole impulse, front landing (N m s)", ".3g")]))
     return rows
 
 
 def study_energy(knots, rec):
     rows = []
-    heights = [0.25, 0.3, 0.35, 0.4, 0.45, 0.5]
-    for law in ("hold", "free"):
-        trs = _chain(OLLIE, "jump_height", heights, 0.25, {"knots": knots, "pole_at_impact": law, "time_weight": 0.0},
-                     OUT / "runs" / f"energy_{law}_knots={knots}")
+    heights = [0.25, 0.3, 0.4, 0.5]
+    for key in SELECTED:
+        strike, landing = LAWS[key]
+        law = LAW_WORDS[key]
+        trs = _chain(OLLIE, "jump_height", heights, 0.25,
+                     {"knots": knots, "pole_at_impact": strike, "pole_at_landing": landing, "time_weight": 0.0},
+                     OUT / "runs" / f"energy_{strike}_{landing}_knots={knots}")
         rows += [_row(tr, law=law, jump_height=h) for h, tr in zip(heights, trs)]
-    U.write_csv(OUT / "energy.csv", rows)
+    U.write_csv(OUT / f"energy_{'_'.join(SELECTED)}.csv", rows)
     rec.append(f"### Energy of the pop (`ollie.yaml`, paper's objective: time_weight 0, {knots} knots per phase)")
     rec.append("Work at an impact = impulse x the mean of the velocity before and after (for a held joint: x its "
                "velocity); the works of the contacts and of the pole add up to the jump of kinetic energy.")
@@ -150,7 +176,7 @@ def study_timing(knots, rec):
     for law in ("hold",):
         warm = None
         for w in weights:
-            tr = U.solve_folder(OLLIE, {"knots": knots, "pole_at_impact": law, "time_weight": w},
+            tr = U.solve_folder(OLLIE, {"knots": knots, "pole_at_impact": law, "pole_at_landing": law, "time_weight": w},
                                 OUT / "runs" / f"timing_{law}_knots={knots}" / f"time_weight={w:g}", warm=warm)
             warm = tr if tr.success else warm
             trs.append(tr)
@@ -187,7 +213,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--study", action="append", choices=list(STUDIES), help="which study (repeatable; default all)")
     ap.add_argument("--knots", type=int, default=40, help="knots per phase (default 40)")
+    ap.add_argument("--law", action="append", choices=list(LAWS),
+                    help="pole laws for max_height and energy (repeatable; default all): hold, free (every impact), "
+                         "free_strike (free at the tail strike, hold at the landings)")
     args = ap.parse_args(argv)
+    SELECTED[:] = args.law or list(LAWS)
     OUT.mkdir(parents=True, exist_ok=True)
     for name in args.study or list(STUDIES):
         import time
@@ -196,9 +226,11 @@ def main(argv=None) -> int:
         rec: list[str] = []
         STUDIES[name](args.knots, rec)
         wall = time.perf_counter() - t0
-        body = (f"<!-- python experiments/impact_actuator.py --study {name} --knots {args.knots}: {wall:.0f} s wall time -->\n\n"
+        laws = "".join(f" --law {k}" for k in SELECTED) if name in ("max_height", "energy") else ""
+        body = (f"<!-- python experiments/impact_actuator.py --study {name}{laws} --knots {args.knots}: {wall:.0f} s wall time -->\n\n"
                 + "\n\n".join(rec) + "\n")
-        (OUT / f"{name}.md").write_text(body)
+        suffix = "_" + "_".join(SELECTED) if name in ("max_height", "energy") else ""
+        (OUT / f"{name}{suffix}.md").write_text(body)
         print(body, flush=True)
     return 0
 

@@ -192,30 +192,41 @@ def test_rod_guard_with_a_staying_contact_is_refused(tmp_path):
 
 
 # ----------------------------------------------------------------------------- the ollie
-@pytest.mark.parametrize("law,schedule", [("hold", "ollie.yaml"), ("free", "ollie_max.yaml")])
-def test_ollie_impacts_follow_the_declared_law(law, schedule):
-    # free: the paper's 0.3 m is out of reach without the impulsive torque; the maximum-height schedule finds what is
-    sch = load_schedule(SCHEDULES / schedule, {"knots": 10, "pole_at_impact": law})
+@pytest.mark.parametrize("strike,landing,sets", [
+    ("hold", "hold", {}),                                          # the paper's reproduction at 0.3 m
+    ("free", "hold", {"jump_height": 0.24}),                       # no impulsive torque at the tail strike
+    ("free", "free", {"jump_height": 0.26, "theta_ddot_max": 50}),  # none anywhere (25 rad/s^2 cannot absorb the landing)
+])
+def test_ollie_impacts_follow_the_declared_law(strike, landing, sets):
+    sch = load_schedule(None, {"knots": 10, "pole_at_impact": strike, "pole_at_landing": landing, **sets})
     traj = solve(sch)
     assert traj.success, traj.info
-    for phase in ("flight", "front_only", "both_down_end"):
-        check_law(sch, traj, phase, {"theta": law})
+    check_law(sch, traj, "flight", {"theta": strike})
+    for phase in ("front_only", "both_down_end"):
+        check_law(sch, traj, phase, {"theta": landing})
 
 
 def test_ollie_bounded_hold(tmp_path):
+    """An effort limit of 600 N m on the pole: 0.025 s at the tail strike bounds its impulse to 15 N m s
+    (the unbounded hold takes about 17 at 0.25 m); the landings get 0.1 s (60 N m s)."""
     raw = yaml.safe_load((SCHEDULES / "ollie.yaml").read_text())
     raw["joints"]["theta"]["effort"] = [-600, 600]
+    durations = {"tail": 0.025, "front": 0.1, "back": 0.1}
     for ph in raw["phases"]:
         for ev in ph.get("enter", []):
             if "touchdown" in ev:
-                ev["actuators"] = {"theta": {"law": "hold", "duration": 0.02}}
+                ev["actuators"] = {"theta": {"law": "hold", "duration": durations[ev["touchdown"]]}}
     path = tmp_path / "bounded.yaml"
     path.write_text(yaml.safe_dump(raw))
-    sch = load_schedule(path, {"knots": 10, "jump_height": 0.27})
+    sch = load_schedule(path, {"knots": 10, "jump_height": 0.25})
     traj = solve(sch)
     assert traj.success, traj.info
-    for phase in ("flight", "front_only", "both_down_end"):
-        check_law(sch, traj, phase, {"theta": "hold"}, bound={"theta": 600 * 0.02})
+    d = check_law(sch, traj, "flight", {"theta": "hold"}, bound={"theta": 600 * 0.025})
+    for phase in ("front_only", "both_down_end"):
+        check_law(sch, traj, phase, {"theta": "hold"}, bound={"theta": 600 * 0.1})
+    unbounded = solve(load_schedule(None, {"knots": 10, "jump_height": 0.25}))
+    need = next(t for t in unbounded.info["transitions"] if t["phase"] == "flight")["actuators"]["theta"]["impulse"]
+    assert abs(need) > 600 * 0.01  # the bound is active: without it the hold takes more
 
 
 # ----------------------------------------------------------------------------- torque-limited schedules

@@ -17,12 +17,16 @@ parameters:
   e: 0.8                 # coefficient of restitution at the tail strike
   theta_ddot_max: 25.0   # bound on |theta_ddot| (rad/s^2)
   impact_law: newton     # newton (Newton's law at the tail) or guard (paper: phi_dot+ = -e phi_dot-)
-  pole_at_impact: hold   # the pole motor during every impact: hold (the paper's assumption: theta_dot
+  pole_at_impact: hold   # the pole motor during the tail strike: hold (the paper's assumption: theta_dot
                          # continuous, by an unbounded impulsive torque, reported) or free (no impulsive torque)
+  pole_at_landing: hold  # the same at the two landings (front wheel, then back wheel)
   knots: 100             # knots per phase: 5 x 100 = the paper's T = 500
   t_min: 0.01           # bounds on each phase's duration (s)
   t_max: 1.0
-  time_weight: 0.0       # weight of the total duration in the objective (per s); 0: the paper's objective
+  time_weight: 10.0      # weight of the total duration in the objective (per s), an idealisation not in the
+                         # paper: without it every phase but the flight stretches to t_max (1 s); 10 gives
+                         # about 1 s from the front wheel's lift-off to the landing, as in a real ollie
+                         # (Heinen, Kooijman & Moore 2024: landing 1.10 s after the pre-pop).  0: the paper's objective
   rule: trapezoidal      # integration rule: euler or trapezoidal
   landing_gap: 0.02      # nose first: the back axle's clearance when the front wheel lands (m)
 
@@ -73,7 +77,7 @@ phases:
       - touchdown: front          # nose-first landing, plastic
         law: newton
         restitution: 0
-        actuators: {theta: "${pole_at_impact}"}
+        actuators: {theta: "${pole_at_landing}"}
   - name: both_down_end
     contacts: [front, back]
     knots: "${knots}"
@@ -82,7 +86,7 @@ phases:
       - touchdown: back
         law: newton
         restitution: 0
-        actuators: {theta: "${pole_at_impact}"}
+        actuators: {theta: "${pole_at_landing}"}
 
 initial:
   position: {x: 0, y: "${d}", phi: 0, theta: "${pi/2}"}
