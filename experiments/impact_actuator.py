@@ -87,6 +87,7 @@ LAWS = {"hold": ("hold", "hold"), "free": ("free", "free"), "free_strike": ("fre
 LAW_WORDS = {"hold": "hold (every impact)", "free": "free (every impact)",
              "free_strike": "free at the tail strike, hold at the landings"}
 SELECTED = list(LAWS)
+HEIGHTS: list[float] = []
 
 COMMON = [("status", "IPOPT status"), ("apex", "y(T/2) (m)", ".4f"), ("true_peak", "true peak of y (m)", ".4f"),
           ("t_peak", "at t (s)", ".3f"), ("kickoff", "tail strike (s)", ".3f"), ("landing", "landing (s)", ".3f"),
@@ -144,11 +145,11 @@ def study_motor(knots, rec):
 
 def study_energy(knots, rec):
     rows = []
-    heights = [0.25, 0.3, 0.4, 0.5]
+    heights = HEIGHTS or [0.25, 0.3, 0.4, 0.5]
     for key in SELECTED:
         strike, landing = LAWS[key]
         law = LAW_WORDS[key]
-        trs = _chain(OLLIE, "jump_height", heights, 0.25,
+        trs = _chain(OLLIE, "jump_height", heights, min(heights),
                      {"knots": knots, "pole_at_impact": strike, "pole_at_landing": landing, "time_weight": 0.0},
                      OUT / "runs" / f"energy_{strike}_{landing}_knots={knots}")
         rows += [_row(tr, law=law, jump_height=h) for h, tr in zip(heights, trs)]
@@ -216,7 +217,9 @@ def main(argv=None) -> int:
     ap.add_argument("--law", action="append", choices=list(LAWS),
                     help="pole laws for max_height and energy (repeatable; default all): hold, free (every impact), "
                          "free_strike (free at the tail strike, hold at the landings)")
+    ap.add_argument("--heights", help="jump heights of the energy study, comma list (m; default 0.25,0.3,0.4,0.5)")
     args = ap.parse_args(argv)
+    HEIGHTS[:] = [float(x) for x in args.heights.split(",")] if args.heights else []
     SELECTED[:] = args.law or list(LAWS)
     OUT.mkdir(parents=True, exist_ok=True)
     for name in args.study or list(STUDIES):
@@ -227,6 +230,7 @@ def main(argv=None) -> int:
         STUDIES[name](args.knots, rec)
         wall = time.perf_counter() - t0
         laws = "".join(f" --law {k}" for k in SELECTED) if name in ("max_height", "energy") else ""
+        laws += f" --heights {args.heights}" if name == "energy" and args.heights else ""
         body = (f"<!-- python experiments/impact_actuator.py --study {name}{laws} --knots {args.knots}: {wall:.0f} s wall time -->\n\n"
                 + "\n\n".join(rec) + "\n")
         suffix = "_" + "_".join(SELECTED) if name in ("max_height", "energy") else ""

@@ -226,7 +226,7 @@ def test_ollie_bounded_hold(tmp_path):
         check_law(sch, traj, phase, {"theta": "hold"}, bound={"theta": 600 * 0.1})
     unbounded = solve(load_schedule(None, {"knots": 10, "jump_height": 0.25}))
     need = next(t for t in unbounded.info["transitions"] if t["phase"] == "flight")["actuators"]["theta"]["impulse"]
-    assert abs(need) > 600 * 0.01  # the bound is active: without it the hold takes more
+    assert abs(need) > 600 * 0.025  # the bound is active: without it the hold takes more
 
 
 # ----------------------------------------------------------------------------- torque-limited schedules
