@@ -132,7 +132,7 @@ def study_motor(knots, rec):
                                     OUT / "runs" / f"motor_hold_d={dur:g}_knots={knots}" / f"stall={s:g}_free_speed={w0:g}",
                                     warm=warm)
                 print(f"  hold d={dur:g} stall={s:g} free_speed={w0:g}: {tr.info['status']}", flush=True)
-                rows.append(_row(tr, law=f"hold, |P| <= {dur:g} s x line", stall=s, free_speed=w0, impact_duration=dur))
+                rows.append(_row(tr, law=f"hold, impulse within {dur:g} s x line", stall=s, free_speed=w0, impact_duration=dur))
     U.write_csv(OUT / "motor.csv", rows)
     rec.append(f"### Motor study (`ollie_motor.yaml`, {knots} knots per phase): stall torque x no-load speed, "
                f"pole `free`, or `hold` with its impulse bounded by the torque-speed line at the held speed x "
