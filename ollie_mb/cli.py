@@ -177,6 +177,7 @@ def summary_lines(traj) -> list[str]:
         lines.append(f"jump height {i['jump_height']:.4f} m requested")
     for k, v in (i.get("report") or {}).items():
         unit = "s" if k in ("kickoff", "liftoff") or k.endswith("_time") else ""
+        unit = ((i.get("peaks") or {}).get(k) or {}).get("unit", unit)
         lines.append(f"{k:<11} {v:.4f} {unit}".rstrip())
     lines.append(f"duration    {i['duration_s']:.4f} s over {i['knots']} knots ({i['rule']})")
     lines += physics_summary_lines(i)

@@ -829,7 +829,7 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
                     contact_work=float(contact @ mean_v), motor_work=float(motor[controlled] @ mean_v[controlled]),
                     motor_impulse={names[j]: float(motor[j]) for j in controlled})
         if td.law == "newton":
-            _check_actuator_impulses(spec, td, names, controlled, motor, vm, imp_tol, item, flag, where)
+            _check_actuator_impulses(spec, td, names, controlled, motor, vm, btol * W * IMPULSE_TIME, item, flag, where)
         item["problems"] = problems[nprob:]
         item["ok"] = len(problems) == nprob
         impacts.append(item)

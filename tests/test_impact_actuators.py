@@ -274,3 +274,23 @@ def test_reproduction_declares_hold_and_says_so():
             if isinstance(ev, Touchdown):
                 act, declared = ev.actuator("theta")
                 assert act.law == "hold" and declared
+
+
+# ----------------------------------------------------------------------------- verify checks the declared law
+def test_verify_judges_the_declared_law(tmp_path, rod_hold):
+    """A held solution checked against a schedule that declares the arm free (or bounded) fails at the impact."""
+    from ollie_mb.verify import verify_trajectory
+
+    sch_hold, held = rod_hold
+    ok = verify_trajectory(held, sch_hold)
+    assert not [p for p in ok["problems"] if "entering flat" in p and ("law" in p or "impulse" in p)], ok["problems"]
+    (tmp_path / "free").mkdir()
+    sch_free = load_schedule(rod_schedule(tmp_path / "free", "free"))
+    rep = verify_trajectory(held, sch_free)
+    assert any("arm is free at the impact but takes an impulse" in p for p in rep["problems"]), rep["problems"]
+    assert any("arm_dot after the impact differs from the newton law" in p for p in rep["problems"])
+    (tmp_path / "bounded").mkdir()
+    need = abs(next(t for t in held.info["transitions"] if t["phase"] == "flat")["actuators"]["arm"]["impulse"])
+    sch_b = load_schedule(rod_schedule(tmp_path / "bounded", {"law": "hold", "duration": 0.5 * need / 20.0}, effort=20.0))
+    rep = verify_trajectory(held, sch_b)
+    assert any("arm's impulse" in p and "outside its declared bound" in p for p in rep["problems"]), rep["problems"]
