@@ -17,7 +17,6 @@ import casadi as ca
 import numpy as np
 
 from .guess import initial_guess
-from .physics_report import impact_record, phase_timing, report_peaks
 from .schedule import Schedule, resolve_knot
 from .trajectory import Trajectory
 from .transcription.formulation import HybridNLP, build_nlp
@@ -104,6 +103,8 @@ def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None =
 
 def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     """A :class:`Trajectory` from a solution vector, with efforts, impulses and the report figures."""
+    from .physics_report import impact_record, phase_timing, report_peaks
+
     sch = nlp.schedule
     spec, model = sch.spec, sch.model
     d = nlp.unpack(x)
