@@ -294,3 +294,50 @@ def test_verify_judges_the_declared_law(tmp_path, rod_hold):
     sch_b = load_schedule(rod_schedule(tmp_path / "bounded", {"law": "hold", "duration": 0.5 * need / 20.0}, effort=20.0))
     rep = verify_trajectory(held, sch_b)
     assert any("arm's impulse" in p and "outside its declared bound" in p for p in rep["problems"]), rep["problems"]
+
+
+# ----------------------------------------------------------------------------- the true apex and the timing
+def _trapezoidal_peak(traj, joint):
+    """The highest value of a joint over the trajectory: in each interval the trapezoidal rule's q is the
+    quadratic q_k + v_k s + (v_k1 - v_k) s^2 / (2 h); its vertex is where the linear v crosses zero."""
+    j = traj.joints.index(joint)
+    best, tb = -np.inf, None
+    for k in range(len(traj.t) - 1):
+        if traj.phase[k] != traj.phase[k + 1]:
+            continue
+        h = traj.t[k + 1] - traj.t[k]
+        q0, v0, v1 = traj.q[k, j], traj.v[k, j], traj.v[k + 1, j]
+        cands = [(q0, 0.0), (traj.q[k + 1, j], h)]
+        if v0 > 0 > v1:
+            s = h * v0 / (v0 - v1)
+            cands.append((q0 + v0 * s + (v1 - v0) * s * s / (2 * h), s))
+        for val, s in cands:
+            if val > best:
+                best, tb = val, traj.t[k] + s
+    return best, tb
+
+
+def test_true_peak_of_the_middle_knot_schedule_and_of_the_peak_schedule():
+    mid = solve(load_schedule(None, {"knots": 10}))
+    peak = solve(load_schedule(SCHEDULES / "ollie_peak.yaml", {"knots": 10}))
+    assert mid.success and peak.success
+    pm, pp = mid.info["peaks"]["apex"], peak.info["peaks"]["apex"]
+    best, tb = _trapezoidal_peak(mid, "y")
+    assert pm["requested"] == pytest.approx(0.3) and pm["value_at_knot"] == pytest.approx(0.3, abs=1e-7)
+    assert pm["peak"] == pytest.approx(best, abs=1e-9) and pm["t_peak_s"] == pytest.approx(tb, abs=1e-9)
+    assert pm["peak"] > 0.3 + 1e-3  # the middle knot is not the highest point
+    assert pm["unit"] == "m"
+    # the peak schedule: the highest point is the knot between rising and falling, at the requested height
+    assert pp["peak"] == pytest.approx(0.3, abs=1e-7)
+    assert pp["t_peak_s"] == pytest.approx(peak.info["report"]["peak_time"], abs=1e-9)
+    assert _trapezoidal_peak(peak, "y")[0] == pytest.approx(0.3, abs=1e-7)
+
+
+def test_durations_on_a_bound_are_named(tmp_path):
+    traj = solve(load_schedule(None, {"knots": 8, "time_weight": 0.0}))
+    assert traj.success
+    for ph in traj.info["phases"]:
+        lo, hi = ph["bounds_s"]
+        on = ph["duration_s"] >= hi * (1 - 1e-5)
+        assert (ph["at_bound"] == "max") == on, ph
+    assert sum(ph["at_bound"] == "max" for ph in traj.info["phases"]) >= 3  # the paper's objective waits at t_max
