@@ -202,9 +202,15 @@ def cmd_solve(args) -> int:
     with _exit_at_once_on_signals():
         print("  building the NLP ...", end="", flush=True)
         t0 = time.perf_counter()
-        solver = Solver.create(sch, rule=rule)
+        progress = None
+        if (args.progress if args.progress is not None else sys.stderr.isatty()) and not args.verbose:
+            from .progress import line_printer
+
+            progress = line_printer(sys.stderr)
+        solver = Solver.create(sch, rule=rule, progress=progress)
         print(f" done ({time.perf_counter() - t0:.1f} s)", flush=True)
-        print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s"
+        start = f"; first on a coarse grid of {solver.coarse.nlp.total_knots} knots" if solver.coarse and not warm else ""
+        print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s{start}"
               + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
         traj = solver.run(warm=warm)
     if not args.no_verify:
@@ -255,8 +261,17 @@ def failure_text(info: dict, opts=None) -> str:
     """Why a solve is not a success, in words, with the largest violated constraint."""
     status = str(info.get("status", "unknown"))
     fields = {"max_iter": getattr(opts, "max_iter", "?"), "max_wall_time": getattr(opts, "max_wall_time", float("nan"))}
+    start = info.get("start") if isinstance(info.get("start"), dict) else {}
+    coarse = start.get("coarse") or {}
     if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         why = f"IPOPT stopped ({status}) at a point that does not meet the schedule"
+    elif coarse and coarse.get("status") not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        cwhy = _STATUS_WORDS.get(coarse.get("status"), f"IPOPT status {coarse.get('status')}").format(
+            max_iter=getattr(opts, "max_iter", "?"), max_wall_time=getattr(opts, "max_wall_time", float("nan")))
+        why = (f"no solution found: on the coarse grid ({coarse.get('knots')} knots, {coarse.get('iterations')} "
+               f"iterations) {cwhy.replace('solver.max_iter', 'max_iter')}; the full grid, started from there, "
+               f"ended after {info.get('iterations')} iterations ({status}; solver.coarse_fail_iter = "
+               f"{getattr(opts, 'coarse_fail_iter', '?')} bounds that try)")
     else:
         why = _STATUS_WORDS.get(status, f"did not converge (IPOPT status {status})").format(**fields)
     viol = info.get("max_violation")
@@ -367,7 +382,8 @@ def _finite(unit: str):
 
 # --------------------------------------------------------------------------- parser
 EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed, files still written and marked "
-              "failed; 2 bad input (the message names the file, the field and the value); 130 interrupted (Ctrl-C); "
+              "failed; 2 bad input (the message names the file, the field and the value) or a request the schedule "
+              "refuses (its requires: list, e.g. a jump height below the kick-off height); 130 interrupted (Ctrl-C); "
               "143 terminated (SIGTERM)")
 
 # units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help
@@ -447,6 +463,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--verbose", action="store_true", help="print IPOPT's iteration log (print_level 5: one line per "
                                                           "iteration with the objective and the violation); "
                                                           "default: progress lines only")
+    s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="one line on standard error every 10 IPOPT iterations (iteration, objective, largest "
+                        "violation); default: on when standard error is a terminal, off in a pipe or file")
     s.set_defaults(func=cmd_solve)
 
     for name, helptext in (("sweep", "solve one schedule over a range of a parameter"),

@@ -7,14 +7,22 @@
    the final configuration.
 2. Joint positions are interpolated between waypoints, knot by knot, and every
    knot is projected back onto its phase's contacts.
-3. Time steps: the middle of the phase's bounds (geometric, for step bounds);
-   velocities and accelerations by finite differences; contact forces by least
-   squares on the free joints' dynamics.
+3. Time steps: per phase, the step within its bounds (from a geometric grid)
+   whose motion best meets the free joints' dynamics (the residual left after
+   the contact forces' least-squares fit), so that an unsupported phase lasts
+   about as long as gravity needs for the guessed rise and fall; velocities and
+   accelerations by finite differences; contact forces by least squares on the
+   free joints' dynamics.
+
+Between waypoints positions follow a shape-preserving cubic (PCHIP: no
+overshoot, zero slope at a waypoint that is a local extremum), not straight
+lines, so that the accelerations the differences give are finite and smooth.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 
 from .errors import ModelError
 from .model import solve_configuration
@@ -76,7 +84,7 @@ def initial_guess(nlp) -> np.ndarray:
     knots = sorted(way)
     Q = np.zeros((T, nv))
     for j in range(nv):
-        Q[:, j] = np.interp(np.arange(T), knots, [way[k][j] for k in knots])
+        Q[:, j] = _smooth(np.arange(T), knots, [way[k][j] for k in knots])
     # knot constraints on joint positions become waypoints of that joint only
     for c in spec.constraints:
         if c.joint is not None and not c.derivative:
@@ -84,7 +92,7 @@ def initial_guess(nlp) -> np.ndarray:
             target = c.equals if c.equals is not None else np.clip(Q[k, jidx[c.joint]], c.min if c.min is not None else -np.inf, c.max if c.max is not None else np.inf)
             ks = sorted(set(knots) | {k})
             vals = [target if kk == k else Q[kk, jidx[c.joint]] for kk in ks]
-            Q[:, jidx[c.joint]] = np.interp(np.arange(T), ks, vals)
+            Q[:, jidx[c.joint]] = _smooth(np.arange(T), ks, vals)
 
     # 2. project each knot onto its phase's contacts
     for L in nlp.phases:
@@ -92,26 +100,52 @@ def initial_guess(nlp) -> np.ndarray:
             Q[k] = project(Q[k], L.contacts, {})
 
     # 3. times, velocities, accelerations, forces
-    h = []
+    sym = nlp.sym
+    h, Vel, Acc, forces = [], np.zeros_like(Q), np.zeros_like(Q), {p: np.zeros(T) for p in nlp.contact_points}
     for L in nlp.phases:
         lo, hi = nlp.lbx[L.h_idx], nlp.ubx[L.h_idx]
-        h.append(nominal_step(lo, hi))
-    Vel = np.zeros_like(Q)
-    Acc = np.zeros_like(Q)
-    for L, hv in zip(nlp.phases, h):
         sl = slice(L.start, L.start + L.knots)
-        Vel[sl] = np.gradient(Q[sl], hv, axis=0)
-        Acc[sl] = np.gradient(Vel[sl], hv, axis=0)
-    forces = {p: np.zeros(T) for p in nlp.contact_points}
-    sym = nlp.sym
-    for L in nlp.phases:
-        if not L.contacts:
-            continue
-        for k in range(L.start, L.start + L.knots):
-            qk, vk, ak = Q[k], Vel[k], Acc[k]
-            rhs = (np.asarray(sym.M(qk)) @ ak + np.asarray(sym.b(qk, vk)).ravel())[nlp.free]
-            J = np.column_stack([np.asarray(sym.jacobian(nlp.points[c])(qk))[2, :] for c in L.contacts])[nlp.free]
-            lam = np.linalg.lstsq(J, rhs, rcond=None)[0]
-            for c, val in zip(L.contacts, lam):
-                forces[c][k] = max(val, 0.0)
+        best = None
+        for hv in _step_candidates(lo, hi):
+            vel, acc, frc, res = _phase_motion(nlp, sym, L, Q[sl], hv)
+            if best is None or res < best[0] - 1e-12:
+                best = (res, hv, vel, acc, frc)
+        _, hv, Vel[sl], Acc[sl], frc = best
+        h.append(hv)
+        for c, vals in frc.items():
+            forces[c][sl] = vals
     return nlp.pack(Q, Vel, Acc, forces, h)
+
+
+def _smooth(x, xp, fp) -> np.ndarray:
+    """Shape-preserving cubic through ``(xp, fp)`` evaluated at ``x`` (linear for two points)."""
+    xp, fp = np.asarray(xp, float), np.asarray(fp, float)
+    if len(xp) < 3:
+        return np.interp(x, xp, fp)
+    return PchipInterpolator(xp, fp)(x)
+
+
+def _step_candidates(lo: float, hi: float, n: int = 13) -> list[float]:
+    """Time steps (s) to try within ``[lo, hi]``: a geometric grid (the nominal step when fixed)."""
+    if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo or lo <= 0:
+        return [nominal_step(lo, hi)]
+    return [float(v) for v in np.geomspace(lo, hi, n)]
+
+
+def _phase_motion(nlp, sym, L, Qp: np.ndarray, hv: float):
+    """Velocities, accelerations and contact forces of one phase's knots for step ``hv`` (s),
+    and the RMS residual (N, over the free joints) of the dynamics they leave."""
+    vel = np.gradient(Qp, hv, axis=0)
+    acc = np.gradient(vel, hv, axis=0)
+    frc = {c: np.zeros(len(Qp)) for c in L.contacts}
+    res = 0.0
+    for i, (qk, vk, ak) in enumerate(zip(Qp, vel, acc)):
+        rhs = (np.asarray(sym.M(qk)) @ ak + np.asarray(sym.b(qk, vk)).ravel())[nlp.free]
+        if L.contacts:
+            J = np.column_stack([np.asarray(sym.jacobian(nlp.points[c])(qk))[2, :] for c in L.contacts])[nlp.free]
+            lam = np.maximum(np.linalg.lstsq(J, rhs, rcond=None)[0], 0.0)
+            for c, val in zip(L.contacts, lam):
+                frc[c][i] = val
+            rhs = rhs - J @ lam
+        res += float(rhs @ rhs)
+    return vel, acc, frc, np.sqrt(res / len(Qp))

@@ -256,6 +256,24 @@ class Solver(_Strict):
     print_level: Annotated[int, Field(ge=0, le=12)] = 0
     max_wall_time: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 300.0
     options: dict[str, Union[Number, str, int]] = {}
+    # how a cold solve starts: "cold" from the default guess on the schedule's grid;
+    # "coarse" from the solution (primal and multipliers) of the same schedule on a
+    # grid of ``coarse_knots`` knots in its longest phase (ollie_mb.coarse)
+    start: Literal["cold", "coarse"] = "cold"
+    coarse_knots: Annotated[int, Field(ge=3)] = 20
+    # iteration budget of the fine solve when the coarse one did not succeed: a request
+    # the coarse grid cannot meet ends after this many fine iterations instead of max_iter
+    coarse_fail_iter: Annotated[int, Field(gt=0)] = 150
+
+
+class Requirement(_Strict):
+    """A precondition of the request, checked before anything is built: ``value`` within
+    ``[min, max]``; ``message`` says why in the field's words."""
+
+    value: Number
+    min: Number | None = None
+    max: Number | None = None
+    message: str
 
 
 class ScheduleSpec(_Strict):
@@ -267,6 +285,7 @@ class ScheduleSpec(_Strict):
     joints: dict[str, JointSpec] = {}
     points: dict[str, Point] = {}
     phases: Annotated[list[Phase], Field(min_length=1)]
+    requires: list[Requirement] = []
     initial: Boundary = Boundary()
     final: Boundary = Boundary()
     constraints: list[KnotConstraint] = []
@@ -557,6 +576,7 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     problems = check_references(spec, model)
     if problems:
         raise _problems_error(path, problems)
+    check_requirements(spec, path, raw.get("requires"))
     return Schedule(spec, path.resolve(), hashlib.sha256(raw_bytes).hexdigest(), resolved_params, model.args, model)
 
 
@@ -838,6 +858,23 @@ def _written_as(written: dict, body: dict, loc: tuple, overrides: dict) -> str:
     used = set(re.findall(r"[A-Za-z_]\w*", str(raw)))
     sets = [f"--set {k}={_short(v)}" for k, v in overrides.items() if k in used]
     return text + (", " + ", ".join(sets) if sets else "") + ")"
+
+
+class RequestRefused(ScheduleError):
+    """A request the schedule declares it cannot meet (``requires:``): refused before solving."""
+
+
+def check_requirements(spec: ScheduleSpec, path: Path, written=None) -> None:
+    """Raise :class:`RequestRefused` naming the first ``requires`` entry the values do not meet."""
+    for i, req in enumerate(spec.requires):
+        lo = -math.inf if req.min is None else req.min
+        hi = math.inf if req.max is None else req.max
+        if not lo <= req.value <= hi:
+            src = ""
+            if isinstance(written, list) and i < len(written) and isinstance(written[i], dict):
+                src = f" ('{written[i].get('value')}')"
+            bound = f"below the minimum {lo:.4g}" if req.value < lo else f"above the maximum {hi:.4g}"
+            raise RequestRefused(f"{path}: requires[{i}]: value {req.value:.4g}{src} is {bound}: {req.message}")
 
 
 def resolve_knot(spec: ScheduleSpec, ref) -> int:

@@ -17,6 +17,9 @@ import casadi as ca
 import numpy as np
 
 from .guess import initial_guess
+from .errors import ScheduleError
+from .nlpcache import NLPSOL_CACHE as _NLPSOL_CACHE, fingerprint
+from .progress import PROGRESS as _PROGRESS
 from .schedule import Schedule, resolve_knot
 from .trajectory import Trajectory
 from .transcription.formulation import HybridNLP, build_nlp
@@ -24,51 +27,153 @@ from .transcription.formulation import HybridNLP, build_nlp
 FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted as "meets the schedule"
 
 
+# IPOPT options of a start from a good point with its multipliers (the coarse-to-fine start):
+# take the point as given and start the barrier parameter small, near where it ended.
+WARM_START_OPTIONS = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-6,
+    "warm_start_bound_push": 1e-9,
+    "warm_start_bound_frac": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "warm_start_slack_bound_frac": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+}
+
+
+def ipopt_options(opts) -> dict:
+    """IPOPT options from a schedule's ``solver:`` (:class:`ollie_mb.schedule.Solver`)."""
+    ipopt = {
+        "max_iter": opts.max_iter,
+        "tol": opts.tol,
+        "constr_viol_tol": min(FEASIBILITY_TOL / 10, 1e-7),
+        "linear_solver": opts.linear_solver,
+        "print_level": opts.print_level,
+        "max_wall_time": opts.max_wall_time,
+        "sb": "yes",
+        "hessian_approximation": "exact",
+        "mu_strategy": "adaptive",
+    }
+    if opts.linear_solver == "mumps":
+        # Measured on the default 500-knot schedule (experiments/benchmark.py): MUMPS's default
+        # pivot tolerance (1e-6) delays pivots on these KKT systems until it
+        # reallocates its workspace (up to 40x) at every factorization; 1e-8 keeps
+        # the factorizations lean (5-20x faster here) without losing convergence.
+        ipopt.update({"mumps_pivtol": 1e-8, "mumps_mem_percent": 20})
+    ipopt.update(opts.options)
+    return ipopt
+
+
 @dataclass
 class Solver:
-    """A compiled IPOPT solver for one NLP, reusable for several initial points."""
+    """IPOPT for one NLP, reusable for several initial points and for every schedule of the same structure.
+
+    The problem (:class:`~ollie_mb.transcription.formulation.HybridNLP`: expressions,
+    bounds, labels) and the solver are separate: ``run`` takes the bounds from
+    ``nlp`` at each call, so :meth:`for_schedule` can hand the compiled IPOPT of one
+    schedule to another whose NLP is the same function (a sweep over a value that
+    only enters bounds, such as the jump height).  The compiled ``nlpsol`` objects
+    live in an in-process cache (:mod:`ollie_mb.nlpcache`) keyed by the NLP's
+    fingerprint and the IPOPT options.  With ``solver.start: coarse`` a cold ``run``
+    first solves the schedule on a coarse grid (:mod:`ollie_mb.coarse`).
+    """
 
     nlp: HybridNLP
-    solver: ca.Function
     build_time_s: float
+    ipopt: dict
+    progress: object = None  # callable(dict) for a line every few iterations, or None
+    coarse: "Solver | None" = None
+    _key: str = ""
 
     @classmethod
-    def create(cls, schedule: Schedule, rule: str | None = None, nlp: HybridNLP | None = None) -> "Solver":
+    def create(cls, schedule: Schedule, rule: str | None = None, nlp: HybridNLP | None = None,
+               progress=None) -> "Solver":
         t0 = time.perf_counter()
         nlp = nlp or build_nlp(schedule, rule=rule)
-        opts = schedule.spec.solver
-        ipopt = {
-            "max_iter": opts.max_iter,
-            "tol": opts.tol,
-            "constr_viol_tol": min(FEASIBILITY_TOL / 10, 1e-7),
-            "linear_solver": opts.linear_solver,
-            "print_level": opts.print_level,
-            "max_wall_time": opts.max_wall_time,
-            "sb": "yes",
-            "hessian_approximation": "exact",
-            "mu_strategy": "adaptive",
-        }
-        if opts.linear_solver == "mumps":
-            # Measured on the default 500-knot schedule (experiments/benchmark.py): MUMPS's default
-            # pivot tolerance (1e-6) delays pivots on these KKT systems until it
-            # reallocates its workspace (up to 40x) at every factorization; 1e-8 keeps
-            # the factorizations lean (5-20x faster here) without losing convergence.
-            ipopt.update({"mumps_pivtol": 1e-8, "mumps_mem_percent": 20})
-        ipopt.update(opts.options)
-        problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
-        solver = ca.nlpsol("hybrid", "ipopt", problem, {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
-        return cls(nlp, solver, time.perf_counter() - t0)
+        self = cls(nlp, 0.0, ipopt_options(schedule.spec.solver), progress)
+        self._key = fingerprint(nlp)
+        if schedule.spec.solver.start == "coarse":
+            self.coarse = _coarse_solver(schedule, nlp.rule, progress)
+        # the solver most runs use, compiled now (so build_time_s holds it)
+        self.function(WARM_START_OPTIONS if self.coarse is not None else None)
+        self.build_time_s = time.perf_counter() - t0
+        return self
+
+    @property
+    def solver(self) -> ca.Function:
+        """The IPOPT function of a plain (cold or primal warm) start."""
+        return self.function(None)
+
+    def function(self, extra: dict | None) -> ca.Function:
+        """The compiled IPOPT function with ``extra`` options on top of the schedule's (cached)."""
+        opts = dict(self.ipopt, **(extra or {}))
+        key = (self._key, repr(sorted(opts.items())))
+        fn = _NLPSOL_CACHE.get(key)
+        if fn is None:
+            nlp = self.nlp
+            problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
+            fn = ca.nlpsol("hybrid", "ipopt", problem, {
+                "ipopt": opts, "print_time": False, "error_on_fail": False,
+                "iteration_callback": _PROGRESS.callback(int(nlp.x.shape[0]), int(nlp.g.shape[0])),
+                "iteration_callback_step": 1})
+            _NLPSOL_CACHE.put(key, fn)
+        return fn
 
     def run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
         nlp = self.nlp
         t0 = time.perf_counter()
+        start = None
+        if x0 is None and warm is None and self.coarse is not None:
+            traj, start = self._run_coarse_to_fine()
+            if traj is not None:
+                traj.info["solve_time_s"] = time.perf_counter() - t0
+                return traj
         if x0 is None:
             x0 = warm_start_point(nlp, warm) if warm is not None else initial_guess(nlp)
-        res = self.solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-        wall = time.perf_counter() - t0
-        stats = self.solver.stats()
-        x = np.asarray(res["x"]).ravel()
-        g = np.asarray(res["g"]).ravel()
+        res, stats = self._call(self.solver, x0=x0, stage="fine" if self.coarse else "")
+        info = {"warm_start": warm is not None, "start": start or ("warm" if warm is not None else "cold")}
+        return self._result(res, stats, time.perf_counter() - t0, info)
+
+    # -- internals -------------------------------------------------------------
+    def _call(self, fn, stage: str = "", **kw):
+        nlp = self.nlp
+        _PROGRESS.begin(self.progress, nlp, stage)
+        t0 = time.perf_counter()
+        try:
+            res = fn(lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **kw)
+        finally:
+            _PROGRESS.end()
+        stats = dict(fn.stats())
+        stats["t_wall_call"] = time.perf_counter() - t0  # IPOPT's run, evaluations included
+        return {k: np.asarray(v).ravel() for k, v in res.items()}, stats
+
+    def _run_coarse_to_fine(self):
+        """Solve the coarse grid cold, then the fine one from it; (Trajectory, None) or (None, start info) to go cold."""
+        from .coarse import map_point
+
+        nlp, C = self.nlp, self.coarse
+        t0 = time.perf_counter()
+        rc, stc = C._call(C.solver, x0=initial_guess(C.nlp), stage="coarse")
+        coarse_ok = bool(stc.get("success", False))
+        coarse_info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
+                       "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
+                       "ipopt_time_s": stc["t_wall_call"]}
+        ctraj = make_trajectory(C.nlp, rc["x"], {"success": coarse_ok, "rule": C.nlp.rule})
+        x0 = warm_start_point(nlp, ctraj)
+        lam_x, lam_g = map_point(nlp, C.nlp, rc["x"], rc["lam_x"], rc["lam_g"], x0)
+        extra = dict(WARM_START_OPTIONS)
+        if not coarse_ok:
+            # the coarse grid could not meet the request: a bounded try on the fine grid, then the verdict
+            extra["max_iter"] = min(self.ipopt["max_iter"], self.nlp.schedule.spec.solver.coarse_fail_iter)
+        res, st = self._call(self.function(extra), x0=x0, lam_x0=lam_x, lam_g0=lam_g, stage="fine")
+        start = {"mode": "coarse", "coarse": coarse_info}
+        if bool(st.get("success", False)) or not coarse_ok:
+            return self._result(res, st, 0.0, {"warm_start": False, "start": start}), None
+        start["fine_from_coarse"] = str(st.get("return_status"))
+        return None, {**start, "then": "cold"}  # a good coarse solution the fine grid did not follow: go cold
+
+    def _result(self, res: dict, stats: dict, wall: float, extra: dict) -> Trajectory:
+        nlp = self.nlp
+        x, g = res["x"], res["g"]
         viol_g = np.maximum(nlp.lbg - g, g - nlp.ubg)
         viol_x = np.maximum(nlp.lbx - x, x - nlp.ubx)
         worst_g = int(np.argmax(viol_g)) if viol_g.size else -1
@@ -86,14 +191,32 @@ class Solver:
             "status": status,
             "iterations": int(stats.get("iter_count", -1)),
             "solve_time_s": wall,
+            "ipopt_time_s": stats.get("t_wall_call", 0.0),
             "build_time_s": self.build_time_s,
-            "objective": float(res["f"]),
+            "objective": float(res["f"][0]),
             "max_violation": max_viol,
             "worst_constraint": worst,
             "rule": nlp.rule,
-            "warm_start": warm is not None,
         }
+        info.update(extra)
+        start = info.get("start")
+        if isinstance(start, dict) and "coarse" in start:
+            info["ipopt_time_s"] += start["coarse"]["ipopt_time_s"]  # coarse and fine together
         return make_trajectory(nlp, x, info)
+
+
+def _coarse_solver(schedule: Schedule, rule: str, progress) -> "Solver | None":
+    """The solver of ``schedule`` on its coarse grid, or None when it has none (already coarse, or it does not coarsen)."""
+    from .coarse import coarse_schedule
+
+    cs = coarse_schedule(schedule, schedule.spec.solver.coarse_knots)
+    if cs is None:
+        return None
+    cs.spec = cs.spec.model_copy(update={"solver": cs.spec.solver.model_copy(update={"start": "cold"})})
+    try:
+        return Solver.create(cs, rule=rule, progress=progress)
+    except (ScheduleError, ValueError):
+        return None
 
 
 def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None = None) -> Trajectory:

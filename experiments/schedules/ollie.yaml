@@ -78,6 +78,16 @@ phases:
         law: newton
         restitution: 0
 
+# Preconditions checked before anything is built (exit 2 when one fails).  The board
+# CoM is already this high at the kick-off, when the back wheel and the tail touch
+# the ground together (geometry alone: w sin(phi) - (d - r) cos(phi) = r, and
+# y = (L/2 + w) sin(phi); 0.2256 m for Table 1), and it can only rise from there
+# to the middle knot of the flight: a lower jump height is no ollie.
+requires:
+  - value: "${jump_height}"
+    min: "${(L/2 + w) * sin(atan2(d - r, w) + asin(r / sqrt(w**2 + (d - r)**2)))}"
+    message: "jump_height (m) is below the board CoM height at the kick-off (back wheel and tail on the ground), which follows from the geometry (L, w, d, r) alone; no ollie reaches a lower middle-knot height"
+
 initial:
   position: {x: 0, y: "${d}", phi: 0, theta: "${pi/2}"}
   velocity: {x: 0, y: 0, phi: 0, theta: 0}
@@ -121,3 +131,4 @@ transcription:
 solver:
   max_iter: 1000
   tol: 1.0e-8
+  start: coarse          # solve 20 knots per phase first, then start the fine grid from it (ollie_mb/coarse.py)

@@ -353,7 +353,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                                   f"phase {pname}, knot {local}: torque-speed limit of {n}", -np.inf, ts.stall)
             if k + 1 < L.start + L.knots:
                 if k + 2 < L.start + L.knots:
-                    G.add(H[k + 1] - H[k], f"phase {pname}, knots {local}-{local + 2}: equal time steps")
+                    G.add((H[k + 1] - H[k]) / h_nominal[L.index], f"phase {pname}, knots {local}-{local + 2}: equal time steps")
                 dq, dv = dynamics.defects(rule, H[k], q, v, a, Q[k + 1], Vv[k + 1], A[k + 1])
                 dq, dv = dq / h_nominal[L.index], dv / h_nominal[L.index]
                 G.add(dq, [f"phase {pname}, knots {local}-{local + 1}: integration of q[{n}]" for n in model.joint_names])

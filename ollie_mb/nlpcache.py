@@ -1,0 +1,72 @@
+"""Reuse of compiled IPOPT solvers between solves of NLPs of one structure, within a process.
+
+Creating CasADi's ``nlpsol`` (the symbolic Jacobian and Hessian of the
+Lagrangian, their sparsity, the evaluation code) costs 1.5-3 s for the default
+500-knot schedule, and is the same for every schedule whose NLP is the same
+function of ``x`` (values that only enter bounds, such as the jump height, do not
+change it).  :func:`fingerprint` identifies that function: its size, and its
+values (objective and every row) at two fixed pseudo-random points, hashed.
+Two NLPs that agree there are, with probability one, the same function of ``x``
+(the rows are analytic); any structural change (knots, phases, a different
+constant inside a row such as a restitution or a nominal step) changes the
+values.  The bounds are passed at each call and are not part of it.
+
+An on-disk cache was measured and not kept: the serialized expanded Jacobian
+and Hessian functions of the 500-knot NLP are 80 MB and load in 2.2 s against
+2.9 s to build them (and the whole ``nlpsol`` 2.3-2.9 s against 1.6 s to
+create it), so loading does not pay; see experiments/README.md, "Speed".
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import OrderedDict
+
+import casadi as ca
+import numpy as np
+
+
+def fingerprint(nlp) -> str:
+    """A hash of the NLP's function ``x -> (f, g)`` (not of its bounds) and of the CasADi version."""
+    n = int(nlp.x.shape[0])
+    F = ca.Function("fingerprint", [nlp.x], [nlp.f, nlp.g])
+    rng = np.random.default_rng(20260101)
+    h = hashlib.sha256(f"casadi {ca.__version__}; nx {n}; ng {int(nlp.g.shape[0])}; rule {nlp.rule}".encode())
+    for _ in range(2):
+        x = rng.uniform(0.1, 1.0, n)
+        f, g = F(x)
+        h.update(np.asarray(f, float).tobytes())
+        h.update(np.round(np.asarray(g, float).ravel(), 12).tobytes())
+    return h.hexdigest()
+
+
+class SolverCache:
+    """A small LRU map from (fingerprint, options) to compiled ``nlpsol`` functions (each holds ~100 MB)."""
+
+    def __init__(self, size: int = 3):
+        self.size = size
+        self._items: OrderedDict = OrderedDict()
+        self.hits = 0
+        self.misses = 0
+
+    def get(self, key):
+        fn = self._items.get(key)
+        if fn is None:
+            self.misses += 1
+            return None
+        self.hits += 1
+        self._items.move_to_end(key)
+        return fn
+
+    def put(self, key, fn) -> None:
+        self._items[key] = fn
+        self._items.move_to_end(key)
+        while len(self._items) > self.size:
+            self._items.popitem(last=False)
+
+    def clear(self) -> None:
+        self._items.clear()
+        self.hits = self.misses = 0
+
+
+NLPSOL_CACHE = SolverCache()
