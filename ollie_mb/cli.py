@@ -164,11 +164,21 @@ def _print_contact_configurations(model) -> None:
 
 
 # --------------------------------------------------------------------------- solve
+def _coarse_text(info: dict) -> str:
+    """``after N on a coarse grid of K knots`` for a coarse-to-fine start, else ''."""
+    start = info.get("start")
+    if isinstance(start, dict) and start.get("coarse"):
+        c = start["coarse"]
+        text = f"   (after {c['iterations']} on a coarse grid of {c['knots']} knots, {c['status']})"
+        return text + ("; then cold" if start.get("then") == "cold" else "")
+    return ""
+
+
 def summary_lines(traj) -> list[str]:
     i = traj.info
     lines = [
         f"status      {i['status']}  ({'solved' if i['success'] else 'NOT solved'})",
-        f"iterations  {i['iterations']}",
+        f"iterations  {i['iterations']}" + _coarse_text(i),
         f"solve time  {i['solve_time_s']:.3f} s   (build {i['build_time_s']:.3f} s)",
         f"objective   {i['objective']:.6g}",
         f"violation   {i['max_violation']:.2e}" + ("" if i["success"] else f"   worst: {i.get('worst_constraint', '')}"),
