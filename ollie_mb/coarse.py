@@ -92,7 +92,10 @@ def map_point(fine, coarse, x_c: np.ndarray, lam_x_c: np.ndarray, lam_g_c: np.nd
         if m and m["phase"] in cl:
             p = m["phase"]
             kc = _nearest(int(m["k"]), nf[p], cl[p].knots)
-            key, scale = f"phase {p}, knot {kc}: {m['what']}", ratio[p]
+            # the nearest coarse knot that has this row (a shared first knot or a touching last
+            # knot has no clearance row, say)
+            keys = [f"phase {p}, knot {kk}: {m['what']}" for kk in (kc, kc + 1, kc - 1) if 0 <= kk < cl[p].knots]
+            key, scale = next((kk for kk in keys if kk in index_c), keys[0]), ratio[p]
         else:
             m = _KNOTS.match(lab)
             if m and m["phase"] in cl:

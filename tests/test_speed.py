@@ -1,0 +1,113 @@
+"""The fast solve path: coarse-to-fine start, solver reuse, refused requests, progress lines.
+
+All on coarse grids (a few knots per phase); speed itself is shown by
+experiments/benchmark.py, not asserted here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+
+
+def _schedule(knots=12, start="cold", coarse_knots=6, **over):
+    from ollie_mb.schedule import load_schedule
+
+    sch = load_schedule(None, {"knots": knots, **over})
+    solver = sch.spec.solver.model_copy(update={"start": start, "coarse_knots": coarse_knots})
+    sch.spec = sch.spec.model_copy(update={"solver": solver})
+    return sch
+
+
+def test_coarse_start_reaches_the_cold_optimum():
+    from ollie_mb.solve import Solver
+
+    cold = Solver.create(_schedule(start="cold")).run()
+    fast = Solver.create(_schedule(start="coarse")).run()
+    assert cold.success and fast.success, (cold.info["status"], fast.info["status"])
+    assert fast.info["start"]["mode"] == "coarse" and fast.info["start"]["coarse"]["knots"] == 30
+    assert cold.info["start"] == "cold"
+    assert fast.info["objective"] == pytest.approx(cold.info["objective"], rel=1e-6)
+    assert np.max(np.abs(fast.q - cold.q)) < 1e-4  # the same motion, knot by knot
+
+
+def test_coarse_multipliers_map_by_label_and_time_step():
+    """Mapped multipliers are those of the same row on the coarse grid, scaled by the step ratio."""
+    from ollie_mb.coarse import coarse_schedule, map_point
+    from ollie_mb.transcription.formulation import build_nlp
+
+    sch = _schedule(knots=12)
+    fine, coarse = build_nlp(sch), build_nlp(coarse_schedule(sch, 6))
+    lam_g_c = np.arange(1.0, len(coarse.g_labels) + 1)
+    lam_x, lam_g = map_point(fine, coarse, np.zeros(len(coarse.x_labels)), np.zeros(len(coarse.x_labels)),
+                             lam_g_c, np.zeros(len(fine.x_labels)))
+    lab_c = {lab: i for i, lab in enumerate(coarse.g_labels)}
+    # a transition row exists once on both grids: taken as is
+    row = next(lab for lab in fine.g_labels if lab.startswith("entering phase flight") and "touches" in lab)
+    assert lam_g[fine.g_labels.index(row)] == lam_g_c[lab_c[row]]
+    # the last knot of a phase maps to the last coarse knot, times (6-1)/(12-1)
+    row = "phase flight, knot 11: dynamics of joint x"
+    assert lam_g[fine.g_labels.index(row)] == pytest.approx(lam_g_c[lab_c["phase flight, knot 5: dynamics of joint x"]] * 5 / 11)
+    assert np.all(lam_g != 0)  # every fine row found its coarse row
+
+
+def test_solver_cache_reuses_for_a_height_and_misses_for_structure():
+    from ollie_mb.nlpcache import NLPSOL_CACHE, fingerprint
+    from ollie_mb.solve import Solver
+    from ollie_mb.transcription.formulation import build_nlp
+
+    base = fingerprint(build_nlp(_schedule(knots=8)))
+    assert fingerprint(build_nlp(_schedule(knots=8, jump_height=0.4))) == base  # a bound only
+    assert fingerprint(build_nlp(_schedule(knots=9))) != base                    # more knots
+    assert fingerprint(build_nlp(_schedule(knots=8, e=0.7))) != base             # a constant inside a row
+    assert fingerprint(build_nlp(_schedule(knots=8, impact_law="guard"))) != base
+
+    NLPSOL_CACHE.clear()
+    first = Solver.create(_schedule(knots=8)).run()
+    misses = NLPSOL_CACHE.misses
+    reused = Solver.create(_schedule(knots=8, jump_height=0.4))
+    assert NLPSOL_CACHE.misses == misses and NLPSOL_CACHE.hits >= 1
+    assert reused.solver is Solver.create(_schedule(knots=8)).solver
+    high = reused.run()
+    NLPSOL_CACHE.clear()
+    fresh = Solver.create(_schedule(knots=8, jump_height=0.4)).run()
+    assert first.success and high.success and fresh.success
+    assert high.info["apex"] == pytest.approx(0.4, abs=1e-8)  # the reused solver took the new bound
+    assert high.info["objective"] == pytest.approx(fresh.info["objective"], rel=1e-8)
+    assert high.info["objective"] != pytest.approx(first.info["objective"], rel=1e-3)
+
+
+def test_kickoff_height_of_the_requirement_is_the_geometry():
+    """The shipped requirement's minimum is the CoM height with back wheel and tail on the ground,
+    found here numerically from the URDF's frames (not from the schedule's formula)."""
+    from ollie_mb.model import solve_configuration
+    from ollie_mb.schedule import load_schedule
+
+    sch = load_schedule(None, {"knots": 4})
+    model, spec = sch.model, sch.spec
+    q = np.array([0.0, 0.2, 0.5, np.pi / 2])
+    sol = solve_configuration(model, q, {"back_axle": spec.points["back"].height, "tail_tip": 0.0}, ["y", "phi"],
+                              fixed={"x": 0.0, "theta": np.pi / 2})
+    (req,) = spec.requires
+    assert req.min == pytest.approx(sol[model.joint_index("y")], abs=1e-9)
+    assert req.min == pytest.approx(0.2256, abs=1e-4)  # Table 1's geometry, as the issue states
+
+
+def test_height_below_kickoff_is_refused_before_solving(capsys, tmp_path):
+    rc, out, err = run_cli(capsys, "solve", "--height", "0.2", "--out", str(tmp_path / "o"), "--no-plot")
+    assert rc == 2
+    assert "requires[0]" in err and "kick-off" in err and "0.2256" in err and "Traceback" not in err
+    assert "building the NLP" not in out
+    assert not (tmp_path / "o" / "solution.json").exists()
+
+
+def test_progress_quiet_in_a_pipe_and_on_request(capsys, tmp_path):
+    args = ("solve", "--set", "knots=8", "--no-plot", "--no-verify")
+    rc, out, err = run_cli(capsys, *args, "--out", str(tmp_path / "a"))  # capsys: not a terminal
+    assert rc == 0 and "iteration" not in err
+    rc, out, err = run_cli(capsys, *args, "--out", str(tmp_path / "b"), "--progress")
+    assert rc == 0
+    lines = [ln for ln in err.splitlines() if "iteration" in ln]
+    assert lines and "objective" in lines[0] and "violation" in lines[0]
