@@ -1,72 +1,183 @@
-"""Benchmark: build and solve the default 500-knot ollie, cold, on one core.
+"""Benchmark: this checkout against a previous release, on one core, as medians.
 
-    python experiments/benchmark.py [--runs 3] [--heights 0.3 0.5] [--rule euler]
+    python experiments/benchmark.py [--runs 5] [--heights 0.25 0.3 0.4 0.5] [--old-venv /work/oldvenv]
+                                    [--old-commit a093081] [--no-process] [--no-old]
 
-Prints, per jump height, the median over ``--runs`` of the NLP build time, the
-IPOPT wall time, the iterations, and where the solve time goes (CasADi function
-evaluations against IPOPT's own work, mostly the sparse linear solver).  Each
-run builds the NLP afresh and starts from the default initial guess.  BLAS and
-OpenMP are held to one thread, so the figures are one core's.
+For each case (the default 500-knot ollie at each height, and the max-height
+schedule ``ollie_max.yaml``) and for each code (this checkout, and the release
+installed in ``--old-venv``), ``--runs`` fresh processes each measure:
+
+- ``build``: loading the schedule and model and creating the solver
+  (``Solver.create``: the NLP's SX graph, CasADi's ``nlpsol``, and here also the
+  coarse grid's);
+- ``first``: the first solve in the process (``Solver.run`` from the default
+  start), and ``IPOPT``: the time inside IPOPT's calls (coarse and fine grids
+  together for a coarse-to-fine start);
+- ``cached``: a second ``Solver.create`` + ``run`` of the same schedule in the
+  same process (this checkout reuses the compiled ``nlpsol`` from its in-process
+  cache; the old release builds again);
+- iterations (fine grid; ``+N`` the coarse grid's) and ms per IPOPT iteration.
+
+Then the whole ``ollie-mb solve`` process (start-up, build, solve, verify,
+files, plot) for both, the first run and the median of the others.  There is no
+on-disk cache (measured not to pay: ``ollie_mb/nlpcache.py``), so "cold" and
+"warm" differ only by the operating system's file caches.
+
+Every process runs with one BLAS/OpenMP thread and, where ``taskset`` exists,
+pinned to CPU 0.  The machine may be shared: the figures are medians, and the
+iteration counts (deterministic) are the robust comparison.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_v, "1")
-
-import argparse  # noqa: E402
-import platform  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
-
-
-def run_once(height: float, rule: str | None, knots: int | None):
-    from ollie_mb.schedule import load_schedule
-    from ollie_mb.solve import Solver
-
-    over = {"jump_height": height}
-    if knots:
-        over["knots"] = knots
-    if rule:
-        over["rule"] = rule
-    sch = load_schedule(None, over)
-    t0 = time.perf_counter()
+REPO = Path(__file__).resolve().parents[1]
+WORKER = r"""
+import json, sys, time
+t0 = time.perf_counter()
+from ollie_mb.schedule import load_schedule
+from ollie_mb.solve import Solver
+path, over = sys.argv[1] or None, json.loads(sys.argv[2])
+out = {}
+for name in ("first", "cached"):
+    t = time.perf_counter()
+    sch = load_schedule(path, over)
     solver = Solver.create(sch)
-    build = time.perf_counter() - t0
+    build = time.perf_counter() - t
+    t = time.perf_counter()
     traj = solver.run()
-    st = solver.solver.stats()
-    fun = sum(st.get(f"t_wall_{k}", 0.0) or 0.0 for k in ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l"))
-    return dict(build=build, solve=traj.info["solve_time_s"], iters=traj.info["iterations"], fun=fun,
-                status=traj.info["status"], ok=traj.success, nvar=int(solver.nlp.x.shape[0]), ncon=int(solver.nlp.g.shape[0]),
-                knots=traj.info["knots"], rule=traj.info["rule"])
+    solve = time.perf_counter() - t
+    i = traj.info
+    start = i.get("start") if isinstance(i.get("start"), dict) else {}
+    coarse = (start or {}).get("coarse") or {}
+    out[name] = dict(build=build, solve=solve, ipopt=i.get("ipopt_time_s", i["solve_time_s"]),
+                     iters=i["iterations"], coarse_iters=coarse.get("iterations", 0), ok=bool(i["success"]),
+                     objective=i["objective"], status=i["status"])
+    if sys.argv[3] == "once":
+        break
+print("RESULT " + json.dumps(out))
+"""
+
+
+def _env(old: bool) -> dict:
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", MPLBACKEND="Agg")
+    if old:
+        env.pop("PYTHONPATH", None)
+    else:
+        env["PYTHONPATH"] = str(REPO)
+    return env
+
+
+def _pin() -> list[str]:
+    return ["taskset", "-c", "0"] if shutil.which("taskset") else []
+
+
+def run_worker(python: str, schedule: str, over: dict, old: bool) -> dict:
+    cmd = _pin() + [python, "-c", WORKER, schedule, json.dumps(over), "once" if old else "twice"]
+    res = subprocess.run(cmd, capture_output=True, text=True, env=_env(old), cwd=tempfile.gettempdir())
+    line = [ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")]
+    if not line:
+        raise RuntimeError(f"worker failed ({' '.join(cmd[:3])}): {res.stderr[-2000:]}")
+    return json.loads(line[0][7:])
+
+
+def run_process(exe: str, old: bool, out: Path) -> float:
+    t = time.perf_counter()
+    subprocess.run(_pin() + [exe, "solve", "--out", str(out)], capture_output=True, text=True, env=_env(old),
+                   cwd=tempfile.gettempdir())
+    return time.perf_counter() - t
+
+
+def med(values) -> float:
+    values = [v for v in values if v is not None]
+    return statistics.median(values) if values else float("nan")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--runs", type=int, default=3, help="runs per height (median reported; default 3)")
-    ap.add_argument("--heights", type=float, nargs="+", default=[0.3, 0.5], help="jump heights, m (default 0.3 0.5)")
-    ap.add_argument("--rule", choices=["euler", "trapezoidal"], help="integration rule (default: the schedule's)")
-    ap.add_argument("--knots", type=int, help="knots per phase (default: the schedule's, 100 -> 500 in all)")
+    ap.add_argument("--runs", type=int, default=5, help="fresh processes per case and code (default 5)")
+    ap.add_argument("--heights", type=float, nargs="+", default=[0.25, 0.3, 0.4, 0.5], help="jump heights, m")
+    ap.add_argument("--old-venv", default="/work/oldvenv", help="venv with the previous release installed")
+    ap.add_argument("--old-commit", default="a093081", help="that release's commit (for its max-height schedule)")
+    ap.add_argument("--no-old", action="store_true", help="measure this checkout only")
+    ap.add_argument("--no-process", action="store_true", help="skip the whole-process `ollie-mb solve` timing")
     args = ap.parse_args()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}; "
-          f"one thread for BLAS/OpenMP; {args.runs} cold runs per height")
+
+    old_python = str(Path(args.old_venv) / "bin" / "python")
+    have_old = not args.no_old and Path(old_python).exists()
+    tmp = Path(tempfile.mkdtemp(prefix="ollie-bench-"))
+    old_max = tmp / "ollie_max_old.yaml"
+    if have_old:
+        text = subprocess.run(["git", "-C", str(REPO), "show", f"{args.old_commit}:experiments/schedules/ollie_max.yaml"],
+                              capture_output=True, text=True).stdout
+        old_max.write_text(text)
+    new_max = str(REPO / "experiments" / "schedules" / "ollie_max.yaml")
+    cases = [(f"{h:.2f} m", "", "", {"jump_height": h}) for h in args.heights]
+    cases.append(("max height", new_max, str(old_max), {}))
+
+    print(f"{os.cpu_count()} cores, one BLAS/OpenMP thread, {'pinned to CPU 0' if _pin() else 'not pinned'}; "
+          f"{args.runs} fresh processes per case; medians. This checkout ({REPO.name}) against "
+          f"{args.old_commit if have_old else '(no old release)'}.", flush=True)
     rows = []
-    for h in args.heights:
-        runs = [run_once(h, args.rule, args.knots) for _ in range(args.runs)]
-        med = {k: statistics.median(r[k] for r in runs) for k in ("build", "solve", "iters", "fun")}
-        rows.append((h, runs, med))
-        print(f"  height {h:.2f} m: " + ", ".join(f"{r['status']} {r['iters']} it {r['solve']:.2f} s" for r in runs), flush=True)
-    r0 = rows[0][1][0]
-    print(f"\nNLP: {r0['nvar']} variables, {r0['ncon']} constraints, {r0['knots']} knots, rule {r0['rule']}")
-    print(f"{'height (m)':>10} {'build (s)':>10} {'solve (s)':>10} {'iterations':>10} {'s/iter':>8} {'f-evals (s)':>11} {'IPOPT+linsol (s)':>16}  status")
-    for h, runs, med in rows:
-        ok = sum(r["ok"] for r in runs)
-        print(f"{h:>10.2f} {med['build']:>10.3f} {med['solve']:>10.3f} {med['iters']:>10.0f} {med['solve'] / max(med['iters'], 1):>8.4f} "
-              f"{med['fun']:>11.3f} {med['solve'] - med['fun']:>16.3f}  {ok}/{len(runs)} solved")
-    print("\n(medians; f-evals = CasADi evaluation of objective, constraints, Jacobian and Hessian;"
-          " the rest is IPOPT's own work, mostly the MUMPS factorizations)")
+    for label, new_path, old_path, over in cases:
+        for code in (["new", "old"] if have_old else ["new"]):
+            runs = []
+            for _ in range(args.runs):
+                if code == "new":
+                    runs.append(run_worker(sys.executable, new_path, over, old=False))
+                else:
+                    runs.append(run_worker(old_python, old_path, over, old=True))
+            f = [r["first"] for r in runs]
+            c = [r["cached"] for r in runs if "cached" in r]
+            row = dict(case=label, code=code, build=med(x["build"] for x in f), first=med(x["solve"] for x in f),
+                       ipopt=med(x["ipopt"] for x in f), iters=med(x["iters"] for x in f),
+                       coarse=med(x["coarse_iters"] for x in f),
+                       cached=med(x["build"] + x["solve"] for x in c) if c else med(x["build"] + x["solve"] for x in f),
+                       ok=sum(x["ok"] for x in f), n=len(f), objective=med(x["objective"] for x in f))
+            row["ms_it"] = 1000 * row["ipopt"] / max(row["iters"] + row["coarse"], 1)
+            rows.append(row)
+            print(f"  {label:>10} {code}: " + ", ".join(f"{x['status'][:14]} {x['iters']}+{x['coarse_iters']} it "
+                                                      f"{x['ipopt']:.2f} s f={x['objective']:.4f}" for x in f), flush=True)
+
+    print("\nper case (medians): build = schedule + model + Solver.create (s); first = first solve (s); IPOPT = inside "
+          "IPOPT (s);\niterations = fine (+ coarse); cached = a second create + solve in the same process (s)")
+    hdr = f"{'case':>10} {'code':>4} {'build':>7} {'first':>7} {'IPOPT':>7} {'iterations':>11} {'ms/it':>7} {'cached':>7} {'objective':>10}  solved"
+    print(hdr)
+    for r in rows:
+        its = f"{r['iters']:.0f}" + (f"+{r['coarse']:.0f}" if r["coarse"] else "")
+        print(f"{r['case']:>10} {r['code']:>4} {r['build']:>7.2f} {r['first']:>7.2f} {r['ipopt']:>7.2f} {its:>11} "
+              f"{r['ms_it']:>7.1f} {r['cached']:>7.2f} {r['objective']:>10.4f}  {r['ok']}/{r['n']}")
+    if have_old:
+        print("\nratios old / new (medians):")
+        print(f"{'case':>10} {'build':>7} {'first':>7} {'IPOPT':>7} {'build+first':>12} {'cached':>7} {'iterations':>11}")
+        for rn in rows:
+            if rn["code"] != "new":
+                continue
+            ro = next(r for r in rows if r["case"] == rn["case"] and r["code"] == "old")
+            print(f"{rn['case']:>10} {ro['build'] / rn['build']:>7.2f} {ro['first'] / rn['first']:>7.2f} "
+                  f"{ro['ipopt'] / rn['ipopt']:>7.2f} {(ro['build'] + ro['first']) / (rn['build'] + rn['first']):>12.2f} "
+                  f"{ro['cached'] / rn['cached']:>7.2f} {ro['iters'] / max(rn['iters'] + rn['coarse'], 1):>11.2f}")
+
+    if not args.no_process:
+        print("\nwhole `ollie-mb solve` process (default schedule, 0.3 m, verify and plot included), s:")
+        exes = [("new", str(Path(sys.executable).parent / "ollie-mb"), False)]
+        if have_old:
+            exes.append(("old", str(Path(args.old_venv) / "bin" / "ollie-mb"), True))
+        for code, exe, old in exes:
+            times = [run_process(exe, old, tmp / f"proc_{code}_{i}") for i in range(args.runs)]
+            print(f"  {code}: first run {times[0]:.2f}, median of the next {len(times) - 1}: {med(times[1:]):.2f}  "
+                  f"(all: {', '.join(f'{t:.1f}' for t in times)})", flush=True)
+    shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

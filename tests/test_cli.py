@@ -243,7 +243,8 @@ def test_signal_during_solve_leaves_no_solution(tmp_path, sig, code):
     out = tmp_path / "D"
     out.mkdir()
     (out / JSON_NAME).write_text(json.dumps({"success": True, "stale": True}))  # from an "earlier run"
-    p = _start(["solve", "--set", "knots=60", "--out", str(out), *FAST],  # 300 knots: several seconds
+    # 300 knots at an unreachable height: the coarse grid's solve alone runs for seconds
+    p = _start(["solve", "--set", "knots=60", "--height", "0.55", "--out", str(out), *FAST],
                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         seen = _wait_for(p, "running IPOPT")
@@ -261,7 +262,7 @@ def test_signal_during_solve_leaves_no_solution(tmp_path, sig, code):
         info = json.loads((out / JSON_NAME).read_text())
         assert "stale" not in info and "status" in info
         Trajectory.read(out)
-        assert p.returncode in (0, 1)
+        assert p.returncode in (0, 1, code, -sig)  # the signal may land after the files, while the process exits
     else:
         assert p.returncode == code, (seen + rest, err)
         assert elapsed < 10  # at once, not after the solver finishes
