@@ -78,8 +78,11 @@ def _env(old: bool) -> dict:
     return env
 
 
+CPU = "0"
+
+
 def _pin() -> list[str]:
-    return ["taskset", "-c", "0"] if shutil.which("taskset") else []
+    return ["taskset", "-c", CPU] if shutil.which("taskset") else []
 
 
 def run_worker(python: str, schedule: str, over: dict, old: bool) -> dict:
@@ -111,10 +114,16 @@ def main() -> None:
     ap.add_argument("--old-commit", default="a093081", help="that release's commit (for its max-height schedule)")
     ap.add_argument("--no-old", action="store_true", help="measure this checkout only")
     ap.add_argument("--no-process", action="store_true", help="skip the whole-process `ollie-mb solve` timing")
+    ap.add_argument("--codes", nargs="+", choices=["new", "old"], default=["new", "old"], help="which codes to measure")
+    ap.add_argument("--no-max", action="store_true", help="skip the max-height schedule")
+    ap.add_argument("--cpu", default="0", help="the CPU every process is pinned to (default 0)")
     args = ap.parse_args()
+    global CPU
+    CPU = args.cpu
 
     old_python = str(Path(args.old_venv) / "bin" / "python")
-    have_old = not args.no_old and Path(old_python).exists()
+    have_old = not args.no_old and "old" in args.codes and Path(old_python).exists()
+    codes = [c for c in args.codes if c == "new" or have_old]
     tmp = Path(tempfile.mkdtemp(prefix="ollie-bench-"))
     old_max = tmp / "ollie_max_old.yaml"
     if have_old:
@@ -123,14 +132,15 @@ def main() -> None:
         old_max.write_text(text)
     new_max = str(REPO / "experiments" / "schedules" / "ollie_max.yaml")
     cases = [(f"{h:.2f} m", "", "", {"jump_height": h}) for h in args.heights]
-    cases.append(("max height", new_max, str(old_max), {}))
+    if not args.no_max:
+        cases.append(("max height", new_max, str(old_max), {}))
 
     print(f"{os.cpu_count()} cores, one BLAS/OpenMP thread, {'pinned to CPU 0' if _pin() else 'not pinned'}; "
           f"{args.runs} fresh processes per case; medians. This checkout ({REPO.name}) against "
           f"{args.old_commit if have_old else '(no old release)'}.", flush=True)
     rows = []
     for label, new_path, old_path, over in cases:
-        for code in (["new", "old"] if have_old else ["new"]):
+        for code in codes:
             runs = []
             for _ in range(args.runs):
                 if code == "new":
@@ -157,7 +167,7 @@ def main() -> None:
         its = f"{r['iters']:.0f}" + (f"+{r['coarse']:.0f}" if r["coarse"] else "")
         print(f"{r['case']:>10} {r['code']:>4} {r['build']:>7.2f} {r['first']:>7.2f} {r['ipopt']:>7.2f} {its:>11} "
               f"{r['ms_it']:>7.1f} {r['cached']:>7.2f} {r['objective']:>10.4f}  {r['ok']}/{r['n']}")
-    if have_old:
+    if have_old and "new" in codes:
         print("\nratios old / new (medians):")
         print(f"{'case':>10} {'build':>7} {'first':>7} {'IPOPT':>7} {'build+first':>12} {'cached':>7} {'iterations':>11}")
         for rn in rows:
@@ -170,7 +180,7 @@ def main() -> None:
 
     if not args.no_process:
         print("\nwhole `ollie-mb solve` process (default schedule, 0.3 m, verify and plot included), s:")
-        exes = [("new", str(Path(sys.executable).parent / "ollie-mb"), False)]
+        exes = [("new", str(Path(sys.executable).parent / "ollie-mb"), False)] if "new" in codes else []
         if have_old:
             exes.append(("old", str(Path(args.old_venv) / "bin" / "ollie-mb"), True))
         for code, exe, old in exes:

@@ -212,7 +212,9 @@ def _coarse_solver(schedule: Schedule, rule: str, progress) -> "Solver | None":
     cs = coarse_schedule(schedule, schedule.spec.solver.coarse_knots)
     if cs is None:
         return None
-    cs.spec = cs.spec.model_copy(update={"solver": cs.spec.solver.model_copy(update={"start": "cold"})})
+    so = cs.spec.solver
+    cs.spec = cs.spec.model_copy(update={"solver": so.model_copy(update={
+        "start": "cold", "max_iter": min(so.max_iter, so.coarse_max_iter)})})
     try:
         return Solver.create(cs, rule=rule, progress=progress)
     except (ScheduleError, ValueError):
