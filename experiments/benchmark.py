@@ -135,7 +135,7 @@ def main() -> None:
     if not args.no_max:
         cases.append(("max height", new_max, str(old_max), {}))
 
-    print(f"{os.cpu_count()} cores, one BLAS/OpenMP thread, {'pinned to CPU 0' if _pin() else 'not pinned'}; "
+    print(f"{os.cpu_count()} cores, one BLAS/OpenMP thread, {('pinned to CPU ' + CPU) if _pin() else 'not pinned'}; "
           f"{args.runs} fresh processes per case; medians. This checkout ({REPO.name}) against "
           f"{args.old_commit if have_old else '(no old release)'}.", flush=True)
     rows = []

@@ -223,7 +223,9 @@ def cmd_solve(args) -> int:
         print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s{start}"
               + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
         traj = solver.run(warm=warm)
-    if not args.no_verify:
+    if not args.no_verify and not traj.success:
+        print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
+    elif not args.no_verify:
         try:
             from .verify import verify_trajectory
 
@@ -276,10 +278,11 @@ def failure_text(info: dict, opts=None) -> str:
     if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         why = f"IPOPT stopped ({status}) at a point that does not meet the schedule"
     elif coarse and coarse.get("status") not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        cap = min(getattr(opts, "max_iter", 0) or 0, getattr(opts, "coarse_max_iter", 0) or 0) or "?"
         cwhy = _STATUS_WORDS.get(coarse.get("status"), f"IPOPT status {coarse.get('status')}").format(
-            max_iter=getattr(opts, "max_iter", "?"), max_wall_time=getattr(opts, "max_wall_time", float("nan")))
+            max_iter=cap, max_wall_time=getattr(opts, "max_wall_time", float("nan")))
         why = (f"no solution found: on the coarse grid ({coarse.get('knots')} knots, {coarse.get('iterations')} "
-               f"iterations) {cwhy.replace('solver.max_iter', 'max_iter')}; the full grid, started from there, "
+               f"iterations) {cwhy.replace('solver.max_iter', 'solver.coarse_max_iter')}; the full grid, started from there, "
                f"ended after {info.get('iterations')} iterations ({status}; solver.coarse_fail_iter = "
                f"{getattr(opts, 'coarse_fail_iter', '?')} bounds that try)")
     else:

@@ -6,8 +6,9 @@ current ``x, f, g`` (and multipliers); :data:`PROGRESS` turns that into
 largest distance of ``g`` and ``x`` from their bounds, in the NLP's units) and
 passes it to the sink of the running solve (``Solver.progress``), or does
 nothing when there is none.  :func:`line_printer` makes the sink the CLI uses:
-one line every ``every`` iterations on a stream.  Measured overhead: below
-0.1 ms per iteration (experiments/README.md, "Speed").
+one line every ``every`` iterations on a stream.  Measured overhead: see
+experiments/README.md, "Benchmark" (the figures are computed only for the
+iterations that print).
 """
 
 from __future__ import annotations
@@ -72,17 +73,17 @@ class Progress:
 
     def step(self, arg) -> None:
         self.iteration += 1
-        if self.sink is None or self.nlp is None:
+        if self.sink is None or self.nlp is None or self.iteration % getattr(self.sink, "every", 1):
             return
         nlp = self.nlp
-        x = np.asarray(arg[0]).ravel()
-        g = np.asarray(arg[2]).ravel()
+        x = arg[0].full().ravel()
+        g = arg[2].full().ravel()
         viol = 0.0
         if g.size:
             viol = max(viol, float(np.max(np.maximum(nlp.lbg - g, g - nlp.ubg))))
         if x.size:
             viol = max(viol, float(np.max(np.maximum(nlp.lbx - x, x - nlp.ubx))))
-        self.sink({"stage": self.stage, "iteration": self.iteration, "objective": float(arg[1]),
+        self.sink({"stage": self.stage, "iteration": self.iteration, "objective": float(arg[1].full()[0, 0]),
                    "violation": max(viol, 0.0)})
 
 
@@ -95,11 +96,10 @@ def line_printer(stream=None, every: int = 10):
     t0 = time.perf_counter()
 
     def sink(item: dict) -> None:
-        if item["iteration"] % every:
-            return
         stage = f"{item['stage']:<6} " if item["stage"] else ""
         stream.write(f"    {stage}iteration {item['iteration']:4d}  objective {item['objective']:12.6g}  "
                      f"violation {item['violation']:9.2e}  ({time.perf_counter() - t0:5.1f} s)\n")
         stream.flush()
 
+    sink.every = every  # Progress computes the figures only for these iterations
     return sink

@@ -261,7 +261,7 @@ class Solver(_Strict):
     # grid of ``coarse_knots`` knots in its longest phase (ollie_mb.coarse)
     start: Literal["cold", "coarse"] = "cold"
     coarse_knots: Annotated[int, Field(ge=3)] = 20
-    coarse_max_iter: Annotated[int, Field(gt=0)] = 300  # the coarse grid's iteration limit
+    coarse_max_iter: Annotated[int, Field(gt=0)] = 200  # the coarse grid's iteration limit
     # iteration budget of the fine solve when the coarse one did not succeed: a request
     # the coarse grid cannot meet ends after this many fine iterations instead of max_iter
     coarse_fail_iter: Annotated[int, Field(gt=0)] = 150

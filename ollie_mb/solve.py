@@ -106,15 +106,18 @@ class Solver:
     def function(self, extra: dict | None) -> ca.Function:
         """The compiled IPOPT function with ``extra`` options on top of the schedule's (cached)."""
         opts = dict(self.ipopt, **(extra or {}))
-        key = (self._key, repr(sorted(opts.items())))
+        # the iteration callback only where progress is shown: it costs CasADi's copies every iteration
+        progress = self.progress is not None
+        key = (self._key, repr(sorted(opts.items())), progress)
         fn = _NLPSOL_CACHE.get(key)
         if fn is None:
             nlp = self.nlp
             problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
-            fn = ca.nlpsol("hybrid", "ipopt", problem, {
-                "ipopt": opts, "print_time": False, "error_on_fail": False,
-                "iteration_callback": _PROGRESS.callback(int(nlp.x.shape[0]), int(nlp.g.shape[0])),
-                "iteration_callback_step": 1})
+            cas = {"ipopt": opts, "print_time": False, "error_on_fail": False}
+            if progress:
+                cas.update(iteration_callback=_PROGRESS.callback(int(nlp.x.shape[0]), int(nlp.g.shape[0])),
+                           iteration_callback_step=1)
+            fn = ca.nlpsol("hybrid", "ipopt", problem, cas)
             _NLPSOL_CACHE.put(key, fn)
         return fn
 
