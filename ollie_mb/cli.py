@@ -164,11 +164,21 @@ def _print_contact_configurations(model) -> None:
 
 
 # --------------------------------------------------------------------------- solve
+def _coarse_text(info: dict) -> str:
+    """``after N on a coarse grid of K knots`` for a coarse-to-fine start, else ''."""
+    start = info.get("start")
+    if isinstance(start, dict) and start.get("coarse"):
+        c = start["coarse"]
+        text = f"   (after {c['iterations']} on a coarse grid of {c['knots']} knots, {c['status']})"
+        return text + ("; then cold" if start.get("then") == "cold" else "")
+    return ""
+
+
 def summary_lines(traj) -> list[str]:
     i = traj.info
     lines = [
         f"status      {i['status']}  ({'solved' if i['success'] else 'NOT solved'})",
-        f"iterations  {i['iterations']}",
+        f"iterations  {i['iterations']}" + _coarse_text(i),
         f"solve time  {i['solve_time_s']:.3f} s   (build {i['build_time_s']:.3f} s)",
         f"objective   {i['objective']:.6g}",
         f"violation   {i['max_violation']:.2e}" + ("" if i["success"] else f"   worst: {i.get('worst_constraint', '')}"),
@@ -177,6 +187,7 @@ def summary_lines(traj) -> list[str]:
         lines.append(f"jump height {i['jump_height']:.4f} m requested")
     for k, v in (i.get("report") or {}).items():
         unit = "s" if k in ("kickoff", "liftoff") or k.endswith("_time") else ""
+        unit = ((i.get("peaks") or {}).get(k) or {}).get("unit", unit)
         lines.append(f"{k:<11} {v:.4f} {unit}".rstrip())
     lines.append(f"duration    {i['duration_s']:.4f} s over {i['knots']} knots ({i['rule']})")
     for n, v in ((i.get("design") or {}).get("values") or {}).items():
@@ -185,6 +196,7 @@ def summary_lines(traj) -> list[str]:
         side = d.get("at_bound", {}).get(n)
         lines.append(f"design      {n} = {v:.6g}  (bounds [{lo:g}, {hi:g}], start {d['start'][n]:g}"
                      + (f"; at the {side} bound)" if side else ")"))
+    lines += physics_summary_lines(i)
     if "verify" in i:
         lines.append(f"verify      {i['verify']['verdict']}")
     return lines
@@ -199,6 +211,28 @@ def optimal_design_schedule(sch, traj):
 
     model = sch.model.at_design(values)
     return Schedule(sch.spec, sch.path, sch.sha256, sch.parameters, model.args, model)
+
+
+def physics_summary_lines(i: dict) -> list[str]:
+    """The idealisations of a result: true peaks, durations on a bound, actuator impulses and work at impacts."""
+    lines = []
+    for k, p in (i.get("peaks") or {}).items():
+        req = f"requested {p['requested']:.4f} {p['unit']}, " if p.get("requested") is not None else ""
+        lines.append(f"peak        {k}: {req}{p['value_at_knot']:.4f} {p['unit']} at knot {p['knot']} (t = {p['t_knot_s']:.3f} s); "
+                     f"true peak {p['peak']:.4f} {p['unit']} at t = {p['t_peak_s']:.3f} s ({p['phase_peak']})")
+    for ph in i.get("phases") or []:
+        if "duration_s" not in ph:
+            continue
+        lo, hi = ph["bounds_s"]
+        on = f"  ON ITS {ph['at_bound'].upper()} BOUND" if ph.get("at_bound") else ""
+        lines.append(f"phase       {ph['name']:<14} {ph['duration_s']:.4f} s in [{lo:.4g}, {hi:.4g}] s{on}")
+    for tr in i.get("transitions") or []:
+        for n, a in (tr.get("actuators") or {}).items():
+            law = a["law"] + (f" (bound {a['duration_s']:g} s x effort limit)" if a.get("duration_s") and a["law"] == "hold" else "")
+            law += "" if a.get("declared", True) else " (default)"
+            lines.append(f"impact      {tr['touchdown']} -> {tr['phase']} (t = {tr['t']:.3f} s): {n} {law}: impulse "
+                         f"{a['impulse']:+.4g} {a['impulse_unit']}, work {a['work_J']:+.4g} J")
+    return lines
 
 
 def cmd_solve(args) -> int:
@@ -219,13 +253,21 @@ def cmd_solve(args) -> int:
     with _exit_at_once_on_signals():
         print("  building the NLP ...", end="", flush=True)
         t0 = time.perf_counter()
-        solver = Solver.create(sch, rule=rule)
+        progress = None
+        if (args.progress if args.progress is not None else sys.stderr.isatty()) and not args.verbose:
+            from .progress import line_printer
+
+            progress = line_printer(sys.stderr)
+        solver = Solver.create(sch, rule=rule, progress=progress)
         print(f" done ({time.perf_counter() - t0:.1f} s)", flush=True)
-        print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s"
+        start = f"; first on a coarse grid of {solver.coarse.nlp.total_knots} knots" if solver.coarse and not warm else ""
+        print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s{start}"
               + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
         traj = solver.run(warm=warm)
     optimal = optimal_design_schedule(sch, traj)
-    if not args.no_verify:
+    if not args.no_verify and not traj.success:
+        print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
+    elif not args.no_verify:
         try:
             from .verify import verify_trajectory
 
@@ -277,8 +319,18 @@ def failure_text(info: dict, opts=None) -> str:
     """Why a solve is not a success, in words, with the largest violated constraint."""
     status = str(info.get("status", "unknown"))
     fields = {"max_iter": getattr(opts, "max_iter", "?"), "max_wall_time": getattr(opts, "max_wall_time", float("nan"))}
+    start = info.get("start") if isinstance(info.get("start"), dict) else {}
+    coarse = start.get("coarse") or {}
     if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         why = f"IPOPT stopped ({status}) at a point that does not meet the schedule"
+    elif coarse and coarse.get("status") not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        cap = min(getattr(opts, "max_iter", 0) or 0, getattr(opts, "coarse_max_iter", 0) or 0) or "?"
+        cwhy = _STATUS_WORDS.get(coarse.get("status"), f"IPOPT status {coarse.get('status')}").format(
+            max_iter=cap, max_wall_time=getattr(opts, "max_wall_time", float("nan")))
+        why = (f"no solution found: on the coarse grid ({coarse.get('knots')} knots, {coarse.get('iterations')} "
+               f"iterations) {cwhy.replace('solver.max_iter', 'solver.coarse_max_iter')}; the full grid, started from there, "
+               f"ended after {info.get('iterations')} iterations ({status}; solver.coarse_fail_iter = "
+               f"{getattr(opts, 'coarse_fail_iter', '?')} bounds that try)")
     else:
         why = _STATUS_WORDS.get(status, f"did not converge (IPOPT status {status})").format(**fields)
     viol = info.get("max_violation")
@@ -389,7 +441,8 @@ def _finite(unit: str):
 
 # --------------------------------------------------------------------------- parser
 EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed, files still written and marked "
-              "failed; 2 bad input (the message names the file, the field and the value); 130 interrupted (Ctrl-C); "
+              "failed; 2 bad input (the message names the file, the field and the value) or a request the schedule "
+              "refuses (its requires: list, e.g. a jump height below the kick-off height); 130 interrupted (Ctrl-C); "
               "143 terminated (SIGTERM)")
 
 # units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help
@@ -469,6 +522,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--verbose", action="store_true", help="print IPOPT's iteration log (print_level 5: one line per "
                                                           "iteration with the objective and the violation); "
                                                           "default: progress lines only")
+    s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="one line on standard error every 10 IPOPT iterations (iteration, objective, largest "
+                        "violation); default: on when standard error is a terminal, off in a pipe or file")
     s.set_defaults(func=cmd_solve)
 
     for name, helptext in (("sweep", "solve one schedule over a range of a parameter"),

@@ -93,14 +93,42 @@ class Point(_Strict):
     height: Number = 0.0
 
 
+class ImpactActuator(_Strict):
+    """What a motion-controlled joint's actuator does during an impact (which takes no time).
+
+    ``law: hold`` — the joint is locked: its velocity is continuous through the
+    impact and the actuator delivers whatever impulse (N m s for a revolute
+    joint, N s for a prismatic one) that needs.  With ``duration`` (s, the
+    impact's real duration, an idealisation declared in the schedule) that
+    impulse is bounded by the joint's effort limit times the duration:
+    ``effort`` gives ``[lo, hi] x duration``; ``torque_speed`` gives
+    ``|impulse| <= duration x stall (1 - |velocity| / free_speed)`` at the held
+    velocity.  A joint with an effort limit cannot hold without ``duration``.
+    ``law: free`` — no impulsive effort: the joint's row of the momentum balance
+    holds with zero impulse (its velocity jumps as the impact makes it);
+    ``duration`` is then only recorded.
+    """
+
+    law: Literal["hold", "free"]
+    duration: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+
+
+DEFAULT_ACTUATOR = ImpactActuator(law="hold")  # a joint without an effort limit that a touchdown does not name
+
+
 class Touchdown(_Strict):
     """A point reaches the ground at the start of a phase, with an impact.
 
     ``law: newton`` — Newton's restitution at the point: its normal velocity after
     is ``-restitution`` times the one before, by a non-negative normal impulse;
-    motion-controlled joints keep their velocity (the motor takes an impulse).
+    each motion-controlled joint does what ``actuators`` declares for it
+    (:class:`ImpactActuator`: ``hold``, ``free``, or ``hold`` with an impulse
+    bound ``duration``); a joint it does not name holds (the paper's
+    assumption), unless the joint has an effort limit: then it must be named.
     ``law: guard`` — the paper's guard: the velocity of ``joint`` is multiplied by
-    ``-restitution``, every other velocity is unchanged.
+    ``-restitution``, every other velocity is unchanged (motion-controlled joints
+    hold).  It cannot keep contacts that stay down at rest, so it is refused
+    where a contact stays down through the impact.
     A point that is a contact of the new phase must land plastically
     (``restitution: 0``); otherwise it strikes and leaves.
     """
@@ -109,6 +137,14 @@ class Touchdown(_Strict):
     law: Literal["newton", "guard"] = "newton"
     restitution: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 0.0
     joint: str | None = None
+    actuators: dict[str, Union[Literal["hold", "free"], ImpactActuator]] = {}
+
+    def actuator(self, joint: str) -> tuple[ImpactActuator, bool]:
+        """``(law, declared)`` of a motion-controlled joint at this impact."""
+        a = self.actuators.get(joint)
+        if a is None:
+            return DEFAULT_ACTUATOR, False
+        return (ImpactActuator(law=a) if isinstance(a, str) else a), True
 
     @model_validator(mode="after")
     def _guard_joint(self):
@@ -299,6 +335,25 @@ class Solver(_Strict):
     print_level: Annotated[int, Field(ge=0, le=12)] = 0
     max_wall_time: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 300.0
     options: dict[str, Union[Number, str, int]] = {}
+    # how a cold solve starts: "cold" from the default guess on the schedule's grid;
+    # "coarse" from the solution (primal and multipliers) of the same schedule on a
+    # grid of ``coarse_knots`` knots in its longest phase (ollie_mb.coarse)
+    start: Literal["cold", "coarse"] = "cold"
+    coarse_knots: Annotated[int, Field(ge=3)] = 20
+    coarse_max_iter: Annotated[int, Field(gt=0)] = 200  # the coarse grid's iteration limit
+    # iteration budget of the fine solve when the coarse one did not succeed: a request
+    # the coarse grid cannot meet ends after this many fine iterations instead of max_iter
+    coarse_fail_iter: Annotated[int, Field(gt=0)] = 150
+
+
+class Requirement(_Strict):
+    """A precondition of the request, checked before anything is built: ``value`` within
+    ``[min, max]``; ``message`` says why in the field's words."""
+
+    value: Number
+    min: Number | None = None
+    max: Number | None = None
+    message: str
 
 
 class Tracking(_Strict):
@@ -323,6 +378,7 @@ class ScheduleSpec(_Strict):
     joints: dict[str, JointSpec] = {}
     points: dict[str, Point] = {}
     phases: Annotated[list[Phase], Field(min_length=1)]
+    requires: list[Requirement] = []
     initial: Boundary = Boundary()
     final: Boundary = Boundary()
     constraints: list[KnotConstraint] = []
@@ -635,6 +691,7 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     problems = check_references(spec, model)
     if problems:
         raise _problems_error(path, problems)
+    check_requirements(spec, path, raw.get("requires"))
     return Schedule(spec, path.resolve(), hashlib.sha256(raw_bytes).hexdigest(), resolved_params, model.args, model)
 
 
@@ -717,7 +774,8 @@ _MISSING = object()
 
 # how a few types and models are written in a schedule, for "expected ..."
 _MODEL_FORMS = {
-    "Touchdown": "{touchdown: POINT, law: newton|guard, restitution: E, joint: JOINT}",
+    "Touchdown": "{touchdown: POINT, law: newton|guard, restitution: E, joint: JOINT, actuators: {JOINT: hold|free}}",
+    "ImpactActuator": "hold | free | {law: hold|free, duration: S}",
     "Liftoff": "{liftoff: POINT}",
     "PhaseKnot": "{phase: NAME, knot: K}",
 }
@@ -989,6 +1047,23 @@ def _written_as(written: dict, body: dict, loc: tuple, overrides: dict) -> str:
     return text + (", " + ", ".join(sets) if sets else "") + ")"
 
 
+class RequestRefused(ScheduleError):
+    """A request the schedule declares it cannot meet (``requires:``): refused before solving."""
+
+
+def check_requirements(spec: ScheduleSpec, path: Path, written=None) -> None:
+    """Raise :class:`RequestRefused` naming the first ``requires`` entry the values do not meet."""
+    for i, req in enumerate(spec.requires):
+        lo = -math.inf if req.min is None else req.min
+        hi = math.inf if req.max is None else req.max
+        if not lo <= req.value <= hi:
+            src = ""
+            if isinstance(written, list) and i < len(written) and isinstance(written[i], dict):
+                src = f" ('{written[i].get('value')}')"
+            bound = f"below the minimum {lo:.4g}" if req.value < lo else f"above the maximum {hi:.4g}"
+            raise RequestRefused(f"{path}: requires[{i}]: value {req.value:.4g}{src} is {bound}: {req.message}")
+
+
 def resolve_knot(spec: ScheduleSpec, ref) -> int:
     """Global knot index (0-based, phases laid end to end) of a knot reference.
 
@@ -1086,6 +1161,7 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
                         joint_ok(ev.joint, f"{w}.joint")
                     if ev.law == "newton" and ev.joint is not None and ev.joint not in joints:
                         joint_ok(ev.joint, f"{w}.joint")
+                    problems += impact_actuator_problems(spec, ev, w, prev & cur)
                     touched.add(ev.touchdown)
                 else:
                     if not point_ok(ev.liftoff, f"{w}.liftoff"):
@@ -1159,4 +1235,44 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
                                 f"phases: {', '.join(names)}")
         else:
             quantity_ok(r, f"report.{name}")
+    return problems
+
+
+def torque_limited(js: JointSpec) -> bool:
+    """True when the joint's effort is bounded (``effort`` or ``torque_speed``)."""
+    return js.effort is not None or js.torque_speed is not None
+
+
+def impact_actuator_problems(spec: ScheduleSpec, ev: Touchdown, where: str, stay: set[str]) -> list[str]:
+    """What is wrong with a touchdown's actuator declarations (and the guard's scope)."""
+    problems = []
+    controlled = [n for n, js in spec.joints.items() if js.control == "acceleration"]
+    for jn in ev.actuators:
+        if jn not in controlled:
+            problems.append(f"{where}.actuators.{jn}: '{jn}' is not a motion-controlled joint{did_you_mean(jn, controlled)}; "
+                            f"expected one of: {', '.join(controlled) or '(none: no joint has control: acceleration)'}")
+    if ev.law == "guard":
+        if stay:
+            problems.append(f"{where}.law: guard changes only v[{ev.joint}] and keeps every other velocity, so it cannot keep "
+                            f"{', '.join(sorted(stay))} (staying down through the impact) at rest on the ground; "
+                            f"expected law: newton here (it zeroes the staying contacts' normal velocity)")
+        for jn in controlled:
+            act, declared = ev.actuator(jn)
+            if declared and act.law == "free":
+                problems.append(f"{where}.actuators.{jn}: the guard keeps v[{jn}] (hold); found free; expected law: newton for a free actuator")
+            elif torque_limited(spec.joints[jn]):
+                problems.append(f"{where}.law: guard keeps v[{jn}] by an unbounded impulse, but joints.{jn} is torque-limited; "
+                                f"expected law: newton with actuators: {{{jn}: free}} or {{{jn}: {{law: hold, duration: S}}}}")
+        return problems
+    for jn in controlled:
+        act, declared = ev.actuator(jn)
+        limited = torque_limited(spec.joints[jn])
+        if act.law == "hold" and act.duration is None and limited:
+            found = "hold with no duration" if declared else "nothing (the default is an unbounded hold)"
+            problems.append(f"{where}.actuators.{jn}: joints.{jn} is torque-limited, so it cannot take an unbounded impulse at the "
+                            f"impact; found {found}; expected {jn}: free or {jn}: {{law: hold, duration: S}} "
+                            f"(impulse <= effort limit x S)")
+        if act.law == "hold" and act.duration is not None and not limited:
+            problems.append(f"{where}.actuators.{jn}.duration: a bounded hold needs an effort limit on joints.{jn} "
+                            f"(effort or torque_speed); found none")
     return problems

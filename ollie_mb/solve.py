@@ -17,6 +17,9 @@ import casadi as ca
 import numpy as np
 
 from .guess import initial_guess
+from .errors import ScheduleError
+from .nlpcache import NLPSOL_CACHE as _NLPSOL_CACHE, fingerprint
+from .progress import PROGRESS as _PROGRESS
 from .schedule import Schedule, resolve_knot
 from .trajectory import Trajectory
 from .transcription.formulation import HybridNLP, build_nlp
@@ -24,57 +27,208 @@ from .transcription.formulation import HybridNLP, build_nlp
 FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted as "meets the schedule"
 
 
+# IPOPT options of a start from a good point with its multipliers (the coarse-to-fine start):
+# take the point as given and start the barrier parameter small, near where it ended.
+WARM_START_OPTIONS = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-6,
+    "warm_start_bound_push": 1e-9,
+    "warm_start_bound_frac": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "warm_start_slack_bound_frac": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+}
+
+
+def ipopt_options(opts) -> dict:
+    """IPOPT options from a schedule's ``solver:`` (:class:`ollie_mb.schedule.Solver`)."""
+    ipopt = {
+        "max_iter": opts.max_iter,
+        "tol": opts.tol,
+        "constr_viol_tol": min(FEASIBILITY_TOL / 10, 1e-7),
+        "linear_solver": opts.linear_solver,
+        "print_level": opts.print_level,
+        "max_wall_time": opts.max_wall_time,
+        "sb": "yes",
+        "hessian_approximation": "exact",
+        "mu_strategy": "adaptive",
+    }
+    if opts.linear_solver == "mumps":
+        # Measured on the default 500-knot schedule (experiments/benchmark.py): MUMPS's default
+        # pivot tolerance (1e-6) delays pivots on these KKT systems until it
+        # reallocates its workspace (up to 40x) at every factorization; 1e-8 keeps
+        # the factorizations lean (5-20x faster here) without losing convergence.
+        ipopt.update({"mumps_pivtol": 1e-8, "mumps_mem_percent": 20})
+    ipopt.update(opts.options)
+    return ipopt
+
+
 @dataclass
 class Solver:
-    """A compiled IPOPT solver for one NLP, reusable for several initial points."""
+    """IPOPT for one NLP, reusable for several initial points and for every schedule of the same structure.
+
+    The problem (:class:`~ollie_mb.transcription.formulation.HybridNLP`: expressions,
+    bounds, labels) and the solver are separate: ``run`` takes the bounds from
+    ``nlp`` at each call, so :meth:`for_schedule` can hand the compiled IPOPT of one
+    schedule to another whose NLP is the same function (a sweep over a value that
+    only enters bounds, such as the jump height).  The compiled ``nlpsol`` objects
+    live in an in-process cache (:mod:`ollie_mb.nlpcache`) keyed by the NLP's
+    fingerprint and the IPOPT options.  With ``solver.start: coarse`` a cold ``run``
+    first solves the schedule on a coarse grid (:mod:`ollie_mb.coarse`).
+    """
 
     nlp: HybridNLP
-    solver: ca.Function
     build_time_s: float
-    ipopt: dict | None = None  # the options ``solver`` was built with
+    ipopt: dict
+    progress: object = None  # callable(dict) for a line every few iterations, or None
+    coarse: "Solver | None" = None
+    _key: str = ""
 
     @classmethod
-    def create(cls, schedule: Schedule, rule: str | None = None, nlp: HybridNLP | None = None) -> "Solver":
+    def create(cls, schedule: Schedule, rule: str | None = None, nlp: HybridNLP | None = None,
+               progress=None) -> "Solver":
         t0 = time.perf_counter()
         nlp = nlp or build_nlp(schedule, rule=rule)
-        opts = schedule.spec.solver
-        ipopt = {
-            "max_iter": opts.max_iter,
-            "tol": opts.tol,
-            "constr_viol_tol": min(FEASIBILITY_TOL / 10, 1e-7),
-            "linear_solver": opts.linear_solver,
-            "print_level": opts.print_level,
-            "max_wall_time": opts.max_wall_time,
-            "sb": "yes",
-            "hessian_approximation": "exact",
-            "mu_strategy": "adaptive",
-        }
-        if opts.linear_solver == "mumps":
-            # Measured on the default 500-knot schedule (experiments/benchmark.py): MUMPS's default
-            # pivot tolerance (1e-6) delays pivots on these KKT systems until it
-            # reallocates its workspace (up to 40x) at every factorization; 1e-8 keeps
-            # the factorizations lean (5-20x faster here) without losing convergence.
-            ipopt.update({"mumps_pivtol": 1e-8, "mumps_mem_percent": 20})
-        ipopt.update(opts.options)
-        problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
-        solver = ca.nlpsol("hybrid", "ipopt", problem, {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
-        return cls(nlp, solver, time.perf_counter() - t0, ipopt)
+        self = cls(nlp, 0.0, ipopt_options(schedule.spec.solver), progress)
+        self._key = fingerprint(nlp)
+        if schedule.spec.solver.start == "coarse":
+            self.coarse = _coarse_solver(schedule, nlp.rule, progress)
+        # the solver most runs use, compiled now (so build_time_s holds it)
+        self.function(WARM_START_OPTIONS if self.coarse is not None else None)
+        self.build_time_s = time.perf_counter() - t0
+        return self
+
+    @property
+    def solver(self) -> ca.Function:
+        """The IPOPT function of a plain (cold or primal warm) start."""
+        return self.function(None)
+
+    def function(self, extra: dict | None) -> ca.Function:
+        """The compiled IPOPT function with ``extra`` options on top of the schedule's (cached)."""
+        opts = dict(self.ipopt, **(extra or {}))
+        # the iteration callback only where progress is shown: it costs CasADi's copies every iteration
+        progress = self.progress is not None
+        key = (self._key, repr(sorted(opts.items())), progress)
+        fn = _NLPSOL_CACHE.get(key)
+        if fn is None:
+            nlp = self.nlp
+            problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
+            cas = {"ipopt": opts, "print_time": False, "error_on_fail": False}
+            if progress:
+                cas.update(iteration_callback=_PROGRESS.callback(int(nlp.x.shape[0]), int(nlp.g.shape[0])),
+                           iteration_callback_step=1)
+            fn = ca.nlpsol("hybrid", "ipopt", problem, cas)
+            _NLPSOL_CACHE.put(key, fn)
+        return fn
 
     def run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
         nlp = self.nlp
         t0 = time.perf_counter()
+        start = None
+        codesign = len(nlp.design_idx) > 0
+        if x0 is None and warm is None and self.coarse is not None and not codesign:
+            traj, start = self._run_coarse_to_fine()
+            if traj is not None:
+                traj.info["solve_time_s"] = time.perf_counter() - t0
+                return traj
         staged = None
-        solver, extra = self.solver, {}
         if x0 is None:
             x0 = warm_start_point(nlp, warm) if warm is not None else initial_guess(nlp)
-            if warm is None and len(nlp.design_idx):
+            if warm is None and codesign:
                 res, stats, staged = self._codesign_starts(x0)
         if staged is None:
-            res = solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **extra)
-            stats = solver.stats()
-        wall = time.perf_counter() - t0
-        x = np.asarray(res["x"]).ravel()
-        g = np.asarray(res["g"]).ravel()
+            res, stats = self._call(self.solver, x0=x0, stage="fine" if self.coarse and not codesign else "")
+        info = {"warm_start": warm is not None, "start": start or ("warm" if warm is not None else "cold")}
+        if staged is not None:
+            info["codesign_starts"] = staged
+        return self._result(res, stats, time.perf_counter() - t0, info)
+
+    def _fixed_design_stage(self, x0: np.ndarray) -> tuple[np.ndarray, dict, dict]:
+        """Solve first with the design variables held at their start (the same NLP, their bounds
+        closed); the co-design then starts from that motion and its multipliers with IPOPT's warm
+        start (small barrier), so it improves on the start design's optimum.  From the default
+        guess directly, the free design steers IPOPT into poorer basins of this nonconvex problem
+        (experiments/README.md, "Co-design").  Returns (initial point, warm-start arguments, report)."""
+        nlp = self.nlp
+        di = nlp.design_idx
+        lbx, ubx = nlp.lbx.copy(), nlp.ubx.copy()
+        lbx[di] = ubx[di] = np.clip(x0[di], nlp.lbx[di], nlp.ubx[di])
+        res, stats = self._call(self.solver, x0=x0, lbx=lbx, ubx=ubx)
+        ok = bool(stats.get("success", False))
+        report = {"status": str(stats.get("return_status", "unknown")), "iterations": int(stats.get("iter_count", -1)),
+                  "objective": float(res["f"][0]), "used": ok}
+        if not ok:
+            return x0, {}, report
+        lam_x = np.array(res["lam_x"])
+        lam_x[di] = 0.0  # the design's bounds open: no active-bound multiplier
+        return res["x"], {"lam_x0": lam_x, "lam_g0": res["lam_g"]}, report
+
+    def _codesign_starts(self, x0: np.ndarray):
+        """A co-design from the default guess, two ways, keeping the better solved one:
+        ``direct`` (design free from the start) and ``fixed_first`` (the start design's optimum
+        first, then the design freed under IPOPT's warm start).  The problem is nonconvex and
+        neither way finds the better local optimum every time (experiments/README.md, "Co-design").
+        Returns (IPOPT result, its stats, what each way gave)."""
+        runs = {"direct": self._call(self.solver, x0=x0)}
+        x1, extra, stage = self._fixed_design_stage(x0)
+        if extra:
+            runs["fixed_first"] = self._call(self.function(WARM_START_OPTIONS), x0=x1, **extra)
+
+        def ok(r):
+            res, st = r
+            return bool(st.get("success", False)) and bool(np.all(np.isfinite(res["x"])))
+
+        report = {k: {"status": str(st.get("return_status")), "iterations": int(st.get("iter_count", -1)),
+                      "objective": float(r["f"][0]), "success": ok((r, st))} for k, (r, st) in runs.items()}
+        report["fixed_design_stage"] = stage
+        good = [k for k in runs if ok(runs[k])] or list(runs)
+        best = min(good, key=lambda k: float(runs[k][0]["f"][0]))
+        report["chosen"] = best
+        return runs[best][0], runs[best][1], report
+
+    # -- internals -------------------------------------------------------------
+    def _call(self, fn, stage: str = "", **kw):
+        nlp = self.nlp
+        _PROGRESS.begin(self.progress, nlp, stage)
+        t0 = time.perf_counter()
+        bounds = {"lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg}
+        bounds.update({k: kw.pop(k) for k in list(kw) if k in bounds})
+        try:
+            res = fn(**bounds, **kw)
+        finally:
+            _PROGRESS.end()
+        stats = dict(fn.stats())
+        stats["t_wall_call"] = time.perf_counter() - t0  # IPOPT's run, evaluations included
+        return {k: np.asarray(v).ravel() for k, v in res.items()}, stats
+
+    def _run_coarse_to_fine(self):
+        """Solve the coarse grid cold, then the fine one from it; (Trajectory, None) or (None, start info) to go cold."""
+        from .coarse import map_point
+
+        nlp, C = self.nlp, self.coarse
+        t0 = time.perf_counter()
+        rc, stc = C._call(C.solver, x0=initial_guess(C.nlp), stage="coarse")
+        coarse_ok = bool(stc.get("success", False))
+        coarse_info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
+                       "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
+                       "ipopt_time_s": stc["t_wall_call"]}
+        ctraj = make_trajectory(C.nlp, rc["x"], {"success": coarse_ok, "rule": C.nlp.rule})
+        x0 = warm_start_point(nlp, ctraj)
+        lam_x, lam_g = map_point(nlp, C.nlp, rc["x"], rc["lam_x"], rc["lam_g"], x0)
+        extra = dict(WARM_START_OPTIONS)
+        if not coarse_ok:
+            # the coarse grid could not meet the request: a bounded try on the fine grid, then the verdict
+            extra["max_iter"] = min(self.ipopt["max_iter"], self.nlp.schedule.spec.solver.coarse_fail_iter)
+        res, st = self._call(self.function(extra), x0=x0, lam_x0=lam_x, lam_g0=lam_g, stage="fine")
+        start = {"mode": "coarse", "coarse": coarse_info}
+        if bool(st.get("success", False)) or not coarse_ok:
+            return self._result(res, st, 0.0, {"warm_start": False, "start": start}), None
+        start["fine_from_coarse"] = str(st.get("return_status"))
+        return None, {**start, "then": "cold"}  # a good coarse solution the fine grid did not follow: go cold
+
+    def _result(self, res: dict, stats: dict, wall: float, extra: dict) -> Trajectory:
+        nlp = self.nlp
+        x, g = res["x"], res["g"]
         viol_g = np.maximum(nlp.lbg - g, g - nlp.ubg)
         viol_x = np.maximum(nlp.lbx - x, x - nlp.ubx)
         worst_g = int(np.argmax(viol_g)) if viol_g.size else -1
@@ -92,77 +246,34 @@ class Solver:
             "status": status,
             "iterations": int(stats.get("iter_count", -1)),
             "solve_time_s": wall,
+            "ipopt_time_s": stats.get("t_wall_call", 0.0),
             "build_time_s": self.build_time_s,
-            "objective": float(res["f"]),
+            "objective": float(res["f"][0]),
             "max_violation": max_viol,
             "worst_constraint": worst,
             "rule": nlp.rule,
-            "warm_start": warm is not None,
         }
-        if staged is not None:
-            info["codesign_starts"] = staged
+        info.update(extra)
+        start = info.get("start")
+        if isinstance(start, dict) and "coarse" in start:
+            info["ipopt_time_s"] += start["coarse"]["ipopt_time_s"]  # coarse and fine together
         return make_trajectory(nlp, x, info)
 
 
-    def _fixed_design_stage(self, x0: np.ndarray) -> tuple[np.ndarray, dict, dict]:
-        """Solve first with the design variables held at their start (the same NLP, their bounds
-        closed); the co-design then starts from that motion and its multipliers with IPOPT's warm
-        start (small barrier), so it improves on the start design's optimum.  From the default
-        guess directly, the free design steers IPOPT into poorer basins of this nonconvex problem
-        (experiments/README.md, "Co-design").  Returns (initial point, warm-start arguments, report)."""
-        nlp = self.nlp
-        di = nlp.design_idx
-        lbx, ubx = nlp.lbx.copy(), nlp.ubx.copy()
-        lbx[di] = ubx[di] = np.clip(x0[di], nlp.lbx[di], nlp.ubx[di])
-        res = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-        stats = self.solver.stats()
-        ok = bool(stats.get("success", False))
-        report = {"status": str(stats.get("return_status", "unknown")), "iterations": int(stats.get("iter_count", -1)),
-                  "objective": float(res["f"]), "used": ok}
-        if not ok:
-            return x0, {}, report
-        lam_x = np.asarray(res["lam_x"]).ravel()
-        lam_x[di] = 0.0  # the design's bounds open: no active-bound multiplier
-        return np.asarray(res["x"]).ravel(), {"lam_x0": lam_x, "lam_g0": res["lam_g"]}, report
+def _coarse_solver(schedule: Schedule, rule: str, progress) -> "Solver | None":
+    """The solver of ``schedule`` on its coarse grid, or None when it has none (already coarse, or it does not coarsen)."""
+    from .coarse import coarse_schedule
 
-    def _codesign_starts(self, x0: np.ndarray):
-        """A co-design from the default guess, two ways, keeping the better solved one:
-        ``direct`` (design free from the start) and ``fixed_first`` (the start design's optimum
-        first, then the design freed under IPOPT's warm start).  The problem is nonconvex and
-        neither way finds the better local optimum every time (experiments/README.md, "Co-design").
-        Returns (IPOPT result, its stats, what each way gave)."""
-        nlp = self.nlp
-        runs = {}
-        res = self.solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-        runs["direct"] = (res, self.solver.stats())
-        x1, extra, stage = self._fixed_design_stage(x0)
-        if extra:
-            w = self._warm_solver()
-            res = w(x0=x1, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **extra)
-            runs["fixed_first"] = (res, w.stats())
-
-        def ok(r):
-            res, st = r
-            return bool(st.get("success", False)) and np.all(np.isfinite(np.asarray(res["x"])))
-
-        report = {k: {"status": str(st.get("return_status")), "iterations": int(st.get("iter_count", -1)),
-                      "objective": float(r["f"]), "success": ok((r, st))} for k, (r, st) in runs.items()}
-        report["fixed_design_stage"] = stage
-        good = [k for k in runs if ok(runs[k])] or list(runs)
-        best = min(good, key=lambda k: float(runs[k][0]["f"]))
-        report["chosen"] = best
-        return runs[best][0], runs[best][1], report
-
-    def _warm_solver(self) -> ca.Function:
-        """The same NLP under IPOPT's warm-start options (built once, on first use)."""
-        if getattr(self, "_warm", None) is None:
-            ipopt = dict(self.ipopt or {})
-            ipopt.update({"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
-                          "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
-            nlp = self.nlp
-            self._warm = ca.nlpsol("hybrid_warm", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g},
-                                   {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
-        return self._warm
+    cs = coarse_schedule(schedule, schedule.spec.solver.coarse_knots)
+    if cs is None:
+        return None
+    so = cs.spec.solver
+    cs.spec = cs.spec.model_copy(update={"solver": so.model_copy(update={
+        "start": "cold", "max_iter": min(so.max_iter, so.coarse_max_iter)})})
+    try:
+        return Solver.create(cs, rule=rule, progress=progress)
+    except (ScheduleError, ValueError):
+        return None
 
 
 def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None = None) -> Trajectory:
@@ -172,6 +283,8 @@ def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None =
 
 def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     """A :class:`Trajectory` from a solution vector, with efforts, impulses and the report figures."""
+    from .physics_report import impact_record, phase_timing, report_peaks
+
     sch = nlp.schedule
     spec, model = sch.spec, sch.model
     d = nlp.unpack(x)
@@ -198,6 +311,9 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
             item.update(kinetic_energy_before=kin[0], kinetic_energy_after=kin[1], energy_lost=kin[0] - kin[1])
             if imp is not None:
                 item["impulses"] = {p: float(val) for p, val in zip([tr.touchdown.touchdown] + tr.stay, imp)}
+            rec = impact_record(sym, model, d["q"][k], d["v"][k - 1], d["v"][k], nlp.points, tr.touchdown.touchdown,
+                                tr.stay, imp, tr.actuators, spec)
+            item.update(actuators=rec["actuators"], contacts=rec["contacts"], unexplained_work_J=rec["unexplained_work_J"])
         if tr.liftoffs:
             item["liftoff"] = tr.liftoffs
         transitions.append(item)
@@ -227,7 +343,9 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         knots=len(d["t"]),
         duration_s=float(d["t"][-1] - d["t"][0]),
         phases=[{"name": L.name, "knots": L.knots, "start_time_s": float(d["t"][L.start]), "step_s": h,
-                 "contacts": L.contacts} for L, h in zip(nlp.phases, d["h"])],
+                 "contacts": L.contacts, **{k: v for k, v in tm.items() if k != "name"}}
+                for L, h, tm in zip(nlp.phases, d["h"], phase_timing(nlp, d["h"]))],
+        peaks=report_peaks(spec, model, sym, d["t"], phase_names, d["q"], d["v"]),
         transitions=transitions,
         peak_forces={p: float(np.max(f)) if len(f) else 0.0 for p, f in d["forces"].items()},
         peak_effort={n: float(np.max(np.abs(e))) for n, e in efforts.items()},

@@ -78,7 +78,9 @@ def test_worker_reuses_a_compiled_solver_only_for_the_same_structure():
     from ollie_mb.solve import Solver
     from ollie_mb.sweep import worker
 
-    worker._solvers.clear()
+    from ollie_mb.nlpcache import NLPSOL_CACHE
+
+    NLPSOL_CACHE.clear()
     a, reused_a = worker.cached_solver(load_schedule(None, {"knots": 6, "jump_height": 0.3}))
     b_sch = load_schedule(None, {"knots": 6, "jump_height": 0.32})  # a bound of one row: the same structure
     b, reused_b = worker.cached_solver(b_sch)

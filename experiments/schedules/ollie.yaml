@@ -17,9 +17,16 @@ parameters:
   e: 0.8                 # coefficient of restitution at the tail strike
   theta_ddot_max: 25.0   # bound on |theta_ddot| (rad/s^2)
   impact_law: newton     # newton (Newton's law at the tail) or guard (paper: phi_dot+ = -e phi_dot-)
+  pole_at_impact: hold   # the pole motor during the tail strike: hold (the paper's assumption: theta_dot
+                         # continuous, by an unbounded impulsive torque, reported) or free (no impulsive torque)
+  pole_at_landing: hold  # the same at the two landings (front wheel, then back wheel)
   knots: 100             # knots per phase: 5 x 100 = the paper's T = 500
   t_min: 0.01           # bounds on each phase's duration (s)
   t_max: 1.0
+  time_weight: 10.0      # weight of the total duration in the objective (per s), an idealisation not in the
+                         # paper: without it every phase but the flight stretches to t_max (1 s); 10 gives
+                         # about 1 s from the front wheel's lift-off to the landing, as in a real ollie
+                         # (Heinen, Kooijman & Moore 2024: landing 1.10 s after the pre-pop).  0: the paper's objective
   rule: trapezoidal      # integration rule: euler or trapezoidal
   landing_gap: 0.02      # nose first: the back axle's clearance when the front wheel lands (m)
 
@@ -59,6 +66,7 @@ phases:
         law: "${impact_law}"
         restitution: "${e}"
         joint: phi                # the velocity the guard law reverses
+        actuators: {theta: "${pole_at_impact}"}
       - liftoff: back
     guess: {phi: -0.3}    # hint: nose-down pitch at the landing (rad)
   - name: front_only
@@ -69,6 +77,7 @@ phases:
       - touchdown: front          # nose-first landing, plastic
         law: newton
         restitution: 0
+        actuators: {theta: "${pole_at_landing}"}
   - name: both_down_end
     contacts: [front, back]
     knots: "${knots}"
@@ -77,6 +86,17 @@ phases:
       - touchdown: back
         law: newton
         restitution: 0
+        actuators: {theta: "${pole_at_landing}"}
+
+# Preconditions checked before anything is built (exit 2 when one fails).  The board
+# CoM is already this high at the kick-off, when the back wheel and the tail touch
+# the ground together (geometry alone: w sin(phi) - (d - r) cos(phi) = r, and
+# y = (L/2 + w) sin(phi); 0.2256 m for Table 1), and it can only rise from there
+# to the middle knot of the flight: a lower jump height is no ollie.
+requires:
+  - value: "${jump_height}"
+    min: "${(L/2 + w) * sin(atan2(d - r, w) + asin(r / sqrt(w**2 + (d - r)**2)))}"
+    message: "jump_height (m) is below the board CoM height at the kick-off (back wheel and tail on the ground), which follows from the geometry (L, w, d, r) alone; no ollie reaches a lower middle-knot height"
 
 initial:
   position: {x: 0, y: "${d}", phi: 0, theta: "${pi/2}"}
@@ -107,6 +127,8 @@ objective:
   # (normalised by the weight of the system).
   - term: effort
     weight: 1.0
+  - term: time           # the total duration (s): an idealisation that stands in for the rider's wish
+    weight: "${time_weight}"   # to get the trick done (without it the phases stretch to t_max)
   - term: force
     weight: 1.0e-3
 
@@ -121,3 +143,4 @@ transcription:
 solver:
   max_iter: 1000
   tol: 1.0e-8
+  start: coarse          # solve 20 knots per phase first, then start the fine grid from it (ollie_mb/coarse.py)

@@ -7,10 +7,9 @@ file of the sweep (the client does, so a worker on another machine needs no
 shared disk).
 
 Worker-local state: each worker process keeps, between tasks, the compiled
-IPOPT solvers of the last few NLP *structures* it built (:data:`CACHE_SIZE`).
-A structure is the NLP's variables, objective and constraint expressions plus
-the solver settings (a sha256 of CasADi's serialization of ``x -> (f, g)``);
-parameters that enter only bounds (``jump_height`` of the ollie: ``y(T/2)`` is a
+IPOPT solvers of the last few NLP *structures* it built (the solve module's
+cache, :mod:`ollie_mb.nlpcache`: keyed by the NLP's function ``x -> (f, g)`` and
+the IPOPT options); parameters that enter only bounds (``jump_height`` of the ollie: ``y(T/2)`` is a
 constraint row whose bounds are the height) keep the structure, so a sweep over
 them builds IPOPT's solver (its exact Hessian and Jacobian) once per worker; the
 NLP's expressions are still rebuilt per task (about a third of the build) to find
@@ -21,67 +20,47 @@ its structure.  The traced Pinocchio functions are cached per model as well
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import socket
 import tempfile
 import threading
 import time
-from collections import OrderedDict
 from pathlib import Path
 
 from ..errors import InputError
 from .values import format_value
 
-CACHE_SIZE = 4  # IPOPT solvers kept per worker process (one NLP of 500 knots holds ~100 MB)
-
-_solvers: OrderedDict = OrderedDict()
 _schedule_files: dict = {}
 _lock = threading.Lock()
 _stats = {"built": 0, "reused": 0}
 
 
-def structure_key(nlp, solver_spec: dict) -> str:
-    """sha256 of the NLP's expressions ``x -> (f, g)`` and the IPOPT settings: equal keys, one compiled solver."""
-    import casadi as ca
-
-    fg = ca.Function("fg", [nlp.x], [nlp.f, nlp.g])
-    h = hashlib.sha256(fg.serialize().encode())
-    h.update(json.dumps(solver_spec, sort_keys=True, default=str).encode())
-    h.update(str(nlp.rule).encode())
-    return h.hexdigest()
-
-
 def cached_solver(sch):
-    """A :class:`~ollie_mb.solve.Solver` for ``sch``, the compiled IPOPT solver reused when this process has built
-    one for the same structure; returns (solver, reused)."""
+    """A :class:`~ollie_mb.solve.Solver` for ``sch``; returns (solver, reused).
+
+    The compiled IPOPT solvers live in the solve module's per-process cache
+    (:mod:`ollie_mb.nlpcache`, keyed by the NLP's function of ``x`` and the IPOPT
+    options): ``reused`` says whether this process had already built the one
+    ``sch`` needs."""
+    from ..nlpcache import NLPSOL_CACHE
     from ..solve import Solver
-    from ..transcription.formulation import build_nlp
 
     t0 = time.perf_counter()
-    nlp = build_nlp(sch)
-    key = structure_key(nlp, sch.spec.solver.model_dump())
     with _lock:
-        hit = _solvers.get(key)
-        if hit is not None:
-            _solvers.move_to_end(key)
-            _stats["reused"] += 1
-    if hit is not None:
-        return Solver(nlp, hit.solver, time.perf_counter() - t0), True
-    solver = Solver.create(sch, nlp=nlp)
+        hits = NLPSOL_CACHE.hits
+        solver = Solver.create(sch)
+        reused = NLPSOL_CACHE.hits > hits
+        _stats["reused" if reused else "built"] += 1
     solver.build_time_s = time.perf_counter() - t0
-    with _lock:
-        _solvers[key] = solver
-        _stats["built"] += 1
-        while len(_solvers) > CACHE_SIZE:
-            _solvers.popitem(last=False)
-    return solver, False
+    return solver, reused
 
 
 def cache_stats() -> dict:
     """How many solvers this process built and reused (for tests and the benchmark)."""
+    from ..nlpcache import NLPSOL_CACHE
+
     with _lock:
-        return {**_stats, "held": len(_solvers), "pid": os.getpid()}
+        return {**_stats, "held": len(NLPSOL_CACHE._items), "pid": os.getpid()}
 
 
 def _schedule_path(task: dict) -> str | None:
@@ -176,4 +155,4 @@ def read_warm(folder) -> object | None:
         return None
 
 
-__all__ = ["solve_point", "cached_solver", "structure_key", "cache_stats", "CACHE_SIZE", "read_warm"]
+__all__ = ["solve_point", "cached_solver", "cache_stats", "read_warm"]
