@@ -18,6 +18,9 @@ installed in ``--old-venv``), ``--runs`` fresh processes each measure:
   cache; the old release builds again);
 - iterations (fine grid; ``+N`` the coarse grid's) and ms per IPOPT iteration.
 
+This checkout's runs set ``time_weight=0`` (:data:`SAME_PROBLEM`): the previous
+release had no time term, so that is the same problem (the same optimum).
+
 Then the whole ``ollie-mb solve`` process (start-up, build, solve, verify,
 files, plot) for both, the first run and the median of the others.  There is no
 on-disk cache (measured not to pay: ``ollie_mb/nlpcache.py``), so "cold" and
@@ -42,6 +45,9 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+# The previous release solved the paper's objective: this checkout's default schedule adds a time
+# term (time_weight 10, issue 11), so its runs here set it to 0 to solve the same problem.
+SAME_PROBLEM = {"time_weight": 0.0}
 WORKER = r"""
 import json, sys, time
 t0 = time.perf_counter()
@@ -95,8 +101,9 @@ def run_worker(python: str, schedule: str, over: dict, old: bool) -> dict:
 
 
 def run_process(exe: str, old: bool, out: Path) -> float:
+    same = [] if old else [a for k, v in SAME_PROBLEM.items() for a in ("--set", f"{k}={v}")]
     t = time.perf_counter()
-    subprocess.run(_pin() + [exe, "solve", "--out", str(out)], capture_output=True, text=True, env=_env(old),
+    subprocess.run(_pin() + [exe, "solve", "--out", str(out), *same], capture_output=True, text=True, env=_env(old),
                    cwd=tempfile.gettempdir())
     return time.perf_counter() - t
 
@@ -144,7 +151,7 @@ def main() -> None:
             runs = []
             for _ in range(args.runs):
                 if code == "new":
-                    runs.append(run_worker(sys.executable, new_path, over, old=False))
+                    runs.append(run_worker(sys.executable, new_path, {**SAME_PROBLEM, **over}, old=False))
                 else:
                     runs.append(run_worker(old_python, old_path, over, old=True))
             f = [r["first"] for r in runs]
