@@ -51,6 +51,61 @@ def xacro_arguments(path: Path) -> dict[str, str]:
     return out
 
 
+RANGES_NS = "https://github.com/ollie-mb/xacro-ranges"
+_BOUNDS = {"gt": (lambda v, b: v > b, ">"), "ge": (lambda v, b: v >= b, ">="),
+           "lt": (lambda v, b: v < b, "<"), "le": (lambda v, b: v <= b, "<=")}
+
+
+def argument_ranges(path: Path) -> dict[str, dict]:
+    """The ranges a xacro file declares for its arguments: ``{name: {"gt": 0.0, ..., "unit": "m"}}``.
+
+    A model declares them in its own namespace, which xacro passes through and
+    URDF readers ignore::
+
+        <ollie:ranges xmlns:ollie="https://github.com/ollie-mb/xacro-ranges">
+          <ollie:range arg="L" gt="0" unit="m"/>   <!-- also ge, lt, le -->
+        </ollie:ranges>
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError):
+        return {}
+    out: dict[str, dict] = {}
+    for el in root.iter(f"{{{RANGES_NS}}}range"):
+        name = el.get("arg")
+        if not name:
+            continue
+        item: dict = {"unit": el.get("unit", "")}
+        for key in _BOUNDS:
+            if el.get(key) is not None:
+                try:
+                    item[key] = float(el.get(key))
+                except ValueError:
+                    raise ModelError(f"{path}: <ollie:range arg=\"{name}\">: {key}: expected a number, found {el.get(key)!r}") from None
+        out[name] = item
+    return out
+
+
+def check_argument_ranges(path: Path, values: dict, declared: dict | None = None) -> None:
+    """Raise :class:`ModelError` for an argument value outside the range the xacro declares for it."""
+    for name, rng in argument_ranges(path).items():
+        if name not in values:
+            continue
+        v = values[name]
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            raise ModelError(f"{path}: xacro argument {name}: expected a number, found {v!r}") from None
+        if not math.isfinite(x):
+            continue  # compile_xacro reports it
+        for key, (ok, sign) in _BOUNDS.items():
+            if key in rng and not ok(x, rng[key]):
+                unit = f" {rng['unit']}" if rng.get("unit") else ""
+                limits = " and ".join(f"{_BOUNDS[k][1]} {rng[k]:g}" for k in _BOUNDS if k in rng)
+                raise ModelError(f"{path}: xacro argument {name} = {x:g}{unit} is outside its declared range: "
+                                 f"expected {name} {limits}{unit} (the model's <ollie:range arg=\"{name}\">)")
+
+
 def _format_arg(value) -> str:
     if isinstance(value, float):
         return repr(value)
@@ -132,6 +187,46 @@ def _validate_urdf(text: str, source: str) -> None:
             raise ModelError(f"{source}: link '{link.name}': expected a finite inertia (kg m^2); found {np.asarray(inert.inertia).tolist()}")
         if inert.origin is not None and not np.all(np.isfinite(np.asarray(inert.origin, float))):
             raise ModelError(f"{source}: link '{link.name}': expected a finite centre of mass (m)")
+        if inert.inertia is not None:
+            _check_inertia(np.asarray(inert.inertia, float), f"{source}: link '{link.name}'")
+    for link in urdf.robot.links:
+        for kind, items in (("visual", link.visuals), ("collision", link.collisions)):
+            for g in items:
+                _check_geometry(g.geometry, f"{source}: link '{link.name}' {kind}")
+    for j in urdf.robot.joints:
+        lim = j.limit
+        if lim is not None and lim.lower is not None and lim.upper is not None and lim.lower > lim.upper:
+            raise ModelError(f"{source}: joint '{j.name}': limit lower {lim.lower:g} > upper {lim.upper:g}; "
+                             f"expected lower <= upper")
+
+
+def _check_inertia(inertia: np.ndarray, where: str) -> None:
+    """A rotational inertia (kg m^2) is positive semi-definite (a point mass has zero inertia).
+
+    The triangle inequality of the principal moments is not checked: published
+    URDFs (example-robot-data's PR2, Romeo, ...) break it slightly.
+    """
+    eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    tol = 1e-9 * max(1e-12, float(np.max(np.abs(eig))))
+    if eig[0] < -tol:
+        raise ModelError(f"{where}: expected a positive (semi-)definite inertia (kg m^2); its principal moments are "
+                         f"{', '.join(f'{e:.4g}' for e in eig)}")
+
+
+def _check_geometry(geom, where: str) -> None:
+    """Sizes of URDF shapes are positive lengths (m)."""
+    if geom is None:
+        return
+    sizes = []
+    if geom.box is not None:
+        sizes = [("box size", float(x)) for x in np.asarray(geom.box.size, float).ravel()]
+    elif geom.cylinder is not None:
+        sizes = [("cylinder radius", geom.cylinder.radius), ("cylinder length", geom.cylinder.length)]
+    elif geom.sphere is not None:
+        sizes = [("sphere radius", geom.sphere.radius)]
+    for what, v in sizes:
+        if v is None or not np.isfinite(v) or v <= 0:
+            raise ModelError(f"{where}: expected a positive {what} (m); found {v}")
 
 
 @dataclass(frozen=True)
@@ -295,8 +390,11 @@ def load_model(path: str | Path, args: dict | None = None, relative_to: Path | N
     args = dict(args or {})
     if is_xacro(found):
         declared = xacro_arguments(found)
-        text = compile_xacro(found, args)
         values = {k: _parse_value(str(args.get(k, v))) for k, v in declared.items()}
+        unknown = [k for k in args if k not in declared]
+        if not unknown:
+            check_argument_ranges(found, values)
+        text = compile_xacro(found, args)
     else:
         if args:
             raise ModelError(f"{found}: a plain URDF takes no arguments, got: {', '.join(args)}")

@@ -28,10 +28,11 @@ from typing import Annotated, Any, Literal, Union
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from .errors import ScheduleError, did_you_mean
+from .errors import InputError, ScheduleError, did_you_mean
 from .resources import default_schedule
 
 Number = Annotated[float, Field(allow_inf_nan=False)]
+MAX_KNOTS = 100_000  # knots per phase: a bound against a typo's endless build (5 phases x 100 knots is the ollie)
 Range = tuple[Number, Number]
 
 
@@ -128,7 +129,7 @@ class Phase(_Strict):
 
     name: str
     contacts: list[str] = []
-    knots: Annotated[int, Field(ge=2)]
+    knots: Annotated[int, Field(ge=2, le=MAX_KNOTS)]
     step: Range | None = None
     duration: Range | None = None
     clearance: list[str] | None = None
@@ -318,13 +319,82 @@ def _short(value, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+class _TooLarge(ArithmeticError):
+    """An expression's intermediate number would be too large to compute quickly."""
+
+
+def _bounded(op):
+    """``op`` (``**``, ``*``, ``<<``) refusing results beyond about 1e308 before computing them.
+
+    An exponent tower (``9**9**9``) or a long product of big integers would
+    otherwise take minutes of CPU and gigabytes; no schedule value needs more
+    than a double holds.
+    """
+    import operator
+
+    def log10(x) -> float:
+        if isinstance(x, int):
+            return (x.bit_length() - 1) * 0.30103 if x else -math.inf
+        return math.log10(abs(x)) if x else -math.inf
+
+    def check(a, b):
+        if not all(isinstance(x, int) for x in (a, b)):  # floats overflow to inf (reported) or raise at once
+            return
+        if op is operator.pow:
+            if abs(b) > 1e6 or (abs(a) > 1 and abs(b) * log10(a) > 308):
+                raise _TooLarge(f"{a:.6g} ** {b:.6g} is too large (expected results below 1e308)")
+        elif op is operator.mul:
+            if log10(a) + log10(b) > 308:
+                raise _TooLarge(f"{a:.6g} * {b:.6g} is too large (expected results below 1e308)")
+        elif op is operator.lshift:
+            if isinstance(b, int) and b > 1000:
+                raise _TooLarge(f"{a} << {b} is too large")
+
+    def run(a, b):
+        check(a, b)
+        return op(a, b)
+
+    return run
+
+
+def _evaluator(names: dict, funcs: dict):
+    import ast
+    import operator
+
+    import simpleeval
+
+    ops = dict(simpleeval.DEFAULT_OPERATORS)
+    ops[ast.Pow] = _bounded(operator.pow)
+    mult = ops[ast.Mult]  # simpleeval's own bounds strings and lists
+
+    def safe_mult(a, b, _checked=_bounded(operator.mul)):
+        if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+            return _checked(a, b)
+        return mult(a, b)
+
+    ops[ast.Mult] = safe_mult
+    ops[ast.LShift] = _bounded(operator.lshift)
+    return simpleeval.EvalWithCompoundTypes(operators=ops, names=names, functions=funcs)
+
+
+MAX_EXPRESSION = 2000  # characters inside one ${...}
+
+
+RESERVED_NAMES = {"pi": "the constant 3.14159...", "g": "the model's gravity (m/s^2, in solution.json)"}
+
+
 def _evaluate(expr: str, names: dict, where: str, path: Path):
-    from simpleeval import EvalWithCompoundTypes, NameNotDefined
+    from simpleeval import NameNotDefined
+
+    from .safe_yaml import check_int
 
     funcs = {f: getattr(math, f) for f in ("sin", "cos", "tan", "sqrt", "atan2", "asin", "acos", "exp", "log")}
     funcs.update(abs=abs, min=min, max=max)
+    if len(expr) > MAX_EXPRESSION:
+        raise ScheduleError(f"{path}: {where}: the expression '${{{expr[:40]}...}}' is {len(expr)} characters long; "
+                            f"expected at most {MAX_EXPRESSION}")
     try:
-        value = EvalWithCompoundTypes(names=names, functions=funcs).eval(expr)
+        value = _evaluator(names, funcs).eval(expr)
     except NameNotDefined as exc:
         raise ScheduleError(
             f"{path}: {where}: unknown name '{exc.name}' in '${{{expr}}}'{did_you_mean(exc.name, names)}; "
@@ -334,6 +404,10 @@ def _evaluate(expr: str, names: dict, where: str, path: Path):
         raise ScheduleError(f"{path}: {where}: cannot evaluate '${{{expr}}}': {exc}") from None
     if isinstance(value, float) and not math.isfinite(value):
         raise ScheduleError(f"{path}: {where}: expected a finite number; found {_short(value)} (written '${{{expr}}}')")
+    try:
+        check_int(value, f"{path}: {where}")
+    except InputError as exc:
+        raise ScheduleError(f"{exc} (written '${{{expr[:60]}}}')") from None
     return value
 
 
@@ -374,10 +448,15 @@ def parse_override(text: str) -> tuple[str, Any]:
         raise ScheduleError(f"--set {text!r}: expected NAME=VALUE, e.g. --set jump_height=0.4")
     if not raw.strip():
         raise ScheduleError(f"--set {text!r}: expected a value after '{name}=', found nothing")
+    from .safe_yaml import YAMLInputError, check_int, load
+
     try:
-        value = yaml.safe_load(raw)
+        value = load(raw, f"--set {name}")
+    except YAMLInputError as exc:
+        raise ScheduleError(str(exc).replace(": line 1:", ":")) from None
     except yaml.YAMLError:
         value = raw
+    check_int(value, f"--set {name}")
     if _non_finite(value):
         raise ScheduleError(f"--set {name}: expected a finite number; found {raw.strip()!r}")
     return name, value
@@ -452,8 +531,12 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
         raise ScheduleError(f"{path}: expected a schedule file (YAML), found a folder") from None
     except OSError as exc:
         raise ScheduleError(f"{path}: cannot read the schedule: {exc.strerror or exc}") from None
+    from .safe_yaml import YAMLInputError, load as load_yaml
+
     try:
-        raw = yaml.safe_load(raw_bytes.decode("utf-8"))
+        raw = load_yaml(raw_bytes.decode("utf-8"), str(path))
+    except YAMLInputError as exc:
+        raise ScheduleError(str(exc)) from None
     except UnicodeDecodeError:
         raise ScheduleError(f"{path}: expected a YAML text file (UTF-8), found binary data") from None
     except yaml.YAMLError as exc:
@@ -478,6 +561,9 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     for k, v in params.items():
         if not isinstance(k, str) or not k.isidentifier():
             raise ScheduleError(f"{path}: parameters: expected a name (letters, digits, _); found {_short(k)}")
+        if k in RESERVED_NAMES:
+            raise ScheduleError(f"{path}: parameters.{k}: '{k}' is {RESERVED_NAMES[k]} in every expression and cannot "
+                                f"be redefined; found {_short(v)}. Expected another name")
         if _non_finite(v):
             raise ScheduleError(f"{path}: parameters.{k}: expected a finite number; found {_short(v)}")
         if not isinstance(v, (int, float, str, bool)):
@@ -869,6 +955,37 @@ def resolve_knot(spec: ScheduleSpec, ref) -> int:
     raise ValueError(f"no phase '{ref.phase}'{did_you_mean(ref.phase, names)}; phases: {', '.join(names)}")
 
 
+def duplicate_problems(spec: ScheduleSpec) -> list[str]:
+    """A name listed twice where each may appear once: a contact (its force would be split in two), a
+    clearance point, a point in one transition's events; two contacts of a phase on one frame."""
+    problems: list[str] = []
+
+    def once(items, where: str, what: str):
+        seen: dict = {}
+        for j, x in enumerate(items):
+            if x in seen:
+                problems.append(f"{where}[{j}]: '{x}' is listed twice (also at {where}[{seen[x]}]); expected each {what} once")
+            else:
+                seen.setdefault(x, j)
+
+    for i, ph in enumerate(spec.phases):
+        where = f"phases[{i}]"
+        once(ph.contacts, f"{where}.contacts", "contact")
+        once(ph.clearance or [], f"{where}.clearance", "point")
+        events = [ev.touchdown if isinstance(ev, Touchdown) else ev.liftoff for ev in ph.enter]
+        once(events, f"{where}.enter", "point (one event per point and transition)")
+        frames: dict = {}
+        for j, c in enumerate(dict.fromkeys(ph.contacts)):
+            p = spec.points.get(c)
+            if p is None:
+                continue
+            if p.frame in frames:
+                problems.append(f"{where}.contacts: '{frames[p.frame]}' and '{c}' are both the frame '{p.frame}'; "
+                                f"expected contacts at distinct frames")
+            frames.setdefault(p.frame, c)
+    return problems
+
+
 def check_references(spec: ScheduleSpec, model) -> list[str]:
     """Every name the schedule uses must exist: frames and joints in the model,
     points, phases; transitions must agree with the change of contacts."""
@@ -903,6 +1020,10 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
     for pn, p in spec.points.items():
         if p.frame not in frames:
             problems.append(frame_problem(p.frame, f"points.{pn}.frame"))
+        elif m.frames[m.getFrameId(p.frame)].parentJoint == 0:
+            problems.append(f"points.{pn}.frame: '{p.frame}' is fixed to the world (no joint of {model.path.name} "
+                            f"moves it), so it cannot touch or leave the ground; expected a frame on a moving body")
+    problems += duplicate_problems(spec)
     names = [p.name for p in spec.phases]
     for i, n in enumerate(names):
         if names.index(n) != i:

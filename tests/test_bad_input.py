@@ -318,7 +318,7 @@ def test_undeclared_xacro_argument_in_the_schedule(tmp_path, capsys):
 
 def test_negative_mass(tmp_path, capsys):
     rc, _, err = run(capsys, "solve", "--set", "m_r=-5", "--out", str(tmp_path / "o"))
-    assert_one_error(rc, err, "ollie.yaml", "link 'rider'", "expected a finite mass >= 0 kg; found -5 kg")
+    assert_one_error(rc, err, "ollie.yaml", "m_r = -5 kg is outside its declared range", "expected m_r > 0 kg")
 
 
 # ----------------------------------------------------------------------------- the output

@@ -18,6 +18,19 @@
 -->
 <robot name="skateboard">
   <!-- sphere drawn at the point mass (m) -->
+  <!-- The arguments' ranges: ollie-mb refuses a value outside them (exit 2) before using the model.
+       xacro passes this element through; URDF readers ignore it. -->
+  <ollie:ranges xmlns:ollie="https://github.com/ollie-mb/xacro-ranges">
+    <ollie:range arg="m_r" gt="0" unit="kg"/>
+    <ollie:range arg="m_b" gt="0" unit="kg"/>
+    <ollie:range arg="L" gt="0" unit="m"/>
+    <ollie:range arg="w" ge="0" unit="m"/>
+    <ollie:range arg="H" gt="0" unit="m"/>
+    <ollie:range arg="d" gt="0" unit="m"/>
+    <ollie:range arg="r" gt="0" unit="m"/>
+    <ollie:range arg="deck_width" gt="0" unit="m"/>
+    <ollie:range arg="rider_radius" gt="0" unit="m"/>
+  </ollie:ranges>
   <material name="deck_red">
     <color rgba="0.80 0.16 0.10 1"/>
   </material>

@@ -30,6 +30,20 @@
   <xacro:arg name="deck_width" default="0.21"/>   <!-- (m) -->
   <xacro:arg name="rider_radius" default="0.12"/> <!-- sphere drawn at the point mass (m) -->
 
+  <!-- The arguments' ranges: ollie-mb refuses a value outside them (exit 2) before using the model.
+       xacro passes this element through; URDF readers ignore it. -->
+  <ollie:ranges xmlns:ollie="https://github.com/ollie-mb/xacro-ranges">
+    <ollie:range arg="m_r" gt="0" unit="kg"/>
+    <ollie:range arg="m_b" gt="0" unit="kg"/>
+    <ollie:range arg="L" gt="0" unit="m"/>
+    <ollie:range arg="w" ge="0" unit="m"/>
+    <ollie:range arg="H" gt="0" unit="m"/>
+    <ollie:range arg="d" gt="0" unit="m"/>
+    <ollie:range arg="r" gt="0" unit="m"/>
+    <ollie:range arg="deck_width" gt="0" unit="m"/>
+    <ollie:range arg="rider_radius" gt="0" unit="m"/>
+  </ollie:ranges>
+
   <xacro:property name="m_r" value="$(arg m_r)"/>
   <xacro:property name="m_b" value="$(arg m_b)"/>
   <xacro:property name="L" value="$(arg L)"/>
