@@ -2,13 +2,17 @@
 
 Exit codes: 0 success; 1 the solver (or a check) did not succeed — files are
 still written, marked as failed; 2 bad input (the message names the file, the
-field and the value; no traceback); 130 interrupted (Ctrl-C); 143 terminated
-(SIGTERM).
+field and the value; no traceback; nothing written); 3 (``solve``) IPOPT solved
+but the verification (re-simulation) rejects the result — files written with
+``success: false``, ``solver_success: true`` and the reason in ``failure``;
+130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
 
 An interrupted ``solve`` never leaves a folder that looks complete: before
 solving, ``solve`` removes the result files an earlier run left in ``--out``
-(``solution.json`` first), and :meth:`Trajectory.write` writes ``solution.json``
-last.  So a folder holding ``solution.json`` holds one run's complete result,
+(``solution.json`` first) — only after everything that can be checked (the
+schedule, the model, IPOPT's options, the NLP's construction) passed — and
+:meth:`Trajectory.write` writes ``solution.json`` last; a signal during the
+writing waits until the files are complete.  So a folder holding ``solution.json`` holds one run's complete result,
 and a folder without it is incomplete.  (Chosen over writing a temporary folder
 and renaming it at the end, which would replace a folder the user may keep
 other files in.)  While the solver runs (inside IPOPT, where CasADi would
@@ -167,7 +171,9 @@ def _print_contact_configurations(model) -> None:
 def summary_lines(traj) -> list[str]:
     i = traj.info
     lines = [
-        f"status      {i['status']}  ({'solved' if i['success'] else 'NOT solved'})",
+        f"status      {i['status']}  ("
+        + ("solved" if i["success"] else "solved, but REJECTED by the verification" if i.get("failure") else "NOT solved")
+        + ")",
         f"iterations  {i['iterations']}",
         f"solve time  {i['solve_time_s']:.3f} s   (build {i['build_time_s']:.3f} s)",
         f"objective   {i['objective']:.6g}",
@@ -184,8 +190,11 @@ def summary_lines(traj) -> list[str]:
     return lines
 
 
+EXIT_VERIFY_FAILED = 3  # solved, but the independent re-simulation rejects the result
+
+
 def cmd_solve(args) -> int:
-    from .solve import Solver
+    from .solve import Solver, check_ipopt_options
     from .trajectory import Trajectory
 
     sch, rule = _load(args)
@@ -193,20 +202,23 @@ def cmd_solve(args) -> int:
     warm = Trajectory.read(args.warm) if args.warm else None  # before --out is cleared: it may be the same folder
     if args.html:
         _check_file_writable(Path(args.html), "--html")
-    _prepare_out(out)
+    _check_writable(out)
     if args.verbose:
         spec = sch.spec
         sch.spec = spec.model_copy(update={"solver": spec.solver.model_copy(update={"print_level": max(5, spec.solver.print_level)})})
     opts = sch.spec.solver
+    check_ipopt_options(opts, str(sch.path))  # IPOPT's own verdict on the options, before anything is touched
     print(f"solving '{sch.spec.name}' ({sch.total_knots} knots) on {sch.model.path.name} ...", flush=True)
     with _exit_at_once_on_signals():
         print("  building the NLP ...", end="", flush=True)
         t0 = time.perf_counter()
-        solver = Solver.create(sch, rule=rule)
+        solver = Solver.create(sch, rule=rule)  # may still find the schedule bad: --out is untouched until here
         print(f" done ({time.perf_counter() - t0:.1f} s)", flush=True)
+        _prepare_out(out)
         print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s"
               + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
         traj = solver.run(warm=warm)
+    rejected = None
     if not args.no_verify:
         try:
             from .verify import verify_trajectory
@@ -214,23 +226,38 @@ def cmd_solve(args) -> int:
             print("  verifying by re-simulation ...", flush=True)
             rep = verify_trajectory(traj, sch)
             traj.info["verify"] = rep
+            if traj.success and not rep.get("ok", True):
+                rejected = rep.get("verdict", "FAIL")
+                mark_rejected(traj.info, rejected)
         except ImportError:
             pass
-    traj.write(out)
-    if not args.no_plot:
-        from .plots import plot_trajectory
+    with _signals_after_writing():
+        traj.write(out)
+        if not args.no_plot:
+            from .plots import plot_trajectory
 
-        plot_trajectory(traj, out / "trajectory.png")
-    if args.html:
-        from .view import write_html
+            plot_trajectory(traj, out / "trajectory.png")
+        if args.html:
+            from .view import write_html
 
-        write_html([traj], Path(args.html), schedule=sch)
+            write_html([traj], Path(args.html), schedule=sch)
     for line in summary_lines(traj):
         print(line)
     print(f"wrote {out}/" + ("" if traj.success else "  (marked failed: success false in solution.json)"))
+    if rejected is not None:
+        print(f"ollie-mb: solved, but the verification rejects the result: {rejected}. The files are written, "
+              f"marked success: false (solver_success: true); --no-verify skips the check.", file=sys.stderr)
+        return EXIT_VERIFY_FAILED
     if not traj.success:
         print(f"ollie-mb: not solved: {failure_text(traj.info, opts)}", file=sys.stderr)
     return 0 if traj.success else 1
+
+
+def mark_rejected(info: dict, verdict: str) -> None:
+    """A solve the verification rejects: ``success`` false, the solver's own verdict kept, the reason given."""
+    info["solver_success"] = bool(info.get("success"))
+    info["success"] = False
+    info["failure"] = f"verification failed: {verdict}"
 
 
 _STATUS_WORDS = {
@@ -255,6 +282,8 @@ def failure_text(info: dict, opts=None) -> str:
     """Why a solve is not a success, in words, with the largest violated constraint."""
     status = str(info.get("status", "unknown"))
     fields = {"max_iter": getattr(opts, "max_iter", "?"), "max_wall_time": getattr(opts, "max_wall_time", float("nan"))}
+    if info.get("failure"):
+        return f"{info['failure']}. The files are written, marked success: false."
     if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         why = f"IPOPT stopped ({status}) at a point that does not meet the schedule"
     else:
@@ -334,7 +363,7 @@ def _exit_at_once_on_signals():
         def stop(signum, frame):
             try:
                 sys.stdout.flush()
-                print(f"\nollie-mb: {what} while solving; nothing written (no solution.json)", file=sys.stderr, flush=True)
+                print(f"\nollie-mb: {what} while solving; no new result written", file=sys.stderr, flush=True)
             finally:
                 os._exit(code)
         return stop
@@ -353,6 +382,41 @@ def _exit_at_once_on_signals():
             signal.signal(sig, old)
 
 
+@contextlib.contextmanager
+def _signals_after_writing():
+    """Within: SIGTERM and Ctrl-C wait until the block ends, then exit 143 / 130.
+
+    The block writes the result files (each through a temporary file and a
+    rename); an exit in the middle could leave a temporary file or a folder
+    without its ``solution.json``.  Writing takes about a second.
+    """
+    pending: list[tuple[int, str]] = []
+
+    def defer(code: int, what: str):
+        def note(signum, frame):
+            if not pending:
+                print(f"\nollie-mb: {what}; finishing the files first", file=sys.stderr, flush=True)
+            pending.append((code, what))
+        return note
+
+    saved = {}
+    try:
+        saved[signal.SIGTERM] = signal.signal(signal.SIGTERM, defer(143, "terminated"))
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            saved[signal.SIGINT] = signal.signal(signal.SIGINT, defer(130, "interrupted"))
+    except ValueError:  # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in saved.items():
+            signal.signal(sig, old)
+    if pending:
+        code, what = pending[0]
+        print(f"ollie-mb: {what} after writing the results", file=sys.stderr, flush=True)
+        raise SystemExit(code)
+
+
 def _finite(unit: str):
     def parse(text: str) -> float:
         try:
@@ -367,7 +431,9 @@ def _finite(unit: str):
 
 # --------------------------------------------------------------------------- parser
 EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed, files still written and marked "
-              "failed; 2 bad input (the message names the file, the field and the value); 130 interrupted (Ctrl-C); "
+              "failed; 2 bad input (the message names the file, the field and the value; nothing is written); "
+              "3 (solve) IPOPT solved but the re-simulation check rejects the result, files written with success: "
+              "false and the reason in 'failure' (--no-verify skips the check); 130 interrupted (Ctrl-C); "
               "143 terminated (SIGTERM)")
 
 # units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help

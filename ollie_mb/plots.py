@@ -61,11 +61,22 @@ def plot_trajectory(traj, path: str | Path, title: str | None = None) -> Path:
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
+    _save(fig, path)
     return path
+
+
+def _save(fig, path: Path) -> None:
+    """Save ``fig`` to ``path`` through a temporary file and a rename; no temporary file survives an exception."""
+    plt = _mpl()
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    try:
+        fig.savefig(tmp, dpi=110)
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
 
 
 def plot_family(trajs, joint: str, path: str | Path, unit: str, label_key: str = "jump_height", title: str = "") -> Path:

@@ -251,7 +251,7 @@ class Transcription(_Strict):
 class Solver(_Strict):
     """IPOPT options; ``options`` passes any other IPOPT option through."""
 
-    max_iter: Annotated[int, Field(gt=0)] = 1000
+    max_iter: Annotated[int, Field(gt=0, lt=2**31)] = 1000  # IPOPT's int
     tol: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 1e-8
     linear_solver: str = "mumps"
     print_level: Annotated[int, Field(ge=0, le=12)] = 0

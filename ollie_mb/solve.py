@@ -36,25 +36,7 @@ class Solver:
     def create(cls, schedule: Schedule, rule: str | None = None, nlp: HybridNLP | None = None) -> "Solver":
         t0 = time.perf_counter()
         nlp = nlp or build_nlp(schedule, rule=rule)
-        opts = schedule.spec.solver
-        ipopt = {
-            "max_iter": opts.max_iter,
-            "tol": opts.tol,
-            "constr_viol_tol": min(FEASIBILITY_TOL / 10, 1e-7),
-            "linear_solver": opts.linear_solver,
-            "print_level": opts.print_level,
-            "max_wall_time": opts.max_wall_time,
-            "sb": "yes",
-            "hessian_approximation": "exact",
-            "mu_strategy": "adaptive",
-        }
-        if opts.linear_solver == "mumps":
-            # Measured on the default 500-knot schedule (experiments/benchmark.py): MUMPS's default
-            # pivot tolerance (1e-6) delays pivots on these KKT systems until it
-            # reallocates its workspace (up to 40x) at every factorization; 1e-8 keeps
-            # the factorizations lean (5-20x faster here) without losing convergence.
-            ipopt.update({"mumps_pivtol": 1e-8, "mumps_mem_percent": 20})
-        ipopt.update(opts.options)
+        ipopt = ipopt_options(schedule.spec.solver)
         problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
         solver = ca.nlpsol("hybrid", "ipopt", problem, {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
         return cls(nlp, solver, time.perf_counter() - t0)
@@ -94,6 +76,104 @@ class Solver:
             "warm_start": warm is not None,
         }
         return make_trajectory(nlp, x, info)
+
+
+def ipopt_options(opts) -> dict:
+    """IPOPT's options for the schedule's ``solver`` section (``opts``): ours, then ``solver.options``."""
+    ipopt = {
+        "max_iter": opts.max_iter,
+        "tol": opts.tol,
+        "constr_viol_tol": min(FEASIBILITY_TOL / 10, 1e-7),
+        "linear_solver": opts.linear_solver,
+        "print_level": opts.print_level,
+        "max_wall_time": opts.max_wall_time,
+        "sb": "yes",
+        "hessian_approximation": "exact",
+        "mu_strategy": "adaptive",
+    }
+    if opts.linear_solver == "mumps":
+        # Measured on the default 500-knot schedule (experiments/benchmark.py): MUMPS's default
+        # pivot tolerance (1e-6) delays pivots on these KKT systems until it
+        # reallocates its workspace (up to 40x) at every factorization; 1e-8 keeps
+        # the factorizations lean (5-20x faster here) without losing convergence.
+        ipopt.update({"mumps_pivtol": 1e-8, "mumps_mem_percent": 20})
+    ipopt.update(opts.options)
+    return ipopt
+
+
+def check_ipopt_options(opts, source: str = "solver") -> None:
+    """Raise :class:`~ollie_mb.errors.InputError` when IPOPT here rejects the schedule's solver options.
+
+    IPOPT checks option names, types and values, and loads its linear solver,
+    only when a problem is solved; so this solves a one-variable problem with
+    the same options (milliseconds) and reports what IPOPT said, naming the
+    schedule field (``solver.linear_solver``, ``solver.options.NAME``, ...).
+    """
+    import os
+    import re
+    import sys
+    import tempfile
+
+    from .errors import InputError
+
+    ipopt = ipopt_options(opts)
+    ipopt["print_level"] = 0
+    x = ca.SX.sym("x")
+    problem = {"x": x, "f": (x - 1) ** 2}
+    error = None
+    status = ""
+    with tempfile.TemporaryFile(mode="w+b") as log:  # IPOPT writes its complaints to the C-level stdout
+        sys.stdout.flush()
+        saved = os.dup(1)
+        try:
+            os.dup2(log.fileno(), 1)
+            try:
+                probe = ca.nlpsol("options_probe", "ipopt", problem,
+                                  {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
+                probe(x0=0.0)
+                status = str(probe.stats().get("return_status", ""))
+            except RuntimeError as exc:
+                error = str(exc)
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        log.seek(0)
+        said = log.read().decode("utf-8", "replace")
+    if error is None and status != "Invalid_Option":
+        return
+
+    def field(name: str) -> str:
+        if name in opts.options:
+            return f"solver.options.{name}"
+        return f"solver.{name}" if name in type(opts).model_fields else f"solver (IPOPT option {name})"
+
+    text = error or ""
+    m = re.search(r"No such IPOPT option: (\S+)", text)
+    if m:
+        name = m.group(1)
+        raise InputError(f"{source}: {field(name)}: IPOPT has no option '{name}'; expected one of IPOPT's options "
+                         f"(https://coin-or.github.io/Ipopt/OPTIONS.html)")
+    m = re.search(r'Setting: "([^"]*)" is not a valid setting for Option: (\S+?)\. ', said)
+    if m:
+        value, name = m.groups()
+        rest = [line.strip() for line in said[m.end():].splitlines() if line.strip()]
+        rest = rest[: next((i for i, line in enumerate(rest[1:], 1) if line.startswith("Setting:")), len(rest))]
+        if "Valid Settings:" in rest:
+            i = rest.index("Valid Settings:")
+            hint = "expected one of: " + ", ".join(line.split(" ")[0] for line in rest[i + 1:] if not line.startswith("Default"))
+        else:
+            ranges = [line for line in rest if "<=" in line or "<" in line]
+            hint = f"expected {ranges[0]} (the default in parentheses)" if ranges else ""
+        raise InputError(f"{source}: {field(name)}: IPOPT does not accept {value!r}" + (f"; {hint}" if hint else ""))
+    if "type mismatch" in text:
+        given = ", ".join(f"{k}={v!r}" for k, v in opts.options.items())
+        raise InputError(f"{source}: solver.options: an option has the wrong type for IPOPT ({given}); expected a "
+                         f"number for IPOPT's numeric options and a word for its string options")
+    if status == "Invalid_Option":
+        why = " ".join(said.split())[:300]
+        raise InputError(f"{source}: solver.linear_solver: IPOPT cannot use '{ipopt.get('linear_solver')}' here"
+                         + (f" ({why})" if why else "") + "; expected a linear solver this IPOPT has, e.g. mumps")
+    raise InputError(f"{source}: solver: IPOPT rejects the options: {' '.join(text.split())[-300:]}")
 
 
 def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None = None) -> Trajectory:

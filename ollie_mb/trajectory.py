@@ -189,37 +189,36 @@ class Trajectory:
 
     @classmethod
     def read(cls, folder: str | Path) -> "Trajectory":
-        """Read a folder written by :meth:`write` (or by another program in MODEL.md's format)."""
+        """Read a folder written by :meth:`write` (or by another program in MODEL.md's format).
+
+        Raises :class:`~ollie_mb.errors.InputError` naming the file for anything
+        malformed: a ``solution.json`` that is not a JSON object (or whose
+        ``model``, ``schedule``, ``parameters`` are not objects), a truncated, empty
+        or ragged ``trajectory.csv`` or ``effort.csv``.
+        """
         folder = Path(folder)
         csv_path, json_path = folder / CSV_NAME, folder / JSON_NAME
-        try:
-            info = json.loads(json_path.read_text())
-        except FileNotFoundError:
-            raise InputError(f"{json_path}: missing (not a trajectory folder?)") from None
-        except (OSError, ValueError) as exc:
-            raise InputError(f"{json_path}: unreadable: {exc}") from None
-        try:
-            text = csv_path.read_text()
-        except OSError as exc:
-            raise InputError(f"{csv_path}: unreadable: {exc.strerror or exc}") from None
-        rows = list(csv.reader(io.StringIO(text)))
-        if len(rows) < 3 or len(rows[0]) < 3 or rows[0][:2] != ["t", "phase"]:
+        if not folder.is_dir():
+            raise InputError(f"{folder}: no such folder (expected a trajectory folder holding {CSV_NAME} and {JSON_NAME})")
+        info = _read_info(json_path)
+        header, rows = _read_table(csv_path, "'t, phase, <joint>..., <joint>_dot..., <controlled>_ddot..., R_<point>...'")
+        if len(rows) < 2 or len(header) < 3 or header[:2] != ["t", "phase"]:
             raise InputError(f"{csv_path}: expected a header 't, phase, ...' and at least two knots")
-        header = rows[0]
         joints = [c for c in header[2:] if not c.endswith(("_dot", "_ddot")) and not c.startswith("R_")]
         controlled = [c[: -len("_ddot")] for c in header if c.endswith("_ddot")]
         points = [c[2:] for c in header if c.startswith("R_")]
         expected = ["t", "phase"] + joints + [f"{j}_dot" for j in joints] + [f"{j}_ddot" for j in controlled] + [f"R_{p}" for p in points]
         if header != expected:
             raise InputError(f"{csv_path}: columns {header} are not in the order {expected}")
-        try:
-            data = np.array([[float(x) for i, x in enumerate(r) if i != 1] for r in rows[1:]], float)
-        except ValueError as exc:
-            raise InputError(f"{csv_path}: a value is not a number: {exc}") from None
-        if not np.all(np.isfinite(data)):
-            raise InputError(f"{csv_path}: contains NaN or infinite values")
+        if not joints or any(j not in joints for j in controlled):
+            raise InputError(f"{csv_path}: expected joint columns before their _dot columns, and a <joint>_ddot only "
+                             f"for a joint of the file; found {header}")
+        data = _numbers(csv_path, [[x for i, x in enumerate(r) if i != 1] for r in rows], skip_column=1)
         n = len(joints)
         t = data[:, 0]
+        if np.any(np.diff(t) < 0):
+            raise InputError(f"{csv_path}: the times (column t) decrease at row {int(np.argmax(np.diff(t) < 0)) + 3}; "
+                             f"expected non-decreasing times")
         q = data[:, 1 : 1 + n]
         v = data[:, 1 + n : 1 + 2 * n]
         a = np.zeros_like(q)
@@ -229,11 +228,91 @@ class Trajectory:
         efforts = {}
         eff = folder / "effort.csv"
         if eff.exists():
-            erows = list(csv.reader(io.StringIO(eff.read_text())))
-            for i, c in enumerate(erows[0][2:]):
-                efforts[c[4:]] = np.array([float(r[2 + i]) for r in erows[1:]])
-        return cls(joints=joints, controlled=controlled, t=t, phase=[r[1] for r in rows[1:]], q=q, v=v, a=a,
-                   forces=forces, efforts=efforts, info=info, rule=info.get("rule", "trapezoidal"))
+            eh, erows = _read_table(eff, "'t, phase, tau_<controlled>...'")
+            if len(eh) < 2 or eh[:2] != ["t", "phase"] or not all(c.startswith("tau_") for c in eh[2:]):
+                raise InputError(f"{eff}: expected a header 't, phase, tau_<joint>, ...'; found {eh}")
+            if len(erows) != len(rows):
+                raise InputError(f"{eff}: {len(erows)} rows of efforts for {len(rows)} knots in {CSV_NAME}; "
+                                 f"expected one row per knot")
+            edata = _numbers(eff, [[x for i, x in enumerate(r) if i != 1] for r in erows], skip_column=1)
+            for i, c in enumerate(eh[2:]):
+                efforts[c[4:]] = edata[:, 1 + i]
+        rule = info.get("rule", "trapezoidal")
+        if rule not in ("trapezoidal", "euler"):
+            raise InputError(f"{json_path}: rule: expected 'trapezoidal' or 'euler'; found {rule!r}")
+        return cls(joints=joints, controlled=controlled, t=t, phase=[r[1] for r in rows], q=q, v=v, a=a,
+                   forces=forces, efforts=efforts, info=info, rule=rule)
+
+
+def _read_info(json_path: Path) -> dict:
+    """``solution.json`` as a dict, its nested records checked for type."""
+    try:
+        info = json.loads(json_path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{json_path}: missing (not a trajectory folder, or an incomplete one?)") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{json_path}: expected JSON text, found binary data") from None
+    except IsADirectoryError:
+        raise InputError(f"{json_path}: expected a file, found a folder") from None
+    except OSError as exc:
+        raise InputError(f"{json_path}: unreadable: {exc.strerror or exc}") from None
+    except (ValueError, RecursionError) as exc:
+        raise InputError(f"{json_path}: not valid JSON: {str(exc)[:200]}") from None
+    if not isinstance(info, dict):
+        raise InputError(f"{json_path}: expected a JSON object {{\"success\": ..., \"status\": ...}}, "
+                         f"found a JSON {type(info).__name__.replace('dict', 'object').replace('NoneType', 'null')}")
+    for key in ("model", "schedule", "parameters", "report"):
+        if key in info and info[key] is not None and not isinstance(info[key], dict):
+            raise InputError(f"{json_path}: {key}: expected a JSON object, found {json.dumps(info[key])[:60]}")
+    for key in ("model", "schedule"):
+        rec = info.get(key) or {}
+        for sub in ("path", "sha256"):
+            if rec.get(sub) is not None and not isinstance(rec[sub], str):
+                raise InputError(f"{json_path}: {key}.{sub}: expected a string, found {json.dumps(rec[sub])[:60]}")
+    if (info.get("model") or {}).get("args") is not None and not isinstance(info["model"]["args"], dict):
+        raise InputError(f"{json_path}: model.args: expected a JSON object")
+    return info
+
+
+def _read_table(path: Path, layout: str) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of a CSV file; every row as long as the header."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: missing (expected a CSV file {layout})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: expected CSV text, found binary data") from None
+    except OSError as exc:
+        raise InputError(f"{path}: unreadable: {exc.strerror or exc}") from None
+    try:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as exc:
+        raise InputError(f"{path}: not a CSV file: {exc}") from None
+    rows = [r for r in rows if r]  # blank lines
+    if not rows:
+        raise InputError(f"{path}: empty; expected a header {layout} and one row per knot")
+    header = [c.strip() for c in rows[0]]
+    for i, r in enumerate(rows[1:], start=2):
+        if len(r) != len(header):
+            raise InputError(f"{path}: line {i} has {len(r)} values for {len(header)} columns (a truncated file?); "
+                             f"expected one value per column")
+    return header, rows[1:]
+
+
+def _numbers(path: Path, rows: list[list[str]], skip_column: int) -> np.ndarray:
+    """The rows as a float array; a clear error for a value that is not a finite number."""
+    out = np.empty((len(rows), len(rows[0]) if rows else 0))
+    for i, r in enumerate(rows):
+        for j, x in enumerate(r):
+            try:
+                out[i, j] = float(x)
+            except ValueError:
+                raise InputError(f"{path}: line {i + 2}, column {j + 1 + (j >= skip_column)}: expected a number, "
+                                 f"found {x[:40]!r}") from None
+    if not np.all(np.isfinite(out)):
+        i, j = np.argwhere(~np.isfinite(out))[0]
+        raise InputError(f"{path}: line {i + 2}: contains NaN or infinite values; expected finite numbers")
+    return out
 
 
 def _jsonable(x):
