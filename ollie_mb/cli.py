@@ -236,7 +236,7 @@ def cmd_solve(args) -> int:
         if not args.no_plot:
             from .plots import plot_trajectory
 
-            plot_trajectory(traj, out / "trajectory.png")
+            plot_trajectory(traj, out / "trajectory.png", model=sch.model)
         if args.html:
             from .view import write_html
 

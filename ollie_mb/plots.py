@@ -1,6 +1,8 @@
 """Matplotlib figures of trajectories (PNG, headless).
 
-Phases are shaded and named; axes carry units.
+Phases are shaded and named; axes carry units (by joint type: m and N for
+prismatic joints, rad and N m for the others); impacts are dashed lines.
+Nothing here knows a particular model.
 """
 
 from __future__ import annotations
@@ -31,33 +33,75 @@ def shade_phases(ax, traj, label: bool = False) -> None:
             ax.text(0.5 * (t0 + t1), 1.02, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=7)
 
 
-def plot_trajectory(traj, path: str | Path, title: str | None = None) -> Path:
-    """Board height, pitch, controlled joint angles and contact forces against time.
+def joint_units(model, joints) -> dict[str, tuple[str, str]]:
+    """``joint -> (position unit, effort unit)`` by the joint's type in ``model``: prismatic m and N, else rad and N m."""
+    m = model.pinocchio
+    out = {}
+    for n in joints:
+        kind = m.joints[m.getJointId(n)].shortname() if m.existJointName(n) else ""
+        out[n] = ("m", "N") if kind.startswith("JointModelP") else ("rad", "N m")
+    return out
 
-    Joint panels use the trajectory's joint names: the second coordinate (height,
-    m), the angles of revolute joints (rad) and the controlled joints.
+
+def _model_of(traj):
+    """The model named in ``traj.info`` (for the joint types), or ``None``."""
+    from .errors import OllieError
+    from .model import load_model
+
+    rec = traj.info.get("model") or {}
+    try:
+        return load_model(rec["path"], rec.get("args") or {}) if rec.get("path") else None
+    except (OllieError, OSError, KeyError):
+        return None
+
+
+def impact_times(traj) -> list[float]:
+    """Times (s) of the transitions with a touchdown (impacts), from ``traj.info['transitions']``."""
+    return [float(tr["t"]) for tr in traj.info.get("transitions") or [] if tr.get("touchdown") is not None and "t" in tr]
+
+
+def plot_trajectory(traj, path: str | Path, title: str | None = None, model=None) -> Path:
+    """Every joint against time (one panel each, in m or rad by joint type), the controlled joints' efforts
+    (N or N m) and the contact forces (N); phases shaded and named, impacts dashed.
+
+    ``model`` (a :class:`~ollie_mb.model.Model`) gives the joint types; without it
+    the model recorded in ``solution.json`` is loaded (joints of an unknown
+    type are labelled rad).
     """
     plt = _mpl()
-    names = traj.joints
-    panels = [(names[1] if len(names) > 1 else names[0], "m")]
-    panels += [(n, "rad") for n in names[2:]]
-    fig, axes = plt.subplots(len(panels) + 1, 1, figsize=(8, 2.0 * (len(panels) + 1)), sharex=True)
-    for ax, (n, unit) in zip(axes, panels):
+    model = model if model is not None else _model_of(traj)
+    units = joint_units(model, traj.joints) if model is not None else {n: ("rad", "N m") for n in traj.joints}
+    panels = [("joint", n) for n in traj.joints]
+    if traj.efforts:
+        panels.append(("effort", None))
+    if traj.forces:
+        panels.append(("force", None))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 1.7 * len(panels) + 0.8), sharex=True, squeeze=False)
+    axes = axes[:, 0]
+    impacts = impact_times(traj)
+    for ax, (kind, n) in zip(axes, panels):
         shade_phases(ax, traj, label=ax is axes[0])
-        ax.plot(traj.t, traj.joint(n), color="C0", lw=1.5)
-        ax.set_ylabel(f"{n} ({unit})")
+        if kind == "joint":
+            ax.plot(traj.t, traj.joint(n), color="C0", lw=1.5)
+            ax.set_ylabel(f"{n} ({units[n][0]})")
+        elif kind == "effort":
+            for i, (j, e) in enumerate(traj.efforts.items()):
+                ax.plot(traj.t, e, color=f"C{i + 1}", lw=1.2, label=f"{j} ({units.get(j, ('', 'N m'))[1]})")
+            eunits = sorted({units.get(j, ("", "N m"))[1] for j in traj.efforts})
+            ax.set_ylabel(f"effort ({', '.join(eunits)})")
+            ax.legend(loc="upper right", fontsize=8)
+        else:
+            for i, (p, f) in enumerate(traj.forces.items()):
+                ax.plot(traj.t, f, color=f"C{i + 1}", lw=1.2, label=f"R_{p}")
+            ax.set_ylabel("contact force (N)")
+            ax.legend(loc="upper right", fontsize=8)
+        for t in impacts:
+            ax.axvline(t, color="0.3", lw=0.8, ls="--", zorder=1)
         ax.grid(alpha=0.3)
-    ax = axes[-1]
-    shade_phases(ax, traj)
-    for i, (p, f) in enumerate(traj.forces.items()):
-        ax.plot(traj.t, f, color=f"C{i + 1}", lw=1.2, label=f"R_{p}")
-    ax.set_ylabel("force (N)")
-    ax.set_xlabel("time (s)")
-    ax.legend(loc="upper right", fontsize=8)
-    ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time (s)" + ("; dashed: impacts" if impacts else ""))
     i = traj.info
     title = title or f"{i.get('schedule_name', '')}: {i.get('status', '')}" + (
-        f", jump height {i['jump_height']:.2f} m" if i.get("jump_height") is not None else "")
+        f", jump height {i['jump_height']:.2f} m" if isinstance(i.get("jump_height"), (int, float)) else "")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path = Path(path)

@@ -61,3 +61,41 @@ def find_model_file(name: str | Path, relative_to: Path | None = None) -> Path |
         if c.is_file():
             return c.resolve()
     return None
+
+
+def package_dirs(model_path: str | Path) -> list[str]:
+    """Folders that ``package://NAME/...`` in a URDF's mesh paths are resolved against, in order.
+
+    The model's own folder and its ancestors (a URDF in ``NAME/urdf/`` finds
+    ``package://NAME/meshes/...``), ``ROS_PACKAGE_PATH``, and the robots folder
+    of example-robot-data (``example_robot_data.getModelPath`` when its Python
+    module exists, else the data the example-robot-data wheel installs).
+    """
+    import os
+
+    p = Path(model_path).resolve()
+    out = [str(a) for a in p.parents]
+    out += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    out += _example_robot_data_dirs()
+    return list(dict.fromkeys(out))
+
+
+def _example_robot_data_dirs() -> list[str]:
+    """Folders holding ``example-robot-data/robots/...`` (its URDFs say ``package://example-robot-data/robots/...``)."""
+    out = []
+    try:
+        import example_robot_data  # the ROS/conda package's module
+
+        robots = Path(example_robot_data.getModelPath("double_pendulum_description/urdf/double_pendulum.urdf"))
+        out += [str(robots), str(robots.parent), str(robots.parent.parent)]
+    except Exception:  # noqa: BLE001 - absent, or another layout
+        pass
+    try:
+        from importlib.metadata import distribution
+
+        share = Path(distribution("example-robot-data").locate_file("cmeel.prefix/share"))
+        if (share / "example-robot-data").is_dir():
+            out.append(str(share))
+    except Exception:  # noqa: BLE001 - not installed
+        pass
+    return out

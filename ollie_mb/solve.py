@@ -226,11 +226,16 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
                 report[name] = float(np.asarray(sym.position(r.frame)(d["q"][k])).ravel()[ax])
     params = sch.all_parameters()
     info = dict(info)
+    # MODEL.md's ollie keys, where the schedule defines them (a generic model's solution.json has neither)
+    ollie_keys = {}
+    if "jump_height" in sch.parameters:
+        ollie_keys["jump_height"] = params.get("jump_height")
+    if "apex" in spec.report:
+        ollie_keys["apex"] = report.get("apex")
     info.update(
         schedule_name=spec.name,
         parameters=params,
-        jump_height=params.get("jump_height"),
-        apex=report.get("apex"),
+        **ollie_keys,
         impact_law=_impact_law(spec),
         model={"path": str(model.path), "sha256": model.sha256, "args": model.args},
         schedule={"path": str(sch.path), "sha256": sch.sha256},

@@ -213,6 +213,10 @@ class Trajectory:
         if not joints or any(j not in joints for j in controlled):
             raise InputError(f"{csv_path}: expected joint columns before their _dot columns, and a <joint>_ddot only "
                              f"for a joint of the file; found {header}")
+        knots = info.get("knots")
+        if isinstance(knots, int) and not isinstance(knots, bool) and knots != len(rows):
+            raise InputError(f"{csv_path}: {len(rows)} knots, but {JSON_NAME} records {knots} (a truncated file?); "
+                             f"expected one row per knot")
         data = _numbers(csv_path, [[x for i, x in enumerate(r) if i != 1] for r in rows], skip_column=1)
         n = len(joints)
         t = data[:, 0]

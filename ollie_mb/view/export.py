@@ -225,7 +225,7 @@ def build_animation(scene, vis, speed: float = 1.0, fps: float = FPS):
     from meshcat.animation import Animation
 
     anim = Animation(default_framerate=fps)
-    n = max(1, int(math.ceil(scene.duration * fps / speed - 1e-9)))
+    n = check_frames(scene.duration, speed, fps)
     for k in range(n + 1):
         t = min(k * speed / fps, scene.duration)
         frame = anim.at_frame(vis, k)
@@ -267,6 +267,8 @@ def write_html(trajs, path, schedule=None, speed: float = 1.0, *, overlay: bool 
     if not path.parent.is_dir():
         raise InputError(f"{path}: cannot write the page: the folder {path.parent} does not exist")
     scene = trajs if hasattr(trajs, "items") and hasattr(trajs, "lanes") else Scene(trajs, schedule=schedule, overlay=overlay, names=names)
+    check_frames(scene.duration, speed, fps)
+    start_time = check_start_time(start_time, scene.duration)
     window = RecordingWindow()
     vis = meshcat.Visualizer(window=window)
     scene.setup(vis)
@@ -293,6 +295,10 @@ def write_html(trajs, path, schedule=None, speed: float = 1.0, *, overlay: bool 
     return path
 
 
+MIN_SPEED, MAX_SPEED = 1e-3, 1e3  # playback speed factors (a 2 s trick then plays 33 min .. 2 ms)
+MAX_FRAMES = 36_000  # frames of one HTML animation (10 min at 60 frames per second)
+
+
 def _check_speed(speed) -> float:
     try:
         speed = float(speed)
@@ -300,4 +306,29 @@ def _check_speed(speed) -> float:
         raise InputError(f"--speed: expected a positive number, found {speed!r}") from None
     if not math.isfinite(speed) or speed <= 0:
         raise InputError(f"--speed: expected a positive number, found {speed!r}")
+    if not MIN_SPEED <= speed <= MAX_SPEED:
+        raise InputError(f"--speed: expected a factor from {MIN_SPEED:g} to {MAX_SPEED:g} times real time, found {speed:g}")
     return speed
+
+
+def check_start_time(start_time, duration: float) -> float | None:
+    """``--at``: a time (s) within the trajectory, or ``None``."""
+    if start_time is None:
+        return None
+    try:
+        t = float(start_time)
+    except (TypeError, ValueError):
+        raise InputError(f"--at: expected a time in seconds, found {start_time!r}") from None
+    if not math.isfinite(t) or not 0.0 <= t <= duration:
+        raise InputError(f"--at: expected a time from 0 to {duration:.4g} s (the trajectory's duration), found {t:g}")
+    return t
+
+
+def check_frames(duration: float, speed: float, fps: float = FPS) -> int:
+    """The number of frames of an animation of ``duration`` s at ``speed``; at most :data:`MAX_FRAMES`."""
+    n = duration * fps / speed
+    if not math.isfinite(n) or n > MAX_FRAMES:
+        raise InputError(f"--speed {speed:g}: the page would hold {n:.3g} frames ({duration:.3g} s played at x{speed:g}, "
+                         f"{fps:g} per second); expected at most {MAX_FRAMES}: use --speed >= "
+                         f"{duration * fps / MAX_FRAMES:.3g}")
+    return max(1, int(math.ceil(n - 1e-9)))

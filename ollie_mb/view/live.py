@@ -83,21 +83,51 @@ def play(vis, trajs, speed: float = 1.0, loop: bool = False, *, scene=None, sche
         sleep(min(0.5, 1.0 / speed))  # a short pause on the final pose before repeating
 
 
-def start_viewer():
-    """A new ``meshcat.Visualizer`` with its own local server (its banner suppressed; ask ``vis.url()``)."""
+def start_viewer(host: str = "127.0.0.1"):
+    """A new ``meshcat.Visualizer`` with its own local server listening on ``host`` only (ask ``vis.url()``).
+
+    The server is :mod:`ollie_mb.view.server` in a subprocess (Meshcat's own
+    listens on every interface); :func:`_stop_server` ends it.
+    """
+    import atexit
+    import os
+    import subprocess
+    import sys
+
     import meshcat
 
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(__import__("pathlib").Path(__file__).resolve().parents[2])]
+                                        + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    proc = subprocess.Popen([sys.executable, "-u", "-m", "ollie_mb.view.server", "--host", host],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True)
+    atexit.register(lambda: proc.poll() is None and (proc.kill(), proc.wait()))
+    zmq_url = None
+    while zmq_url is None:
+        line = proc.stdout.readline().decode("utf-8", "replace").strip()
+        if line.startswith("zmq_url="):
+            zmq_url = line.split("=", 1)[1]
+        elif proc.poll() is not None:
+            err = proc.stderr.read().decode("utf-8", "replace").strip().splitlines()
+            from ..errors import InputError
+
+            raise InputError(f"--host {host}: the viewer's server could not start"
+                             + (f": {err[-1]}" if err else f" (exit code {proc.returncode})"))
+    if zmq_url.startswith("tcp://0.0.0.0:"):
+        zmq_url = zmq_url.replace("0.0.0.0", "127.0.0.1", 1)
     with contextlib.redirect_stdout(io.StringIO()):
-        return meshcat.Visualizer()
+        vis = meshcat.Visualizer(zmq_url=zmq_url)
+    vis.window.server_proc = proc
+    return vis
 
 
 def serve(trajs, speed: float = 1.0, loop: bool = True, *, schedule=None, overlay: bool = False, names=None,
-          out=print) -> int:
+          out=print, host: str = "127.0.0.1") -> int:
     """Start a viewer, print its URL, play (looping or once) and keep serving until Ctrl-C; returns 0."""
     from .scene import Scene
 
     scene = Scene(trajs, schedule=schedule, overlay=overlay, names=names)
-    vis = start_viewer()
+    vis = start_viewer(host)
     try:
         scene.setup(vis)
         out(f"Meshcat viewer: {vis.url()}  (open it in a browser; Ctrl-C to stop)", flush=True)

@@ -46,6 +46,7 @@ LABEL_SPACING = 0.2  # m between stacked phase labels (--overlay)
 ROOT = "ollie"  # Meshcat path of everything this module draws (under /meshcat)
 ARROW_COLOR = 0x1FA31F
 GROUND_COLOR = 0xC9C6BC
+GROUND_OPACITY = 0.6  # the ground is translucent: what is below z = 0 shows through
 GRID_COLOR = 0x8F8C84
 SHADOW_COLOR = 0x3A3833
 TINTS = [  # RGB in [0, 1]; trajectory i of several is tinted with TINTS[i % len]
@@ -186,10 +187,12 @@ class _Lane:
     def __post_init__(self):
         import pinocchio as pin
 
+        from ..resources import package_dirs
+
         m = self.model.pinocchio
         self.data = m.createData()
         try:
-            self.geom = pin.buildGeomFromUrdfString(m, self.model.urdf, pin.GeometryType.VISUAL, package_dirs=[str(Path(self.model.path).parent)])
+            self.geom = pin.buildGeomFromUrdfString(m, self.model.urdf, pin.GeometryType.VISUAL, package_dirs=package_dirs(self.model.path))
         except Exception as exc:  # pinocchio raises plain exceptions for unreadable visuals
             raise InputError(f"{self.model.path}: Pinocchio could not build the visual geometry: {exc}") from None
         for g in self.geom.geometryObjects:
@@ -375,7 +378,9 @@ class Scene:
         y0, y1 = lo[1] - 1.5, hi[1] + 1.5
         cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
         size = 40.0 + max(x1 - x0, y1 - y0)  # reaches (nearly) the horizon
-        root["ground"].set_object(mg.Box([size, size, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOR))
+        # translucent: a model that hangs below z = 0 (a pendulum, an arm) stays visible through it
+        root["ground"].set_object(mg.Box([size, size, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOR, opacity=GROUND_OPACITY,
+                                                                                     transparent=True, depthWrite=False))
         root["ground"].set_transform(_translation([cx, cy, -0.0115]))
         step = 0.25
         pts = []
