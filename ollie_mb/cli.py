@@ -61,7 +61,7 @@ def _load(args):
 # --------------------------------------------------------------------------- model
 def cmd_model(args) -> int:
     from .model import compile_xacro, is_xacro, load_model
-    from .resources import default_model, default_urdf
+    from .resources import default_model, default_model_output
     from .trajectory import atomic_write
 
     src = Path(args.source) if args.source else default_model()
@@ -77,16 +77,18 @@ def cmd_model(args) -> int:
         raise InputError(f"{src}: expected a .xacro file to compile (a plain .urdf is shown with --info)")
     text = compile_xacro(src, over)
     load_model(src, over)  # validate what we are about to write
-    out = Path(args.out) if args.out else (default_urdf() if not over else None)
+    out = Path(args.out) if args.out else (default_model_output() if not over else None)
     if out is None:
         sys.stdout.write(text)
         return 0
+    if not args.out:
+        out.parent.mkdir(parents=True, exist_ok=True) if out.parent.parent.is_dir() else None
     _check_file_writable(out, "--out")
     try:
         atomic_write(out, text)
     except OSError as exc:
         raise InputError(f"{out}: cannot write the URDF: {exc.strerror or exc}") from None
-    print(f"wrote {out}")
+    print(f"wrote {out.resolve()}")
     return 0
 
 
@@ -486,8 +488,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a xacro argument of the model, e.g. --set m_r=55 (kg) --set L=0.45 (m); repeatable. "
                         + (f"The skateboard's arguments and defaults: {args_text}." if args_text else "")
                         + " Default: none (the xacro's defaults)")
-    m.add_argument("--out", metavar="FILE", help="where to write the URDF (default: urdf/skateboard.urdf without --set, "
-                                                "standard output with --set)")
+    m.add_argument("--out", metavar="FILE", help="where to write the URDF (default without --set: urdf/skateboard.urdf of "
+                                                "the source checkout, or, for an installed package, urdf/skateboard.urdf "
+                                                "under the working directory; the full path is printed. With --set: "
+                                                "standard output)")
     m.add_argument("--info", action="store_true", help="instead of compiling, print bodies, masses (kg), inertias "
                                                       "(kg m^2), joints, frames (m) and the impact configurations (rad)")
     m.set_defaults(func=cmd_model)
@@ -515,6 +519,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                           "default: progress lines only")
     s.set_defaults(func=cmd_solve)
 
+    from .schedule_command import add_command as add_schedule_command
+
+    add_schedule_command(sub)
     for name, helptext in (("sweep", "solve one schedule over a range of a parameter"),
                            ("view", "show a solved trajectory in Meshcat, live or as an HTML page"),
                            ("verify", "check a written trajectory by independent re-simulation")):

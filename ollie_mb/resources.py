@@ -37,6 +37,23 @@ def default_urdf() -> Path:
     return folder("urdf") / "skateboard.urdf"
 
 
+def installed() -> bool:
+    """True when the shipped files live inside the installed package (a wheel), not in a source checkout."""
+    return (_INSTALLED / "urdf").is_dir()
+
+
+def default_model_output() -> Path:
+    """Where ``ollie-mb model`` writes the compiled skateboard without ``--out``.
+
+    In a source checkout: the checkout's ``urdf/skateboard.urdf`` (the file the
+    README names).  In an installed package: ``urdf/skateboard.urdf`` under the
+    working directory — never into the installed package itself.
+    """
+    if installed():
+        return Path.cwd() / "urdf" / "skateboard.urdf"
+    return default_urdf()
+
+
 def default_schedule() -> Path:
     """The paper's ollie schedule."""
     return folder("schedules") / "ollie.yaml"
