@@ -109,6 +109,8 @@ def check_ipopt_options(opts, source: str = "solver") -> None:
     the same options (milliseconds) and reports what IPOPT said, naming the
     schedule field (``solver.linear_solver``, ``solver.options.NAME``, ...).
     """
+    import contextlib
+    import io
     import os
     import re
     import sys
@@ -117,6 +119,7 @@ def check_ipopt_options(opts, source: str = "solver") -> None:
     from .errors import InputError
 
     ipopt = ipopt_options(opts)
+    py_out = io.StringIO()
     ipopt["print_level"] = 0
     x = ca.SX.sym("x")
     problem = {"x": x, "f": (x - 1) ** 2}
@@ -128,9 +131,10 @@ def check_ipopt_options(opts, source: str = "solver") -> None:
         try:
             os.dup2(log.fileno(), 1)
             try:
-                probe = ca.nlpsol("options_probe", "ipopt", problem,
-                                  {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
-                probe(x0=0.0)
+                with contextlib.redirect_stdout(io.StringIO()) as py_out:  # CasADi prints through Python's stdout
+                    probe = ca.nlpsol("options_probe", "ipopt", problem,
+                                      {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
+                    probe(x0=0.0)
                 status = str(probe.stats().get("return_status", ""))
             except RuntimeError as exc:
                 error = str(exc)
@@ -138,7 +142,7 @@ def check_ipopt_options(opts, source: str = "solver") -> None:
             os.dup2(saved, 1)
             os.close(saved)
         log.seek(0)
-        said = log.read().decode("utf-8", "replace")
+        said = log.read().decode("utf-8", "replace") + py_out.getvalue()
     if error is None and status != "Invalid_Option":
         return
 

@@ -363,8 +363,7 @@ def test_model_out_under_a_file(tmp_path, capsys):
 def test_missing_trajectory_folder(tmp_path, capsys, command):
     from ollie_mb.cli import _optional_command
 
-    if _optional_command(command) is None:
-        pytest.skip(f"no '{command}' command in this build")
+    assert _optional_command(command) is not None, f"no '{command}' command in this build"
     rc, _, err = run(capsys, command, str(tmp_path / "no_such_run"))
     assert rc == 2 and "Traceback" not in err and "no_such_run" in err
 
@@ -446,10 +445,267 @@ def test_subprocess_bad_inputs_exit_2_without_traceback(tmp_path):
 
 def test_console_script_reports_without_traceback(tmp_path):
     exe = Path(sys.executable).with_name("ollie-mb")
-    if not exe.exists():
-        pytest.skip("the ollie-mb console script is not installed beside this Python")
+    assert exe.exists(), "the ollie-mb console script is not installed beside this Python"
     f = schedule(tmp_path, lambda d: d["joints"]["theta"].update(acceleration=[25, -25]))
     p = subprocess.run([str(exe), "solve", "--schedule", str(f), "--out", str(tmp_path / "o")],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert str(f) in p.stderr and "joints.theta.acceleration" in p.stderr
+
+
+# ----------------------------------------------------------------------------- issue 12: duplicates
+def test_contact_listed_twice_in_a_phase(tmp_path, capsys):
+    f = schedule(tmp_path, lambda d: d["phases"][1].update(contacts=["back", "back"]))
+    rc, _, err = run(capsys, *solve_args(f, tmp_path))
+    assert_one_error(rc, err, str(f), "phases[1].contacts[1]: 'back' is listed twice", "expected each contact once")
+
+
+def test_two_contacts_on_one_frame(tmp_path, capsys):
+    def mutate(d):
+        d["points"]["back2"] = dict(d["points"]["back"])
+        d["phases"][1]["contacts"] = ["back", "back2"]
+        d["phases"][2]["enter"][1:] = [{"liftoff": "back"}, {"liftoff": "back2"}]
+
+    f = schedule(tmp_path, mutate)
+    rc, _, err = run(capsys, *solve_args(f, tmp_path))
+    assert rc == 2 and "Traceback" not in err
+    assert "'back' and 'back2' are both the frame 'back_axle'" in err
+
+
+def test_point_twice_in_one_transition(tmp_path, capsys):
+    f = schedule(tmp_path, lambda d: d["phases"][1].update(enter=[{"liftoff": "front"}, {"liftoff": "front"}]))
+    rc, _, err = run(capsys, *solve_args(f, tmp_path))
+    assert_one_error(rc, err, str(f), "phases[1].enter[1]: 'front' is listed twice")
+
+
+def test_clearance_point_twice(tmp_path, capsys):
+    f = schedule(tmp_path, lambda d: d["phases"][2].update(clearance=["front", "front"]))
+    rc, _, err = run(capsys, *solve_args(f, tmp_path))
+    assert_one_error(rc, err, str(f), "phases[2].clearance[1]: 'front' is listed twice")
+
+
+@pytest.mark.parametrize("text, line, key", [
+    ("name: a\nname: b\n", 2, "name"),                                   # top level
+    ("points:\n  front: {frame: x}\n  front: {frame: y}\n", 3, "front"),  # a point defined twice
+    ("solver: {tol: 1.0e-8, tol: 1.0e-3}\n", 1, "tol"),                   # a flow mapping
+])
+def test_duplicate_yaml_key(tmp_path, capsys, text, line, key):
+    f = tmp_path / "dup.yaml"
+    f.write_text(text)
+    rc, _, err = run(capsys, *solve_args(f, tmp_path))
+    assert_one_error(rc, err, f"{f}: line {line}: the key '{key}' appears twice")
+
+
+def test_duplicate_key_in_the_shipped_layout(tmp_path, capsys):
+    """A real schedule with one parameter repeated: the later value used to win silently."""
+    text = default_schedule().read_text().replace("  e: 0.8 ", "  e: 0.8\n  e: 0.5 ", 1)
+    assert text.count("\n  e: ") == 2
+    f = tmp_path / "dup.yaml"
+    f.write_text(text)
+    rc, _, err = run(capsys, *solve_args(f, tmp_path))
+    assert_one_error(rc, err, str(f), "the key 'e' appears twice")
+
+
+def test_yaml_merge_keys_may_be_overridden(tmp_path):
+    from ollie_mb.safe_yaml import load
+
+    assert load("base: &b {k: 1, j: 2}\nd: {<<: *b, k: 3}\n") == {"base": {"k": 1, "j": 2}, "d": {"k": 3, "j": 2}}
+
+
+# ----------------------------------------------------------------------------- issue 12: resource exhaustion
+def _quick(capsys, *argv):
+    import time
+
+    t0 = time.perf_counter()
+    rc, out, err = run(capsys, *argv)
+    return rc, err, time.perf_counter() - t0
+
+
+def test_huge_integer_in_yaml(tmp_path, capsys):
+    f = schedule(tmp_path, lambda d: d["parameters"].update(knots="KNOTS"))
+    f.write_text(f.read_text().replace("KNOTS", "1" + "0" * 5000))
+    rc, err, _ = _quick(capsys, *solve_args(f, tmp_path))
+    assert_one_error(rc, err, str(f), "has 5001 digits", "below 2**63")
+
+
+@pytest.mark.parametrize("value", ["1" + "0" * 5000, "9" * 30, "100000000000000000000"])
+def test_huge_integer_on_the_command_line(tmp_path, capsys, value):
+    rc, err, _ = _quick(capsys, "solve", "--set", f"knots={value}", "--out", str(tmp_path / "o"))
+    assert_one_error(rc, err, "--set knots", "below 2**63")
+
+
+def test_knots_bounded(tmp_path, capsys):
+    rc, err, _ = _quick(capsys, "solve", "--set", f"knots={10**15}", "--out", str(tmp_path / "o"))
+    assert_one_error(rc, err, "phases[0].knots", "<= 100000")
+
+
+@pytest.mark.parametrize("expr", ["9**9**9", "99999**999999", "(10**300)*(10**300)", "2 << 10**8", "10**30",
+                                  "2**4000000"])
+def test_expression_too_large(tmp_path, capsys, expr):
+    rc, err, dt = _quick(capsys, "solve", "--set", "jump_height=${" + expr + "}", "--out", str(tmp_path / "o"))
+    assert rc == 2 and "Traceback" not in err, err
+    assert "jump_height" in err and ("too large" in err or "below 2**63" in err), err
+    assert dt < 10  # an answer, not minutes of CPU (the exit itself is immediate; the model load is most of it)
+
+
+def test_billion_laughs(tmp_path, capsys):
+    lines = ["a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    for prev, cur in zip("abcdefgh", "bcdefghi"):
+        lines.append(f"{cur}: &{cur} [" + ", ".join([f"*{prev}"] * 10) + "]")
+    f = tmp_path / "lol.yaml"
+    f.write_text("\n".join(lines) + "\n")
+    rc, err, dt = _quick(capsys, *solve_args(f, tmp_path))
+    assert_one_error(rc, err, str(f), "expands to", "through YAML aliases", "at most 100000")
+    assert dt < 5
+
+
+def test_parameter_redefining_pi(tmp_path, capsys):
+    f = schedule(tmp_path, lambda d: d["parameters"].update(pi=3))
+    rc, _, err = run(capsys, *solve_args(f, tmp_path))
+    assert_one_error(rc, err, str(f), "parameters.pi: 'pi' is the constant", "cannot be redefined")
+
+
+# ----------------------------------------------------------------------------- issue 12: meaningless physics
+@pytest.mark.parametrize("arg, value, unit", [("m_b", "0", "kg"), ("m_r", "-5", "kg"), ("L", "-0.1", "m"),
+                                              ("L", "0", "m"), ("H", "0", "m"), ("r", "-0.01", "m")])
+def test_non_positive_lengths_and_masses(tmp_path, capsys, arg, value, unit):
+    rc, _, err = run(capsys, "solve", "--set", f"{arg}={value}", "--out", str(tmp_path / "o"))
+    assert_one_error(rc, err, f"xacro argument {arg} = {float(value):g} {unit} is outside its declared range",
+                     f"expected {arg} >")
+
+
+def test_model_command_checks_ranges_too(tmp_path, capsys):
+    rc, _, err = run(capsys, "model", "--set", "m_b=0", "--out", str(tmp_path / "m.urdf"))
+    assert_one_error(rc, err, "m_b = 0 kg is outside its declared range")
+    assert not (tmp_path / "m.urdf").exists()
+
+
+def _urdf(tmp_path, inertia="1 0 0 1 0 1", box="0.1 0.1 0.1", name="u.urdf") -> Path:
+    ixx, ixy, ixz, iyy, iyz, izz = inertia.split()
+    f = tmp_path / name
+    f.write_text(f"""<robot name="r"><link name="world"/>
+<link name="a"><inertial><mass value="1"/><inertia ixx="{ixx}" ixy="{ixy}" ixz="{ixz}" iyy="{iyy}" iyz="{iyz}" izz="{izz}"/></inertial>
+<visual><geometry><box size="{box}"/></geometry></visual></link>
+<joint name="j" type="prismatic"><parent link="world"/><child link="a"/><axis xyz="0 0 1"/>
+<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>""")
+    return f
+
+
+def test_urdf_inertia_not_positive_definite(tmp_path):
+    with pytest.raises(ModelError, match="link 'a': expected a positive .semi-.definite inertia"):
+        load_model(_urdf(tmp_path, inertia="1 0 0 -1 0 1"))
+    load_model(_urdf(tmp_path, inertia="0 0 0 0 0 0", name="point.urdf"))  # a point mass is fine
+
+
+def test_urdf_negative_shape_size(tmp_path):
+    with pytest.raises(ModelError, match="expected a positive box size"):
+        load_model(_urdf(tmp_path, box="-0.1 0.1 0.1"))
+
+
+def test_contact_point_fixed_to_the_world(tmp_path, capsys):
+    f = schedule(tmp_path, lambda d: d["points"]["tail"].update(frame="world"))
+    rc, _, err = run(capsys, *solve_args(f, tmp_path))
+    assert_one_error(rc, err, str(f), "points.tail.frame: 'world' is fixed to the world")
+
+
+# ----------------------------------------------------------------------------- issue 12: solver options
+@pytest.mark.parametrize("solver, words", [
+    ({"options": {"no_such_option": 1}}, ["solver.options.no_such_option", "IPOPT has no option"]),
+    ({"options": {"tol": "tight"}}, ["solver.options", "wrong type", "tol='tight'"]),
+    ({"options": {"mu_strategy": "fast"}}, ["solver.options.mu_strategy", "does not accept 'fast'", "monotone, adaptive"]),
+    ({"linear_solver": "ma57"}, ["solver.linear_solver", "cannot use 'ma57'"]),
+    ({"max_iter": 2**40}, ["solver.max_iter"]),
+])
+def test_solver_options_ipopt_rejects_keep_the_old_results(tmp_path, capsys, solver, words):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "solution.json").write_text('{"success": true}\n')  # an earlier run's result must survive
+    (out / "trajectory.csv").write_text("t,phase\n")
+    f = schedule(tmp_path, lambda d: d["solver"].update(solver))
+    rc, _, err = run(capsys, "solve", "--schedule", str(f), "--out", str(out), "--no-plot")
+    assert_one_error(rc, err, str(f), *words)
+    assert (out / "solution.json").read_text() == '{"success": true}\n'
+    assert (out / "trajectory.csv").exists()
+
+
+def test_schedule_error_found_while_building_keeps_the_old_results(tmp_path, capsys, monkeypatch):
+    """An error the transcription raises (here: injected) leaves --out as it was."""
+    from ollie_mb.transcription import formulation
+
+    def broken(*a, **k):
+        raise ScheduleError("bad.yaml: phases[2]: found while building")
+
+    monkeypatch.setattr(formulation, "build_nlp", broken)
+    import ollie_mb.solve as solve_mod
+
+    monkeypatch.setattr(solve_mod, "build_nlp", broken)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "solution.json").write_text("{}\n")
+    rc, _, err = run(capsys, "solve", "--set", "knots=6", "--out", str(out), "--no-plot")
+    assert_one_error(rc, err, "found while building")
+    assert (out / "solution.json").exists()
+
+
+# ----------------------------------------------------------------------------- issue 12: result readers
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    """A coarse solve written to a folder (not verified)."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.solve import solve
+
+    traj = solve(load_schedule(None, {"knots": 6}))
+    return traj.write(tmp_path_factory.mktemp("written") / "run")
+
+
+def _broken_copy(written, tmp_path, name, text):
+    import shutil
+
+    d = tmp_path / "broken"
+    shutil.copytree(written, d)
+    (d / name).write_text(text(d / name) if callable(text) else text)
+    return d
+
+
+READER_CASES = [
+    ("solution.json", "[1, 2]\n", "expected a JSON object"),
+    ("solution.json", '"a string"\n', "expected a JSON object"),
+    ("solution.json", "null\n", "expected a JSON object"),
+    ("solution.json", '{"success": true, "schedule": "x.yaml"}\n', "schedule: expected a JSON object"),
+    ("solution.json", "{\"success\": tr", "not valid JSON"),
+    ("effort.csv", "", "effort.csv: empty"),
+    ("effort.csv", lambda p: p.read_text()[: len(p.read_text()) // 2], "effort.csv"),
+    ("trajectory.csv", "", "trajectory.csv: empty"),
+    ("trajectory.csv", lambda p: p.read_text()[: len(p.read_text()) // 2 + 7], "trajectory.csv"),
+    ("trajectory.csv", lambda p: "\n".join(p.read_text().splitlines()[:10]) + "\n", "a truncated file?"),
+]
+
+
+@pytest.mark.parametrize("name, text, words", READER_CASES)
+@pytest.mark.parametrize("command", ["verify", "view", "warm"])
+def test_malformed_result_files(written, tmp_path, capsys, command, name, text, words):
+    d = _broken_copy(written, tmp_path, name, text)
+    argv = {"verify": ["verify", str(d)], "view": ["view", str(d), "--html", str(tmp_path / "p.html")],
+            "warm": ["solve", "--set", "knots=6", "--warm", str(d), "--out", str(tmp_path / "o"), "--no-plot"]}[command]
+    rc, _, err = run(capsys, *argv)
+    assert_one_error(rc, err, str(d / name), words)
+    assert not (tmp_path / "o" / "solution.json").exists()
+
+
+# ----------------------------------------------------------------------------- issue 12: viewer arguments
+@pytest.mark.parametrize("extra, words", [
+    (["--speed", "1e-300"], ["--speed", "0.001"]),
+    (["--speed", "1e300"], ["--speed"]),
+    (["--speed", "0.002"], ["the page would hold", "frames"]),
+    (["--at", "nan"], ["--at", "expected a time from 0"]),
+    (["--at", "-1"], ["--at"]),
+    (["--at", "1e9"], ["--at"]),
+])
+def test_viewer_arguments_bounded(written, tmp_path, capsys, extra, words):
+    import time
+
+    t0 = time.perf_counter()
+    rc, _, err = run(capsys, "view", str(written), "--html", str(tmp_path / "p.html"), *extra)
+    assert_one_error(rc, err, *words)
+    assert time.perf_counter() - t0 < 20
+    assert not (tmp_path / "p.html").exists()
