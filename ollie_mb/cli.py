@@ -434,8 +434,8 @@ def _finite(unit: str):
 # --------------------------------------------------------------------------- parser
 EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed, files still written and marked "
               "failed; 2 bad input (the message names the file, the field and the value; nothing is written); "
-              "3 (solve) IPOPT solved but the re-simulation check rejects the result, files written with success: "
-              "false and the reason in 'failure' (--no-verify skips the check); 130 interrupted (Ctrl-C); "
+              "3 (solve) IPOPT solved but the verification by simulation rejects the result, files written with "
+              "success: false and the reason in 'failure' (--no-verify skips the check); 130 interrupted (Ctrl-C); "
               "143 terminated (SIGTERM)")
 
 # units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help
