@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import shutil
+from pathlib import Path
 import subprocess
 
 import numpy as np
@@ -113,3 +114,37 @@ def test_page_renders_the_board_and_moves(chromium, page, tmp_path):
     rows = lambda mask: np.nonzero(mask)[0].mean()  # noqa: E731
     assert rows(red_mask(fly)) < rows(red_mask(rest)) - 15
     assert rows(blue_mask(fly)) < rows(blue_mask(rest)) - 15
+
+
+@pytest.fixture(scope="module")
+def pendulum_page(tmp_path_factory):
+    """example-robot-data's mesh double pendulum swinging below z = 0 (no ROS_PACKAGE_PATH), paused at the start."""
+    import numpy as np
+
+    from ollie_mb.resources import _example_robot_data_dirs
+    from ollie_mb.trajectory import Trajectory
+    from ollie_mb.view import write_html
+
+    urdf = next((Path(d) / "example-robot-data/robots/double_pendulum_description/urdf/double_pendulum.urdf"
+                 for d in _example_robot_data_dirs()
+                 if (Path(d) / "example-robot-data/robots/double_pendulum_description/urdf/double_pendulum.urdf").is_file()),
+                None)
+    assert urdf is not None, "example-robot-data (a dependency) has no double_pendulum.urdf here"
+    os.environ.pop("ROS_PACKAGE_PATH", None)
+    t = np.linspace(0.0, 1.0, 5)
+    q = np.column_stack([np.linspace(np.pi - 1.0, np.pi + 1.0, 5), np.zeros(5)])  # hanging below its base at z = 0
+    traj = Trajectory(joints=["joint1", "joint2"], controlled=[], t=t, phase=["swing"] * 5, q=q, v=np.zeros_like(q),
+                      a=np.zeros_like(q), forces={}, info={"success": True, "status": "hand-made", "knots": 5,
+                                                            "model": {"path": str(urdf), "args": {}}})
+    out = tmp_path_factory.mktemp("pendulum") / "pendulum.html"
+    write_html([traj], out, start_time=0.0)
+    return out
+
+
+def test_a_model_below_the_ground_shows_through_it(chromium, pendulum_page, tmp_path):
+    """The ground is translucent: the pendulum hanging below z = 0 is seen to swing (an opaque ground hid it)."""
+    url = pendulum_page.resolve().as_uri()
+    start = screenshot(chromium, url, tmp_path / "start.png", tmp_path)
+    end = screenshot(chromium, url + "#t=1", tmp_path / "end.png", tmp_path)
+    changed = _outside_overlay(np.abs(start - end).sum(axis=2) > 25).sum()
+    assert changed > 400, changed  # the rods (about 1000 pixels here); with GROUND_OPACITY = 1: none
