@@ -588,6 +588,13 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     except ModelError as exc:
         raise ModelError(f"{path}: model.path: {exc}") from None
 
+    from .safe_yaml import check_int
+
+    for k, v in overrides.items():  # the library's overrides (a sweep's values) as --set's
+        try:
+            check_int(v, f"override {k}")
+        except InputError as exc:
+            raise ScheduleError(f"{path}: {exc}") from None
     unknown = [k for k in overrides if k not in params and k not in declared]
     if unknown:
         known = list(params) + list(declared)

@@ -84,12 +84,16 @@ def parse_values(spec: str) -> list:
             raise InputError(f"--values {spec!r}: expected three numbers start:stop:step, e.g. 0.25:0.55:0.05") from None
         if not all(d.is_finite() for d in (start, stop, step)):
             raise InputError(f"--values {spec!r}: expected finite numbers")
+        if any(d != 0 and not -30 <= d.adjusted() <= 15 for d in (start, stop, step)):
+            raise InputError(f"--values {spec!r}: expected numbers of magnitude between 1e-30 and 1e15")
         if step == 0:
             raise InputError(f"--values {spec!r}: the step is 0; expected a non-zero step")
         if (stop - start) * step < 0:
             raise InputError(f"--values {spec!r}: a step of {step} never goes from {start} to {stop}; "
                              f"expected a step of the sign of stop - start")
         span = (stop - start) / step
+        if span > 10000:  # before int(): a span of 1e999999999 would take forever to convert
+            raise InputError(f"--values {spec!r}: more than 10000 values; expected at most 10000")
         n = int(span + Decimal("1e-9"))  # stop included within rounding
         if n + 1 > 10000:
             raise InputError(f"--values {spec!r}: {n + 1} values; expected at most 10000")

@@ -709,3 +709,19 @@ def test_viewer_arguments_bounded(written, tmp_path, capsys, extra, words):
     assert_one_error(rc, err, *words)
     assert time.perf_counter() - t0 < 20
     assert not (tmp_path / "p.html").exists()
+
+
+@pytest.mark.parametrize("values, words", [
+    ("0:1e999999999:1", "magnitude between"),
+    ("0:1:1e-999999", "magnitude between"),
+    ("0:1e12:1", "more than 10000 values"),
+])
+def test_sweep_values_bounded(tmp_path, capsys, values, words):
+    rc, err, dt = _quick(capsys, "sweep", "--param", "knots", "--values", values, "--out", str(tmp_path / "s"))
+    assert_one_error(rc, err, "--values", words)
+    assert dt < 10
+
+
+def test_library_overrides_refuse_huge_integers():
+    with pytest.raises(ScheduleError, match="override knots: an integer of about 31 digits"):
+        load_schedule(None, {"knots": 10**30})
