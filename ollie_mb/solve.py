@@ -127,9 +127,13 @@ def check_ipopt_options(opts, source: str = "solver") -> None:
     status = ""
     with tempfile.TemporaryFile(mode="w+b") as log:  # IPOPT writes its complaints to the C-level stdout
         sys.stdout.flush()
-        saved = os.dup(1)
         try:
-            os.dup2(log.fileno(), 1)
+            saved = os.dup(1)
+        except OSError:  # no standard output at all: nothing to capture
+            saved = None
+        try:
+            if saved is not None:
+                os.dup2(log.fileno(), 1)
             try:
                 with contextlib.redirect_stdout(io.StringIO()) as py_out:  # CasADi prints through Python's stdout
                     probe = ca.nlpsol("options_probe", "ipopt", problem,
@@ -139,8 +143,9 @@ def check_ipopt_options(opts, source: str = "solver") -> None:
             except RuntimeError as exc:
                 error = str(exc)
         finally:
-            os.dup2(saved, 1)
-            os.close(saved)
+            if saved is not None:
+                os.dup2(saved, 1)
+                os.close(saved)
         log.seek(0)
         said = log.read().decode("utf-8", "replace") + py_out.getvalue()
     if error is None and status != "Invalid_Option":
