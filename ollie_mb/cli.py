@@ -81,8 +81,11 @@ def cmd_model(args) -> int:
     if out is None:
         sys.stdout.write(text)
         return 0
-    if not args.out:
-        out.parent.mkdir(parents=True, exist_ok=True) if out.parent.parent.is_dir() else None
+    if not args.out and not out.parent.exists() and out.parent.parent.is_dir():
+        try:
+            out.parent.mkdir()  # ./urdf/ for an installed package
+        except OSError as exc:
+            raise InputError(f"{out.parent}: cannot create the folder for the URDF: {exc.strerror or exc}") from None
     _check_file_writable(out, "--out")
     try:
         atomic_write(out, text)
