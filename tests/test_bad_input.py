@@ -676,7 +676,7 @@ READER_CASES = [
     ("effort.csv", "", "effort.csv: empty"),
     ("effort.csv", lambda p: p.read_text()[: len(p.read_text()) // 2], "effort.csv"),
     ("trajectory.csv", "", "trajectory.csv: empty"),
-    ("trajectory.csv", lambda p: p.read_text()[: len(p.read_text()) // 2 + 7], "trajectory.csv"),
+    ("trajectory.csv", lambda p: p.read_text()[: len(p.read_text()) // 2 + 7], "(a truncated file?)"),
     ("trajectory.csv", lambda p: "\n".join(p.read_text().splitlines()[:10]) + "\n", "a truncated file?"),
 ]
 
