@@ -2,13 +2,17 @@
 
 Exit codes: 0 success; 1 the solver (or a check) did not succeed — files are
 still written, marked as failed; 2 bad input (the message names the file, the
-field and the value; no traceback); 130 interrupted (Ctrl-C); 143 terminated
-(SIGTERM).
+field and the value; no traceback; nothing written); 3 (``solve``) IPOPT solved
+but the verification (re-simulation) rejects the result — files written with
+``success: false``, ``solver_success: true`` and the reason in ``failure``;
+130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
 
 An interrupted ``solve`` never leaves a folder that looks complete: before
 solving, ``solve`` removes the result files an earlier run left in ``--out``
-(``solution.json`` first), and :meth:`Trajectory.write` writes ``solution.json``
-last.  So a folder holding ``solution.json`` holds one run's complete result,
+(``solution.json`` first) — only after everything that can be checked (the
+schedule, the model, IPOPT's options, the NLP's construction) passed — and
+:meth:`Trajectory.write` writes ``solution.json`` last; a signal during the
+writing waits until the files are complete.  So a folder holding ``solution.json`` holds one run's complete result,
 and a folder without it is incomplete.  (Chosen over writing a temporary folder
 and renaming it at the end, which would replace a folder the user may keep
 other files in.)  While the solver runs (inside IPOPT, where CasADi would
@@ -57,7 +61,7 @@ def _load(args):
 # --------------------------------------------------------------------------- model
 def cmd_model(args) -> int:
     from .model import compile_xacro, is_xacro, load_model
-    from .resources import default_model, default_urdf
+    from .resources import default_model, default_model_output
     from .trajectory import atomic_write
 
     src = Path(args.source) if args.source else default_model()
@@ -73,16 +77,21 @@ def cmd_model(args) -> int:
         raise InputError(f"{src}: expected a .xacro file to compile (a plain .urdf is shown with --info)")
     text = compile_xacro(src, over)
     load_model(src, over)  # validate what we are about to write
-    out = Path(args.out) if args.out else (default_urdf() if not over else None)
+    out = Path(args.out) if args.out else (default_model_output() if not over else None)
     if out is None:
         sys.stdout.write(text)
         return 0
+    if not args.out and not out.parent.exists() and out.parent.parent.is_dir():
+        try:
+            out.parent.mkdir()  # ./urdf/ for an installed package
+        except OSError as exc:
+            raise InputError(f"{out.parent}: cannot create the folder for the URDF: {exc.strerror or exc}") from None
     _check_file_writable(out, "--out")
     try:
         atomic_write(out, text)
     except OSError as exc:
         raise InputError(f"{out}: cannot write the URDF: {exc.strerror or exc}") from None
-    print(f"wrote {out}")
+    print(f"wrote {out.resolve()}")
     return 0
 
 
@@ -177,7 +186,9 @@ def _coarse_text(info: dict) -> str:
 def summary_lines(traj) -> list[str]:
     i = traj.info
     lines = [
-        f"status      {i['status']}  ({'solved' if i['success'] else 'NOT solved'})",
+        f"status      {i['status']}  ("
+        + ("solved" if i["success"] else "solved, but REJECTED by the verification" if i.get("failure") else "NOT solved")
+        + ")",
         f"iterations  {i['iterations']}" + _coarse_text(i),
         f"solve time  {i['solve_time_s']:.3f} s   (build {i['build_time_s']:.3f} s)",
         f"objective   {i['objective']:.6g}",
@@ -235,8 +246,11 @@ def physics_summary_lines(i: dict) -> list[str]:
     return lines
 
 
+EXIT_VERIFY_FAILED = 3  # solved, but the independent re-simulation rejects the result
+
+
 def cmd_solve(args) -> int:
-    from .solve import Solver
+    from .solve import Solver, check_ipopt_options
     from .trajectory import Trajectory
 
     sch, rule = _load(args)
@@ -244,11 +258,12 @@ def cmd_solve(args) -> int:
     warm = Trajectory.read(args.warm) if args.warm else None  # before --out is cleared: it may be the same folder
     if args.html:
         _check_file_writable(Path(args.html), "--html")
-    _prepare_out(out)
+    _check_writable(out)
     if args.verbose:
         spec = sch.spec
         sch.spec = spec.model_copy(update={"solver": spec.solver.model_copy(update={"print_level": max(5, spec.solver.print_level)})})
     opts = sch.spec.solver
+    check_ipopt_options(opts, str(sch.path))  # IPOPT's own verdict on the options, before anything is touched
     print(f"solving '{sch.spec.name}' ({sch.total_knots} knots) on {sch.model.path.name} ...", flush=True)
     with _exit_at_once_on_signals():
         print("  building the NLP ...", end="", flush=True)
@@ -258,43 +273,57 @@ def cmd_solve(args) -> int:
             from .progress import line_printer
 
             progress = line_printer(sys.stderr)
-        solver = Solver.create(sch, rule=rule, progress=progress)
+        solver = Solver.create(sch, rule=rule, progress=progress)  # may still find the schedule bad: --out is untouched until here
         print(f" done ({time.perf_counter() - t0:.1f} s)", flush=True)
+        _prepare_out(out)
         start = f"; first on a coarse grid of {solver.coarse.nlp.total_knots} knots" if solver.coarse and not warm else ""
         print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s{start}"
               + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
         traj = solver.run(warm=warm)
     optimal = optimal_design_schedule(sch, traj)
+    rejected = None
     if not args.no_verify and not traj.success:
         print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
     elif not args.no_verify:
-        try:
-            from .verify import verify_trajectory
+        from .verify import verify_trajectory
 
-            print("  verifying by re-simulation ...", flush=True)
-            rep = verify_trajectory(traj, optimal)
-            traj.info["verify"] = rep
-        except ImportError:
-            pass
-    traj.write(out)
-    if optimal is not sch:
-        from .trajectory import atomic_write
+        print("  verifying by re-simulation ...", flush=True)
+        rep = verify_trajectory(traj, optimal)
+        traj.info["verify"] = rep
+        if traj.success and not rep.get("ok", True):
+            rejected = rep.get("verdict", "FAIL")
+            mark_rejected(traj.info, rejected)
+    with _signals_after_writing():
+        traj.write(out)
+        if optimal is not sch:
+            from .trajectory import atomic_write
 
-        atomic_write(out / "model.urdf", optimal.model.urdf)
-    if not args.no_plot:
-        from .plots import plot_trajectory
+            atomic_write(out / "model.urdf", optimal.model.urdf)
+        if not args.no_plot:
+            from .plots import plot_trajectory
 
-        plot_trajectory(traj, out / "trajectory.png")
-    if args.html:
-        from .view import write_html
+            plot_trajectory(traj, out / "trajectory.png", model=sch.model)
+        if args.html:
+            from .view import write_html
 
-        write_html([traj], Path(args.html), schedule=sch)
+            write_html([traj], Path(args.html), schedule=sch)
     for line in summary_lines(traj):
         print(line)
     print(f"wrote {out}/" + ("" if traj.success else "  (marked failed: success false in solution.json)"))
+    if rejected is not None:
+        print(f"ollie-mb: solved, but the verification rejects the result: {rejected}. The files are written, "
+              f"marked success: false (solver_success: true); --no-verify skips the check.", file=sys.stderr)
+        return EXIT_VERIFY_FAILED
     if not traj.success:
         print(f"ollie-mb: not solved: {failure_text(traj.info, opts)}", file=sys.stderr)
     return 0 if traj.success else 1
+
+
+def mark_rejected(info: dict, verdict: str) -> None:
+    """A solve the verification rejects: ``success`` false, the solver's own verdict kept, the reason given."""
+    info["solver_success"] = bool(info.get("success"))
+    info["success"] = False
+    info["failure"] = f"verification failed: {verdict}"
 
 
 _STATUS_WORDS = {
@@ -319,6 +348,8 @@ def failure_text(info: dict, opts=None) -> str:
     """Why a solve is not a success, in words, with the largest violated constraint."""
     status = str(info.get("status", "unknown"))
     fields = {"max_iter": getattr(opts, "max_iter", "?"), "max_wall_time": getattr(opts, "max_wall_time", float("nan"))}
+    if info.get("failure"):
+        return f"{info['failure']}. The files are written, marked success: false."
     start = info.get("start") if isinstance(info.get("start"), dict) else {}
     coarse = start.get("coarse") or {}
     if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
@@ -408,7 +439,7 @@ def _exit_at_once_on_signals():
         def stop(signum, frame):
             try:
                 sys.stdout.flush()
-                print(f"\nollie-mb: {what} while solving; nothing written (no solution.json)", file=sys.stderr, flush=True)
+                print(f"\nollie-mb: {what} while solving; no new result written", file=sys.stderr, flush=True)
             finally:
                 os._exit(code)
         return stop
@@ -427,6 +458,41 @@ def _exit_at_once_on_signals():
             signal.signal(sig, old)
 
 
+@contextlib.contextmanager
+def _signals_after_writing():
+    """Within: SIGTERM and Ctrl-C wait until the block ends, then exit 143 / 130.
+
+    The block writes the result files (each through a temporary file and a
+    rename); an exit in the middle could leave a temporary file or a folder
+    without its ``solution.json``.  Writing takes about a second.
+    """
+    pending: list[tuple[int, str]] = []
+
+    def defer(code: int, what: str):
+        def note(signum, frame):
+            if not pending:
+                print(f"\nollie-mb: {what}; finishing the files first", file=sys.stderr, flush=True)
+            pending.append((code, what))
+        return note
+
+    saved = {}
+    try:
+        saved[signal.SIGTERM] = signal.signal(signal.SIGTERM, defer(143, "terminated"))
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            saved[signal.SIGINT] = signal.signal(signal.SIGINT, defer(130, "interrupted"))
+    except ValueError:  # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in saved.items():
+            signal.signal(sig, old)
+    if pending:
+        code, what = pending[0]
+        print(f"ollie-mb: {what} after writing the results", file=sys.stderr, flush=True)
+        raise SystemExit(code)
+
+
 def _finite(unit: str):
     def parse(text: str) -> float:
         try:
@@ -441,8 +507,10 @@ def _finite(unit: str):
 
 # --------------------------------------------------------------------------- parser
 EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed, files still written and marked "
-              "failed; 2 bad input (the message names the file, the field and the value) or a request the schedule "
-              "refuses (its requires: list, e.g. a jump height below the kick-off height); 130 interrupted (Ctrl-C); "
+              "failed; 2 bad input (the message names the file, the field and the value; nothing is written) or a "
+              "request the schedule refuses (its requires: list, e.g. a jump height below the kick-off height); "
+              "3 (solve) IPOPT solved but the verification by simulation rejects the result, files written with "
+              "success: false and the reason in 'failure' (--no-verify skips the check); 130 interrupted (Ctrl-C); "
               "143 terminated (SIGTERM)")
 
 # units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help
@@ -495,8 +563,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a xacro argument of the model, e.g. --set m_r=55 (kg) --set L=0.45 (m); repeatable. "
                         + (f"The skateboard's arguments and defaults: {args_text}." if args_text else "")
                         + " Default: none (the xacro's defaults)")
-    m.add_argument("--out", metavar="FILE", help="where to write the URDF (default: urdf/skateboard.urdf without --set, "
-                                                "standard output with --set)")
+    m.add_argument("--out", metavar="FILE", help="where to write the URDF (default without --set: urdf/skateboard.urdf of "
+                                                "the source checkout, or, for an installed package, urdf/skateboard.urdf "
+                                                "under the working directory; the full path is printed. With --set: "
+                                                "standard output)")
     m.add_argument("--info", action="store_true", help="instead of compiling, print bodies, masses (kg), inertias "
                                                       "(kg m^2), joints, frames (m) and the impact configurations (rad)")
     m.set_defaults(func=cmd_model)
@@ -527,6 +597,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "violation); default: on when standard error is a terminal, off in a pipe or file")
     s.set_defaults(func=cmd_solve)
 
+    from .schedule_command import add_command as add_schedule_command
+
+    add_schedule_command(sub)
     for name, helptext in (("sweep", "solve one schedule over a range of a parameter"),
                            ("view", "show a solved trajectory in Meshcat, live or as an HTML page"),
                            ("verify", "check a written trajectory by independent re-simulation"),

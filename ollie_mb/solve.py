@@ -276,6 +276,90 @@ def _coarse_solver(schedule: Schedule, rule: str, progress) -> "Solver | None":
         return None
 
 
+def check_ipopt_options(opts, source: str = "solver") -> None:
+    """Raise :class:`~ollie_mb.errors.InputError` when IPOPT here rejects the schedule's solver options.
+
+    IPOPT checks option names, types and values, and loads its linear solver,
+    only when a problem is solved; so this solves a one-variable problem with
+    the same options (milliseconds) and reports what IPOPT said, naming the
+    schedule field (``solver.linear_solver``, ``solver.options.NAME``, ...).
+    """
+    import contextlib
+    import io
+    import os
+    import re
+    import sys
+    import tempfile
+
+    from .errors import InputError
+
+    ipopt = ipopt_options(opts)
+    py_out = io.StringIO()
+    ipopt["print_level"] = 0
+    x = ca.SX.sym("x")
+    problem = {"x": x, "f": (x - 1) ** 2}
+    error = None
+    status = ""
+    with tempfile.TemporaryFile(mode="w+b") as log:  # IPOPT writes its complaints to the C-level stdout
+        sys.stdout.flush()
+        try:
+            saved = os.dup(1)
+        except OSError:  # no standard output at all: nothing to capture
+            saved = None
+        try:
+            if saved is not None:
+                os.dup2(log.fileno(), 1)
+            try:
+                with contextlib.redirect_stdout(io.StringIO()) as py_out:  # CasADi prints through Python's stdout
+                    probe = ca.nlpsol("options_probe", "ipopt", problem,
+                                      {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
+                    probe(x0=0.0)
+                status = str(probe.stats().get("return_status", ""))
+            except RuntimeError as exc:
+                error = str(exc)
+        finally:
+            if saved is not None:
+                os.dup2(saved, 1)
+                os.close(saved)
+        log.seek(0)
+        said = log.read().decode("utf-8", "replace") + py_out.getvalue()
+    if error is None and status != "Invalid_Option":
+        return
+
+    def field(name: str) -> str:
+        if name in opts.options:
+            return f"solver.options.{name}"
+        return f"solver.{name}" if name in type(opts).model_fields else f"solver (IPOPT option {name})"
+
+    text = error or ""
+    m = re.search(r"No such IPOPT option: (\S+)", text)
+    if m:
+        name = m.group(1)
+        raise InputError(f"{source}: {field(name)}: IPOPT has no option '{name}'; expected one of IPOPT's options "
+                         f"(https://coin-or.github.io/Ipopt/OPTIONS.html)")
+    m = re.search(r'Setting: "([^"]*)" is not a valid setting for Option: (\S+?)\. ', said)
+    if m:
+        value, name = m.groups()
+        rest = [line.strip() for line in said[m.end():].splitlines() if line.strip()]
+        rest = rest[: next((i for i, line in enumerate(rest[1:], 1) if line.startswith("Setting:")), len(rest))]
+        if "Valid Settings:" in rest:
+            i = rest.index("Valid Settings:")
+            hint = "expected one of: " + ", ".join(line.split(" ")[0] for line in rest[i + 1:] if not line.startswith("Default"))
+        else:
+            ranges = [line for line in rest if "<=" in line or "<" in line]
+            hint = f"expected {ranges[0]} (the default in parentheses)" if ranges else ""
+        raise InputError(f"{source}: {field(name)}: IPOPT does not accept {value!r}" + (f"; {hint}" if hint else ""))
+    if "type mismatch" in text:
+        given = ", ".join(f"{k}={v!r}" for k, v in opts.options.items())
+        raise InputError(f"{source}: solver.options: an option has the wrong type for IPOPT ({given}); expected a "
+                         f"number for IPOPT's numeric options and a word for its string options")
+    if status == "Invalid_Option":
+        why = " ".join(said.split())[:300]
+        raise InputError(f"{source}: solver.linear_solver: IPOPT cannot use '{ipopt.get('linear_solver')}' here"
+                         + (f" ({why})" if why else "") + "; expected a linear solver this IPOPT has, e.g. mumps")
+    raise InputError(f"{source}: solver: IPOPT rejects the options: {' '.join(text.split())[-300:]}")
+
+
 def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None = None) -> Trajectory:
     """Build and solve ``schedule``; warm-start from ``warm`` when given."""
     return Solver.create(schedule, rule=rule).run(warm=warm)
@@ -331,11 +415,16 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
                 report[name] = float(np.asarray(sym.position(r.frame)(d["q"][k])).ravel()[ax])
     params = {**sch.all_parameters(), **nlp.design_values(x)}  # a design argument: its optimal value (start: info["design"])
     info = dict(info)
+    # MODEL.md's ollie keys, where the schedule defines them (a generic model's solution.json has neither)
+    ollie_keys = {}
+    if "jump_height" in sch.parameters:
+        ollie_keys["jump_height"] = params.get("jump_height")
+    if "apex" in spec.report:
+        ollie_keys["apex"] = report.get("apex")
     info.update(
         schedule_name=spec.name,
         parameters=params,
-        jump_height=params.get("jump_height"),
-        apex=report.get("apex"),
+        **ollie_keys,
         impact_law=_impact_law(spec),
         model={"path": str(model.path), "sha256": model.sha256, "args": {**model.args, **nlp.design_values(x)}},
         schedule={"path": str(sch.path), "sha256": sch.sha256},
