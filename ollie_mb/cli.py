@@ -250,7 +250,7 @@ EXIT_VERIFY_FAILED = 3  # solved, but the independent re-simulation rejects the 
 
 
 def cmd_solve(args) -> int:
-    from .solve import Solver, check_ipopt_options
+    from .solver import Solver, check_ipopt_options
     from .trajectory import Trajectory
 
     sch, rule = _load(args)

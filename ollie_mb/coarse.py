@@ -1,6 +1,6 @@
 """Coarse-to-fine start: solve the schedule on a coarse grid, then start the fine NLP from it.
 
-``solver.start: coarse`` in a schedule makes :class:`~ollie_mb.solve.Solver` do this:
+``solver.start: coarse`` in a schedule makes :class:`~ollie_mb.solver.Solver` do this:
 
 1. :func:`coarse_schedule` — the same schedule with fewer knots per phase
    (``solver.coarse_knots``, in proportion to each phase's knots; step bounds

@@ -75,7 +75,7 @@ def test_grid_bad_input_exit_2(tmp_path, capsys, argv, words):
 
 def test_worker_reuses_a_compiled_solver_only_for_the_same_structure():
     from ollie_mb.schedule import load_schedule
-    from ollie_mb.solve import Solver
+    from ollie_mb.solver import Solver
     from ollie_mb.sweep import worker
 
     from ollie_mb.nlpcache import NLPSOL_CACHE

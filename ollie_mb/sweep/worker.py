@@ -36,14 +36,14 @@ _stats = {"built": 0, "reused": 0}
 
 
 def cached_solver(sch):
-    """A :class:`~ollie_mb.solve.Solver` for ``sch``; returns (solver, reused).
+    """A :class:`~ollie_mb.solver.Solver` for ``sch``; returns (solver, reused).
 
     The compiled IPOPT solvers live in the solve module's per-process cache
     (:mod:`ollie_mb.nlpcache`, keyed by the NLP's function of ``x`` and the IPOPT
     options): ``reused`` says whether this process had already built the one
     ``sch`` needs."""
     from ..nlpcache import NLPSOL_CACHE
-    from ..solve import Solver
+    from ..solver import Solver
 
     t0 = time.perf_counter()
     with _lock:
