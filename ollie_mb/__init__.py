@@ -31,7 +31,7 @@ _EXPORTS = {
     "load_schedule": ("ollie_mb.schedule", "load_schedule"),
     "solve": ("ollie_mb.solver", "solve"),
     "Solver": ("ollie_mb.solver", "Solver"),
-    "verify": ("ollie_mb.verify", "verify_trajectory"),
+    "verify": ("ollie_mb.verification", "verify_trajectory"),
     "Trajectory": ("ollie_mb.trajectory", "Trajectory"),
     "write_html": ("ollie_mb.view.export", "write_html"),
     "InputError": ("ollie_mb.errors", "InputError"),

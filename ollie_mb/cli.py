@@ -285,7 +285,7 @@ def cmd_solve(args) -> int:
     if not args.no_verify and not traj.success:
         print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
     elif not args.no_verify:
-        from .verify import verify_trajectory
+        from .verification import verify_trajectory
 
         print("  verifying by re-simulation ...", flush=True)
         rep = verify_trajectory(traj, optimal)
@@ -523,12 +523,11 @@ _UNITS = {"jump_height": "m", "e": "restitution, 0..1", "theta_ddot_max": "rad/s
 def _defaults_text() -> tuple[str, str]:
     """``name=default (unit)`` lists of the shipped schedule's parameters and the model's xacro arguments."""
     try:
-        import yaml
-
+        from . import safe_yaml
         from .model import xacro_arguments
         from .resources import default_model, default_schedule
 
-        params = (yaml.safe_load(default_schedule().read_text()) or {}).get("parameters") or {}
+        params = (safe_yaml.load(default_schedule().read_text(), str(default_schedule())) or {}).get("parameters") or {}
         args = xacro_arguments(default_model())
     except Exception:  # the help must come up whatever the files hold
         return "", ""
@@ -600,13 +599,14 @@ def build_parser() -> argparse.ArgumentParser:
     from .schedule_command import add_command as add_schedule_command
 
     add_schedule_command(sub)
-    for name, helptext in (("sweep", "solve one schedule over a range of a parameter"),
-                           ("view", "show a solved trajectory in Meshcat, live or as an HTML page"),
-                           ("verify", "check a written trajectory by independent re-simulation"),
-                           ("track", "time-varying LQR, closed-loop simulation and robustness")):
-        extra = _optional_command(name)
-        if extra is not None:
-            extra(sub)
+    # Every other subcommand, registered explicitly: a module that fails to import is an error, not a missing command.
+    from .sweep.command import add_command as add_sweep_command
+    from .track import add_command as add_track_command
+    from .verification import add_command as add_verify_command
+    from .view import add_command as add_view_command
+
+    for add in (add_sweep_command, add_view_command, add_verify_command, add_track_command):
+        add(sub)
     return p
 
 
@@ -622,16 +622,6 @@ def _schedule_args(s, default, params_text: str = "", args_text: str = ""):
     s.add_argument("--rule", choices=["euler", "trapezoidal", "hermite_simpson"],
                    help="integration rule between knots (default: the schedule's transcription.rule; trapezoidal for "
                         "the shipped ollie)")
-
-
-def _optional_command(name):
-    import importlib
-
-    try:
-        mod = importlib.import_module(f".{name}", __package__)
-    except ImportError:
-        return None
-    return getattr(mod, "add_command", None)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -249,8 +249,10 @@ class Trajectory:
             for i, c in enumerate(eh[2:]):
                 efforts[c[4:]] = edata[:, 1 + i]
         rule = info.get("rule", "trapezoidal")
-        if rule not in ("trapezoidal", "euler"):
-            raise InputError(f"{json_path}: rule: expected 'trapezoidal' or 'euler'; found {rule!r}")
+        from .transcription.dynamics import RULES
+
+        if rule not in RULES:
+            raise InputError(f"{json_path}: rule: expected one of {', '.join(map(repr, RULES))}; found {rule!r}")
         return cls(joints=joints, controlled=controlled, t=t, phase=[r[1] for r in rows], q=q, v=v, a=a,
                    forces=forces, efforts=efforts, info=info, rule=rule)
 

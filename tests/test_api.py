@@ -51,3 +51,13 @@ def test_bad_input_is_a_public_error(tmp_path):
     bad.write_text("name: x\n")
     with pytest.raises(om.InputError):
         om.load_schedule(bad)
+
+
+def test_every_subcommand_is_registered():
+    """The CLI registers its subcommands explicitly: none disappears silently (an import error is an error)."""
+    import argparse
+
+    from ollie_mb.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(sub.choices) == {"model", "solve", "schedule", "sweep", "view", "verify", "track"}

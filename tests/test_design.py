@@ -225,7 +225,8 @@ def test_plain_urdf_codesign_through_the_cli(tmp_path, capsys):
                                'design:\n  m2: {urdf: "link link2 mass", bounds: [0.2, 2.0]}\n')
     out = tmp_path / "o"
     rc, stdout, err = run_cli(capsys, "solve", "--schedule", str(sched), "--out", str(out), "--no-plot")
-    assert rc in (0, 1) and "Traceback" not in err, err
+    # 3: solved, but the coarse swing-up's open-loop re-simulation is rejected (the verdict is what is asked here)
+    assert rc in (0, 1, 3) and "Traceback" not in err, err
     info = json.loads((out / "solution.json").read_text())
     m2 = info["design"]["values"]["m2"]
     assert "design      m2 = " in stdout and info["model"]["args"]["m2"] == m2

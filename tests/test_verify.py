@@ -1,4 +1,4 @@
-"""ollie_mb.verify: the independent re-simulation check of a written trajectory.
+"""ollie_mb.verification: the independent re-simulation check of a written trajectory.
 
 A reduced ollie (40 knots per phase) is solved once per module (warm-started
 from a 20-knot solve, which is what makes it fast), written to a temporary
@@ -25,7 +25,7 @@ from ollie_mb.cli import main
 from ollie_mb.schedule import load_schedule
 from ollie_mb.solver import Solver, solve
 from ollie_mb.trajectory import Trajectory
-from ollie_mb.verify import _Dynamics, schedule_of, verify_trajectory
+from ollie_mb.verification import _Dynamics, schedule_of, verify_trajectory
 
 KNOTS = 40
 

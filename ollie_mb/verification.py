@@ -123,8 +123,6 @@ def schedule_of(traj, path: str | Path | None = None):
     :class:`~ollie_mb.errors.InputError` naming the file when it is missing, has
     changed since the solve, or the model file has.
     """
-    import yaml
-
     from .schedule import load_schedule
 
     info = traj.info or {}
@@ -144,8 +142,12 @@ def schedule_of(traj, path: str | Path | None = None):
         raise InputError(
             f"{p}: the schedule has changed since the solve (sha256 {sha[:12]}..., solution.json records {rec['sha256'][:12]}...)"
         )
+    from . import safe_yaml
+
     try:
-        raw = yaml.safe_load(raw_bytes.decode("utf-8")) or {}
+        raw = safe_yaml.load(raw_bytes.decode("utf-8"), str(p)) or {}
+    except InputError:
+        raise
     except Exception as exc:  # noqa: BLE001 - load_schedule would report it the same way
         raise InputError(f"{p}: unreadable schedule: {exc}") from None
     params = info.get("parameters") or {}
