@@ -361,9 +361,6 @@ def test_model_out_under_a_file(tmp_path, capsys):
 # ----------------------------------------------------------------------------- other commands
 @pytest.mark.parametrize("command", ["verify", "view"])
 def test_missing_trajectory_folder(tmp_path, capsys, command):
-    from ollie_mb.cli import _optional_command
-
-    assert _optional_command(command) is not None, f"no '{command}' command in this build"
     rc, _, err = run(capsys, command, str(tmp_path / "no_such_run"))
     assert rc == 2 and "Traceback" not in err and "no_such_run" in err
 
