@@ -1,8 +1,9 @@
 """The paper's figures and claims, checked one by one on the default ollie.
 
 1. Sweeps the default schedule over jump heights (the same as
-   ``ollie-mb sweep --param jump_height --values 0.25:0.55:0.05 --out experiments/results/heights``;
-   folders already solved there are reused) -> ``results/heights/family_y.png`` (Fig. 5) and
+   ``ollie-mb sweep --param jump_height --values 0.25:0.55:0.05 --out experiments/results/heights``
+   plus any ``--set NAME=VALUE`` given here, e.g. ``--set time_weight=0``; folders already solved
+   there with the same settings are reused) -> ``results/heights/family_y.png`` (Fig. 5) and
    ``family_theta.png`` (Fig. 6).
 2. For every solved height, from the written trajectories alone:
    - the apex: y at the middle knot against the request, the highest y of the
@@ -20,6 +21,7 @@
 
     python experiments/paper.py            # 500 knots (100 per phase), ~2 min on 2 cores (3 s once swept)
     python experiments/paper.py --quick    # 20 knots per phase, ~20 s
+    python experiments/paper.py --set time_weight=0   # the paper's objective (ollie.yaml's default adds a time term)
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import math
 import numpy as np
 
 import exputil as U
+from ollie_mb.schedule import parse_override
 from ollie_mb.sweep import parse_values, run_sweep
 
 
@@ -54,6 +57,7 @@ def analyse(traj, ref=None) -> dict:
     k_front = traj.phase_slice("front_only").start
     kmax = int(np.argmax(y))
     imp = U.impact_analysis(traj)
+    pk = (info.get("peaks") or {}).get("apex") or {}
     row = {
         "jump_height": info.get("jump_height"),
         "status": info["status"],
@@ -62,6 +66,8 @@ def analyse(traj, ref=None) -> dict:
         "y_max": float(y[kmax]),
         "t_mid": float(traj.t[kmid]),
         "t_ymax": float(traj.t[kmax]),
+        "true_peak": pk.get("peak", float("nan")),  # the summary's true peak (solution.json peaks.apex)
+        "t_true_peak": pk.get("t_peak_s", float("nan")),
         "apex_at_mid": abs(float(y[kmax]) - float(y[kmid])) < 1e-3,
         "liftoff_s": info["report"]["liftoff"],
         "kickoff_s": info["report"]["kickoff"],
@@ -86,7 +92,7 @@ def analyse(traj, ref=None) -> dict:
         "peak_effort": info["peak_effort"].get("theta"),
         "ke_before": imp.get("ke_before"), "ke_after": imp.get("ke_after"), "energy_lost": imp.get("energy_lost"),
         "P_tail": imp.get("impulse"), "P_motor": imp.get("motor_impulse"), "work_tail": imp.get("work_point"),
-        "work_motor": imp.get("work_motor"), "impulse_residual": imp.get("residual"),
+        "work_motor": None if imp.get("work_motor") is None else float(imp["work_motor"]), "impulse_residual": imp.get("residual"),
         "ke_lost_front_landing": _transition(traj, "front_only").get("energy_lost"),
         "ke_lost_back_landing": _transition(traj, "both_down_end").get("energy_lost"),
     }
@@ -166,9 +172,13 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="20 knots per phase instead of 100")
     ap.add_argument("--jobs", type=int, default=2, help="solver processes (default 2)")
     ap.add_argument("--values", default="0.25:0.55:0.05", help="jump heights (m), start:stop:step or a list")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="passed to the sweep (as ollie-mb sweep --set), e.g. --set time_weight=0 for the "
+                         "paper's objective; repeatable")
     args = ap.parse_args(argv)
     rec = U.Record("paper", args.quick, argv)
     sets = {"knots": 20} if args.quick else {}
+    sets.update(parse_override(s) for s in args.set)
     sweep_dir = U.RESULTS / ("heights_quick" if args.quick else "heights")
     res = run_sweep(None, "jump_height", parse_values(args.values), sets, jobs=args.jobs, out=sweep_dir, log=print, progress=False)
     rec.add(f"Sweep: `ollie-mb sweep --param jump_height --values {args.values}"
@@ -209,8 +219,10 @@ def main(argv=None) -> int:
 
     rec.add("Apex at the middle knot, lift-off and kick-off:")
     rec.add(U.md_table(rows, [("jump_height", "requested (m)", ".2f"), ("y_mid", "y(T/2) (m)", ".5f"),
-                              ("y_mid_err_mm", "error (mm)", ".1e"), ("y_max", "max y (m)", ".4f"),
+                              ("y_mid_err_mm", "error (mm)", ".1e"), ("y_max", "max y over the knots (m)", ".4f"),
+                              ("true_peak", "true peak (m)", ".4f"),
                               ("t_mid", "t(T/2) (s)", ".3f"), ("t_ymax", "t(max y) (s)", ".3f"),
+                              ("t_true_peak", "t(true peak) (s)", ".3f"),
                               ("liftoff_s", "lift-off (s)", ".3f"), ("t_pivot_start", "y rises 1 mm (s)", ".3f"),
                               ("kickoff_s", "kick-off (s)", ".3f"),
                               ("flight_s", "flight (s)", ".3f"), ("dy_before_kick_mm", "max abs(y - y_0.3 m) before kick-off (mm)", ".1f"),
