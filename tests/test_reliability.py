@@ -256,8 +256,8 @@ def test_model_writes_under_the_working_directory_when_installed(tmp_path, capsy
     from ollie_mb import resources
 
     pkg = tmp_path / "site" / "_data"
-    for kind, src in (("xacro", "xacro"), ("urdf", "urdf"), ("schedules", "experiments/schedules")):
-        shutil.copytree(resources._SOURCE / src, pkg / kind)
+    for kind in ("xacro", "urdf", "schedules"):  # the shipped files, from whichever layout this run has
+        shutil.copytree(resources.folder(kind), pkg / kind)
     monkeypatch.setattr(resources, "_INSTALLED", pkg)
     before = (pkg / "urdf" / "skateboard.urdf").stat().st_mtime_ns
     work = tmp_path / "work"

@@ -71,7 +71,8 @@ def cluster(tmp_path):
 
 def _sweep(out: Path, *extra, env=None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "ollie_mb.cli", "sweep", *GRID, "--jobs", "2", "--out", str(out),
-                           "--no-progress", *extra], capture_output=True, text=True, timeout=600, env=env)
+                           "--no-progress", *extra], capture_output=True, text=True, timeout=600, env=env,
+                          cwd=out.parent)  # outside the source tree: the installed package, with its bridge
 
 
 def _rows(out: Path) -> dict:
@@ -105,7 +106,8 @@ def test_dask_grid_equals_local_and_survives_a_killed_worker(tmp_path, cluster):
     # Ctrl-C (SIGINT to the client) once a point is written: exit 130, the futures cancelled, the folder intact
     stopped = tmp_path / "interrupted"
     proc = subprocess.Popen([sys.executable, "-m", "ollie_mb.cli", "sweep", *GRID, "--scheduler", address, "--out",
-                             str(stopped), "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             str(stopped), "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path)
     try:
         deadline = time.monotonic() + 300
         while not list(stopped.glob("*/solution.json")):
@@ -130,7 +132,8 @@ def test_dask_grid_equals_local_and_survives_a_killed_worker(tmp_path, cluster):
     out = tmp_path / "killed"
     victim, survivor = workers
     proc = subprocess.Popen([sys.executable, "-m", "ollie_mb.cli", "sweep", *GRID, "--scheduler", address, "--out",
-                             str(out), "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             str(out), "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path)
     try:
         with distributed.Client(address, timeout=60) as client:
             addr = next(ad for ad, pid in client.run(os.getpid).items() if pid == victim.pid)
