@@ -63,8 +63,12 @@ def add_command(subparsers) -> None:
     w.add_argument("--angular-velocity", type=_pos, metavar="RAD/S", help="angular velocity error scale (default 0.2)")
     w.add_argument("--control", type=_pos, metavar="RAD/S2", help="control scale (default: the acceleration bound)")
     w.add_argument("--terminal", type=_pos, metavar="X", help="terminal weight factor (default 10)")
-    p.add_argument("--chain", action="store_true", help="chain the phases' Riccati solutions through the saltation "
-                                                          "matrices (default: each phase ends on the terminal weight)")
+    p.add_argument("--chain", nargs="?", const="saltation", default="none", choices=("none", "saltation", "event"),
+                   help="a phase's terminal cost: none (default: terminal x Q), saltation (the next phase's cost-to-go "
+                        "through the saltation matrix at every transition), event (through the impact map and the "
+                        "guard projection of a clock restarted at the detected impact, at touchdowns only)")
+    p.add_argument("--cap", type=_pos, metavar="X", help="with --chain: clip the mapped cost-to-go's eigenvalues to X "
+                                                           "times the terminal weight's largest (default: no clipping)")
     p.add_argument("--hold", type=_hold, default="hold", metavar="MODE",
                    help="the motion-controlled joints through an impact: hold (default), free, or an impulse bound N m s")
     m = p.add_argument_group("Monte Carlo")
@@ -110,7 +114,7 @@ def cmd_track(args) -> int:
     over = {"position": args.position, "angle": args.angle, "velocity": args.velocity,
             "angular_velocity": args.angular_velocity, "control": args.control, "terminal": args.terminal}
     t0 = time.perf_counter()
-    gains = tvlqr(plan, overrides=over, hold=args.hold, chain=args.chain)
+    gains = tvlqr(plan, overrides=over, hold=args.hold, chain=args.chain, cap=args.cap)
     path = gains.write(args.folder)
     print(f"gains: {path} ({len(gains.t)} knots, {gains.K.shape[1]} input(s) x {gains.K.shape[2]} states) in "
           f"{time.perf_counter() - t0:.1f} s; coordinates: " + "; ".join(

@@ -81,6 +81,7 @@ from .dynamics import PlantDynamics
 
 GAINS_NAME = "gains.npz"
 FD_STEP = 1e-6
+CHAINS = ("none", "saltation", "event")  # a phase's terminal cost: terminal x Q, or the next phase's cost-to-go mapped
 DEFAULT_SCALES = {"position": 0.01, "angle": 0.02, "velocity": 0.1, "angular_velocity": 0.2, "control": None,
                   "terminal": 10.0}
 
@@ -144,8 +145,14 @@ def linearize(dyn: PlantDynamics, x, u, contacts, eps: float = FD_STEP):
     return A, B
 
 
-def saltation(dyn: PlantDynamics, plan, s: int, hold="hold", eps: float = FD_STEP) -> np.ndarray:
-    """Saltation matrix of the transition into stage ``s`` (identity without an impact)."""
+def saltation(dyn: PlantDynamics, plan, s: int, hold="hold", eps: float = FD_STEP, resync: bool = False) -> np.ndarray:
+    """Saltation matrix of the transition into stage ``s`` (identity without an impact).
+
+    ``resync=True``: the map for a controller whose clock restarts at the *detected* impact (the simulation's
+    controller does): the error after the impact, against the next phase's reference on the restarted clock, is
+    ``DR (I - f- Dg / (Dg f-)) dx-`` -- the pre-impact error projected onto the guard along the flow (an earlier or
+    later impact is no error once the clock restarts), then through the impact map.  Without it (the classical
+    saltation matrix, both clocks running on) ``DR + (f+ - DR f-) Dg / (Dg f-)``."""
     st, prev = plan.stages[s], plan.stages[s - 1]
     n = dyn.nv
     if st.touchdown is None:
@@ -173,7 +180,15 @@ def saltation(dyn: PlantDynamics, plan, s: int, hold="hold", eps: float = FD_STE
     rate = float(Dg @ fm)
     if abs(rate) < 1e-9:
         return DR
+    if resync:
+        return DR @ (np.eye(2 * n) - np.outer(fm, Dg) / rate)
     return DR + np.outer(fp - DR @ fm, Dg) / rate
+
+
+def _clip(P, top):
+    """The symmetric ``P`` with its eigenvalues clipped to ``[0, top]``."""
+    w, V = np.linalg.eigh(0.5 * (P + P.T))
+    return (V * np.clip(w, 0.0, top)) @ V.T
 
 
 @dataclass
@@ -286,11 +301,14 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP):
 
 
 def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
-          chain: bool = False) -> Gains:
+          chain="none", cap: float | None = None) -> Gains:
     """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
     coordinates (see :func:`minimal_coordinates` and the module docstring)."""
     from scipy.integrate import solve_ivp
 
+    chain = {True: "saltation", False: "none", None: "none"}.get(chain, chain)
+    if chain not in CHAINS:
+        raise InputError(f"tracking chain: expected one of {', '.join(CHAINS)}, got {chain!r}")
     dyn = dyn or plan_dynamics(plan)
     Q, R, Qf, scales = weights(plan, overrides)
     lins = {st.index: [linearize(dyn, st.X[k], st.U[k], st.contacts) for k in range(len(st.t))] for st in plan.stages}
@@ -315,12 +333,14 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
         As = np.array([a[ind] @ N[k] for k, (a, _) in enumerate(lin)])
         Bs = np.array([b[ind] for _, b in lin])
         Qs = np.array([N[k].T @ Q @ N[k] for k in range(len(st.t))])
-        if Pnext is None or not chain:
+        if Pnext is None or chain == "none" or (chain == "event" and plan.stages[s + 1].touchdown is None):
             PT = N[-1].T @ Qf @ N[-1]
         else:
-            Xi = saltation(dyn, plan, s + 1, hold)
+            Xi = saltation(dyn, plan, s + 1, hold, resync=chain == "event")
             Mx = Xi[ind_next] @ N[-1]
             PT = Mx.T @ Pnext @ Mx
+            if cap is not None:  # eigenvalues clipped to cap x the largest of the terminal weight's
+                PT = _clip(PT, cap * float(np.max(np.linalg.eigvalsh(N[-1].T @ Qf @ N[-1]))))
         if st.t1 > st.t0:
             def rhs(t, p, As=As, Bs=Bs, Qs=Qs, tk=st.t, m=m):
                 k = int(np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2))
@@ -352,7 +372,7 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
     stage = np.zeros(T, int)
     for st in plan.stages:
         stage[st.knots] = st.index
-    info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain,
+    info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain, "cap": cap,
             "symmetries": [plan.state_names[j] for j in sym],
             "method": "continuous differential Riccati equation backwards per phase (solve_ivp RK45) on minimal "
                       "coordinates; saltation matrices at impacts; terminal weight terminal x Q",

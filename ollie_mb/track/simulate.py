@@ -57,6 +57,7 @@ RTOL, ATOL = 1e-8, 1e-10
 REST_SPEED = 1e-3  # m/s: a point landing slower than this after its impact stays down (no Zeno bouncing)
 MAX_EVENTS = 200
 METHOD = "LSODA"  # stiff-aware: the closed loop on one wheel is stiff (gains of 1e5 rad/s^2 per rad)
+FALLBACK = "Radau"  # the integrator of a segment whose event location failed with METHOD
 MAX_EVALUATIONS = 2_000_000
 TOUCH_TOL = 1e-7  # m: a point touches down when it is this far below its height (a lifted contact starts at 0)
 BLEND = 0.0  # s: bumpless transfer at a switch on a lift-off event (0: none)
@@ -298,7 +299,7 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
         if handover is not None and ctrl.clock(t) < plan.stages[ctrl.stage].t1:
             evs.append(handover)
         try:
-            sol = solve_ivp(rhs, (t, t_end), x, method=METHOD, rtol=rtol, atol=atol, events=evs, dense_output=True)
+            sol = _integrate(solve_ivp, rhs, (t, t_end), x, rtol, atol, evs)
         except SimulationFailure as exc:
             status = f"failed: {exc}"
             break
@@ -357,6 +358,18 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
         events.append(ev)
     return Run(segments=segments, events=events, status=status, x_end=x, contacts_end=tuple(contacts),
                stage_end=ctrl.stage, t_end=t, evaluations=count[0])
+
+
+def _integrate(solve_ivp, rhs, span, x, rtol, atol, evs):
+    """``solve_ivp`` with ``METHOD``; when its event location fails (SciPy's root bracketing on the dense output can
+    miss a sign change the steps saw: ``ValueError`` from ``brentq``), the segment again with ``FALLBACK``."""
+    try:
+        return solve_ivp(rhs, span, x, method=METHOD, rtol=rtol, atol=atol, events=evs, dense_output=True)
+    except ValueError as exc:
+        try:
+            return solve_ivp(rhs, span, x, method=FALLBACK, rtol=rtol, atol=atol, events=evs, dense_output=True)
+        except ValueError:
+            raise SimulationFailure(f"event location failed with {METHOD} and {FALLBACK}: {exc}") from None
 
 
 def _event(t, kind, point, ctrl, scheduled, **extra):
