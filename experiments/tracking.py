@@ -1,7 +1,7 @@
 """Tracking experiment: success rate against perturbation size, closed loop against open loop.
 
     ollie-mb solve --out /tmp/trk_out            # the default ollie (500 knots)
-    python experiments/tracking.py /tmp/trk_out --runs 20 --sizes 0.25,0.5,1.0 --control 5
+    python experiments/tracking.py /tmp/trk_out --runs 10 --sizes 0.1,0.3,1.0 --chain event
 
 For each size factor s, initial offsets uniform in +-s x (1 cm, 20 mrad) on every
 position coordinate (projected onto the first phase's contacts), seeded runs
@@ -26,6 +26,7 @@ def main() -> None:
     ap.add_argument("--sizes", default="0.25,0.5,1.0")
     ap.add_argument("--control", type=float, default=None)
     ap.add_argument("--rtol", type=float, default=1e-7)
+    ap.add_argument("--chain", default="event", choices=("none", "saltation", "event"))
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "tracking"))
     a = ap.parse_args()
     from ollie_mb.track import robustness as rb
@@ -36,7 +37,7 @@ def main() -> None:
 
     traj = Trajectory.read(a.folder)
     plan = Plan(traj, schedule_of(traj))
-    gains = tvlqr(plan, overrides={"control": a.control})
+    gains = tvlqr(plan, overrides={"control": a.control}, chain=a.chain)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []

@@ -125,3 +125,24 @@ def test_gains_file_and_command(coarse_ollie, tmp_path, capsys):
     assert not [p for p in folder.iterdir() if p.name.startswith(f".{GAINS_NAME}")]
     rc, out, err = run_cli(capsys, "track", str(folder), "--vary", "nope=0.1")
     assert rc == 2 and "nope" in err and "Traceback" not in err
+
+
+def test_resynchronised_impact_map_of_the_dropped_block(tmp_path):
+    """The map of an error before a strike to the error after it on a clock restarted at the detected strike:
+    dropped from dz higher, the block strikes later and faster, by dv = g dz / v (energy), and rebounds e dv faster,
+    at the plan's height; a pure delay (an error along the flow) is no error.  The classical saltation matrix (both
+    clocks running on) against its closed form DR + (f+ - DR f-) Dg / (Dg f-), DR = diag(1, -e), Dg = (1, 0)."""
+    from ollie_mb.track.lqr import plan_dynamics, saltation
+
+    h0, e = 0.5, 0.7
+    plan = block_plan(tmp_path, "bounce", e, h0, duration=1.0)
+    dyn = plan_dynamics(plan)
+    v = math.sqrt(2 * G * h0)
+    Xr = saltation(dyn, plan, 1, resync=True)
+    assert Xr @ np.array([1.0, 0.0]) == pytest.approx([0.0, e * G / v], rel=1e-5, abs=1e-6)
+    f_minus = np.array([-v, -G])
+    assert Xr @ f_minus == pytest.approx([0.0, 0.0], abs=1e-5)
+    Xc = saltation(dyn, plan, 1)
+    f_plus = np.array([e * v, -G])
+    closed = np.diag([1.0, -e]) + np.outer(f_plus - np.diag([1.0, -e]) @ f_minus, [1.0, 0.0]) / (-v)
+    assert Xc == pytest.approx(closed, rel=1e-5, abs=1e-6)

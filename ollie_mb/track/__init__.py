@@ -63,10 +63,10 @@ def add_command(subparsers) -> None:
     w.add_argument("--angular-velocity", type=_pos, metavar="RAD/S", help="angular velocity error scale (default 0.2)")
     w.add_argument("--control", type=_pos, metavar="RAD/S2", help="control scale (default: the acceleration bound)")
     w.add_argument("--terminal", type=_pos, metavar="X", help="terminal weight factor (default 10)")
-    p.add_argument("--chain", nargs="?", const="saltation", default="none", choices=("none", "saltation", "event"),
-                   help="a phase's terminal cost: none (default: terminal x Q), saltation (the next phase's cost-to-go "
+    p.add_argument("--chain", nargs="?", const="saltation", default="event", choices=("none", "saltation", "event"),
+                   help="a phase's terminal cost: none (terminal x Q), saltation (the next phase's cost-to-go "
                         "through the saltation matrix at every transition), event (through the impact map and the "
-                        "guard projection of a clock restarted at the detected impact, at touchdowns only)")
+                        "guard projection of a clock restarted at the detected impact, at touchdowns only; the default)")
     p.add_argument("--cap", type=_pos, metavar="X", help="with --chain: clip the mapped cost-to-go's eigenvalues to X "
                                                            "times the terminal weight's largest (default: no clipping)")
     p.add_argument("--hold", type=_hold, default="hold", metavar="MODE",

@@ -17,7 +17,7 @@ columns along those directions multiply zero.  The Riccati equation stays bounde
 on each finite phase in spite of these uncontrollable directions (and of the
 horizontal centre of mass, which no internal motor can move on frictionless
 ground): no infinite-horizon (algebraic) Riccati solution exists for this system,
-so the plan's end gets a terminal weight ``terminal * Q`` instead.
+so the phases end on a terminal cost instead (below).
 
 *Symmetries.*  A joint coordinate that no phase's linearized dynamics and no point's
 height depend on (cyclic: the horizontal position on flat frictionless ground, where
@@ -29,16 +29,31 @@ a shifted copy of the plan, not an error, and the gains ignore it.
     -P' = A^T P + P A - P B R^-1 B^T P + Q
 
 is integrated backwards over each phase with ``scipy.integrate.solve_ivp``
-(RK45, rtol 1e-8), ``A(t), B(t)`` linear between knots.  Each phase ends on the
-terminal weight ``terminal * Q`` (default).  With ``chain=True`` the terminal
-value of the phase before is the next phase's initial cost mapped back
-through the *saltation matrix* of the transition (the linearized reset including
-the change of the switching time, ``Xi = DR + (f+ - DR f-) Dg / (Dg f-)``, with
-``g`` the striking point's height and ``R`` the impact map, numerically
-differentiated); a smooth lift-off has ``Xi = I`` (the force is zero at the
-switch, so ``f+ = f-``).  Chaining gives gains of 1e6-1e7 in the last knots before a
-one-wheel phase (its cost-to-go is huge), which turn knot-level plan errors into
-saturated commands; hence the default.  The gains are ``K = R^-1 B^T P``; the control is
+(RK45, rtol 1e-8), ``A(t), B(t)`` linear between knots.  A phase's terminal cost
+(``chain``):
+
+- ``"event"`` (default): a phase that ends on a *touchdown* gets the next phase's
+  initial cost-to-go mapped back through ``DR (I - f- Dg / (Dg f-))`` -- the
+  pre-impact error projected onto the guard along the flow, then through the
+  impact map ``R`` (numerically differentiated; ``g`` the striking point's height).
+  That is the linear map of the error *as the simulation's controller sees it*: its
+  clock restarts at the detected impact, so an earlier or later impact is no error.
+  A phase that ends on a lift-off (handed over on the plan's clock) and the last
+  phase end on ``terminal * Q``.  On the default ollie this cuts the unperturbed
+  deviation from 1.24 mm / 6.0 mrad (``"none"``) to 0.34 mm / 2.0 mrad: the
+  one-wheel landing phase no longer spends its start correcting what only its end
+  (the back wheel's landing, whose time is free) cares about.  Chaining across the
+  lift-offs too makes the short resting stage before the real lift-off carry the
+  whole balance phase's cost-to-go and lift the back wheel; not done.
+- ``"saltation"``: every transition through the classical saltation matrix
+  ``Xi = DR + (f+ - DR f-) Dg / (Dg f-)`` (both clocks running on; a smooth
+  lift-off has ``Xi = I``).  It gives gains of 1e6-1e7 in the last knots before a
+  one-wheel phase and fails the default ollie in ``back_only``.
+- ``"none"``: every phase ends on ``terminal * Q``.
+
+``cap``: the mapped terminal cost's eigenvalues clipped to ``cap`` times the largest
+of ``terminal * Q`` (default: none; clipping at 1 doubles the unperturbed deviation
+on the default ollie).  The gains are ``K = R^-1 B^T P``; the control is
 ``u = u_ref - K (x - x_ref)``, saturated to the schedule's acceleration bounds.
 
 *Weights* (Bryson): ``Q = diag(1 / scale^2)`` with the ``tracking`` section's
@@ -301,7 +316,7 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP):
 
 
 def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
-          chain="none", cap: float | None = None) -> Gains:
+          chain="event", cap: float | None = None) -> Gains:
     """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
     coordinates (see :func:`minimal_coordinates` and the module docstring)."""
     from scipy.integrate import solve_ivp
