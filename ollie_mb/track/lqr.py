@@ -280,7 +280,7 @@ def symmetries(dyn: PlantDynamics, plan, lins, tol: float = 1e-9) -> list[int]:
     return out
 
 
-def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP):
+def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP, contacts=None):
     """``(ind, dep, N)``: the state coordinates kept (``ind``) and eliminated (``dep``) in stage ``st``, and per knot
     the basis ``N`` (2n x m) with ``dx = N dx[ind]`` on the linearized contact manifold (heights and normal
     velocities of the active contacts fixed).  The eliminated coordinates are the free joints' positions (and their
@@ -289,23 +289,24 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP):
 
     n = dyn.nv
     K = len(st.t)
-    if not st.contacts:
+    contacts = list(st.contacts if contacts is None else contacts)
+    if not contacts:
         return list(range(2 * n)), [], np.repeat(np.eye(2 * n)[None], K, axis=0)
     free = [j for j in range(n) if j not in dyn.c]
     Xm = st.X[K // 2]
-    J = dyn.jz(Xm[:n], st.contacts)[:, free]
+    J = dyn.jz(Xm[:n], contacts)[:, free]
     _, _, piv = qr(J, pivoting=True)
-    depq = sorted(free[i] for i in piv[: len(st.contacts)])
+    depq = sorted(free[i] for i in piv[: len(contacts)])
     dep = depq + [n + j for j in depq]
     ind = [i for i in range(2 * n) if i not in dep]
 
     def g(x):
-        return np.concatenate([dyn.heights(x[:n], st.contacts), dyn.jz(x[:n], st.contacts) @ x[n:]])
+        return np.concatenate([dyn.heights(x[:n], contacts), dyn.jz(x[:n], contacts) @ x[n:]])
 
     N = np.zeros((K, 2 * n, len(ind)))
     for k in range(K):
         x = st.X[k]
-        Dg = np.zeros((2 * len(st.contacts), 2 * n))
+        Dg = np.zeros((2 * len(contacts), 2 * n))
         for j in range(2 * n):
             d = np.zeros(2 * n)
             d[j] = eps
@@ -316,7 +317,7 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP):
 
 
 def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
-          chain="event", cap: float | None = None) -> Gains:
+          chain="event", cap: float | None = None, rest_free: bool = True) -> Gains:
     """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
     coordinates (see :func:`minimal_coordinates` and the module docstring)."""
     from scipy.integrate import solve_ivp
@@ -326,7 +327,10 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
         raise InputError(f"tracking chain: expected one of {', '.join(CHAINS)}, got {chain!r}")
     dyn = dyn or plan_dynamics(plan)
     Q, R, Qf, scales = weights(plan, overrides)
-    lins = {st.index: [linearize(dyn, st.X[k], st.U[k], st.contacts) for k in range(len(st.t))] for st in plan.stages}
+    def held(st):  # the contacts the gains assume: a resting point (no force in the plan) is not held
+        return [c for c in st.contacts if not (rest_free and c in st.resting)]
+
+    lins = {st.index: [linearize(dyn, st.X[k], st.U[k], held(st)) for k in range(len(st.t))] for st in plan.stages}
     sym = symmetries(dyn, plan, lins)
     for j in sym:  # an error along a symmetry of the plan is no error: not weighted, not corrected
         Q[j, j] = Qf[j, j] = 0.0
@@ -341,14 +345,15 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
     ind_next = None
     for s in range(len(plan.stages) - 1, -1, -1):
         st = plan.stages[s]
-        ind, dep, N = minimal_coordinates(dyn, plan, st)
+        ind, dep, N = minimal_coordinates(dyn, plan, st, contacts=held(st))
         coords[st.name] = {"kept": [plan.state_names[i] for i in ind], "eliminated": [plan.state_names[i] for i in dep]}
         m = len(ind)
         lin = lins[st.index]
         As = np.array([a[ind] @ N[k] for k, (a, _) in enumerate(lin)])
         Bs = np.array([b[ind] for _, b in lin])
         Qs = np.array([N[k].T @ Q @ N[k] for k in range(len(st.t))])
-        if Pnext is None or chain == "none" or (chain == "event" and plan.stages[s + 1].touchdown is None):
+        cont = rest_free and st.resting and set(held(st)) == set(plan.stages[s + 1].contacts)  # the same dynamics on
+        if Pnext is None or chain == "none" or (chain == "event" and plan.stages[s + 1].touchdown is None and not cont):
             PT = N[-1].T @ Qf @ N[-1]
         else:
             Xi = saltation(dyn, plan, s + 1, hold, resync=chain == "event")
@@ -387,7 +392,7 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
     stage = np.zeros(T, int)
     for st in plan.stages:
         stage[st.knots] = st.index
-    info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain, "cap": cap,
+    info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain, "cap": cap, "rest_free": rest_free,
             "symmetries": [plan.state_names[j] for j in sym],
             "method": "continuous differential Riccati equation backwards per phase (solve_ivp RK45) on minimal "
                       "coordinates; saltation matrices at impacts; terminal weight terminal x Q",
