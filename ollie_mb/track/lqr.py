@@ -51,6 +51,15 @@ is integrated backwards over each phase with ``scipy.integrate.solve_ivp``
   one-wheel phase and fails the default ollie in ``back_only``.
 - ``"none"``: every phase ends on ``terminal * Q``.
 
+*Resting stages* (``rest_free``, default on): a stage in which the plan keeps a
+declared lift-off point on the ground with no force (:class:`~ollie_mb.track.plan.Plan`)
+is linearized with that point *not* held -- the same accelerations along the plan
+(its force is zero), but the gains see the pitch the point no longer fixes once it
+lifts a little early -- and its Riccati solution continues from the next stage's
+(the same dynamics; with ``chain="event"``).  Holding it (the plan's view) lets the
+board pitch unobserved on the remaining wheel after an early lift-off and lifted the
+back wheel in 5 of 10 runs at 1 mm / 2 mrad offsets on the default ollie.
+
 ``cap``: the mapped terminal cost's eigenvalues clipped to ``cap`` times the largest
 of ``terminal * Q`` (default: none; clipping at 1 doubles the unperturbed deviation
 on the default ollie).  The gains are ``K = R^-1 B^T P``; the control is
