@@ -18,7 +18,8 @@ import numpy as np
 from .simulate import Perturbation, simulate
 
 REST = 0.05  # m/s or rad/s
-HOP = 1e-3  # m: an unscheduled lift-off and landing of a point that never rises more than this is a graze, not a failure
+HOP = 1e-3  # m: an unscheduled lift-off (or a release by another point's impact) and landing of a point that never
+# rises more than this is a graze, not a failure
 
 
 def _hop(plan, run, ev) -> bool:
@@ -27,8 +28,17 @@ def _hop(plan, run, ev) -> bool:
     i = evs.index(ev)
     p = ev["point"]
     if ev["kind"] == "touchdown":
-        prev = [e for e in evs[:i] if e["point"] == p]
-        if not prev or prev[-1]["kind"] != "liftoff" or (prev[-1]["scheduled"] and not prev[-1].get("graze")):
+        # the point left the ground by its own lift-off, or was released by another point's impact
+        prev = [e for e in evs[:i] if e["point"] == p or p in (e.get("released") or [])]
+        if not prev:
+            return False
+        if prev[-1]["point"] != p:  # released by an impact: a hop from that instant to this touchdown
+            X, _, _, _ = run.sample(np.linspace(prev[-1]["t"], ev["t"], 50))
+            from .lqr import plan_dynamics
+
+            dyn = plan_dynamics(plan)
+            return bool(max(dyn.heights(x[: plan.n], [p])[0] - plan.heights[p] for x in X) < HOP)
+        if prev[-1]["kind"] != "liftoff" or (prev[-1]["scheduled"] and not prev[-1].get("graze")):
             return False
         ev = prev[-1]
         i = evs.index(ev)

@@ -405,6 +405,9 @@ def _advance(plan, ctrl, ev, contacts, t, x=None):
         ok = True
     elif ev["kind"] == "liftoff" and st.touchdown is None and ev["point"] in st.liftoffs and set(contacts) == set(st.contacts):
         ok = True
+    elif (ev["kind"] == "liftoff" and st.touchdown is None and ev["point"] in st.resting and s + 1 < len(plan.stages)
+          and set(contacts) == set(plan.stages[s + 1].contacts)):
+        ok = True  # the lift-off the plan has coming after a resting stage, early: into the resting stage
     else:
         ok = False
     if ok:
