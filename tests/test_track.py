@@ -103,7 +103,7 @@ def test_a_contact_that_lands_early_switches_the_controller_then(tmp_path):
 
 
 def test_gains_file_and_command(coarse_ollie, tmp_path, capsys):
-    """gains.npz: one gain per knot, zero on the coordinates a phase's contacts eliminate, read back unchanged;
+    """gains.npz: one gain per knot, zero on the coordinates a phase's held contacts eliminate, read back unchanged;
     the command rejects an unknown model argument with exit 2."""
     from conftest import run_cli
     from ollie_mb.track.lqr import GAINS_NAME, Gains, tvlqr
@@ -117,7 +117,8 @@ def test_gains_file_and_command(coarse_ollie, tmp_path, capsys):
         elim = g.info["coordinates"][st.name]["eliminated"]
         cols = [plan.state_names.index(c) for c in elim]
         assert np.all(g.parts[st.index][1][:, :, cols] == 0)
-        assert len(elim) == 2 * len(st.contacts)
+        held = [c for c in st.contacts if c not in st.resting]  # a resting point (no force in the plan) is not held
+        assert len(elim) == 2 * len(held)
     folder = traj.write(tmp_path / "run")
     g.write(folder)
     back = Gains.read(folder)
