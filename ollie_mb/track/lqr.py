@@ -17,7 +17,7 @@ columns along those directions multiply zero.  The Riccati equation stays bounde
 on each finite phase in spite of these uncontrollable directions (and of the
 horizontal centre of mass, which no internal motor can move on frictionless
 ground): no infinite-horizon (algebraic) Riccati solution exists for this system,
-so the plan's end gets a terminal weight ``terminal * Q`` instead.
+so the phases end on a terminal cost instead (below).
 
 *Symmetries.*  A joint coordinate that no phase's linearized dynamics and no point's
 height depend on (cyclic: the horizontal position on flat frictionless ground, where
@@ -29,16 +29,40 @@ a shifted copy of the plan, not an error, and the gains ignore it.
     -P' = A^T P + P A - P B R^-1 B^T P + Q
 
 is integrated backwards over each phase with ``scipy.integrate.solve_ivp``
-(RK45, rtol 1e-8), ``A(t), B(t)`` linear between knots.  Each phase ends on the
-terminal weight ``terminal * Q`` (default).  With ``chain=True`` the terminal
-value of the phase before is the next phase's initial cost mapped back
-through the *saltation matrix* of the transition (the linearized reset including
-the change of the switching time, ``Xi = DR + (f+ - DR f-) Dg / (Dg f-)``, with
-``g`` the striking point's height and ``R`` the impact map, numerically
-differentiated); a smooth lift-off has ``Xi = I`` (the force is zero at the
-switch, so ``f+ = f-``).  Chaining gives gains of 1e6-1e7 in the last knots before a
-one-wheel phase (its cost-to-go is huge), which turn knot-level plan errors into
-saturated commands; hence the default.  The gains are ``K = R^-1 B^T P``; the control is
+(RK45, rtol 1e-8), ``A(t), B(t)`` linear between knots.  A phase's terminal cost
+(``chain``):
+
+- ``"event"`` (default): a phase that ends on a *touchdown* gets the next phase's
+  initial cost-to-go mapped back through ``DR (I - f- Dg / (Dg f-))`` -- the
+  pre-impact error projected onto the guard along the flow, then through the
+  impact map ``R`` (numerically differentiated; ``g`` the striking point's height).
+  That is the linear map of the error *as the simulation's controller sees it*: its
+  clock restarts at the detected impact, so an earlier or later impact is no error.
+  A phase that ends on a lift-off (handed over on the plan's clock) and the last
+  phase end on ``terminal * Q``.  On the default ollie this cuts the unperturbed
+  deviation from 1.24 mm / 6.0 mrad (``"none"``) to 0.34 mm / 2.0 mrad: the
+  one-wheel landing phase no longer spends its start correcting what only its end
+  (the back wheel's landing, whose time is free) cares about.  Chaining across the
+  lift-offs too makes the short resting stage before the real lift-off carry the
+  whole balance phase's cost-to-go and lift the back wheel; not done.
+- ``"saltation"``: every transition through the classical saltation matrix
+  ``Xi = DR + (f+ - DR f-) Dg / (Dg f-)`` (both clocks running on; a smooth
+  lift-off has ``Xi = I``).  It gives gains of 1e6-1e7 in the last knots before a
+  one-wheel phase and fails the default ollie in ``back_only``.
+- ``"none"``: every phase ends on ``terminal * Q``.
+
+*Resting stages* (``rest_free``, default on): a stage in which the plan keeps a
+declared lift-off point on the ground with no force (:class:`~ollie_mb.track.plan.Plan`)
+is linearized with that point *not* held -- the same accelerations along the plan
+(its force is zero), but the gains see the pitch the point no longer fixes once it
+lifts a little early -- and its Riccati solution continues from the next stage's
+(the same dynamics; with ``chain="event"``).  Holding it (the plan's view) lets the
+board pitch unobserved on the remaining wheel after an early lift-off and lifted the
+back wheel in 5 of 10 runs at 1 mm / 2 mrad offsets on the default ollie.
+
+``cap``: the mapped terminal cost's eigenvalues clipped to ``cap`` times the largest
+of ``terminal * Q`` (default: none; clipping at 1 doubles the unperturbed deviation
+on the default ollie).  The gains are ``K = R^-1 B^T P``; the control is
 ``u = u_ref - K (x - x_ref)``, saturated to the schedule's acceleration bounds.
 
 *Weights* (Bryson): ``Q = diag(1 / scale^2)`` with the ``tracking`` section's
@@ -81,6 +105,7 @@ from .dynamics import PlantDynamics
 
 GAINS_NAME = "gains.npz"
 FD_STEP = 1e-6
+CHAINS = ("none", "saltation", "event")  # a phase's terminal cost: terminal x Q, or the next phase's cost-to-go mapped
 DEFAULT_SCALES = {"position": 0.01, "angle": 0.02, "velocity": 0.1, "angular_velocity": 0.2, "control": None,
                   "terminal": 10.0}
 
@@ -144,8 +169,14 @@ def linearize(dyn: PlantDynamics, x, u, contacts, eps: float = FD_STEP):
     return A, B
 
 
-def saltation(dyn: PlantDynamics, plan, s: int, hold="hold", eps: float = FD_STEP) -> np.ndarray:
-    """Saltation matrix of the transition into stage ``s`` (identity without an impact)."""
+def saltation(dyn: PlantDynamics, plan, s: int, hold="hold", eps: float = FD_STEP, resync: bool = False) -> np.ndarray:
+    """Saltation matrix of the transition into stage ``s`` (identity without an impact).
+
+    ``resync=True``: the map for a controller whose clock restarts at the *detected* impact (the simulation's
+    controller does): the error after the impact, against the next phase's reference on the restarted clock, is
+    ``DR (I - f- Dg / (Dg f-)) dx-`` -- the pre-impact error projected onto the guard along the flow (an earlier or
+    later impact is no error once the clock restarts), then through the impact map.  Without it (the classical
+    saltation matrix, both clocks running on) ``DR + (f+ - DR f-) Dg / (Dg f-)``."""
     st, prev = plan.stages[s], plan.stages[s - 1]
     n = dyn.nv
     if st.touchdown is None:
@@ -173,7 +204,15 @@ def saltation(dyn: PlantDynamics, plan, s: int, hold="hold", eps: float = FD_STE
     rate = float(Dg @ fm)
     if abs(rate) < 1e-9:
         return DR
+    if resync:
+        return DR @ (np.eye(2 * n) - np.outer(fm, Dg) / rate)
     return DR + np.outer(fp - DR @ fm, Dg) / rate
+
+
+def _clip(P, top):
+    """The symmetric ``P`` with its eigenvalues clipped to ``[0, top]``."""
+    w, V = np.linalg.eigh(0.5 * (P + P.T))
+    return (V * np.clip(w, 0.0, top)) @ V.T
 
 
 @dataclass
@@ -250,7 +289,7 @@ def symmetries(dyn: PlantDynamics, plan, lins, tol: float = 1e-9) -> list[int]:
     return out
 
 
-def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP):
+def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP, contacts=None):
     """``(ind, dep, N)``: the state coordinates kept (``ind``) and eliminated (``dep``) in stage ``st``, and per knot
     the basis ``N`` (2n x m) with ``dx = N dx[ind]`` on the linearized contact manifold (heights and normal
     velocities of the active contacts fixed).  The eliminated coordinates are the free joints' positions (and their
@@ -259,23 +298,24 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP):
 
     n = dyn.nv
     K = len(st.t)
-    if not st.contacts:
+    contacts = list(st.contacts if contacts is None else contacts)
+    if not contacts:
         return list(range(2 * n)), [], np.repeat(np.eye(2 * n)[None], K, axis=0)
     free = [j for j in range(n) if j not in dyn.c]
     Xm = st.X[K // 2]
-    J = dyn.jz(Xm[:n], st.contacts)[:, free]
+    J = dyn.jz(Xm[:n], contacts)[:, free]
     _, _, piv = qr(J, pivoting=True)
-    depq = sorted(free[i] for i in piv[: len(st.contacts)])
+    depq = sorted(free[i] for i in piv[: len(contacts)])
     dep = depq + [n + j for j in depq]
     ind = [i for i in range(2 * n) if i not in dep]
 
     def g(x):
-        return np.concatenate([dyn.heights(x[:n], st.contacts), dyn.jz(x[:n], st.contacts) @ x[n:]])
+        return np.concatenate([dyn.heights(x[:n], contacts), dyn.jz(x[:n], contacts) @ x[n:]])
 
     N = np.zeros((K, 2 * n, len(ind)))
     for k in range(K):
         x = st.X[k]
-        Dg = np.zeros((2 * len(st.contacts), 2 * n))
+        Dg = np.zeros((2 * len(contacts), 2 * n))
         for j in range(2 * n):
             d = np.zeros(2 * n)
             d[j] = eps
@@ -286,14 +326,20 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP):
 
 
 def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
-          chain: bool = False) -> Gains:
+          chain="event", cap: float | None = None, rest_free: bool = True) -> Gains:
     """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
     coordinates (see :func:`minimal_coordinates` and the module docstring)."""
     from scipy.integrate import solve_ivp
 
+    chain = {True: "saltation", False: "none", None: "none"}.get(chain, chain)
+    if chain not in CHAINS:
+        raise InputError(f"tracking chain: expected one of {', '.join(CHAINS)}, got {chain!r}")
     dyn = dyn or plan_dynamics(plan)
     Q, R, Qf, scales = weights(plan, overrides)
-    lins = {st.index: [linearize(dyn, st.X[k], st.U[k], st.contacts) for k in range(len(st.t))] for st in plan.stages}
+    def held(st):  # the contacts the gains assume: a resting point (no force in the plan) is not held
+        return [c for c in st.contacts if not (rest_free and c in st.resting)]
+
+    lins = {st.index: [linearize(dyn, st.X[k], st.U[k], held(st)) for k in range(len(st.t))] for st in plan.stages}
     sym = symmetries(dyn, plan, lins)
     for j in sym:  # an error along a symmetry of the plan is no error: not weighted, not corrected
         Q[j, j] = Qf[j, j] = 0.0
@@ -308,19 +354,22 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
     ind_next = None
     for s in range(len(plan.stages) - 1, -1, -1):
         st = plan.stages[s]
-        ind, dep, N = minimal_coordinates(dyn, plan, st)
+        ind, dep, N = minimal_coordinates(dyn, plan, st, contacts=held(st))
         coords[st.name] = {"kept": [plan.state_names[i] for i in ind], "eliminated": [plan.state_names[i] for i in dep]}
         m = len(ind)
         lin = lins[st.index]
         As = np.array([a[ind] @ N[k] for k, (a, _) in enumerate(lin)])
         Bs = np.array([b[ind] for _, b in lin])
         Qs = np.array([N[k].T @ Q @ N[k] for k in range(len(st.t))])
-        if Pnext is None or not chain:
+        cont = rest_free and st.resting and set(held(st)) == set(plan.stages[s + 1].contacts)  # the same dynamics on
+        if Pnext is None or chain == "none" or (chain == "event" and plan.stages[s + 1].touchdown is None and not cont):
             PT = N[-1].T @ Qf @ N[-1]
         else:
-            Xi = saltation(dyn, plan, s + 1, hold)
+            Xi = saltation(dyn, plan, s + 1, hold, resync=chain == "event")
             Mx = Xi[ind_next] @ N[-1]
             PT = Mx.T @ Pnext @ Mx
+            if cap is not None:  # eigenvalues clipped to cap x the largest of the terminal weight's
+                PT = _clip(PT, cap * float(np.max(np.linalg.eigvalsh(N[-1].T @ Qf @ N[-1]))))
         if st.t1 > st.t0:
             def rhs(t, p, As=As, Bs=Bs, Qs=Qs, tk=st.t, m=m):
                 k = int(np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2))
@@ -352,7 +401,7 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
     stage = np.zeros(T, int)
     for st in plan.stages:
         stage[st.knots] = st.index
-    info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain,
+    info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain, "cap": cap, "rest_free": rest_free,
             "symmetries": [plan.state_names[j] for j in sym],
             "method": "continuous differential Riccati equation backwards per phase (solve_ivp RK45) on minimal "
                       "coordinates; saltation matrices at impacts; terminal weight terminal x Q",
