@@ -211,13 +211,15 @@ class _Dynamics:
         return self._symmetric(self.pin.crba(self.m, self.d, q))
 
     def jz(self, q, points):
-        """Vertical rows of the points' Jacobians (LOCAL_WORLD_ALIGNED), len(points) x nv."""
+        """Vertical rows of the points' Jacobians (LOCAL_WORLD_ALIGNED), len(points) x nv (also for nv = 1,
+        where Pinocchio returns the 6 x 1 Jacobian as a vector)."""
         pin = self.pin
         if not points:
             return np.zeros((0, self.nv))
         pin.computeJointJacobians(self.m, self.d, q)
         pin.updateFramePlacements(self.m, self.d)
-        return np.array([pin.getFrameJacobian(self.m, self.d, self.fid[p], pin.LOCAL_WORLD_ALIGNED)[2, :] for p in points])
+        return np.array([np.reshape(pin.getFrameJacobian(self.m, self.d, self.fid[p], pin.LOCAL_WORLD_ALIGNED), (6, self.nv))[2]
+                         for p in points])
 
     def heights(self, q, points):
         pin = self.pin

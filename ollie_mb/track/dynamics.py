@@ -38,16 +38,6 @@ IMPULSE_TOL = 1e-6  # x total weight x 0.1 s: a staying contact's impulse below 
 class PlantDynamics(_Dynamics):
     """Constrained dynamics of one model (see the module docstring)."""
 
-    def jz(self, q, points):
-        """Vertical rows of the points' Jacobians (LOCAL_WORLD_ALIGNED), len(points) x nv (also for nv = 1)."""
-        pin = self.pin
-        if not points:
-            return np.zeros((0, self.nv))
-        pin.computeJointJacobians(self.m, self.d, q)
-        pin.updateFramePlacements(self.m, self.d)
-        return np.array([np.reshape(pin.getFrameJacobian(self.m, self.d, self.fid[p], pin.LOCAL_WORLD_ALIGNED), (6, self.nv))[2]
-                         for p in points])
-
     def gamma(self, q, v, points):
         """Normal (z) acceleration of ``points`` at zero joint acceleration (m/s^2)."""
         pin = self.pin

@@ -93,8 +93,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -246,20 +244,9 @@ class Gains:
         np.savez(buf, t=self.t, stage=self.stage, phase=np.array(self.phase), K=self.K, P=self.P, x_ref=self.x_ref,
                  u_ref=self.u_ref, state_names=np.array(self.state_names), input_names=np.array(self.input_names),
                  Q=self.Q, R=self.R, Qf=self.Qf, u_min=self.u_min, u_max=self.u_max, info=np.array(json.dumps(self.info)))
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(buf.getvalue())
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+        from ..trajectory import atomic_write
+
+        atomic_write(path, buf.getvalue())
         return path
 
     @classmethod
