@@ -61,7 +61,8 @@ def main(argv=None) -> int:
     rec = U.Record("impact_law", args.quick, argv)
     out = rec.dir
     heights = parse_values(args.values)
-    base = {"knots": 20} if args.quick else {}
+    # the paper's objective (no time term: the default schedule's time_weight is 10) and its `hold` at impacts
+    base = {"time_weight": 0.0, **({"knots": 20} if args.quick else {})}
     solver = {"max_iter": args.max_iter} if args.max_iter else None
 
     newton = run_sweep(OLLIE, "jump_height", heights, base, jobs=args.jobs,
@@ -138,7 +139,7 @@ def main(argv=None) -> int:
             best.append({"law": law, "knots": tr.info["knots"] // 5, "status": tr.info["status"], "start": tr.info.get("start", "reused"),
                          "h": tr.info["report"]["apex"], "success": tr.success, "violation": tr.info["max_violation"],
                          "iterations": tr.info["iterations"], "time": tr.info.get("total_time_s")})
-    bnd = run_sweep(OLLIE, "jump_height", parse_values("0.26,0.27,0.28"), {"knots": 20, "impact_law": "guard"},
+    bnd = run_sweep(OLLIE, "jump_height", parse_values("0.26,0.27,0.28"), {"knots": 20, "impact_law": "guard", "time_weight": 0.0},
                     jobs=args.jobs, out=out / "guard_boundary_knots=20", log=print, progress=False, plot_joints=["y"])
     rec.add("### Maximum height under each law (`ollie_max.yaml --set impact_law=...`; each grid warm-started from the previous)")
     rec.add(U.md_table(best, [("law", "impact law"), ("knots", "knots per phase", "d"), ("status", "IPOPT status"),
