@@ -36,6 +36,7 @@ import numpy as np
 from ..errors import ScheduleError
 from ..schedule import Liftoff, Schedule, Touchdown, resolve_knot
 from . import dynamics, hermite_simpson, impacts
+from .limits import add_effort_limits
 from .variables import ConstraintSet, VariableSet
 
 DEFAULT_STEP = (1e-4, 0.1)
@@ -399,16 +400,7 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
                 for j in controlled:
                     G.add(tau[j] / W - peak, f"phase {pname}, knot {local}: peak torque bounds {model.joint_names[j]}", -np.inf, 0.0)
                     G.add(tau[j] / W + peak, f"phase {pname}, knot {local}: peak torque bounds -{model.joint_names[j]}", 0.0, np.inf)
-            for n, js in spec.joints.items():
-                j = jidx[n]
-                if js.effort is not None:
-                    G.add(tau[j], f"phase {pname}, knot {local}: effort of {n}", js.effort[0], js.effort[1])
-                if js.torque_speed is not None:
-                    ts = js.torque_speed
-                    for s1 in (1, -1):
-                        for s2 in (1, -1):
-                            G.add(s1 * tau[j] + s2 * ts.stall * v[j] / ts.free_speed,
-                                  f"phase {pname}, knot {local}: torque-speed limit of {n}", -np.inf, ts.stall)
+            add_effort_limits(G, tau, v, spec.joints, jidx, f"phase {pname}, knot {local}")
             if k + 1 < L.start + L.knots:
                 if k + 2 < L.start + L.knots:
                     G.add((H[k + 1] - H[k]) / h_nominal[L.index], f"phase {pname}, knots {local}-{local + 2}: equal time steps")

@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from . import dynamics
+from .limits import add_effort_limits
 
 
 @dataclass
@@ -87,16 +88,7 @@ def add_rows(G, sym, m: Midpoint, where: str, joint_names, free: list[int], cont
         G.add(az, f"{where}: contact {c} does not accelerate off the ground")
     for c in clearance:
         G.add(height(c, m.q), f"{where}: clearance of {c}", 0.0, np.inf)
-    for n, js in joints.items():
-        j = jidx[n]
-        if js.effort is not None:
-            G.add(tau[j], f"{where}: effort of {n}", js.effort[0], js.effort[1])
-        if js.torque_speed is not None:
-            ts = js.torque_speed
-            for s1 in (1, -1):
-                for s2 in (1, -1):
-                    G.add(s1 * tau[j] + s2 * ts.stall * m.v[j] / ts.free_speed,
-                          f"{where}: torque-speed limit of {n}", -np.inf, ts.stall)
+    add_effort_limits(G, tau, m.v, joints, jidx, where)
     return tau
 
 
