@@ -427,6 +427,24 @@ def _check_file_writable(path: Path, option: str) -> None:
 
 
 @contextlib.contextmanager
+def _signal_handlers(make):
+    """Within: SIGTERM handled by ``make(143, "terminated")`` and Ctrl-C by ``make(130, "interrupted")``
+    (Ctrl-C only where it is not ignored; nothing outside the main thread); the old handlers after."""
+    saved = {}
+    try:
+        saved[signal.SIGTERM] = signal.signal(signal.SIGTERM, make(143, "terminated"))
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when Ctrl-C is ignored
+            saved[signal.SIGINT] = signal.signal(signal.SIGINT, make(130, "interrupted"))
+    except ValueError:  # not the main thread: signals are not ours to handle
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in saved.items():
+            signal.signal(sig, old)
+
+
+@contextlib.contextmanager
 def _exit_at_once_on_signals():
     """Within: SIGTERM exits 143 and Ctrl-C 130 at once, with a message.
 
@@ -444,18 +462,8 @@ def _exit_at_once_on_signals():
                 os._exit(code)
         return stop
 
-    saved = {}
-    try:
-        saved[signal.SIGTERM] = signal.signal(signal.SIGTERM, handler(143, "terminated"))
-        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when Ctrl-C is ignored
-            saved[signal.SIGINT] = signal.signal(signal.SIGINT, handler(130, "interrupted"))
-    except ValueError:  # not the main thread: signals are not ours to handle
-        pass
-    try:
+    with _signal_handlers(handler):
         yield
-    finally:
-        for sig, old in saved.items():
-            signal.signal(sig, old)
 
 
 @contextlib.contextmanager
@@ -475,18 +483,8 @@ def _signals_after_writing():
             pending.append((code, what))
         return note
 
-    saved = {}
-    try:
-        saved[signal.SIGTERM] = signal.signal(signal.SIGTERM, defer(143, "terminated"))
-        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            saved[signal.SIGINT] = signal.signal(signal.SIGINT, defer(130, "interrupted"))
-    except ValueError:  # not the main thread
-        pass
-    try:
+    with _signal_handlers(defer):
         yield
-    finally:
-        for sig, old in saved.items():
-            signal.signal(sig, old)
     if pending:
         code, what = pending[0]
         print(f"ollie-mb: {what} after writing the results", file=sys.stderr, flush=True)

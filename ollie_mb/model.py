@@ -22,6 +22,20 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ModelError, did_you_mean
+
+POSITION_UNIT = {"prismatic": "m", "revolute": "rad"}
+EFFORT_UNIT = {"prismatic": "N", "revolute": "N m"}
+
+
+def coordinate_kinds(model: pin.Model) -> list[str]:
+    """``prismatic`` or ``revolute`` per velocity coordinate of a Pinocchio model (a planar or
+    free-flyer joint counts as revolute for all its coordinates, as the rest of ollie-mb reports them)."""
+    kinds = []
+    for j in range(1, model.njoints):
+        short = model.joints[j].shortname()
+        prismatic = short.startswith("JointModelP") and "Planar" not in short
+        kinds += ["prismatic" if prismatic else "revolute"] * model.nvs[j]
+    return kinds
 from .resources import find_model_file
 
 _XACRO_NS = "http://www.ros.org/wiki/xacro"
@@ -283,6 +297,13 @@ class Model:
     def gravity(self) -> float:
         """Magnitude of gravity (m/s^2)."""
         return float(np.linalg.norm(self.pinocchio.gravity.linear))
+
+    def joint_kind(self, name: str) -> str:
+        """``prismatic`` or ``revolute`` (see :func:`coordinate_kinds`) of a one-coordinate joint."""
+        m = self.pinocchio
+        if not m.existJointName(name):
+            raise ModelError(f"{self.path}: no joint '{name}'{did_you_mean(name, self.joint_names)}")
+        return coordinate_kinds(m)[m.idx_vs[m.getJointId(name)]]
 
     def joint_index(self, name: str) -> int:
         """Index of joint ``name`` in ``q`` and ``v`` (requires one coordinate per joint)."""

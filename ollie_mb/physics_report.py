@@ -26,14 +26,10 @@ AT_BOUND_REL = 1e-5  # a duration within this fraction of a bound "sits on" it
 
 
 def joint_kinds(model) -> list[str]:
-    """``prismatic`` or ``revolute`` per velocity coordinate of a Pinocchio-backed model."""
-    m = model.pinocchio
-    kinds = []
-    for j in range(1, m.njoints):
-        short = m.joints[j].shortname()
-        prismatic = short.startswith("JointModelP") and "Planar" not in short
-        kinds += ["prismatic" if prismatic else "revolute"] * m.nvs[j]
-    return kinds
+    """``prismatic`` or ``revolute`` per velocity coordinate of a :class:`~ollie_mb.model.Model`."""
+    from .model import coordinate_kinds
+
+    return coordinate_kinds(model.pinocchio)
 
 
 def impulse_unit(kind: str) -> str:

@@ -35,11 +35,13 @@ def shade_phases(ax, traj, label: bool = False) -> None:
 
 def joint_units(model, joints) -> dict[str, tuple[str, str]]:
     """``joint -> (position unit, effort unit)`` by the joint's type in ``model``: prismatic m and N, else rad and N m."""
-    m = model.pinocchio
+    from .model import EFFORT_UNIT, POSITION_UNIT
+
+    names = list(model.joint_names)
     out = {}
     for n in joints:
-        kind = m.joints[m.getJointId(n)].shortname() if m.existJointName(n) else ""
-        out[n] = ("m", "N") if kind.startswith("JointModelP") else ("rad", "N m")
+        kind = model.joint_kind(n) if n in names else "revolute"
+        out[n] = (POSITION_UNIT[kind], EFFORT_UNIT[kind])
     return out
 
 

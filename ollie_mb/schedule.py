@@ -215,10 +215,9 @@ class Quantity(_Strict):
         return self
 
 
-class KnotConstraint(Quantity):
-    """``quantity`` at knot ``at`` equals a value or lies within ``[min, max]``."""
+class _Bounded(_Strict):
+    """A value that ``equals`` a number or lies within ``[min, max]`` (either side may be open)."""
 
-    at: KnotRef
     equals: Number | None = None
     min: Number | None = None
     max: Number | None = None
@@ -232,6 +231,18 @@ class KnotConstraint(Quantity):
         if self.min is not None and self.max is not None and self.min > self.max:
             raise ValueError(f"min {self.min:g} is greater than max {self.max:g}")
         return self
+
+    def bounds(self) -> tuple[float, float]:
+        """``(lower, upper)`` of the row: ``(equals, equals)``, or ``min``/``max`` with open sides infinite."""
+        if self.equals is not None:
+            return self.equals, self.equals
+        return (-math.inf if self.min is None else self.min, math.inf if self.max is None else self.max)
+
+
+class KnotConstraint(Quantity, _Bounded):
+    """``quantity`` at knot ``at`` equals a value or lies within ``[min, max]``."""
+
+    at: KnotRef
 
 
 class Term(_Strict):
@@ -287,19 +298,10 @@ class DesignVar(_Strict):
         return _check_range(v)
 
 
-class DesignConstraint(_Strict):
+class DesignConstraint(_Bounded):
     """``expr`` (an expression of design variables, e.g. ``"L + 2*w"``) equals a value or lies in ``[min, max]``."""
 
     expr: str
-    equals: Number | None = None
-    min: Number | None = None
-    max: Number | None = None
-
-    @model_validator(mode="after")
-    def _bound(self):
-        if self.equals is None and self.min is None and self.max is None:
-            raise ValueError("give equals, or min and/or max")
-        return self
 
 
 class ReportItem(_Strict):

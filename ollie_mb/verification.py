@@ -327,13 +327,10 @@ def _nmin(x, axis=None):
 
 
 def _joint_units(model) -> list[str]:
-    """``mm`` for a prismatic joint, ``mrad`` otherwise (revolute), per coordinate."""
-    units = []
-    for j in range(1, model.njoints):
-        short = model.joints[j].shortname()
-        prismatic = short.startswith("JointModelP") and "Planar" not in short
-        units += ["mm" if prismatic else "mrad"] * model.nvs[j]
-    return units
+    """``mm`` for a prismatic joint, ``mrad`` otherwise (revolute), per coordinate of a Pinocchio model."""
+    from .model import coordinate_kinds
+
+    return ["mm" if k == "prismatic" else "mrad" for k in coordinate_kinds(model)]
 
 
 def _tolerances(tolerances) -> dict:

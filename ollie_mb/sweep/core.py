@@ -402,8 +402,10 @@ def _plot_joints(sch, joints: list[str] | None) -> list[str]:
 
 
 def joint_unit(model, joint: str) -> str:
-    kinds = {j["name"]: j["type"] for j in model.joints()}
-    return {"prismatic": "m", "revolute": "rad", "continuous": "rad"}.get(kinds.get(joint), "")
+    """``m`` or ``rad`` by the joint's type (``""`` for a name the model does not have)."""
+    from ..model import POSITION_UNIT
+
+    return POSITION_UNIT[model.joint_kind(joint)] if joint in model.joint_names else ""
 
 
 def _html(items, out: Path, say) -> Path | None:

@@ -469,20 +469,14 @@ def build_nlp(schedule: Schedule, sym=None, rule: str | None = None) -> HybridNL
         expr = _quantity(sym, model, c, Q[k], Vv[k])
         what = c.joint if c.joint else f"{c.frame}.{c.axis}"
         label = f"constraints[{i}]: {what}{'_dot' if c.derivative else ''} at knot {k}"
-        if c.equals is not None:
-            G.add(expr, label, c.equals, c.equals)
-        else:
-            G.add(expr, label, -np.inf if c.min is None else c.min, np.inf if c.max is None else c.max)
+        G.add(expr, label, *c.bounds())
 
     for i, c in enumerate(spec.design_constraints):
         from ..design import design_expression
 
         expr = design_expression(c.expr, design_syms)
         label = f"design_constraints[{i}]: {c.expr}"
-        if c.equals is not None:
-            G.add(expr, label, c.equals, c.equals)
-        else:
-            G.add(expr, label, -np.inf if c.min is None else c.min, np.inf if c.max is None else c.max)
+        G.add(expr, label, *c.bounds())
 
     # --- objective ------------------------------------------------------------
     f = ca.SX(0)
