@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from ollie_mb.schedule import load_schedule, resolve_knot
-from ollie_mb.solver import Solver
+from ollie_mb.solve.solver import Solver
 from ollie_mb.verification import _force_at, _joint_units, resimulate
 
 RESULTS = Path(__file__).resolve().parent / "results" / "accuracy"

@@ -53,7 +53,7 @@ import json, sys, time
 t0 = time.perf_counter()
 from ollie_mb.schedule import load_schedule
 try:
-    from ollie_mb.solver import Solver
+    from ollie_mb.solve.solver import Solver
 except ImportError:  # the previous release: ollie_mb/solve.py
     from ollie_mb.solve import Solver
 path, over = sys.argv[1] or None, json.loads(sys.argv[2])

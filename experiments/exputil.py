@@ -261,7 +261,7 @@ def solve_folder(schedule, overrides: dict, folder: Path, warm=None, reuse: bool
     does).  A failed warm solve is retried cold.  Returns the Trajectory (``info["start"]`` says how).
     """
     from ollie_mb.schedule import load_schedule
-    from ollie_mb.solver import Solver
+    from ollie_mb.solve.solver import Solver
     from ollie_mb.sweep import reusable
     from ollie_mb.trajectory import Trajectory
 

@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from accuracy import measure  # noqa: E402
 
 from ollie_mb.schedule import load_schedule  # noqa: E402
-from ollie_mb.solver import Solver  # noqa: E402
+from ollie_mb.solve.solver import Solver  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -29,8 +29,8 @@ __all__ = ["load_model", "load_schedule", "solve", "Solver", "verify", "Trajecto
 _EXPORTS = {
     "load_model": ("ollie_mb.model", "load_model"),
     "load_schedule": ("ollie_mb.schedule", "load_schedule"),
-    "solve": ("ollie_mb.solver", "solve"),
-    "Solver": ("ollie_mb.solver", "Solver"),
+    "solve": ("ollie_mb.solve", "solve"),
+    "Solver": ("ollie_mb.solve", "Solver"),
     "verify": ("ollie_mb.verification", "verify_trajectory"),
     "Trajectory": ("ollie_mb.trajectory", "Trajectory"),
     "write_html": ("ollie_mb.view.export", "write_html"),

@@ -250,7 +250,7 @@ EXIT_VERIFY_FAILED = 3  # solved, but the independent re-simulation rejects the 
 
 
 def cmd_solve(args) -> int:
-    from .solver import Solver, check_ipopt_options
+    from .solve.solver import Solver, check_ipopt_options
     from .trajectory import Trajectory
 
     sch, rule = _load(args)
@@ -270,7 +270,7 @@ def cmd_solve(args) -> int:
         t0 = time.perf_counter()
         progress = None
         if (args.progress if args.progress is not None else sys.stderr.isatty()) and not args.verbose:
-            from .progress import line_printer
+            from .solve.progress import line_printer
 
             progress = line_printer(sys.stderr)
         solver = Solver.create(sch, rule=rule, progress=progress)  # may still find the schedule bad: --out is untouched until here

@@ -19,7 +19,7 @@ def repo() -> Path:
 def coarse_ollie():
     """The default ollie solved on a coarse grid (10 knots per phase), shared by tests."""
     from ollie_mb.schedule import load_schedule
-    from ollie_mb.solver import solve
+    from ollie_mb.solve.solver import solve
 
     sch = load_schedule(None, {"knots": 10})
     traj = solve(sch)

@@ -633,7 +633,7 @@ def test_schedule_error_found_while_building_keeps_the_old_results(tmp_path, cap
         raise ScheduleError("bad.yaml: phases[2]: found while building")
 
     monkeypatch.setattr(formulation, "build_nlp", broken)
-    import ollie_mb.solver as solve_mod
+    import ollie_mb.solve.solver as solve_mod
 
     monkeypatch.setattr(solve_mod, "build_nlp", broken)
     out = tmp_path / "out"
@@ -649,7 +649,7 @@ def test_schedule_error_found_while_building_keeps_the_old_results(tmp_path, cap
 def written(tmp_path_factory):
     """A coarse solve written to a folder (not verified)."""
     from ollie_mb.schedule import load_schedule
-    from ollie_mb.solver import solve
+    from ollie_mb.solve.solver import solve
 
     traj = solve(load_schedule(None, {"knots": 6}))
     return traj.write(tmp_path_factory.mktemp("written") / "run")

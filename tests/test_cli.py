@@ -199,7 +199,7 @@ def test_atomic_write_leaves_nothing_on_failure(tmp_path, monkeypatch):
 
 def test_interrupted_solve_removes_the_stale_solution(tmp_path, capsys, monkeypatch):
     """Ctrl-C during the solve: exit 130, and the earlier run's solution.json is gone (it would claim success)."""
-    from ollie_mb import solver as solve_mod
+    from ollie_mb.solve import solver as solve_mod
 
     out = tmp_path / "o"
     out.mkdir()

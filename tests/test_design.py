@@ -125,7 +125,7 @@ def test_coarse_codesign_interior_optimum_and_fixed_resolve(tmp_path, repo):
     (20 knots per phase: on 10 the problem has several local optima per w, and a cold
     re-solve may land in another one.)"""
     from ollie_mb.schedule import load_schedule
-    from ollie_mb.solver import Solver
+    from ollie_mb.solve.solver import Solver
 
     path = _codesign_schedule(tmp_path, repo, "  w: {bounds: [0.10, 0.25], start: 0.16}\n", 20)
     sch = load_schedule(path)
@@ -240,7 +240,7 @@ def test_plain_urdf_codesign_through_the_cli(tmp_path, capsys):
 def test_peak_torque_term_bounds_every_knot(tmp_path):
     """objective peak_torque: its variable is the largest |effort| / W over the knots at the optimum."""
     from ollie_mb.schedule import load_schedule
-    from ollie_mb.solver import Solver
+    from ollie_mb.solve.solver import Solver
 
     sch = load_schedule(_pendulum_schedule(tmp_path, "[{term: peak_torque}]"))
     solver = Solver.create(sch)

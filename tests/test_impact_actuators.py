@@ -25,7 +25,7 @@ import yaml
 
 from ollie_mb.errors import ScheduleError
 from ollie_mb.schedule import Touchdown, load_schedule
-from ollie_mb.solver import solve
+from ollie_mb.solve.solver import solve
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEDULES = REPO / "experiments" / "schedules"

@@ -111,7 +111,7 @@ objective: [{{term: effort}}]
 def swing(tmp_path_factory):
     """A contact-free double pendulum (example-robot-data) swung by its second joint, solved on 8 knots."""
     from ollie_mb.schedule import load_schedule
-    from ollie_mb.solver import solve
+    from ollie_mb.solve.solver import solve
 
     d = tmp_path_factory.mktemp("swing")
     f = d / "swing.yaml"

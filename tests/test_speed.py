@@ -22,7 +22,7 @@ def _schedule(knots=12, start="cold", coarse_knots=6, **over):
 
 
 def test_coarse_start_reaches_the_cold_optimum():
-    from ollie_mb.solver import Solver
+    from ollie_mb.solve.solver import Solver
 
     cold = Solver.create(_schedule(start="cold")).run()
     fast = Solver.create(_schedule(start="coarse")).run()
@@ -35,7 +35,7 @@ def test_coarse_start_reaches_the_cold_optimum():
 
 def test_coarse_multipliers_map_by_label_and_time_step():
     """Mapped multipliers are those of the same row on the coarse grid, scaled by the step ratio."""
-    from ollie_mb.coarse import coarse_schedule, map_point
+    from ollie_mb.solve.coarse import coarse_schedule, map_point
     from ollie_mb.transcription.formulation import build_nlp
 
     sch = _schedule(knots=12)
@@ -54,8 +54,8 @@ def test_coarse_multipliers_map_by_label_and_time_step():
 
 
 def test_solver_cache_reuses_for_a_height_and_misses_for_structure():
-    from ollie_mb.nlpcache import NLPSOL_CACHE, fingerprint
-    from ollie_mb.solver import Solver
+    from ollie_mb.solve.nlpcache import NLPSOL_CACHE, fingerprint
+    from ollie_mb.solve.solver import Solver
     from ollie_mb.transcription.formulation import build_nlp
 
     base = fingerprint(build_nlp(_schedule(knots=8)))

@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 from ollie_mb.schedule import load_schedule
-from ollie_mb.solver import solve
+from ollie_mb.solve.solver import solve
 from ollie_mb.trajectory import Trajectory
 
 TOL = 1e-6

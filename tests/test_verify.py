@@ -23,7 +23,7 @@ import pytest
 
 from ollie_mb.cli import main
 from ollie_mb.schedule import load_schedule
-from ollie_mb.solver import Solver, solve
+from ollie_mb.solve.solver import Solver, solve
 from ollie_mb.trajectory import Trajectory
 from ollie_mb.verification import _Dynamics, schedule_of, verify_trajectory
 

@@ -21,7 +21,7 @@ from conftest import run_cli
 from test_transcription import _pendulum_urdf
 
 from ollie_mb.schedule import load_schedule
-from ollie_mb.solver import solve
+from ollie_mb.solve.solver import solve
 from ollie_mb.trajectory import Trajectory
 from ollie_mb.verification import _accel_fn, schedule_of, verify_trajectory
 

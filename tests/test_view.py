@@ -32,7 +32,7 @@ pytestmark = pytest.mark.filterwarnings("ignore:zmq.eventloop.ioloop is deprecat
 @pytest.fixture(scope="module")
 def solved():
     from ollie_mb.schedule import load_schedule
-    from ollie_mb.solver import solve
+    from ollie_mb.solve.solver import solve
 
     sch = load_schedule(None, {"knots": 10})
     traj = solve(sch)

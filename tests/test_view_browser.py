@@ -84,7 +84,7 @@ def blue_mask(img: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="module")
 def page(tmp_path_factory):
     from ollie_mb.schedule import load_schedule
-    from ollie_mb.solver import solve
+    from ollie_mb.solve.solver import solve
     from ollie_mb.view import write_html
 
     sch = load_schedule(None, {"knots": 10})

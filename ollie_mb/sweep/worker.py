@@ -42,8 +42,8 @@ def cached_solver(sch):
     (:mod:`ollie_mb.nlpcache`, keyed by the NLP's function of ``x`` and the IPOPT
     options): ``reused`` says whether this process had already built the one
     ``sch`` needs."""
-    from ..nlpcache import NLPSOL_CACHE
-    from ..solver import Solver
+    from ..solve.nlpcache import NLPSOL_CACHE
+    from ..solve.solver import Solver
 
     t0 = time.perf_counter()
     with _lock:
@@ -57,7 +57,7 @@ def cached_solver(sch):
 
 def cache_stats() -> dict:
     """How many solvers this process built and reused (for tests and the benchmark)."""
-    from ..nlpcache import NLPSOL_CACHE
+    from ..solve.nlpcache import NLPSOL_CACHE
 
     with _lock:
         return {**_stats, "held": len(NLPSOL_CACHE._items), "pid": os.getpid()}

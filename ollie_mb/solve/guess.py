@@ -24,10 +24,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from .errors import ModelError
-from .model import solve_configuration
-from .schedule import Touchdown, resolve_knot
-from .transcription.formulation import nominal_step
+from ..errors import ModelError
+from ..model import solve_configuration
+from ..schedule import Touchdown, resolve_knot
+from ..transcription.formulation import nominal_step
 
 
 def initial_guess(nlp) -> np.ndarray:

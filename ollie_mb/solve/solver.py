@@ -17,12 +17,12 @@ import casadi as ca
 import numpy as np
 
 from .guess import initial_guess
-from .errors import ScheduleError
+from ..errors import ScheduleError
 from .nlpcache import NLPSOL_CACHE as _NLPSOL_CACHE, fingerprint
 from .progress import PROGRESS as _PROGRESS
-from .schedule import Schedule, resolve_knot
-from .trajectory import Trajectory
-from .transcription.formulation import HybridNLP, build_nlp
+from ..schedule import Schedule, resolve_knot
+from ..trajectory import Trajectory
+from ..transcription.formulation import HybridNLP, build_nlp
 
 FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted as "meets the schedule"
 
@@ -291,7 +291,7 @@ def check_ipopt_options(opts, source: str = "solver") -> None:
     import sys
     import tempfile
 
-    from .errors import InputError
+    from ..errors import InputError
 
     ipopt = ipopt_options(opts)
     py_out = io.StringIO()
@@ -367,7 +367,7 @@ def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None =
 
 def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     """A :class:`Trajectory` from a solution vector, with efforts, impulses and the report figures."""
-    from .physics_report import impact_record, phase_timing, report_peaks
+    from ..physics_report import impact_record, phase_timing, report_peaks
 
     sch = nlp.schedule
     spec, model = sch.spec, sch.model
@@ -473,7 +473,7 @@ def kinetic_energy(sym, q, v) -> float:
 
 
 def _impact_law(spec) -> str | None:
-    from .schedule import Touchdown
+    from ..schedule import Touchdown
 
     laws = [ev.law for ph in spec.phases for ev in ph.enter if isinstance(ev, Touchdown) and ev.restitution > 0]
     return laws[0] if laws else None

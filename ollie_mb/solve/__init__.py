@@ -1,0 +1,22 @@
+"""Solving a schedule: IPOPT's options, the default guess, warm start, coarse-to-fine, progress.
+
+| module | one job |
+|---|---|
+| ``solver.py`` | :class:`Solver` (build the NLP once, run IPOPT from many starts), :func:`solve`; a failed solve is a result |
+| ``guess.py`` | the default initial guess from the schedule alone |
+| ``coarse.py`` | the coarse grid of a schedule; its solution and multipliers mapped onto the fine grid |
+| ``nlpcache.py`` | compiled IPOPT solvers reused between NLPs that are the same function |
+| ``progress.py`` | IPOPT's iteration callback: a progress line every few iterations |
+
+``ollie_mb.solve(schedule)`` is :func:`solver.solve` (this package's module calls it,
+see :mod:`ollie_mb._callable`).
+"""
+
+from __future__ import annotations
+
+from .._callable import make_callable
+from .solver import Solver, check_ipopt_options, solve
+
+__all__ = ["Solver", "solve", "check_ipopt_options"]
+
+make_callable(__name__, "solve")
