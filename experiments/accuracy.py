@@ -3,7 +3,7 @@
 For the default ollie at jump heights 0.3 and 0.5 m, total knots 50 to 1000 (knots
 per phase = total / 5), and each integration rule (euler, trapezoidal, hermite_simpson), solve
 (warm-starting each finer solve from the previous coarser one of the same height
-and rule), then re-simulate with :mod:`ollie_mb.verification`'s independent dynamics
+and rule), then re-simulate with :mod:`ollie_mb.verify`'s independent dynamics
 (SciPy DOP853 + numeric Pinocchio; no optimizer) the phase holding the apex knot
 (the middle knot, ``report.apex``) from its first written knot, and record:
 
@@ -37,7 +37,8 @@ import numpy as np
 
 from ollie_mb.schedule import load_schedule, resolve_knot
 from ollie_mb.solve.solver import Solver
-from ollie_mb.verification import _force_at, _joint_units, resimulate
+from ollie_mb.verify.checks import _force_at
+from ollie_mb.verify.simulate import _joint_units, resimulate
 
 RESULTS = Path(__file__).resolve().parent / "results" / "accuracy"
 HEIGHTS = (0.3, 0.5)

@@ -33,7 +33,7 @@ def main() -> None:
     from ollie_mb.track.lqr import tvlqr
     from ollie_mb.track.plan import Plan
     from ollie_mb.trajectory import Trajectory
-    from ollie_mb.verification import schedule_of
+    from ollie_mb.verify import schedule_of
 
     traj = Trajectory.read(a.folder)
     plan = Plan(traj, schedule_of(traj))

@@ -8,7 +8,7 @@ The Python API in ten lines (the same path the ``ollie-mb`` command takes)::
     traj = om.solve(schedule)                          # build the NLP, run IPOPT; a failure is a result
     print(traj.success, traj.info["status"], traj.info["objective"])
     report = om.verify(traj, schedule)                 # independent re-simulation (numeric Pinocchio, SciPy)
-    print(report["verdict"])
+    print(report.verdict)                              # report.format(): the text; report.to_json(): verify.json
     traj.write("out")                                  # trajectory.csv, solution.json, effort.csv (MODEL.md)
     om.write_html([traj], "ollie.html", schedule=schedule)   # a self-contained Meshcat page
 
@@ -31,7 +31,7 @@ _EXPORTS = {
     "load_schedule": ("ollie_mb.schedule", "load_schedule"),
     "solve": ("ollie_mb.solve", "solve"),
     "Solver": ("ollie_mb.solve", "Solver"),
-    "verify": ("ollie_mb.verification", "verify_trajectory"),
+    "verify": ("ollie_mb.verify", "verify_trajectory"),
     "Trajectory": ("ollie_mb.trajectory", "Trajectory"),
     "write_html": ("ollie_mb.view.export", "write_html"),
     "InputError": ("ollie_mb.errors", "InputError"),

@@ -285,13 +285,13 @@ def cmd_solve(args) -> int:
     if not args.no_verify and not traj.success:
         print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
     elif not args.no_verify:
-        from .verification import verify_trajectory
+        from .verify import verify_trajectory
 
         print("  verifying by re-simulation ...", flush=True)
         rep = verify_trajectory(traj, optimal)
-        traj.info["verify"] = rep
-        if traj.success and not rep.get("ok", True):
-            rejected = rep.get("verdict", "FAIL")
+        traj.info["verify"] = rep.to_json()
+        if traj.success and not rep.ok:
+            rejected = rep.verdict
             mark_rejected(traj.info, rejected)
     with _signals_after_writing():
         traj.write(out)
@@ -600,7 +600,7 @@ def build_parser() -> argparse.ArgumentParser:
     # Every other subcommand, registered explicitly: a module that fails to import is an error, not a missing command.
     from .sweep.command import add_command as add_sweep_command
     from .track import add_command as add_track_command
-    from .verification import add_command as add_verify_command
+    from .verify.command import add_command as add_verify_command
     from .view import add_command as add_view_command
 
     for add in (add_sweep_command, add_view_command, add_verify_command, add_track_command):

@@ -20,7 +20,7 @@ from test_transcription import _pendulum_urdf, numeric_free_accelerations
 from ollie_mb.schedule import load_schedule
 from ollie_mb.solve.solver import Solver, solve
 from ollie_mb.trajectory import Trajectory
-from ollie_mb.verification import schedule_of, verify_trajectory
+from ollie_mb.verify import schedule_of, verify_trajectory
 
 
 @pytest.fixture(scope="module")

@@ -279,7 +279,7 @@ def test_reproduction_declares_hold_and_says_so():
 # ----------------------------------------------------------------------------- verify checks the declared law
 def test_verify_judges_the_declared_law(tmp_path, rod_hold):
     """A held solution checked against a schedule that declares the arm free (or bounded) fails at the impact."""
-    from ollie_mb.verification import verify_trajectory
+    from ollie_mb.verify import verify_trajectory
 
     sch_hold, held = rod_hold
     ok = verify_trajectory(held, sch_hold)

@@ -1,4 +1,4 @@
-"""ollie_mb.verification: the independent re-simulation check of a written trajectory.
+"""ollie_mb.verify: the independent re-simulation check of a written trajectory.
 
 A reduced ollie (40 knots per phase) is solved once per module (warm-started
 from a 20-knot solve, which is what makes it fast), written to a temporary
@@ -25,7 +25,8 @@ from ollie_mb.cli import main
 from ollie_mb.schedule import load_schedule
 from ollie_mb.solve.solver import Solver, solve
 from ollie_mb.trajectory import Trajectory
-from ollie_mb.verification import _Dynamics, schedule_of, verify_trajectory
+from ollie_mb.verify import schedule_of, verify_trajectory
+from ollie_mb.verify.simulate import _Dynamics
 
 KNOTS = 40
 
@@ -174,7 +175,7 @@ def test_fine_solve_motion_within_tolerances(fine_report):
         assert by_name[name]["judged_by"] == "open-loop"
     non_force = [p for p in rep["problems"] if "force" not in p]
     assert non_force == []
-    json.dumps(rep)  # JSON-able
+    json.dumps(rep.to_json())  # JSON-able
 
 
 def test_fine_solve_passes(fine_report):

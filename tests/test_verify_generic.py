@@ -23,7 +23,8 @@ from test_transcription import _pendulum_urdf
 from ollie_mb.schedule import load_schedule
 from ollie_mb.solve.solver import solve
 from ollie_mb.trajectory import Trajectory
-from ollie_mb.verification import _accel_fn, schedule_of, verify_trajectory
+from ollie_mb.verify import schedule_of, verify_trajectory
+from ollie_mb.verify.simulate import _accel_fn
 
 SWING_UP = """
 name: swing

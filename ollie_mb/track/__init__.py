@@ -98,7 +98,7 @@ def cmd_track(args) -> int:
     import time
 
     from ..trajectory import Trajectory, _jsonable, atomic_write
-    from ..verification import schedule_of
+    from ..verify.source import schedule_of
     from . import robustness as rb
     from .lqr import tvlqr
     from .plan import Plan

@@ -1,6 +1,6 @@
 """Numeric dynamics for the tracking simulation: effort-driven forward dynamics and the impact map.
 
-Extends :class:`ollie_mb.verification._Dynamics` (numeric Pinocchio: ``crba``, ``nonLinearEffects``,
+Extends :class:`ollie_mb.verify.simulate._Dynamics` (numeric Pinocchio: ``crba``, ``nonLinearEffects``,
 the vertical rows of the frames' ``LOCAL_WORLD_ALIGNED`` Jacobians) with
 
 - :meth:`PlantDynamics.forward`: the accelerations and contact forces when the
@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..verification import SimulationFailure, _Dynamics
+from ..verify.simulate import SimulationFailure, _Dynamics
 
 IMPULSE_TOL = 1e-6  # x total weight x 0.1 s: a staying contact's impulse below -IMPULSE_TOL (N s, scaled) pulls and is released
 

@@ -4,7 +4,7 @@ State ``x = (q, v)`` (all joints, the model's order; SI), input ``u`` = the
 motion-controlled joints' accelerations (rad/s^2 or m/s^2).  In each phase the
 dynamics are the phase's *constrained* dynamics ``x' = f(x, u) = (v, a(q, v, u))``
 with ``a`` from numeric Pinocchio's KKT system (the active contacts held at
-acceleration level, :meth:`ollie_mb.verification._Dynamics.solve`).
+acceleration level, :meth:`ollie_mb.verify.simulate._Dynamics.solve`).
 
 *Coordinates.*  The LQR works in the full state with the constraint-consistent
 linearization: ``A = df/dx``, ``B = df/du`` by central finite differences of the
@@ -116,7 +116,7 @@ def plan_dynamics(plan, model=None) -> PlantDynamics:
 
 def weights(plan, overrides: dict | None = None):
     """``(Q, R, Qf, scales)`` from the schedule's ``tracking`` section, then ``overrides`` (non-None values)."""
-    from ..verification import _joint_units
+    from ..verify.simulate import _joint_units
 
     sc = dict(DEFAULT_SCALES)
     tr = plan.schedule.spec.tracking

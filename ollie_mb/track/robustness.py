@@ -58,7 +58,7 @@ def draw(plan, rng, seed, offset_position=0.0, offset_angle=0.0, vary=None, effo
     """One seeded perturbation: uniform offsets in [-size, size] of every position coordinate (lengths / angles,
     velocities unperturbed: the trick starts at rest), each ``vary`` xacro argument scaled by 1 + U(-f, f), effort
     noise, and the ground under the plan's first striking point lowered by U(0, strike_depth) (a delayed strike)."""
-    from ..verification import _joint_units
+    from ..verify.simulate import _joint_units
 
     units = _joint_units(plan.schedule.model.pinocchio)
     n = plan.n
@@ -79,7 +79,7 @@ def draw(plan, rng, seed, offset_position=0.0, offset_angle=0.0, vary=None, effo
 
 def evaluate(plan, run, samples: int = 1500) -> dict:
     """The outcome of one run (see the module docstring)."""
-    from ..verification import _joint_units
+    from ..verify.simulate import _joint_units
 
     units = _joint_units(plan.schedule.model.pinocchio)
     last = plan.stages[-1]

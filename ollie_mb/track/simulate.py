@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..verification import SimulationFailure
+from ..verify.simulate import SimulationFailure
 from .dynamics import PlantDynamics
 
 RTOL, ATOL = 1e-8, 1e-10

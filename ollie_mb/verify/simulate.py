@@ -1,0 +1,471 @@
+"""Re-simulation of a written trajectory: numeric constrained dynamics (Pinocchio only), each phase
+re-simulated from its first knot with SciPy, the one-step errors, and the shadowing start of an
+open-loop unstable phase (the method: :mod:`ollie_mb.verify`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+RTOL, ATOL = 1e-10, 1e-12
+SAMPLES_PER_INTERVAL = 4  # dense-output samples per interval for the penetration check
+MAX_EVALUATIONS = 200_000  # right-hand-side evaluations per interval before the re-simulation gives up
+
+
+class SimulationFailure(Exception):
+    """The re-simulation cannot go on (singular contact constraints, blow-up, stiffness)."""
+
+
+
+# =============================================================================
+# numeric dynamics (Pinocchio only)
+# =============================================================================
+class _Dynamics:
+    """Numeric constrained dynamics of a model with vertical frictionless point contacts."""
+
+    def __init__(self, model, frames: dict[str, str], controlled: list[int]):
+        import pinocchio as pin
+
+        self.pin = pin
+        self.m = model
+        self.d = model.createData()
+        self.nv = model.nv
+        self.fid = {p: model.getFrameId(f) for p, f in frames.items()}
+        self.c = list(controlled)
+        self.f = [i for i in range(model.nv) if i not in self.c]
+        self.zero = np.zeros(model.nv)
+        # index arrays for the KKT assembly, computed once (numpy's per-call overhead, not
+        # Pinocchio's microseconds, is the cost of one right-hand side for small models)
+        self._ff = np.ix_(self.f, self.f)
+        self._fc = np.ix_(self.f, self.c)
+        self._fa = np.asarray(self.f, int)
+        self._ca = np.asarray(self.c, int)
+        self._lower = np.tril_indices(model.nv, -1)
+        from scipy.linalg import lapack
+
+        self._dgesv = lapack.dgesv
+
+    def _gesv(self, K, rhs):
+        """``(x, info)`` of ``K x = rhs`` by LAPACK's dgesv (info != 0: singular); numpy's
+        ``linalg.solve`` costs several times more in call overhead on these small systems."""
+        _, _, x, info = self._dgesv(K, rhs)
+        return x, info
+
+    def _symmetric(self, M):
+        """The full mass matrix from Pinocchio's upper triangle (a copy)."""
+        M = np.array(M)
+        M[self._lower] = M.T[self._lower]
+        return M
+
+    def mass(self, q):
+        return self._symmetric(self.pin.crba(self.m, self.d, q))
+
+    def jz(self, q, points):
+        """Vertical rows of the points' Jacobians (LOCAL_WORLD_ALIGNED), len(points) x nv (also for nv = 1,
+        where Pinocchio returns the 6 x 1 Jacobian as a vector)."""
+        pin = self.pin
+        if not points:
+            return np.zeros((0, self.nv))
+        pin.computeJointJacobians(self.m, self.d, q)
+        pin.updateFramePlacements(self.m, self.d)
+        return np.array([np.reshape(pin.getFrameJacobian(self.m, self.d, self.fid[p], pin.LOCAL_WORLD_ALIGNED), (6, self.nv))[2]
+                         for p in points])
+
+    def heights(self, q, points):
+        pin = self.pin
+        pin.framesForwardKinematics(self.m, self.d, q)
+        return np.array([self.d.oMf[self.fid[p]].translation[2] for p in points])
+
+    def solve(self, q, v, a_c, contacts):
+        """``(a, lambda, tau)``: full accelerations, contact forces (N), joint efforts.
+
+        One ``pin.computeAllTerms`` (mass matrix, nonlinear effects, joint Jacobians and
+        the joints' accelerations at zero joint acceleration), then the contact frames'
+        vertical Jacobian rows and classical accelerations ``gamma``.
+        """
+        pin, m, d = self.pin, self.m, self.d
+        q = np.asarray(q, float)
+        v = np.asarray(v, float)
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+            raise SimulationFailure("the state is not finite")
+        pin.computeAllTerms(m, d, q, v)
+        M = self._symmetric(d.M)
+        b = np.array(d.nle)
+        nc = len(contacts)
+        J = np.zeros((nc, self.nv))
+        gamma = np.zeros(nc)
+        if nc:
+            pin.updateFramePlacements(m, d)
+            for i, p in enumerate(contacts):
+                fid = self.fid[p]
+                J[i] = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)[2]
+                gamma[i] = pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED).linear[2]
+        f, c = self._fa, self._ca
+        nf = len(f)
+        a_c = np.asarray(a_c, float)
+        K = np.zeros((nf + nc, nf + nc))
+        K[:nf, :nf] = M[self._ff]
+        Jf = J[:, f]
+        K[:nf, nf:] = -Jf.T
+        K[nf:, :nf] = Jf
+        rhs = np.empty(nf + nc)
+        rhs[:nf] = -(M[self._fc] @ a_c + b[f])
+        rhs[nf:] = -(J[:, c] @ a_c + gamma)
+        sol, info = self._gesv(K, rhs)
+        if info != 0:
+            raise SimulationFailure(f"the constrained dynamics are singular (contacts {', '.join(contacts)})")
+        a = np.empty(self.nv)
+        a[f], a[c] = sol[:nf], a_c
+        lam = sol[nf:]
+        tau = M @ a + b - J.T @ lam
+        return a, lam, tau
+
+    def newton(self, q, v_minus, strike, stay, e, held=None):
+        """``(v+, impulses)`` by Newton's law: the ``held`` motion-controlled joints (default: all) keep
+        their velocity; every other row of the momentum balance holds with no actuator impulse."""
+        pts = [strike] + list(stay)
+        J = self.jz(q, pts)
+        M = self.mass(q)
+        c = list(self.c) if held is None else list(held)
+        f = [i for i in range(self.nv) if i not in c]
+        nf, ni = len(f), len(pts)
+        K = np.zeros((nf + ni, nf + ni))
+        K[:nf, :nf] = M[np.ix_(f, f)]
+        K[:nf, nf:] = -J[:, f].T
+        K[nf:, :nf] = J[:, f]
+        target = np.zeros(ni)
+        target[0] = -e * (J[0] @ v_minus)
+        rhs = np.concatenate([np.zeros(nf), target - J @ v_minus])
+        sol = np.linalg.solve(K, rhs)
+        vp = np.array(v_minus, float).copy()
+        vp[f] += sol[:nf]
+        return vp, sol[nf:]
+
+    def impulses_for(self, q, v_minus, v_plus, pts):
+        """Least-squares vertical impulses at ``pts`` for a given jump on the free rows; ``(P, residual norm)``."""
+        J = self.jz(q, pts)
+        M = self.mass(q)
+        f = self.f
+        need = (M @ (np.asarray(v_plus) - np.asarray(v_minus)))[f]
+        if not pts:
+            return np.zeros(0), float(np.linalg.norm(need))
+        P, *_ = np.linalg.lstsq(J[:, f].T, need, rcond=None)
+        return P, float(np.linalg.norm(J[:, f].T @ P - need))
+
+    def kinetic(self, q, v):
+        v = np.asarray(v, float)
+        return float(0.5 * v @ self.mass(q) @ v)
+
+
+
+def _nmax(x, axis=None):
+    """``max`` ignoring NaN (NaN when nothing is finite); 0 for an empty array."""
+    import warnings
+
+    x = np.asarray(x, float)
+    if x.size == 0:
+        return 0.0 if axis is None else np.zeros(x.shape[1 - axis] if x.ndim == 2 else 0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmax(x, axis=axis)
+
+
+def _nmin(x, axis=None):
+    return -_nmax(-np.asarray(x, float), axis=axis)
+
+
+def _joint_units(model) -> list[str]:
+    """``mm`` for a prismatic joint, ``mrad`` otherwise (revolute), per coordinate of a Pinocchio model."""
+    from ..model import coordinate_kinds
+
+    return ["mm" if k == "prismatic" else "mrad" for k in coordinate_kinds(model)]
+
+
+
+def _accel_fn(rule, t0, t1, a0, a1, v0=None, v1=None):
+    """The controlled joints' acceleration on ``[t0, t1]`` as the rule defines their motion.
+
+    Each rule's two defects on the interval are met exactly by integrating this
+    acceleration from the knot ``(q0, v0)``, so a re-simulation reproduces the
+    controlled joints' written knots whenever the written knots obey the rule:
+
+    - ``euler`` (``v1 = v0 + h a0``, ``q1 = q0 + h v1``): the linear acceleration
+      ``a0 (4 - 6 s / h)`` (its integral is ``h a0``, its moment ``h^2 a0``; the rule
+      itself jumps the velocity at the interval's start);
+    - ``trapezoidal`` (``v1 - v0 = h (a0 + a1) / 2``, ``q1 - q0 = h (v0 + v1) / 2``): the
+      constant ``(a0 + a1) / 2`` (velocity linear, as the rule's interpolant);
+    - ``hermite_simpson``: the quadratic through ``a0``, ``a_m``, ``a1``, with the
+      midpoint acceleration (not written) recovered from the written velocities by
+      Simpson's defect ``v1 - v0 = h (a0 + 4 a_m + a1) / 6``.
+
+    Any other rule: linear between the knots.
+    """
+    h = t1 - t0
+    a0, a1 = np.asarray(a0, float), np.asarray(a1, float)
+    if rule == "euler":
+        return lambda t: a0 * (4.0 - 6.0 * (t - t0) / h)
+    if rule == "trapezoidal":
+        mean = 0.5 * (a0 + a1)
+        return lambda t: mean
+    if rule == "hermite_simpson" and v0 is not None:
+        am = (6.0 * (np.asarray(v1, float) - np.asarray(v0, float)) / h - a0 - a1) / 4.0
+        # Lagrange basis on s in [0, 1] through s = 0, 1/2, 1
+        return lambda t: (lambda s: a0 * (2 * s - 1) * (s - 1) + am * 4 * s * (1 - s) + a1 * s * (2 * s - 1))((t - t0) / h)
+    return lambda t: a0 + (a1 - a0) * ((t - t0) / h)
+
+
+class _PhaseSim:
+    """Re-simulation of one phase: knot times ``t`` (K), controlled accelerations ``ac`` and
+    velocities ``vc`` (K x nc, written)."""
+
+    def __init__(self, dyn, t, ac, contacts, rule, points, vc=None):
+        self.dyn, self.t, self.ac, self.contacts, self.rule, self.points = dyn, np.asarray(t, float), ac, list(contacts), rule, points
+        self.vc = vc
+        self.n = dyn.nv
+        self.evaluations = 0
+
+    def _accel(self, i):
+        t0, t1 = float(self.t[i]), float(self.t[i + 1])
+        vc = (None, None) if self.vc is None else (self.vc[i], self.vc[i + 1])
+        return _accel_fn(self.rule, t0, t1, self.ac[i], self.ac[i + 1], *vc)
+
+    def rk4(self, i, s):
+        """One classical Runge-Kutta step over interval ``i`` from ``s`` (for linearizations only)."""
+        t0, t1 = float(self.t[i]), float(self.t[i + 1])
+        h, n, dyn, contacts = t1 - t0, self.n, self.dyn, self.contacts
+        acc = self._accel(i)
+
+        def f(t, x):
+            return np.concatenate([x[n:], dyn.solve(x[:n], x[n:], acc(t), contacts)[0]])
+
+        s = np.asarray(s, float)
+        k1 = f(t0, s)
+        k2 = f(t0 + h / 2, s + h / 2 * k1)
+        k3 = f(t0 + h / 2, s + h / 2 * k2)
+        k4 = f(t1, s + h * k3)
+        self.evaluations += 4
+        return s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    def interval(self, i, s, dense=False):
+        """Integrate interval ``i`` (knot i to i+1) from state ``s``; ``(end state, solution or None)``."""
+        from scipy.integrate import solve_ivp
+
+        t0, t1 = float(self.t[i]), float(self.t[i + 1])
+        if t1 <= t0:
+            return np.array(s, float), None
+        n, dyn, contacts = self.n, self.dyn, self.contacts
+        acc = self._accel(i)
+        count = [0]
+
+        def rhs(t, x):
+            count[0] += 1
+            if count[0] > MAX_EVALUATIONS:
+                raise SimulationFailure(f"more than {MAX_EVALUATIONS} evaluations in one interval (blow-up or stiffness)")
+            a, _, _ = dyn.solve(x[:n], x[n:], acc(t), contacts)
+            return np.concatenate([x[n:], a])
+
+        try:
+            # first try the whole interval in one step (the error control shortens it when needed):
+            # saves the initial-step search's evaluations on these short intervals
+            sol = solve_ivp(rhs, (t0, t1), np.asarray(s, float), method="DOP853", rtol=RTOL, atol=ATOL, dense_output=dense,
+                            first_step=t1 - t0)
+        finally:
+            self.evaluations += count[0]
+        if not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
+            raise SimulationFailure(sol.message)
+        return sol.y[:, -1], (sol if dense else None)
+
+    def run(self, s0, samples=False):
+        """States at the knots (K x 2n) from ``s0`` at the first knot; with ``samples`` also the
+        points' heights between knots (``SAMPLES_PER_INTERVAL`` per interval)."""
+        K = len(self.t)
+        S = np.full((K, 2 * self.n), np.nan)
+        S[0] = s0
+        z = []
+        self.failure = None
+        for i in range(K - 1):
+            try:
+                S[i + 1], sol = self.interval(i, S[i], dense=samples)
+            except SimulationFailure as exc:
+                self.failure = f"between the phase's knots {i} and {i + 1} (t = {self.t[i]:.6g} s): {exc}"
+                break
+            if samples and sol is not None:
+                for tt in np.linspace(self.t[i], self.t[i + 1], SAMPLES_PER_INTERVAL + 2)[1:-1]:
+                    z.append(self.dyn.heights(sol.sol(tt)[: self.n], self.points))
+        return S, np.array(z, dtype=float).reshape(len(z), len(self.points))  # (also with no points)
+
+    def one_step(self, Sw):
+        """Ends of each interval integrated from the written knot state (K-1 x 2n)."""
+        out = np.full((len(self.t) - 1, 2 * self.n), np.nan)
+        for i in range(len(self.t) - 1):
+            try:
+                out[i] = self.interval(i, Sw[i])[0]
+            except SimulationFailure:
+                pass
+        return out
+
+    def jacobians(self, Sw, eps=1e-6):
+        """One-step state-transition matrices ``A_i`` about the written knots: finite differences of
+        one classical Runge-Kutta step per interval (the intervals are short against the motion's
+        time scales, so these agree with the adaptive integrator's to ~1e-7; they only steer the
+        shadowing search, whose result is judged on the adaptive re-simulation)."""
+        K, m = len(self.t), 2 * self.n
+        A = np.zeros((K - 1, m, m))
+        for i in range(K - 1):
+            if self.t[i + 1] <= self.t[i]:
+                A[i] = np.eye(m)
+                continue
+            end = self.rk4(i, Sw[i])
+            for j in range(m):
+                s = Sw[i].copy()
+                s[j] += eps
+                A[i, :, j] = (self.rk4(i, s) - end) / eps
+        return A
+
+    def tangent(self, s, free, heights, eps=1e-7):
+        """Basis (2n x m) of the initial-state corrections on the free coordinates that keep the
+        active contacts' heights and normal velocities (first order)."""
+        n, dyn = self.n, self.dyn
+        cols = list(free) + [n + j for j in free]
+        if not self.contacts:
+            N = np.zeros((2 * n, len(cols)))
+            N[cols, np.arange(len(cols))] = 1.0
+            return N
+
+        def g(x):
+            q, v = x[:n], x[n:]
+            return np.concatenate([dyn.heights(q, self.contacts) - heights, dyn.jz(q, self.contacts) @ v])
+
+        g0 = g(s)
+        D = np.zeros((len(g0), len(cols)))
+        for c, j in enumerate(cols):
+            x = np.array(s, float)
+            x[j] += eps
+            D[:, c] = (g(x) - g0) / eps
+        _, sv, Vt = np.linalg.svd(D)
+        rank = int(np.sum(sv > 1e-9 * max(sv.max(initial=0.0), 1.0)))
+        basis = Vt[rank:].T
+        N = np.zeros((2 * n, basis.shape[1]))
+        N[cols, :] = basis
+        return N
+
+
+def resimulate(traj, schedule, weights=None, shadow=True, only=None, one_step=True) -> dict:
+    """Re-simulate every phase of ``traj`` (see the module docstring).
+
+    For each phase: ``plain`` (knot states from the written first knot, K x 2n), the
+    one-step ``defects`` (from each written knot to the next, minus the written next
+    knot).  When ``shadow`` and ``weights`` (1 / tolerance per state coordinate, SI) are
+    given and the plain re-simulation leaves the tolerances, a *shadowing* correction
+    of the first knot (free coordinates, tangent to the active contacts) is sought by
+    linearizing about the written knots (``amplification`` = the largest singular value
+    of the phase's state-transition matrix); ``accepted`` is the re-simulation judged
+    (plain, or shadowed when that brings it within the tolerances).
+    Arrays over all knots: ``q, v`` (accepted re-simulation), ``forces`` (point ->
+    re-simulated force, 0 where inactive), ``tau``.  ``only`` (phase names) limits the
+    work to those phases (the others keep the written states); ``one_step=False`` skips
+    the one-step errors (and with them the shadowing).
+    """
+    spec, model = schedule.spec, schedule.model
+    m = model.pinocchio
+    names = list(model.joint_names)
+    controlled = sorted(model.joint_index(n) for n, js in spec.joints.items() if js.control == "acceleration")
+    free = [j for j in range(m.nv) if j not in controlled]
+    points = {n: p.frame for n, p in spec.points.items()}
+    heights = {n: float(p.height) for n, p in spec.points.items()}
+    dyn = _Dynamics(m, points, controlled)
+    n = m.nv
+    T = len(traj.t)
+    order = [names.index(j) for j in traj.joints]
+    q_w = np.zeros((T, n))
+    v_w = np.zeros((T, n))
+    a_w = np.zeros((T, n))
+    q_w[:, order], v_w[:, order], a_w[:, order] = traj.q, traj.v, traj.a
+    Sw_all = np.hstack([q_w, v_w])
+    Q, V = q_w.copy(), v_w.copy()
+    forces = {p: np.zeros(T) for p in points}
+    tau = np.zeros((T, n))
+    pnames = list(points)
+    phases = []
+    for ph in spec.phases:
+        if only is not None and ph.name not in only:
+            continue
+        sl = traj.phase_slice(ph.name)
+        ks = np.arange(sl.start, sl.stop)
+        sim = _PhaseSim(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], ph.contacts, traj.rule, pnames,
+                        vc=v_w[np.ix_(ks, controlled)])
+        Sw = Sw_all[ks]
+        plain, z_plain = sim.run(Sw[0], samples=True)
+        ends = sim.one_step(Sw) if one_step else np.full((len(ks) - 1, 2 * n), np.nan)
+        defects = ends - Sw[1:]
+        res = {"name": ph.name, "knots": ks, "plain": plain, "defects": defects, "samples": z_plain,
+               "accepted": plain, "judged_by": "open-loop", "shadow": None, "failure": sim.failure}
+        if shadow and weights is not None and len(ks) > 1 and np.all(np.isfinite(ends)):
+            err_plain = float(np.max(np.abs((plain - Sw) * weights))) if sim.failure is None else np.inf
+            if err_plain > 1.0:
+                try:
+                    res["shadow"] = sh = _shadow(sim, Sw, ends, defects, weights, free,
+                                                 np.array([heights[c] for c in ph.contacts]))
+                except (SimulationFailure, np.linalg.LinAlgError):
+                    sh = None
+                if sh is not None and sh["error"] <= 1.0 and sh["correction"] <= 1.0:
+                    # the shadowing search's own re-simulation from that start (no second run)
+                    res["accepted"], res["samples"] = sh.pop("states"), sh.pop("samples")
+                    res["judged_by"] = "shadowed"
+        S = res["accepted"]
+        for i, k in enumerate(ks):
+            Q[k], V[k] = S[i, :n], S[i, n:]
+            try:
+                _, lam, tk = dyn.solve(Q[k], V[k], a_w[k, controlled], list(ph.contacts))
+            except SimulationFailure:
+                lam, tk = np.full(len(ph.contacts), np.nan), np.full(n, np.nan)
+            for p, val in zip(ph.contacts, lam):
+                forces[p][k] = val
+            tau[k] = tk
+        res["evaluations"] = sim.evaluations
+        phases.append(res)
+    return dict(q=Q, v=V, q_written=q_w, v_written=v_w, a_written=a_w, forces=forces, tau=tau, phases=phases,
+                points=pnames, controlled=controlled, free=free, dyn=dyn)
+
+
+def _shadow(sim, Sw, ends, defects, weights, free, contact_heights, iterations=4) -> dict:
+    """The initial correction (tangent to the contacts) that keeps a re-simulation of an
+    open-loop-sensitive phase closest to the written knots (weighted least squares on the
+    linearization about the written knots, then chord iterations on the real re-simulation)."""
+    K, mdim = Sw.shape
+    A = sim.jacobians(Sw)
+    N = sim.tangent(Sw[0], free, contact_heights)
+    # linearized error from the written first knot: e_{i+1} = A_i e_i + d_i; sensitivity P_i = dE_i / d alpha
+    E = np.zeros((K, mdim))
+    P = np.zeros((K, mdim, N.shape[1]))
+    P[0] = N
+    Phi = np.eye(mdim)
+    for i in range(K - 1):
+        E[i + 1] = A[i] @ E[i] + defects[i]
+        P[i + 1] = A[i] @ P[i]
+        Phi = A[i] @ Phi
+    amp = float(np.linalg.svd(Phi, compute_uv=False)[0])
+    G = (P * weights[None, :, None]).reshape(K * mdim, -1)
+    alpha = np.linalg.lstsq(G, -(E * weights).ravel(), rcond=None)[0]
+    best = None
+    for _ in range(iterations):
+        s0 = Sw[0] + N @ alpha
+        S, z = sim.run(s0, samples=True)
+        if sim.failure is not None:
+            break
+        r = (S - Sw) * weights
+        err = float(np.max(np.abs(r)))
+        corr = float(np.max(np.abs((s0 - Sw[0]) * weights)))
+        if best is None or err < best["error"]:
+            best = {"s0": s0, "error": err, "correction": corr, "correction_state": s0 - Sw[0], "states": S, "samples": z}
+        if err <= 1.0:
+            break
+        alpha = alpha + np.linalg.lstsq(G, -r.ravel(), rcond=None)[0]
+    predicted = float(np.max(np.abs((E + P @ alpha) * weights)))
+    if best is None:
+        raise SimulationFailure("the shadowing re-simulation failed")
+    best.update(amplification=amp, predicted_error=predicted)
+    return best
+
+
