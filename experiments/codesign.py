@@ -65,7 +65,7 @@ def solve(rec, schedule, overrides, folder):
 
 def write_model(tr, schedule, overrides, folder):
     """The optimal model's URDF beside the solution (as ``ollie-mb solve`` writes it)."""
-    from ollie_mb.cli import optimal_design_schedule
+    from ollie_mb.solve.summary import optimal_design_schedule
     from ollie_mb.schedule import load_schedule
 
     vals = (tr.info.get("design") or {}).get("values")

@@ -25,6 +25,7 @@ import yaml
 
 from ollie_mb import cli
 from ollie_mb.cli import main
+from ollie_mb.solve.summary import failure_text
 from ollie_mb.resources import default_schedule
 from ollie_mb.trajectory import JSON_NAME, Trajectory, atomic_write
 
@@ -165,12 +166,12 @@ def test_iteration_limit_is_reported(tmp_path, capsys):
 def test_failure_text_for_each_status():
     info = {"status": "Maximum_WallTime_Exceeded", "max_violation": 0.5, "worst_constraint": "phase flight: x"}
     opts = type("O", (), {"max_iter": 10, "max_wall_time": 2.0})()
-    assert "within solver.max_wall_time = 2 s" in cli.failure_text(info, opts)
-    assert "phase flight: x" in cli.failure_text(info, opts)
+    assert "within solver.max_wall_time = 2 s" in failure_text(info, opts)
+    assert "phase flight: x" in failure_text(info, opts)
     info["status"] = "Solve_Succeeded"  # IPOPT says yes, the check of the violation says no
-    assert "does not meet the schedule" in cli.failure_text(info, opts)
+    assert "does not meet the schedule" in failure_text(info, opts)
     info["status"] = "Something_New"
-    assert "Something_New" in cli.failure_text(info, opts)
+    assert "Something_New" in failure_text(info, opts)
 
 
 # ----------------------------------------------------------------------------- nothing lost

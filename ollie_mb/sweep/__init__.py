@@ -1,4 +1,4 @@
-"""``ollie-mb sweep``: one schedule solved over a range or a grid of parameters, locally or on Dask.
+"""``ollie-mb sweep`` (the command: :mod:`ollie_mb.cli.sweep`): one schedule solved over a range or a grid of parameters, locally or on Dask.
 
 Modules, one job each:
 
@@ -11,17 +11,15 @@ Modules, one job each:
 | ``results`` | reuse of solved folders; the rows of ``summary.csv`` |
 | ``figures`` | families, report curves, 2-D heat maps |
 | ``core`` | the sweep: plan, run, write as results arrive |
-| ``command`` | the command-line options and the printed table |
 """
 
-from .command import add_command, cmd_sweep, table_lines
 from .core import HTML_NAME, SUMMARY_NAME, SweepResult, plan, run_sweep, with_solver_options
 from .grid import Item, distance, make_points, pick, scaled_coords, seeds
 from .results import read_summary, reusable, summary_csv, summary_row
 from .values import folder_name, format_value, parse_values, point_name
 from .worker import solve_point
 
-__all__ = ["add_command", "cmd_sweep", "run_sweep", "parse_values", "format_value", "folder_name", "point_name",
-           "reusable", "read_summary", "SweepResult", "solve_point", "summary_row", "summary_csv", "table_lines",
+__all__ = ["run_sweep", "parse_values", "format_value", "folder_name", "point_name",
+           "reusable", "read_summary", "SweepResult", "solve_point", "summary_row", "summary_csv",
            "make_points", "scaled_coords", "distance", "seeds", "pick", "Item", "plan", "with_solver_options",
            "SUMMARY_NAME", "HTML_NAME"]

@@ -62,7 +62,7 @@ def _why(info: dict) -> str:
         return str(info["error"])
     from types import SimpleNamespace
 
-    from ..cli import failure_text
+    from ..solve.summary import failure_text
 
     opts = SimpleNamespace(**((info.get("sweep") or {}).get("solver") or {}))
     return failure_text(info, opts).replace(" The files are written, marked success: false.", "")

@@ -4,8 +4,6 @@ open-loop unstable phase (the method: :mod:`ollie_mb.verify`)."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 RTOL, ATOL = 1e-10, 1e-12

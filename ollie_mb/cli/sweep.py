@@ -7,13 +7,13 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .executors import SCHEDULER_ENV
-from .values import format_value, parse_values
+from ..sweep.executors import SCHEDULER_ENV
+from ..sweep.values import format_value, parse_values
 
 
 def cmd_sweep(args) -> int:
-    from ..cli import _overrides
-    from .core import run_sweep
+    from .common import _overrides
+    from ..sweep.core import run_sweep
 
     params = list(args.param)
     specs = list(args.values)

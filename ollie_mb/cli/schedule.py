@@ -12,19 +12,19 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .errors import InputError
+from ..errors import InputError
 
 
 def shipped_schedules() -> dict[str, Path]:
     """Name (file stem) -> path of each schedule shipped with ollie-mb."""
-    from .resources import folder
+    from ..resources import folder
 
     return {p.stem: p for p in sorted(folder("schedules").glob("*.yaml"))}
 
 
 def cmd_schedule(args) -> int:
-    from .errors import did_you_mean
-    from .trajectory import atomic_write
+    from ..errors import did_you_mean
+    from ..trajectory import atomic_write
 
     ships = shipped_schedules()
     if args.list:

@@ -1,0 +1,68 @@
+"""The ``ollie-mb`` command: a thin shell over the library.
+
+One module per subcommand, each with ``add_command(subparsers)`` (its options) and
+its ``cmd_*`` function (parse, call the library, print), registered in
+:data:`COMMANDS`: ``model``, ``solve``, ``schedule``, ``sweep``, ``view``, ``verify``,
+``track``; what they share (``--set`` pairs, writable outputs, the signal
+handlers, the one-line error printing) is in :mod:`.common`.
+
+Exit codes: 0 success; 1 the solver (or a check) did not succeed — files are
+still written, marked as failed; 2 bad input (the message names the file, the
+field and the value; no traceback; nothing written); 3 (``solve``) IPOPT solved
+but the verification (re-simulation) rejects the result — files written with
+``success: false``, ``solver_success: true`` and the reason in ``failure``;
+130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
+
+An interrupted ``solve`` never leaves a folder that looks complete: before
+solving, ``solve`` removes the result files an earlier run left in ``--out``
+(``solution.json`` first) — only after everything that can be checked (the
+schedule, the model, IPOPT's options, the NLP's construction) passed — and
+:meth:`Trajectory.write` writes ``solution.json`` last; a signal during the
+writing waits until the files are complete.  So a folder holding ``solution.json`` holds one run's complete result,
+and a folder without it is incomplete.  (Chosen over writing a temporary folder
+and renaming it at the end, which would replace a folder the user may keep
+other files in.)  While the solver runs (inside IPOPT, where CasADi would
+swallow the exception a signal raises), SIGINT and SIGTERM end the process at
+once: nothing is being written then.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+from . import model, schedule, solve, sweep, track, verify, view
+from .common import EXIT_CODES, run
+
+# Every subcommand, registered explicitly, in the order of --help: a module that fails to import is an error,
+# not a missing command.  Each module's add_command(subparsers) adds its parser and sets func.
+COMMANDS = (model, solve, schedule, sweep, view, verify, track)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="ollie-mb",
+        description="Optimal hybrid trajectories through planned contact sequences, from a URDF model and a "
+                    "contact-schedule file. Units are SI (m, s, kg, rad, N). 'ollie-mb COMMAND --help' lists a "
+                    "command's options with their units and defaults.",
+        epilog=EXIT_CODES + ".",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in COMMANDS:
+        command.add_command(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    except ValueError:  # not the main thread (an embedding program's signals are its own)
+        pass
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return run(args.func, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

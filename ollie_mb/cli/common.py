@@ -1,0 +1,184 @@
+"""What every subcommand shares: ``--set`` pairs, number options, writable outputs, the signal
+handlers (exit at once while solving, finish the files first while writing) and the error printing."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import functools
+import math
+import os
+import signal
+import sys
+from pathlib import Path
+
+from ..errors import InputError, OllieError
+
+
+def _overrides(pairs: list[str] | None) -> dict:
+    from ..schedule import parse_override
+
+    out = {}
+    for text in pairs or []:
+        k, v = parse_override(text)
+        out[k] = v
+    return out
+
+
+def _check_writable(out: Path) -> None:
+    p = out
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    if p == out and not p.is_dir():
+        raise InputError(f"{out}: expected an output folder, found a file")
+    if not p.is_dir():
+        raise InputError(f"{out}: the output folder cannot be created: {p} is a file, not a folder")
+    if not os.access(p, os.W_OK):
+        raise InputError(f"{out}: the output folder cannot be written ({p} is not a writable folder)")
+
+
+def _check_file_writable(path: Path, option: str) -> None:
+    """``path`` can be written: its folder exists and takes a new file."""
+    import tempfile
+
+    if path.is_dir():
+        raise InputError(f"{option} {path}: expected a file name, found a folder")
+    folder = path.parent
+    if not folder.is_dir():
+        raise InputError(f"{option} {path}: the folder {folder} does not exist (create it first)")
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".ollie-mb-write-test.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"{option} {path}: the folder {folder} cannot be written ({exc.strerror or exc})") from None
+
+
+@contextlib.contextmanager
+def _signal_handlers(make):
+    """Within: SIGTERM handled by ``make(143, "terminated")`` and Ctrl-C by ``make(130, "interrupted")``
+    (Ctrl-C only where it is not ignored; nothing outside the main thread); the old handlers after."""
+    saved = {}
+    try:
+        saved[signal.SIGTERM] = signal.signal(signal.SIGTERM, make(143, "terminated"))
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when Ctrl-C is ignored
+            saved[signal.SIGINT] = signal.signal(signal.SIGINT, make(130, "interrupted"))
+    except ValueError:  # not the main thread: signals are not ours to handle
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in saved.items():
+            signal.signal(sig, old)
+
+
+@contextlib.contextmanager
+def _exit_at_once_on_signals():
+    """Within: SIGTERM exits 143 and Ctrl-C 130 at once, with a message.
+
+    Inside IPOPT, CasADi catches the exception a Python signal handler raises:
+    the solve goes on (or returns a garbled point), and the interruption is
+    lost.  Nothing is written while the solver runs, so leaving at once loses
+    nothing (the output folder holds no ``solution.json`` then).
+    """
+    def handler(code: int, what: str):
+        def stop(signum, frame):
+            try:
+                sys.stdout.flush()
+                print(f"\nollie-mb: {what} while solving; no new result written", file=sys.stderr, flush=True)
+            finally:
+                os._exit(code)
+        return stop
+
+    with _signal_handlers(handler):
+        yield
+
+
+@contextlib.contextmanager
+def _signals_after_writing():
+    """Within: SIGTERM and Ctrl-C wait until the block ends, then exit 143 / 130.
+
+    The block writes the result files (each through a temporary file and a
+    rename); an exit in the middle could leave a temporary file or a folder
+    without its ``solution.json``.  Writing takes about a second.
+    """
+    pending: list[tuple[int, str]] = []
+
+    def defer(code: int, what: str):
+        def note(signum, frame):
+            if not pending:
+                print(f"\nollie-mb: {what}; finishing the files first", file=sys.stderr, flush=True)
+            pending.append((code, what))
+        return note
+
+    with _signal_handlers(defer):
+        yield
+    if pending:
+        code, what = pending[0]
+        print(f"ollie-mb: {what} after writing the results", file=sys.stderr, flush=True)
+        raise SystemExit(code)
+
+
+def _finite(unit: str):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number ({unit}), found {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"expected a finite number ({unit}), found {text!r}")
+        return v
+    return parse
+
+
+EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed, files still written and marked "
+              "failed; 2 bad input (the message names the file, the field and the value; nothing is written) or a "
+              "request the schedule refuses (its requires: list, e.g. a jump height below the kick-off height); "
+              "3 (solve) IPOPT solved but the verification by simulation rejects the result, files written with "
+              "success: false and the reason in 'failure' (--no-verify skips the check); 130 interrupted (Ctrl-C); "
+              "143 terminated (SIGTERM)")
+
+# units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help
+_UNITS = {"jump_height": "m", "e": "restitution, 0..1", "theta_ddot_max": "rad/s^2", "impact_law": "newton|guard",
+          "knots": "knots per phase", "t_min": "s", "t_max": "s", "rule": "euler|trapezoidal|hermite_simpson",
+          "m_r": "kg", "m_b": "kg", "L": "m", "w": "m", "H": "m", "d": "m", "r": "m", "deck_width": "m",
+          "rider_radius": "m"}
+
+
+@functools.lru_cache(maxsize=1)
+def _defaults_text() -> tuple[str, str]:
+    """``name=default (unit)`` lists of the shipped schedule's parameters and the model's xacro arguments."""
+    try:
+        from .. import safe_yaml
+        from ..model import xacro_arguments
+        from ..resources import default_model, default_schedule
+
+        params = (safe_yaml.load(default_schedule().read_text(), str(default_schedule())) or {}).get("parameters") or {}
+        args = xacro_arguments(default_model())
+    except Exception:  # the help must come up whatever the files hold
+        return "", ""
+
+    def item(k, v):
+        unit = _UNITS.get(k)
+        return f"{k}={v}" + (f" ({unit})" if unit else "")
+
+    return ", ".join(item(k, v) for k, v in params.items()), ", ".join(item(k, v) for k, v in args.items())
+
+
+def run(func, args) -> int:
+    """Run a subcommand: its exit code, or the one of the error it raised, printed in one line (no traceback)."""
+    try:
+        return int(func(args) or 0)
+    except OllieError as exc:
+        print(f"ollie-mb: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("ollie-mb: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # `ollie-mb model --info | head`: the reader left; no traceback
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return 141

@@ -1,0 +1,191 @@
+"""``ollie-mb solve``: transcribe a schedule, run IPOPT, verify, write the files, print the summary.
+
+Exit codes: 0 success; 1 the solver (or a check) did not succeed — files are
+still written, marked as failed; 2 bad input (the message names the file, the
+field and the value; no traceback; nothing written); 3 (``solve``) IPOPT solved
+but the verification (re-simulation) rejects the result — files written with
+``success: false``, ``solver_success: true`` and the reason in ``failure``;
+130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
+
+An interrupted ``solve`` never leaves a folder that looks complete: before
+solving, ``solve`` removes the result files an earlier run left in ``--out``
+(``solution.json`` first) — only after everything that can be checked (the
+schedule, the model, IPOPT's options, the NLP's construction) passed — and
+:meth:`Trajectory.write` writes ``solution.json`` last; a signal during the
+writing waits until the files are complete.  So a folder holding ``solution.json`` holds one run's complete result,
+and a folder without it is incomplete.  (Chosen over writing a temporary folder
+and renaming it at the end, which would replace a folder the user may keep
+other files in.)  While the solver runs (inside IPOPT, where CasADi would
+swallow the exception a signal raises), SIGINT and SIGTERM end the process at
+once: nothing is being written then.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from ..errors import InputError
+from ..solve.summary import failure_text, mark_rejected, optimal_design_schedule, summary_lines
+from .common import (EXIT_CODES, _check_file_writable, _check_writable, _defaults_text, _exit_at_once_on_signals, _finite,
+                     _overrides, _signals_after_writing)
+
+
+def _load(args):
+    from ..schedule import load_schedule
+
+    over = _overrides(args.set)
+    if getattr(args, "height", None) is not None:
+        over["jump_height"] = args.height
+    if getattr(args, "rule", None):
+        over_rule = args.rule
+    else:
+        over_rule = None
+    sch = load_schedule(args.schedule, over)
+    return sch, over_rule
+
+
+EXIT_VERIFY_FAILED = 3  # solved, but the independent re-simulation rejects the result
+
+
+def cmd_solve(args) -> int:
+    from ..solve.solver import Solver, check_ipopt_options
+    from ..trajectory import Trajectory
+
+    sch, rule = _load(args)
+    out = Path(args.out)
+    warm = Trajectory.read(args.warm) if args.warm else None  # before --out is cleared: it may be the same folder
+    if args.html:
+        _check_file_writable(Path(args.html), "--html")
+    _check_writable(out)
+    if args.verbose:
+        spec = sch.spec
+        sch.spec = spec.model_copy(update={"solver": spec.solver.model_copy(update={"print_level": max(5, spec.solver.print_level)})})
+    opts = sch.spec.solver
+    check_ipopt_options(opts, str(sch.path))  # IPOPT's own verdict on the options, before anything is touched
+    print(f"solving '{sch.spec.name}' ({sch.total_knots} knots) on {sch.model.path.name} ...", flush=True)
+    with _exit_at_once_on_signals():
+        print("  building the NLP ...", end="", flush=True)
+        t0 = time.perf_counter()
+        progress = None
+        if (args.progress if args.progress is not None else sys.stderr.isatty()) and not args.verbose:
+            from ..solve.progress import line_printer
+
+            progress = line_printer(sys.stderr)
+        solver = Solver.create(sch, rule=rule, progress=progress)  # may still find the schedule bad: --out is untouched until here
+        print(f" done ({time.perf_counter() - t0:.1f} s)", flush=True)
+        _prepare_out(out)
+        start = f"; first on a coarse grid of {solver.coarse.nlp.total_knots} knots" if solver.coarse and not warm else ""
+        print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s{start}"
+              + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
+        traj = solver.run(warm=warm)
+    optimal = optimal_design_schedule(sch, traj)
+    rejected = None
+    if not args.no_verify and not traj.success:
+        print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
+    elif not args.no_verify:
+        from ..verify import verify_trajectory
+
+        print("  verifying by re-simulation ...", flush=True)
+        rep = verify_trajectory(traj, optimal)
+        traj.info["verify"] = rep.to_json()
+        if traj.success and not rep.ok:
+            rejected = rep.verdict
+            mark_rejected(traj.info, rejected)
+    with _signals_after_writing():
+        traj.write(out)
+        if optimal is not sch:
+            from ..trajectory import atomic_write
+
+            atomic_write(out / "model.urdf", optimal.model.urdf)
+        if not args.no_plot:
+            from ..plots import plot_trajectory
+
+            plot_trajectory(traj, out / "trajectory.png", model=sch.model)
+        if args.html:
+            from ..view import write_html
+
+            write_html([traj], Path(args.html), schedule=sch)
+    for line in summary_lines(traj):
+        print(line)
+    print(f"wrote {out}/" + ("" if traj.success else "  (marked failed: success false in solution.json)"))
+    if rejected is not None:
+        print(f"ollie-mb: solved, but the verification rejects the result: {rejected}. The files are written, "
+              f"marked success: false (solver_success: true); --no-verify skips the check.", file=sys.stderr)
+        return EXIT_VERIFY_FAILED
+    if not traj.success:
+        print(f"ollie-mb: not solved: {failure_text(traj.info, opts)}", file=sys.stderr)
+    return 0 if traj.success else 1
+
+
+def _prepare_out(out: Path) -> None:
+    """Create ``out``, prove it writable, and remove an earlier run's result files, ``solution.json`` first."""
+    import tempfile
+
+    from ..trajectory import CSV_NAME, JSON_NAME
+
+    _check_writable(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".ollie-mb-write-test.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"{out}: the output folder cannot be written ({exc.strerror or exc}); "
+                         "expected a folder that can be created and written, e.g. --out runs/mine") from None
+    for name in (JSON_NAME, CSV_NAME, "effort.csv", "trajectory.png"):
+        try:
+            (out / name).unlink(missing_ok=True)
+        except IsADirectoryError:
+            raise InputError(f"{out / name}: expected a file the solve may replace, found a folder") from None
+        except OSError as exc:
+            raise InputError(f"{out / name}: cannot replace an earlier result: {exc.strerror or exc}") from None
+
+
+def add_command(subparsers) -> None:
+    """Register ``ollie-mb solve``."""
+    from ..resources import default_schedule
+
+    params_text, args_text = _defaults_text()
+    s = subparsers.add_parser("solve", help="solve a contact schedule (default: the paper's ollie)",
+                       description="Transcribe a contact schedule into one NLP and solve it with IPOPT. Writes "
+                                   "trajectory.csv, effort.csv, solution.json and trajectory.png into --out "
+                                   "(solution.json last: a folder without it is incomplete; the result files of an "
+                                   "earlier run in --out are removed before solving). Prints progress, then a summary.",
+                       epilog=EXIT_CODES + ".")
+    _schedule_args(s, default_schedule(), params_text, args_text)
+    s.add_argument("--height", type=_finite("m"), metavar="METRES",
+                   help="requested board CoM height at the middle knot, m (sets the parameter jump_height; "
+                        "default: the schedule's, 0.3 m for the shipped ollie)")
+    s.add_argument("--out", default="out", metavar="DIR", help="output folder, created if missing (default: ./out)")
+    s.add_argument("--warm", metavar="DIR", help="warm-start from an earlier solution folder (default: cold start "
+                                                 "from the schedule's initial guess)")
+    s.add_argument("--html", metavar="FILE", help="also write a self-contained HTML animation (Meshcat) to FILE, "
+                                                  "whose folder must exist (default: none)")
+    s.add_argument("--no-plot", action="store_true", help="do not write trajectory.png (default: write it)")
+    s.add_argument("--no-verify", action="store_true", help="skip the independent re-simulation check "
+                                                            "(default: run it and report its verdict)")
+    s.add_argument("--verbose", action="store_true", help="print IPOPT's iteration log (print_level 5: one line per "
+                                                          "iteration with the objective and the violation); "
+                                                          "default: progress lines only")
+    s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="one line on standard error every 10 IPOPT iterations (iteration, objective, largest "
+                        "violation); default: on when standard error is a terminal, off in a pipe or file")
+    s.set_defaults(func=cmd_solve)
+
+
+def _schedule_args(s, default, params_text: str = "", args_text: str = ""):
+    s.add_argument("--schedule", metavar="FILE", default=None,
+                   help=f"contact-schedule YAML (default: the shipped ollie, {default.name})")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override a schedule parameter or a xacro argument of the model; VALUE is read as YAML "
+                        "(a number, a word); repeatable. "
+                        + (f"The shipped ollie's parameters and defaults: {params_text}. " if params_text else
+                           "E.g. jump_height (m), knots (per phase), impact_law newton|guard. ")
+                        + (f"The skateboard's xacro arguments: {args_text}." if args_text else "E.g. m_r (kg), L (m)."))
+    s.add_argument("--rule", choices=["euler", "trapezoidal", "hermite_simpson"],
+                   help="integration rule between knots (default: the schedule's transcription.rule; trapezoidal for "
+                        "the shipped ollie)")

@@ -1,0 +1,162 @@
+"""``ollie-mb track DIR``: time-varying LQR gains, closed-loop simulation, Monte Carlo robustness
+(the library: :mod:`ollie_mb.track`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ..errors import InputError
+
+
+def _pos(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not v >= 0 or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
+def _vary(text):
+    name, sep, val = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected NAME=FRACTION (e.g. m_r=0.1), got {text!r}")
+    return name.strip(), _pos(val)
+
+
+def _hold(text):
+    if text in ("hold", "free"):
+        return text
+    try:
+        return _pos(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected hold, free or an impulse bound (N m s), got {text!r}") from None
+
+
+def add_command(subparsers) -> None:
+    p = subparsers.add_parser(
+        "track", help="time-varying LQR along a solved trajectory, closed-loop simulation and robustness",
+        description="Compute time-varying LQR gains along a solved trajectory (phase by phase, on each phase's constrained "
+                    "dynamics) and write DIR/gains.npz; simulate the plan in closed and open loop with contacts and "
+                    "impacts triggered by the simulated state; with --runs, a seeded Monte Carlo robustness report "
+                    "(DIR/tracking.json, DIR/tracking.png). Exit 0 (a failed run is a reported result), 2 bad input.")
+    p.add_argument("folder", metavar="DIR", help="a solved trajectory folder (trajectory.csv, solution.json)")
+    p.add_argument("--schedule", metavar="FILE", help="the schedule file instead of the one recorded in solution.json")
+    w = p.add_argument_group("weights (Bryson scales; default: the schedule's tracking section, else these)")
+    w.add_argument("--position", type=_pos, metavar="M", help="position error scale, m (default 0.01)")
+    w.add_argument("--angle", type=_pos, metavar="RAD", help="angle error scale, rad (default 0.02)")
+    w.add_argument("--velocity", type=_pos, metavar="M/S", help="velocity error scale, m/s (default 0.1)")
+    w.add_argument("--angular-velocity", type=_pos, metavar="RAD/S", help="angular velocity error scale (default 0.2)")
+    w.add_argument("--control", type=_pos, metavar="RAD/S2", help="control scale (default: the acceleration bound)")
+    w.add_argument("--terminal", type=_pos, metavar="X", help="terminal weight factor (default 10)")
+    p.add_argument("--chain", nargs="?", const="saltation", default="event", choices=("none", "saltation", "event"),
+                   help="a phase's terminal cost: none (terminal x Q), saltation (the next phase's cost-to-go "
+                        "through the saltation matrix at every transition), event (through the impact map and the "
+                        "guard projection of a clock restarted at the detected impact, at touchdowns only; the default)")
+    p.add_argument("--cap", type=_pos, metavar="X", help="with --chain: clip the mapped cost-to-go's eigenvalues to X "
+                                                           "times the terminal weight's largest (default: no clipping)")
+    p.add_argument("--hold", type=_hold, default="hold", metavar="MODE",
+                   help="the motion-controlled joints through an impact: hold (default), free, or an impulse bound N m s")
+    m = p.add_argument_group("Monte Carlo")
+    m.add_argument("--runs", type=int, default=0, metavar="N", help="perturbed runs (default 0: the unperturbed runs only)")
+    m.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    m.add_argument("--offset-position", type=_pos, default=0.01, metavar="M", help="initial offsets of lengths, uniform in +-M (default 0.01)")
+    m.add_argument("--offset-angle", type=_pos, default=0.02, metavar="RAD", help="initial offsets of angles, uniform in +-RAD (default 0.02)")
+    m.add_argument("--vary", type=_vary, action="append", metavar="NAME=FRAC",
+                   help="plant xacro argument scaled by 1 + U(-FRAC, FRAC), e.g. m_r=0.1, H=0.05 (repeatable)")
+    m.add_argument("--effort-noise", type=_pos, default=0.0, metavar="NM", help="effort noise std, N m (default 0)")
+    m.add_argument("--strike-depth", type=_pos, default=0.0, metavar="M",
+                   help="the ground under the first striking point lower by U(0, M): a delayed strike (default 0)")
+    m.add_argument("--open-loop", action="store_true", help="also run every perturbation open loop")
+    p.add_argument("--rtol", type=_pos, default=1e-7, help="integrator relative tolerance (default 1e-7)")
+    p.add_argument("--html", metavar="FILE", help="Meshcat page of the plan and up to 8 runs, overlaid")
+    p.set_defaults(func=cmd_track)
+
+
+def _line(name, res):
+    dev = ", ".join(f"{j} {v:.3g} {res['units'][j]}" for j, v in res["worst_deviation"].items())
+    apex = f", apex {res['apex']:.4f} m" if res["apex"] is not None else ""
+    return f"{name}: {'COMPLETES' if res['success'] else 'fails'}{apex}; worst deviation {dev}" + (
+        f" ({'; '.join(res['reasons'])})" if res["reasons"] else "")
+
+
+def cmd_track(args) -> int:
+    import time
+
+    from ..trajectory import Trajectory, _jsonable, atomic_write
+    from ..verify.source import schedule_of
+    from ..track import robustness as rb
+    from ..track.lqr import tvlqr
+    from ..track.plan import Plan
+    from ..track.simulate import simulate
+
+    traj = Trajectory.read(args.folder)
+    sch = schedule_of(traj, args.schedule)
+    plan = Plan(traj, sch)
+    for k, _ in args.vary or []:
+        if k not in sch.model.args:
+            raise InputError(f"--vary {k}: the model {sch.model.path.name} has no xacro argument '{k}'; "
+                             f"it has: {', '.join(sch.model.args)}")
+    over = {"position": args.position, "angle": args.angle, "velocity": args.velocity,
+            "angular_velocity": args.angular_velocity, "control": args.control, "terminal": args.terminal}
+    t0 = time.perf_counter()
+    gains = tvlqr(plan, overrides=over, hold=args.hold, chain=args.chain, cap=args.cap)
+    path = gains.write(args.folder)
+    print(f"gains: {path} ({len(gains.t)} knots, {gains.K.shape[1]} input(s) x {gains.K.shape[2]} states) in "
+          f"{time.perf_counter() - t0:.1f} s; coordinates: " + "; ".join(
+              f"{k} eliminates {', '.join(v['eliminated']) or 'none'}" for k, v in gains.info["coordinates"].items()))
+    report = {"gains": gains.info, "nominal": {}, "monte_carlo": {}}
+    shown = []
+    for name, g in (("closed loop", gains), ("open loop", None)):
+        t1 = time.perf_counter()
+        res = rb.evaluate(plan, simulate(plan, g, rtol=args.rtol, atol=args.rtol * 1e-2, hold=args.hold))
+        res["perturbation"] = {"model_args": {}}
+        res["wall_s"] = time.perf_counter() - t1
+        print(_line(f"unperturbed {name}", res) + f" [{res['wall_s']:.1f} s]")
+        report["nominal"][name] = res
+        shown.append((f"unperturbed {name}", res))
+    results = {}
+    if args.runs > 0:
+        sizes = dict(offset_position=args.offset_position, offset_angle=args.offset_angle, vary=dict(args.vary or []),
+                     effort_noise=args.effort_noise, strike_depth=args.strike_depth)
+        modes = [("closed loop", gains)] + ([("open loop", None)] if args.open_loop else [])
+        for name, g in modes:
+            t1 = time.perf_counter()
+            results[name] = rb.monte_carlo(plan, g, args.runs, seed=args.seed, rtol=args.rtol, hold=args.hold, **sizes)
+            s = rb.summary(results[name])
+            s["wall_s"] = time.perf_counter() - t1
+            s["sizes"] = sizes
+            report["monte_carlo"][name] = {"summary": s, "runs": results[name]}
+            dev = ", ".join(f"{j} {v:.3g}" for j, v in s["worst_deviation_completed"].items())
+            print(f"{name}: {s['completed']} of {s['runs']} runs complete the trick ({100 * s['fraction']:.0f} %); apex "
+                  f"{s['apex_min'] if s['apex_min'] is None else round(s['apex_min'], 4)} .. "
+                  f"{s['apex_max'] if s['apex_max'] is None else round(s['apex_max'], 4)} m; worst deviation of the completed "
+                  f"runs {dev} (mm / mrad) [{s['wall_s']:.0f} s]")
+        if "closed loop" in results:
+            shown += [(f"seed {r['seed']}", r) for r in results["closed loop"]]
+    clean = _jsonable({k: v for k, v in report.items()})
+
+    def strip(x):
+        if isinstance(x, dict):
+            return {k: strip(v) for k, v in x.items() if not str(k).startswith("_")}
+        if isinstance(x, list):
+            return [strip(v) for v in x]
+        return x
+
+    atomic_write(Path(args.folder) / "tracking.json", json.dumps(strip(_jsonable(report)), indent=2) + "\n")
+    plot_runs = [r for _, r in shown if _ != "unperturbed open loop"] if results else [r for _, r in shown]
+    rb.plot(plan, plot_runs, Path(args.folder) / "tracking.png", title=f"{args.folder}: plan (black), runs "
+            "(green completed, red not)")
+    print(f"wrote {Path(args.folder) / 'tracking.json'}, {Path(args.folder) / 'tracking.png'}")
+    del clean
+    if args.html:
+        from ..view import write_html
+
+        trajs = [traj] + [rb.as_trajectory(plan, r) for _, r in shown[:9]]
+        names = ["plan"] + [n for n, _ in shown[:9]]
+        write_html(trajs, Path(args.html), overlay=True, names=names)
+        print(f"wrote {args.html}")
+    return 0

@@ -1,0 +1,133 @@
+"""A solve's outcome in words: the summary lines ``ollie-mb solve`` prints, why a solve failed, the
+verification's rejection, and the schedule at a co-design's optimal design."""
+
+from __future__ import annotations
+
+import math
+
+
+def _coarse_text(info: dict) -> str:
+    """``after N on a coarse grid of K knots`` for a coarse-to-fine start, else ''."""
+    start = info.get("start")
+    if isinstance(start, dict) and start.get("coarse"):
+        c = start["coarse"]
+        text = f"   (after {c['iterations']} on a coarse grid of {c['knots']} knots, {c['status']})"
+        return text + ("; then cold" if start.get("then") == "cold" else "")
+    return ""
+
+
+def summary_lines(traj) -> list[str]:
+    i = traj.info
+    lines = [
+        f"status      {i['status']}  ("
+        + ("solved" if i["success"] else "solved, but REJECTED by the verification" if i.get("failure") else "NOT solved")
+        + ")",
+        f"iterations  {i['iterations']}" + _coarse_text(i),
+        f"solve time  {i['solve_time_s']:.3f} s   (build {i['build_time_s']:.3f} s)",
+        f"objective   {i['objective']:.6g}",
+        f"violation   {i['max_violation']:.2e}" + ("" if i["success"] else f"   worst: {i.get('worst_constraint', '')}"),
+    ]
+    if i.get("jump_height") is not None:
+        lines.append(f"jump height {i['jump_height']:.4f} m requested")
+    for k, v in (i.get("report") or {}).items():
+        unit = "s" if k in ("kickoff", "liftoff") or k.endswith("_time") else ""
+        unit = ((i.get("peaks") or {}).get(k) or {}).get("unit", unit)
+        lines.append(f"{k:<11} {v:.4f} {unit}".rstrip())
+    lines.append(f"duration    {i['duration_s']:.4f} s over {i['knots']} knots ({i['rule']})")
+    for n, v in ((i.get("design") or {}).get("values") or {}).items():
+        d = i["design"]
+        lo, hi = d["bounds"][n]
+        side = d.get("at_bound", {}).get(n)
+        lines.append(f"design      {n} = {v:.6g}  (bounds [{lo:g}, {hi:g}], start {d['start'][n]:g}"
+                     + (f"; at the {side} bound)" if side else ")"))
+    lines += physics_summary_lines(i)
+    if "verify" in i:
+        lines.append(f"verify      {i['verify']['verdict']}")
+    return lines
+
+
+def optimal_design_schedule(sch, traj):
+    """``sch`` with its model at the solution's design (a fixed model), or ``sch`` itself without a design."""
+    values = (traj.info.get("design") or {}).get("values")
+    if not values:
+        return sch
+    from ..schedule import Schedule
+
+    model = sch.model.at_design(values)
+    return Schedule(sch.spec, sch.path, sch.sha256, sch.parameters, model.args, model)
+
+
+def physics_summary_lines(i: dict) -> list[str]:
+    """The idealisations of a result: true peaks, durations on a bound, actuator impulses and work at impacts."""
+    lines = []
+    for k, p in (i.get("peaks") or {}).items():
+        req = f"requested {p['requested']:.4f} {p['unit']}, " if p.get("requested") is not None else ""
+        lines.append(f"peak        {k}: {req}{p['value_at_knot']:.4f} {p['unit']} at knot {p['knot']} (t = {p['t_knot_s']:.3f} s); "
+                     f"true peak {p['peak']:.4f} {p['unit']} at t = {p['t_peak_s']:.3f} s ({p['phase_peak']})")
+    for ph in i.get("phases") or []:
+        if "duration_s" not in ph:
+            continue
+        lo, hi = ph["bounds_s"]
+        on = f"  ON ITS {ph['at_bound'].upper()} BOUND" if ph.get("at_bound") else ""
+        lines.append(f"phase       {ph['name']:<14} {ph['duration_s']:.4f} s in [{lo:.4g}, {hi:.4g}] s{on}")
+    for tr in i.get("transitions") or []:
+        for n, a in (tr.get("actuators") or {}).items():
+            law = a["law"] + (f" (bound {a['duration_s']:g} s x effort limit)" if a.get("duration_s") and a["law"] == "hold" else "")
+            law += "" if a.get("declared", True) else " (default)"
+            lines.append(f"impact      {tr['touchdown']} -> {tr['phase']} (t = {tr['t']:.3f} s): {n} {law}: impulse "
+                         f"{a['impulse']:+.4g} {a['impulse_unit']}, work {a['work_J']:+.4g} J")
+    return lines
+
+
+def mark_rejected(info: dict, verdict: str) -> None:
+    """A solve the verification rejects: ``success`` false, the solver's own verdict kept, the reason given."""
+    info["solver_success"] = bool(info.get("success"))
+    info["success"] = False
+    info["failure"] = f"verification failed: {verdict}"
+
+
+_STATUS_WORDS = {
+    "Infeasible_Problem_Detected": "the problem is infeasible: IPOPT found no motion that meets every constraint "
+                                   "(is the request within reach of the model and the bounds?)",
+    "Restoration_Failed": "did not converge: IPOPT could not restore feasibility (the problem is likely infeasible)",
+    "Maximum_Iterations_Exceeded": "did not converge within solver.max_iter = {max_iter} iterations",
+    "Maximum_WallTime_Exceeded": "did not converge within solver.max_wall_time = {max_wall_time:g} s",
+    "Maximum_CpuTime_Exceeded": "did not converge within the CPU-time limit",
+    "Search_Direction_Becomes_Too_Small": "did not converge: IPOPT's steps became too small",
+    "Not_Enough_Degrees_Of_Freedom": "the problem has more equality constraints than unknowns (contradictory or "
+                                     "redundant conditions?)",
+    "Diverging_Iterates": "did not converge: the iterates diverged",
+    "Invalid_Number_Detected": "did not converge: a NaN or infinite value appeared in the model's functions",
+    "Error_In_Step_Computation": "did not converge: IPOPT could not compute a step",
+    "User_Requested_Stop": "stopped on request",
+    "NonIpopt_Exception_Thrown": "stopped: an exception was raised during the solve",
+}
+
+
+def failure_text(info: dict, opts=None) -> str:
+    """Why a solve is not a success, in words, with the largest violated constraint."""
+    status = str(info.get("status", "unknown"))
+    fields = {"max_iter": getattr(opts, "max_iter", "?"), "max_wall_time": getattr(opts, "max_wall_time", float("nan"))}
+    if info.get("failure"):
+        return f"{info['failure']}. The files are written, marked success: false."
+    start = info.get("start") if isinstance(info.get("start"), dict) else {}
+    coarse = start.get("coarse") or {}
+    if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        why = f"IPOPT stopped ({status}) at a point that does not meet the schedule"
+    elif coarse and coarse.get("status") not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        cap = min(getattr(opts, "max_iter", 0) or 0, getattr(opts, "coarse_max_iter", 0) or 0) or "?"
+        cwhy = _STATUS_WORDS.get(coarse.get("status"), f"IPOPT status {coarse.get('status')}").format(
+            max_iter=cap, max_wall_time=getattr(opts, "max_wall_time", float("nan")))
+        why = (f"no solution found: on the coarse grid ({coarse.get('knots')} knots, {coarse.get('iterations')} "
+               f"iterations) {cwhy.replace('solver.max_iter', 'solver.coarse_max_iter')}; the full grid, started from there, "
+               f"ended after {info.get('iterations')} iterations ({status}; solver.coarse_fail_iter = "
+               f"{getattr(opts, 'coarse_fail_iter', '?')} bounds that try)")
+    else:
+        why = _STATUS_WORDS.get(status, f"did not converge (IPOPT status {status})").format(**fields)
+    viol = info.get("max_violation")
+    worst = info.get("worst_constraint") or "?"
+    if isinstance(viol, (int, float)) and math.isfinite(viol) and viol > 0:
+        why += f"; the largest violation is {viol:.3g} (SI units), at: {worst}"
+    else:
+        why += f"; worst constraint: {worst}"
+    return why + ". The files are written, marked success: false."
