@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .schedule_report import marked_times, requested_values
+
 _PHASE_COLOURS = ["#e8f0fe", "#fef3e0", "#e6f4ea", "#fce8e6", "#f3e8fd", "#e0f7fa"]
 
 
@@ -102,8 +104,8 @@ def plot_trajectory(traj, path: str | Path, title: str | None = None, model=None
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time (s)" + ("; dashed: impacts" if impacts else ""))
     i = traj.info
-    title = title or f"{i.get('schedule_name', '')}: {i.get('status', '')}" + (
-        f", jump height {i['jump_height']:.2f} m" if isinstance(i.get("jump_height"), (int, float)) else "")
+    title = title or f"{i.get('schedule_name', '')}: {i.get('status', '')}" + "".join(
+        f", {f['label']} {v:.2f} {f['unit']}".rstrip() for _, f, v in requested_values(i))  # the schedule's figures:
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path = Path(path)
@@ -125,23 +127,31 @@ def _save(fig, path: Path) -> None:
         plt.close(fig)
 
 
-def plot_family(trajs, joint: str, path: str | Path, unit: str, label_key: str = "jump_height", title: str = "") -> Path:
-    """One joint's coordinate against time for several trajectories (the paper's Figs. 5 and 6)."""
+def plot_family(trajs, joint: str, path: str | Path, unit: str, label_key: str | None = None, title: str = "") -> Path:
+    """One joint's coordinate against time for several trajectories (the paper's Figs. 5 and 6).
+
+    Each curve is labelled by ``label_key`` (a key of ``solution.json`` or a parameter; default: the
+    schedule's first requested figure); the times the schedule's ``figures`` mark (``mark: true``) are
+    dotted lines.
+    """
     plt = _mpl()
     fig, ax = plt.subplots(figsize=(8, 4.5))
     cmap = plt.get_cmap("viridis")
+    marked = []
     for i, tr in enumerate(trajs):
-        lab = tr.info.get(label_key)
+        key = label_key or next((n for n, _, _ in requested_values(tr.info)), None)
+        lab = tr.info.get(key, (tr.info.get("parameters") or {}).get(key)) if key else None
         ax.plot(tr.t, tr.joint(joint), color=cmap(i / max(len(trajs) - 1, 1)), lw=1.4,
-                label=f"{label_key} = {lab:g}" if isinstance(lab, (int, float)) else str(lab))
-        k = tr.info.get("report", {}).get("kickoff")
-        if k is not None:
+                label=f"{key} = {lab:g}" if isinstance(lab, (int, float)) else str(lab if key else f"#{i + 1}"))
+        for _, f, k in marked_times(tr.info):
             ax.axvline(k, color=cmap(i / max(len(trajs) - 1, 1)), lw=0.6, ls=":")
+            marked.append(f["label"])
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"{joint} ({unit})")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(title or f"{joint} against time (dotted: kick-off)")
+    marks = ", ".join(dict.fromkeys(marked))
+    ax.set_title(title or f"{joint} against time" + (f" (dotted: {marks})" if marks else ""))
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)

@@ -30,6 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from .errors import InputError, ScheduleError, did_you_mean
 from .resources import default_schedule
+from .schedule_report import Alias, Figure, check_figures  # the figures/aliases sections (schedule_report.py)
 
 Number = Annotated[float, Field(allow_inf_nan=False)]
 MAX_KNOTS = 100_000  # knots per phase: a bound against a typo's endless build (5 phases x 100 knots is the ollie)
@@ -387,6 +388,8 @@ class ScheduleSpec(_Strict):
     constraints: list[KnotConstraint] = []
     objective: list[Term] = [Term(term="effort")]
     report: dict[str, ReportItem] = {}
+    figures: dict[str, Figure] = {}
+    aliases: dict[str, Alias] = {}
     design: dict[str, DesignVar] = {}
     design_constraints: list[DesignConstraint] = []
     transcription: Transcription = Transcription()
@@ -1365,6 +1368,7 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
                                 f"phases: {', '.join(names)}")
         else:
             quantity_ok(r, f"report.{name}")
+    problems += check_figures(spec)
     return problems
 
 

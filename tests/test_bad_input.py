@@ -212,8 +212,9 @@ def test_initial_value_outside_the_joint_bounds(tmp_path, capsys):
 def test_nan_and_inf_parameters(tmp_path, capsys, where, text):
     f = schedule(tmp_path)
     name = text.split(":")[0]
-    lines = [(f"  {text}" if line.strip().startswith(f"{name}:") and line.startswith("  ") else line)
-             for line in f.read_text().splitlines()]
+    lines = f.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith(f"  {name}:"))  # the parameters: entry
+    lines[first] = f"  {text}"
     f.write_text("\n".join(lines) + "\n")
     rc, _, err = run(capsys, *solve_args(f, tmp_path))
     assert_one_error(rc, err, str(f), where, "expected a finite number", text.split(": ")[1])

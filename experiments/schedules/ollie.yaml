@@ -137,6 +137,14 @@ report:
   kickoff: {phase_start: flight}    # time of the tail strike (s)
   liftoff: {phase_start: back_only} # time the front wheel leaves (s)
 
+figures:                 # how the summary, the plots and the sweep figures name the results (README: figures)
+  jump_height: {unit: m, label: jump height, symbol: h, requested: true, solution_key: true}
+  apex: {unit: m, description: "y at the middle knot, which stands in for the peak", solution_key: true}
+  kickoff: {unit: s, label: kick-off, mark: true}
+  liftoff: {unit: s}
+aliases:                 # options of ollie-mb solve that set a parameter
+  height: {parameter: jump_height, unit: m, metavar: METRES, help: requested board CoM height at the middle knot}
+
 transcription:
   rule: "${rule}"
 

@@ -143,6 +143,11 @@ report:
   kickoff: {phase_start: flight}    # time of the tail strike (s)
   liftoff: {phase_start: back_only} # time the front wheel leaves (s)
 
+figures:                 # how the summary, the plots and the sweep figures name the results (README: figures)
+  apex: {unit: m, description: "y at the middle knot, which stands in for the peak", solution_key: true}
+  kickoff: {unit: s, label: kick-off, mark: true}
+  liftoff: {unit: s}
+
 transcription:
   rule: "${rule}"
 

@@ -140,6 +140,15 @@ report:
   peak_time: {phase_start: falling} # time of the peak (s)
   liftoff: {phase_start: back_only} # time the front wheel leaves (s)
 
+figures:                 # how the summary, the plots and the sweep figures name the results (README: figures)
+  jump_height: {unit: m, label: jump height, symbol: h, requested: true, solution_key: true}
+  apex: {unit: m, solution_key: true}
+  kickoff: {unit: s, label: kick-off, mark: true}
+  peak_time: {unit: s}
+  liftoff: {unit: s}
+aliases:                 # options of ollie-mb solve that set a parameter
+  height: {parameter: jump_height, unit: m, metavar: METRES, help: requested board CoM height at the board's highest point (the knot between rising and falling)}
+
 transcription:
   rule: "${rule}"
 

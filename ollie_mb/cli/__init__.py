@@ -33,14 +33,17 @@ import signal
 import sys
 
 from . import model, schedule, solve, sweep, track, verify, view
-from .common import EXIT_CODES, run
+from ..errors import OllieError
+from .common import EXIT_CODES, print_error, run
 
 # Every subcommand, registered explicitly, in the order of --help: a module that fails to import is an error,
 # not a missing command.  Each module's add_command(subparsers) adds its parser and sets func.
 COMMANDS = (model, solve, schedule, sweep, view, verify, track)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The ``ollie-mb`` parser; ``argv`` (default: ``sys.argv[1:]``) names the schedule whose declared options
+    (``aliases:``, e.g. ``solve --height``) the subcommands add."""
     p = argparse.ArgumentParser(
         prog="ollie-mb",
         description="Optimal hybrid trajectories through planned contact sequences, from a URDF model and a "
@@ -50,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:
-        command.add_command(sub)
+        command.add_command(sub, argv)
     return p
 
 
@@ -59,9 +62,30 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     except ValueError:  # not the main thread (an embedding program's signals are its own)
         pass
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        parser = build_parser(argv)
+    except OllieError as exc:  # a schedule's declared option that cannot be added (aliases:)
+        return print_error(exc)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        # an option the schedule would declare, but the schedule cannot be read: its own error first
+        if getattr(args, "command", None) == "solve" and getattr(args, "aliases", None) is None:
+            code = run(_load_only, args)
+            if code:
+                return code
+        hint = ""
+        if getattr(args, "command", None) == "solve":
+            declared = ", ".join("--" + d[len("alias_"):].replace("_", "-") for d in (getattr(args, "aliases", None) or {})) or "none"
+            hint = f" (the schedule's own options, its aliases: section: {declared})"
+        parser.error(f"unrecognized arguments: {' '.join(extra)}{hint}")
     return run(args.func, args)
+
+
+def _load_only(args) -> int:
+    from ..schedule import load_schedule
+
+    load_schedule(args.schedule)
+    return 0
 
 
 if __name__ == "__main__":

@@ -165,13 +165,18 @@ def _defaults_text() -> tuple[str, str]:
     return ", ".join(item(k, v) for k, v in params.items()), ", ".join(item(k, v) for k, v in args.items())
 
 
+def print_error(exc: OllieError) -> int:
+    """``ollie-mb: error: ...`` on standard error, one message (no traceback); the error's exit code."""
+    print(f"ollie-mb: error: {exc}", file=sys.stderr)
+    return exc.exit_code
+
+
 def run(func, args) -> int:
     """Run a subcommand: its exit code, or the one of the error it raised, printed in one line (no traceback)."""
     try:
         return int(func(args) or 0)
     except OllieError as exc:
-        print(f"ollie-mb: error: {exc}", file=sys.stderr)
-        return exc.exit_code
+        return print_error(exc)
     except KeyboardInterrupt:
         print("ollie-mb: interrupted", file=sys.stderr)
         return 130

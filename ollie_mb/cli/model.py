@@ -9,7 +9,7 @@ from ..errors import InputError
 from .common import EXIT_CODES, _check_file_writable, _defaults_text, _overrides
 
 
-def add_command(subparsers) -> None:
+def add_command(subparsers, argv: list[str] | None = None) -> None:
     """Register ``ollie-mb model``."""
     _, args_text = _defaults_text()
     m = subparsers.add_parser("model", help="compile the xacro model to URDF, or print a model summary",

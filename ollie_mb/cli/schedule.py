@@ -54,7 +54,7 @@ def cmd_schedule(args) -> int:
     return 0
 
 
-def add_command(subparsers) -> None:
+def add_command(subparsers, argv: list[str] | None = None) -> None:
     """Register ``ollie-mb schedule`` on the CLI's subparsers."""
     s = subparsers.add_parser(
         "schedule", help="print or copy a shipped contact schedule (to start your own)",

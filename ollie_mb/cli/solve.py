@@ -38,8 +38,9 @@ def _load(args):
     from ..schedule import load_schedule
 
     over = _overrides(args.set)
-    if getattr(args, "height", None) is not None:
-        over["jump_height"] = args.height
+    for dest, parameter in (getattr(args, "aliases", None) or {}).items():  # the schedule's aliases: (--height)
+        if getattr(args, dest, None) is not None:
+            over[parameter] = getattr(args, dest)
     if getattr(args, "rule", None):
         over_rule = args.rule
     else:
@@ -145,8 +146,8 @@ def _prepare_out(out: Path) -> None:
             raise InputError(f"{out / name}: cannot replace an earlier result: {exc.strerror or exc}") from None
 
 
-def add_command(subparsers) -> None:
-    """Register ``ollie-mb solve``."""
+def add_command(subparsers, argv: list[str] | None = None) -> None:
+    """Register ``ollie-mb solve``, with the options the schedule named in ``argv`` (or the default) declares."""
     from ..resources import default_schedule
 
     params_text, args_text = _defaults_text()
@@ -157,9 +158,68 @@ def add_command(subparsers) -> None:
                                    "earlier run in --out are removed before solving). Prints progress, then a summary.",
                        epilog=EXIT_CODES + ".")
     _schedule_args(s, default_schedule(), params_text, args_text)
-    s.add_argument("--height", type=_finite("m"), metavar="METRES",
-                   help="requested board CoM height at the middle knot, m (sets the parameter jump_height; "
-                        "default: the schedule's, 0.3 m for the shipped ollie)")
+    reserved = argparse.ArgumentParser(add_help=True)
+    _schedule_args(reserved, default_schedule())
+    _output_args(reserved)
+    add_aliases(s, schedule_in(argv), {o for a in reserved._actions for o in a.option_strings})
+    _output_args(s)
+    s.set_defaults(func=cmd_solve)
+
+
+def schedule_in(argv: list[str] | None) -> Path | None:
+    """The ``--schedule FILE`` of a command line (``None``: not given)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    for i, a in enumerate(argv):
+        if a == "--schedule" and i + 1 < len(argv):
+            return Path(argv[i + 1])
+        if a.startswith("--schedule="):
+            return Path(a.split("=", 1)[1])
+    return None
+
+
+def add_aliases(s, path: Path | None, reserved: set[str]) -> None:
+    """``--NAME VALUE`` for each of the schedule's ``aliases`` (README: aliases): sets its parameter.
+
+    Read from the file as written (no ``${}`` substitution); a file that cannot be read adds none (the
+    solve then reports the file's own error).  ``reserved``: the options ``solve`` has already.
+    """
+    from .. import safe_yaml
+    from ..resources import default_schedule
+    from ..schedule_report import Alias
+
+    shipped = path is None
+    path = default_schedule() if path is None else path
+    try:
+        raw = safe_yaml.load(path.read_text(encoding="utf-8"), str(path)) or {}
+        section = raw.get("aliases") or {}
+        aliases = {str(k): Alias.model_validate(v) for k, v in section.items()}
+        params = raw.get("parameters") or {}
+    except Exception:  # noqa: BLE001 - the solve loads the file and names its problem
+        return
+    table = {}
+    for name, a in aliases.items():
+        option = f"--{name}"
+        if a.parameter not in params:
+            from ..errors import did_you_mean
+
+            raise InputError(f"{path}: aliases.{name}.parameter: no parameter '{a.parameter}'"
+                             f"{did_you_mean(a.parameter, params)}; parameters: {', '.join(params) or '(none)'}")
+        if option in reserved:
+            raise InputError(f"{path}: aliases.{name}: '{option}' is already an option of ollie-mb solve; expected "
+                             f"another name (the options: {', '.join(sorted(o for o in reserved if o.startswith('--')))})")
+        default = params.get(a.parameter)
+        default = "" if default is None else f"; default: the schedule's, {default} {a.unit}".rstrip() + (
+            f" for the shipped {raw.get('name')}" if shipped and raw.get("name") else "")
+        unit = f", {a.unit}" if a.unit else ""
+        dest = "alias_" + name.replace("-", "_")
+        s.add_argument(option, type=_finite(a.unit or "the parameter's unit"), metavar=a.metavar or name.upper(),
+                       dest=dest, help=f"{a.help or 'sets ' + a.parameter}{unit} (sets the parameter {a.parameter}{default})")
+        table[dest] = a.parameter
+    s.set_defaults(aliases=table)
+
+
+def _output_args(s) -> None:
+    """The options of ``solve`` after the schedule's: output, warm start, verification, logging."""
     s.add_argument("--out", default="out", metavar="DIR", help="output folder, created if missing (default: ./out)")
     s.add_argument("--warm", metavar="DIR", help="warm-start from an earlier solution folder (default: cold start "
                                                  "from the schedule's initial guess)")
@@ -174,7 +234,6 @@ def add_command(subparsers) -> None:
     s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="one line on standard error every 10 IPOPT iterations (iteration, objective, largest "
                         "violation); default: on when standard error is a terminal, off in a pipe or file")
-    s.set_defaults(func=cmd_solve)
 
 
 def _schedule_args(s, default, params_text: str = "", args_text: str = ""):

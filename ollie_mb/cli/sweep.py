@@ -80,7 +80,7 @@ def table_lines(res) -> list[str]:
     return lines
 
 
-def add_command(subparsers) -> None:
+def add_command(subparsers, argv: list[str] | None = None) -> None:
     from ..resources import default_schedule
 
     s = subparsers.add_parser(

@@ -36,7 +36,7 @@ def _hold(text):
         raise argparse.ArgumentTypeError(f"expected hold, free or an impulse bound (N m s), got {text!r}") from None
 
 
-def add_command(subparsers) -> None:
+def add_command(subparsers, argv: list[str] | None = None) -> None:
     p = subparsers.add_parser(
         "track", help="time-varying LQR along a solved trajectory, closed-loop simulation and robustness",
         description="Compute time-varying LQR gains along a solved trajectory (phase by phase, on each phase's constrained "

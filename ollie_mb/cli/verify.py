@@ -21,7 +21,7 @@ def _nonneg(text: str) -> float:
     return v
 
 
-def add_command(subparsers) -> None:
+def add_command(subparsers, argv: list[str] | None = None) -> None:
     """Register ``ollie-mb verify DIR [--tol-* ...]``."""
     d = DEFAULT_TOLERANCES
     p = subparsers.add_parser(

@@ -39,7 +39,7 @@ def cmd_view(args) -> int:
     return serve(trajs, speed, loop=args.loop, overlay=args.overlay, names=names, host=args.host)
 
 
-def add_command(subparsers) -> None:
+def add_command(subparsers, argv: list[str] | None = None) -> None:
     """Register ``ollie-mb view`` on the CLI's subparsers."""
     v = subparsers.add_parser(
         "view", help="show a solved trajectory in Meshcat, live or as an HTML page",

@@ -415,20 +415,17 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
                 report[name] = float(np.asarray(sym.position(r.frame)(d["q"][k])).ravel()[ax])
     params = {**sch.all_parameters(), **nlp.design_values(x)}  # a design argument: its optimal value (start: info["design"])
     info = dict(info)
-    # MODEL.md's ollie keys, where the schedule defines them (a generic model's solution.json has neither)
-    ollie_keys = {}
-    if "jump_height" in sch.parameters:
-        ollie_keys["jump_height"] = params.get("jump_height")
-    if "apex" in spec.report:
-        ollie_keys["apex"] = report.get("apex")
+    from ..schedule_report import figures_record, solution_keys
+
     info.update(
         schedule_name=spec.name,
         parameters=params,
-        **ollie_keys,
+        **solution_keys(spec, params, report),  # the figures the schedule declares top-level keys (MODEL.md's jump_height, apex)
         impact_law=_impact_law(spec),
         model={"path": str(model.path), "sha256": model.sha256, "args": {**model.args, **nlp.design_values(x)}},
         schedule={"path": str(sch.path), "sha256": sch.sha256},
         report=report,
+        figures=figures_record(spec, model),
         knots=len(d["t"]),
         duration_s=float(d["t"][-1] - d["t"][0]),
         phases=[{"name": L.name, "knots": L.knots, "start_time_s": float(d["t"][L.start]), "step_s": h,

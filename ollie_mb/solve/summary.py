@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+from ..schedule_report import figures_of, requested_values
+
 
 def _coarse_text(info: dict) -> str:
     """``after N on a coarse grid of K knots`` for a coarse-to-fine start, else ''."""
@@ -27,11 +29,11 @@ def summary_lines(traj) -> list[str]:
         f"objective   {i['objective']:.6g}",
         f"violation   {i['max_violation']:.2e}" + ("" if i["success"] else f"   worst: {i.get('worst_constraint', '')}"),
     ]
-    if i.get("jump_height") is not None:
-        lines.append(f"jump height {i['jump_height']:.4f} m requested")
+    for _, f, v in requested_values(i):  # the parameters the schedule declares requested values (figures:)
+        lines.append(f"{f['label']:<11} {v:.4f} {f['unit']} requested".replace("  requested", " requested"))
+    figures = figures_of(i)
     for k, v in (i.get("report") or {}).items():
-        unit = "s" if k in ("kickoff", "liftoff") or k.endswith("_time") else ""
-        unit = ((i.get("peaks") or {}).get(k) or {}).get("unit", unit)
+        unit = (figures.get(k) or {}).get("unit") or ((i.get("peaks") or {}).get(k) or {}).get("unit", "")
         lines.append(f"{k:<11} {v:.4f} {unit}".rstrip())
     lines.append(f"duration    {i['duration_s']:.4f} s over {i['knots']} knots ({i['rule']})")
     for n, v in ((i.get("design") or {}).get("values") or {}).items():

@@ -60,22 +60,14 @@ def figures(items, params, joints, out: Path, sch, maps, zipped=False) -> list[P
 
 
 def _what(sch, name: str) -> tuple[str, str]:
-    """A report figure in words and its unit: ``("apex (y at the middle knot, which stands in for the peak)", "m")``."""
-    from .core import joint_unit
+    """A report figure in words and its unit, as the schedule's ``figures`` declare them (else derived):
+    ``("apex (y at the middle knot, which stands in for the peak)", "m")``."""
+    from ..schedule_report import figures_record
 
-    r = sch.spec.report.get(name)
-    if r is None:
+    f = figures_record(sch.spec, sch.model).get(name)
+    if f is None or f["kind"] != "report":
         return name, ""
-    if r.phase_start is not None:
-        return f"{name} (start of phase {r.phase_start})", "s"
-    if r.joint is not None:
-        what, unit = r.joint, joint_unit(sch.model, r.joint)
-    else:
-        what, unit = f"{r.frame} {r.axis}", "m"
-    if r.derivative:
-        what, unit = what + " velocity", (unit + "/s" if unit else "")
-    where = "the middle knot, which stands in for the peak" if r.at == "middle" else f"knot {r.at}"
-    return f"{name} ({what} at {where})", unit
+    return f"{name} ({f['description']})", f["unit"]
 
 
 def _value(row, name):
@@ -184,9 +176,10 @@ def _families(items, param, joints, out: Path, sch) -> list[Path]:
             continue
         unit = joint_unit(sch.model, j)
         n_fail = sum(not it.success for it in items)
-        # plot_family marks the time the schedule reports as "kickoff" (a dotted line per curve)
-        title = (f"{sch.spec.name}: {j} against time for each {param} (dotted: the reported kickoff time)"
-                 if any("kickoff" in (tr.info.get("report") or {}) for _, tr in solved)
+        # plot_family marks the times the schedule's figures declare mark: true (a dotted line per curve)
+        marked = [n for n, f in sch.spec.figures.items() if f.mark]
+        title = (f"{sch.spec.name}: {j} against time for each {param} (dotted: the reported {', '.join(marked)} time)"
+                 if marked and any(n in (tr.info.get("report") or {}) for _, tr in solved for n in marked)
                  else f"{sch.spec.name}: {j} against time for each {param}")
         if n_fail:
             title += f"\n{n_fail} value(s) not solved, not shown: " + ", ".join(

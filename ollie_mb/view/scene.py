@@ -479,9 +479,13 @@ def _deck_rgb(lane: _Lane):
 
 
 def _default_names(trajs) -> list[str]:
-    heights = [tr.info.get("jump_height") for tr in trajs]
-    if all(isinstance(h, (int, float)) for h in heights) and len(set(heights)) == len(heights):
-        return [f"h = {h:g} m" for h in heights]
+    """``h = 0.3 m`` by the first requested figure of each (its ``symbol`` from the schedule's ``figures``),
+    when that tells the trajectories apart; else ``#1, #2, ...``."""
+    from ..schedule_report import requested_values
+
+    firsts = [next(iter(requested_values(tr.info)), None) for tr in trajs]
+    if all(f is not None for f in firsts) and len({(n, v) for n, _, v in firsts}) == len(firsts):
+        return [f"{f.get('symbol') or n} = {v:g} {f['unit']}".rstrip() for n, f, v in firsts]
     return [f"#{i + 1}" for i in range(len(trajs))]
 
 
