@@ -142,6 +142,13 @@ figures:                 # how the summary, the plots and the sweep figures name
   apex: {unit: m, description: "y at the middle knot, which stands in for the peak", solution_key: true}
   kickoff: {unit: s, label: kick-off, mark: true}
   liftoff: {unit: s}
+  e: {unit: "restitution, 0..1"}       # (the units of the parameters, for ollie-mb solve --help)
+  theta_ddot_max: {unit: rad/s^2}
+  impact_law: {unit: newton|guard}
+  knots: {unit: knots per phase}
+  t_min: {unit: s}
+  t_max: {unit: s}
+  rule: {unit: euler|trapezoidal|hermite_simpson}
 aliases:                 # options of ollie-mb solve that set a parameter
   height: {parameter: jump_height, unit: m, metavar: METRES, help: requested board CoM height at the middle knot}
 

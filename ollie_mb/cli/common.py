@@ -139,10 +139,7 @@ EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed,
               "143 terminated (SIGTERM)")
 
 # units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help
-_UNITS = {"jump_height": "m", "e": "restitution, 0..1", "theta_ddot_max": "rad/s^2", "impact_law": "newton|guard",
-          "knots": "knots per phase", "t_min": "s", "t_max": "s", "rule": "euler|trapezoidal|hermite_simpson",
-          "m_r": "kg", "m_b": "kg", "L": "m", "w": "m", "H": "m", "d": "m", "r": "m", "deck_width": "m",
-          "rider_radius": "m"}
+# (the units in --help come from the files: the schedule's figures: section and the xacro's <ollie:range unit>)
 
 
 @functools.lru_cache(maxsize=1)
@@ -150,16 +147,19 @@ def _defaults_text() -> tuple[str, str]:
     """``name=default (unit)`` lists of the shipped schedule's parameters and the model's xacro arguments."""
     try:
         from .. import safe_yaml
-        from ..model import xacro_arguments
+        from ..model import argument_ranges, xacro_arguments
         from ..resources import default_model, default_schedule
 
-        params = (safe_yaml.load(default_schedule().read_text(), str(default_schedule())) or {}).get("parameters") or {}
+        raw = safe_yaml.load(default_schedule().read_text(), str(default_schedule())) or {}
+        params = raw.get("parameters") or {}
         args = xacro_arguments(default_model())
+        units = {k: (f or {}).get("unit") for k, f in (raw.get("figures") or {}).items()}  # the schedule's words
+        units.update({k: r.get("unit") for k, r in argument_ranges(default_model()).items()})  # <ollie:range unit>
     except Exception:  # the help must come up whatever the files hold
         return "", ""
 
     def item(k, v):
-        unit = _UNITS.get(k)
+        unit = units.get(k)
         return f"{k}={v}" + (f" ({unit})" if unit else "")
 
     return ", ".join(item(k, v) for k, v in params.items()), ", ".join(item(k, v) for k, v in args.items())
