@@ -46,6 +46,7 @@ def assert_one_error(rc, err, *fragments):
     """Exit code 2, exactly one error message, no traceback, every fragment present."""
     assert rc == 2, err
     assert "Traceback" not in err
+    assert "invalid choice" not in err, f"a command is missing (the case cannot pass by argparse's refusal):\n{err}"
     assert err.count("ollie-mb: error:") + err.count("ollie-mb solve: error:") == 1, err
     for f in fragments:
         assert f in err, f"{f!r} not in the message:\n{err}"
@@ -497,7 +498,7 @@ def test_duplicate_yaml_key(tmp_path, capsys, text, line, key):
 def test_duplicate_key_in_the_shipped_layout(tmp_path, capsys):
     """A real schedule with one parameter repeated: the later value used to win silently."""
     text = default_schedule().read_text().replace("  e: 0.8 ", "  e: 0.8\n  e: 0.5 ", 1)
-    assert text.count("\n  e: ") == 2
+    assert text.count("\n  e: 0.") == 2  # the parameter, twice (figures: declares e too)
     f = tmp_path / "dup.yaml"
     f.write_text(text)
     rc, _, err = run(capsys, *solve_args(f, tmp_path))

@@ -182,15 +182,29 @@ def test_fine_solve_passes(fine_report):
     assert fine_report["ok"], fine_report["verdict"]
 
 
-def test_fine_solve_forces_off_only_by_a_checkerboard(fine_report):
-    """What makes the fine solve fail today: knot forces that alternate around the
-    re-simulated ones while their interval means agree (the force check itself works)."""
-    rep = fine_report
-    for p in rep["problems"]:
-        assert "checkerboard" in p, p
-    for ph in rep["phases"]:
-        for c, rel in ph["force_error_interval_mean_rel"].items():
-            assert rel < rep["tolerances"]["force_rel"], (ph["name"], c, rel)
+def test_alternating_forces_are_named_a_checkerboard(fine, tmp_path):
+    """Knot forces that alternate around the re-simulated ones while their interval means agree fail the
+    force check, and the problem says so (the pattern the trapezoidal rule leaves nearly free)."""
+    folder = _copy(fine[0], tmp_path / "f")
+    traj0 = Trajectory.read(folder)
+    weight = verify_trajectory(traj0, schedule_of(traj0))["weight_N"]
+    sl = traj0.phase_slice("both_down")
+
+    def alternate(header, rows):
+        i = header.index("R_back")
+        for k in range(sl.start, sl.stop):  # +-10 % of the weight, knot by knot: interval means unchanged
+            rows[k][i] = repr(float(rows[k][i]) + (0.1 if (k - sl.start) % 2 == 0 else -0.1) * weight)
+
+    _edit_csv(folder, alternate)
+    traj = Trajectory.read(folder)
+    rep = verify_trajectory(traj, schedule_of(traj))
+    both = next(ph for ph in rep["phases"] if ph["name"] == "both_down")
+    assert not rep["ok"]
+    assert both["force_error_rel"]["back"] == pytest.approx(0.1, abs=0.01)  # the knot error is the alternation
+    assert both["force_error_interval_mean_rel"]["back"] < 0.01  # the interval means still agree
+    mine = [p for p in rep["problems"] if p.startswith("phase both_down: force back")]
+    assert len(mine) == 1 and "checkerboard" in mine[0], rep["problems"]
+    assert all(ph["ok"] for ph in rep["phases"] if ph["name"] != "both_down")  # nothing else changed
 
 
 def test_cli_passes_with_loose_force_tolerance(fine, capsys):
