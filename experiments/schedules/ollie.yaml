@@ -158,4 +158,4 @@ transcription:
 solver:
   max_iter: 1000
   tol: 1.0e-8
-  start: coarse          # solve 20 knots per phase first, then start the fine grid from it (ollie_mb/coarse.py)
+  start: coarse          # solve 20 knots per phase first, then start the fine grid from it (ollie_mb/solve/coarse.py)

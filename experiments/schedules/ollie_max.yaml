@@ -144,5 +144,5 @@ transcription:
 solver:
   max_iter: 1000
   tol: 1.0e-8
-  start: coarse          # solve a coarse grid first, then start the fine grid from it (ollie_mb/coarse.py)
+  start: coarse          # solve a coarse grid first, then start the fine grid from it (ollie_mb/solve/coarse.py)
   coarse_knots: 30       # per phase: 20 lands in a lower local maximum (0.4689 m against 0.4702 m, benchmark)

@@ -154,4 +154,4 @@ transcription:
 solver:
   max_iter: 1000
   tol: 1.0e-8
-  start: coarse          # solve a coarse grid first, then start the fine grid from it (ollie_mb/coarse.py)
+  start: coarse          # solve a coarse grid first, then start the fine grid from it (ollie_mb/solve/coarse.py)
