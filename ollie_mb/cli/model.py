@@ -141,4 +141,14 @@ def _print_contact_configurations(model) -> None:
             j = model.pinocchio.getJointId(n)
             if model.pinocchio.joints[j].shortname().startswith("JointModelR"):
                 ang = sol[model.joint_index(n)]
-                print(f"  kick-off angle: {n} = {ang:.4f} rad ({np.degrees(ang):.2f} deg)")
+                print(f"  {_impact_word(spec, ph.name)} angle: {n} = {ang:.4f} rad ({np.degrees(ang):.2f} deg)")
+
+
+def _impact_word(spec, phase: str) -> str:
+    """The schedule's name for the impact that enters ``phase``: the label of the report figure that is that
+    phase's start (the ollie's ``kickoff: {phase_start: flight}``, labelled kick-off), else "impact"."""
+    for name, r in spec.report.items():
+        if r.phase_start == phase:
+            f = spec.figures.get(name)
+            return (f.label if f is not None and f.label else name)
+    return "impact"
