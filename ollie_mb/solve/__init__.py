@@ -7,6 +7,7 @@
 | ``coarse.py`` | the coarse grid of a schedule; its solution and multipliers mapped onto the fine grid |
 | ``nlpcache.py`` | compiled IPOPT solvers reused between NLPs that are the same function |
 | ``progress.py`` | IPOPT's iteration callback: a progress line every few iterations |
+| ``summary.py`` | a result in words: the summary lines of ``ollie-mb solve``, why a solve failed, the optimal design's schedule |
 
 ``ollie_mb.solve(schedule)`` is :func:`solver.solve` (this package's module calls it,
 see :mod:`ollie_mb._callable`).

@@ -82,8 +82,8 @@ impact_mm_s         1.0      post-impact velocity against the law (mm/s, mrad/s)
 The package: ``simulate.py`` (numeric dynamics, re-simulation, shadowing),
 ``checks.py`` (the verdicts and tolerances: :func:`verify_trajectory`),
 ``report.py`` (:class:`VerifyReport`: ``to_json()``, ``format()``), ``source.py``
-(:func:`schedule_of`: the schedule a folder was solved from), ``command.py``
-(``ollie-mb verify``).  ``ollie_mb.verify(traj, schedule)`` is
+(:func:`schedule_of`: the schedule a folder was solved from); the command
+``ollie-mb verify`` is :mod:`ollie_mb.cli.verify`.  ``ollie_mb.verify(traj, schedule)`` is
 :func:`verify_trajectory` (this package's module calls it, see
 :mod:`ollie_mb._callable`).
 """
