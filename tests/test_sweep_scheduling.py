@@ -6,7 +6,6 @@ next to it; a point whose worker died is solved once more."""
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import pytest
 
