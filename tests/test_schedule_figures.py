@@ -163,3 +163,42 @@ def test_the_loader_refuses_them_too(tmp_path, mutate, fragments):
     with pytest.raises(ScheduleError) as exc:
         load_schedule(f)
     assert str(f) in str(exc.value) and fragments[0] in str(exc.value)
+
+
+# ----------------------------------------------------------------------------- no ollie words in the generic code
+# (the CLI's help texts describe the shipped defaults, the skateboard and its ollie, by name: not listed)
+GENERIC = ["plots.py", "sweep/figures.py", "view/scene.py", "solve/solver.py", "solve/summary.py",
+           "schedule_report.py", "physics_report.py"]
+OLLIE_WORDS = ("jump_height", "jump height", "apex", "kickoff", "kick-off", "skateboard")
+
+
+def _code_words(path: Path) -> list[str]:
+    """Names and string constants of a module's code (docstrings and comments aside)."""
+    import ast
+
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    docs = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
+                docs.add(id(first.value))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name):
+            out.append(node.id)
+        elif isinstance(node, ast.Attribute):
+            out.append(node.attr)
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs:
+            out.append(node.value)
+    return out
+
+
+@pytest.mark.parametrize("rel", GENERIC)
+def test_generic_code_names_no_figure_of_the_ollie(rel):
+    """The figures these modules print come from the schedule (figures:), not from words in the code."""
+    import ollie_mb
+
+    words = _code_words(Path(ollie_mb.__file__).parent / rel)
+    found = sorted({w for w in words for o in OLLIE_WORDS if o in w.lower()})
+    assert found == [], f"{rel}: {found}"
