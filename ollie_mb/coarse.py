@@ -36,13 +36,16 @@ _AT_KNOT = re.compile(r" at knot \d+$")
 
 
 def coarse_schedule(schedule, knots: int = COARSE_KNOTS):
-    """A copy of ``schedule`` with at most ``knots`` knots in its longest phase (others in proportion).
+    """A copy of ``schedule`` (or of a :class:`~ollie_mb.problem.HybridProblem`: its ``coarsened``) with at most
+    ``knots`` knots in its longest phase (others in proportion).
 
     Returns None when the schedule is already that coarse.  Knot constraints that
     name an absolute knot index (not ``start``/``middle``/``end`` or a phase
     reference) keep their index, so such a schedule may not coarsen: the caller
     falls back to a cold start when building the coarse NLP fails.
     """
+    if hasattr(schedule, "coarsened"):  # a HybridProblem
+        return schedule.coarsened(knots)
     spec = schedule.spec
     longest = max(ph.knots for ph in spec.phases)
     if longest <= knots:

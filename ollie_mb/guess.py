@@ -1,4 +1,4 @@
-"""A default initial guess built from the schedule alone (no model-specific words).
+"""A default initial guess built from the problem alone (no model-specific words).
 
 1. Waypoints: the initial configuration; at each phase boundary, a configuration
    with the phase's contacts and the next phase's touchdown point on the ground
@@ -26,18 +26,17 @@ from scipy.interpolate import PchipInterpolator
 
 from .errors import ModelError
 from .model import solve_configuration
-from .schedule import Touchdown, resolve_knot
-from .transcription.formulation import nominal_step
+from .transcription.layout import nominal_step
 
 
 def initial_guess(nlp) -> np.ndarray:
     """An initial point ``x0`` for ``nlp`` (a :class:`~ollie_mb.transcription.formulation.HybridNLP`)."""
-    sch = nlp.schedule
-    spec, model = sch.spec, sch.model
+    problem = nlp.problem
+    model = problem.model
     nv = model.nv
     names = list(model.joint_names)
     jidx = {n: i for i, n in enumerate(names)}
-    heights = {n: p.height for n, p in spec.points.items()}
+    heights = {n: p.height for n, p in problem.contacts.items()}
     free_joints = [names[i] for i in nlp.free]
     T = nlp.total_knots
 
@@ -47,7 +46,7 @@ def initial_guess(nlp) -> np.ndarray:
     for j in range(nv):
         lo, hi = lbx0[j], ubx0[j]
         q0[j] = lo if lo == hi else (0.5 * (lo + hi) if np.isfinite(lo) and np.isfinite(hi) else np.clip(0.0, lo, hi))
-    for n, val in spec.initial.position.items():
+    for n, val in problem.initial.position.items():
         q0[jidx[n]] = val
 
     def project(q, on_ground: list[str], keep: dict[str, float]):
@@ -66,9 +65,9 @@ def initial_guess(nlp) -> np.ndarray:
     way: dict[int, np.ndarray] = {0: q0}
     q = q0.copy()
     for L in nlp.phases[:-1]:
-        ph = spec.phases[L.index]
-        nxt = spec.phases[L.index + 1]
-        td = next((ev.touchdown for ev in nxt.enter if isinstance(ev, Touchdown)), None)
+        ph = problem.phases[L.index]
+        impact = problem.event(L.index + 1).impact
+        td = impact.touchdown if impact is not None else None
         hints = dict(ph.guess)
         q = q.copy()
         for n, val in hints.items():
@@ -76,9 +75,9 @@ def initial_guess(nlp) -> np.ndarray:
         q = project(q, L.contacts + ([td] if td else []), hints)
         way[L.start + L.knots - 1] = q
     qf = q.copy()
-    for n, val in spec.final.position.items():
+    for n, val in problem.final.position.items():
         qf[jidx[n]] = val
-    qf = project(qf, nlp.phases[-1].contacts, dict(spec.final.position))
+    qf = project(qf, nlp.phases[-1].contacts, dict(problem.final.position))
     way[T - 1] = qf
 
     knots = sorted(way)
@@ -86,13 +85,14 @@ def initial_guess(nlp) -> np.ndarray:
     for j in range(nv):
         Q[:, j] = _smooth(np.arange(T), knots, [way[k][j] for k in knots])
     # knot constraints on joint positions become waypoints of that joint only
-    for c in spec.constraints:
-        if c.joint is not None and not c.derivative:
-            k = resolve_knot(spec, c.at)
-            target = c.equals if c.equals is not None else np.clip(Q[k, jidx[c.joint]], c.min if c.min is not None else -np.inf, c.max if c.max is not None else np.inf)
+    for c in problem.constraints:
+        jn = c.quantity.joint
+        if jn is not None and not c.quantity.derivative:
+            k = problem.knot(c.at)
+            target = c.equals if c.equals is not None else np.clip(Q[k, jidx[jn]], c.lower, c.upper)
             ks = sorted(set(knots) | {k})
-            vals = [target if kk == k else Q[kk, jidx[c.joint]] for kk in ks]
-            Q[:, jidx[c.joint]] = _smooth(np.arange(T), ks, vals)
+            vals = [target if kk == k else Q[kk, jidx[jn]] for kk in ks]
+            Q[:, jidx[jn]] = _smooth(np.arange(T), ks, vals)
 
     # 2. project each knot onto its phase's contacts
     for L in nlp.phases:

@@ -41,15 +41,16 @@ def position_unit(kind: str) -> str:
 
 
 def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike: str, stay: list[str],
-                  contact_impulses, actuators: dict, spec) -> dict:
+                  contact_impulses, actuators: dict, problem) -> dict:
     """Impulses and work of every contact and motion-controlled joint at one impact.
 
     ``contact_impulses``: the solution's normal impulses at ``[strike] + stay``
     (N s), or None (the guard: then the least-squares vertical impulses that
     best explain the free joints' momentum jump are used).  ``actuators``:
-    ``{joint: (ImpactActuator, declared)}``.
+    ``{joint: (ImpactActuator, declared)}``; ``problem`` (a :class:`~ollie_mb.problem.HybridProblem`)
+    gives the joints' limits.
     """
-    from .transcription.formulation import impulse_bounds
+    from .transcription.impacts import impulse_bounds
 
     names = list(model.joint_names)
     kinds = joint_kinds(model)
@@ -69,7 +70,7 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
     out_act = {}
     for n, (act, declared) in actuators.items():
         j = names.index(n)
-        lo, hi = impulse_bounds(spec.joints[n], act, float(vm[j]))
+        lo, hi = impulse_bounds(problem.joints[n], act, float(vm[j]))
         out_act[n] = {
             "law": act.law, "declared": declared, "duration_s": act.duration,
             "impulse": float(joint[j]), "impulse_unit": impulse_unit(kinds[j]),
@@ -90,11 +91,9 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
 
 def phase_timing(nlp, h: list[float]) -> list[dict]:
     """Per phase: duration (s), its bounds (s) and ``at_bound``: ``max``, ``min`` or None."""
-    from .transcription.formulation import _step_bounds
-
     out = []
     for L, hv in zip(nlp.phases, h):
-        lo, hi = _step_bounds(nlp.schedule.spec.phases[L.index])
+        lo, hi = nlp.problem.phases[L.index].step_bounds()
         n = L.knots - 1
         dur, dlo, dhi = hv * n, lo * n, hi * n
         at = None
@@ -127,23 +126,22 @@ def _joint_interval_max(q0, q1, v0, v1, h):
     return vals[i], cands[i]
 
 
-def report_peaks(spec, model, sym, t, phase_names, q, v, samples: int = 24) -> dict:
+def report_peaks(problem, model, sym, t, phase_names, q, v, samples: int = 24) -> dict:
     """The true peak of every report quantity that is a position at a knot.
 
     ``{name: {value_at_knot, requested, peak, t_peak, phase_peak, unit, knot}}``;
     ``requested`` is the value a knot constraint on the same quantity at the same
-    knot imposes (None when none does).
+    knot imposes (None when none does).  ``problem``: a :class:`~ollie_mb.problem.HybridProblem`.
     """
-    from .schedule import resolve_knot
-
     names = list(model.joint_names)
     kinds = joint_kinds(model)
     t, q, v = np.asarray(t), np.asarray(q), np.asarray(v)
     out = {}
-    for name, r in spec.report.items():
-        if r.phase_start is not None or r.derivative:
+    for name, item in problem.report.items():
+        r = item.quantity
+        if item.phase_start is not None or r.derivative:
             continue
-        k = resolve_knot(spec, r.at)
+        k = problem.knot(item.at)
         if r.joint is not None:
             j = names.index(r.joint)
             unit = position_unit(kinds[j])
@@ -176,10 +174,11 @@ def report_peaks(spec, model, sym, t, phase_names, q, v, samples: int = 24) -> d
             if val > best:
                 best, tb, pb = float(val), float(t[i] + s * h), phase_names[i]
         requested = None
-        for c in spec.constraints:
-            if c.equals is None or c.derivative or resolve_knot(spec, c.at) != k:
+        for c in problem.constraints:
+            cq = c.quantity
+            if c.equals is None or cq.derivative or problem.knot(c.at) != k:
                 continue
-            if (r.joint is not None and c.joint == r.joint) or (r.frame is not None and c.frame == r.frame and c.axis == r.axis):
+            if (r.joint is not None and cq.joint == r.joint) or (r.frame is not None and cq.frame == r.frame and cq.axis == r.axis):
                 requested = float(c.equals)
         out[name] = {"knot": int(k), "value_at_knot": float(knots[k]), "requested": requested, "peak": best,
                      "t_peak_s": tb, "phase_peak": pb, "t_knot_s": float(t[k]), "unit": unit}

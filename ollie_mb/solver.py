@@ -20,7 +20,7 @@ from .guess import initial_guess
 from .errors import ScheduleError
 from .nlpcache import NLPSOL_CACHE as _NLPSOL_CACHE, fingerprint
 from .progress import PROGRESS as _PROGRESS
-from .schedule import Schedule, resolve_knot
+from .problem import HybridProblem, as_problem
 from .trajectory import Trajectory
 from .transcription.formulation import HybridNLP, build_nlp
 
@@ -85,14 +85,16 @@ class Solver:
     _key: str = ""
 
     @classmethod
-    def create(cls, schedule: Schedule, rule: str | None = None, nlp: HybridNLP | None = None,
+    def create(cls, problem, rule: str | None = None, nlp: HybridNLP | None = None,
                progress=None) -> "Solver":
+        """The solver of ``problem`` (a :class:`~ollie_mb.problem.HybridProblem`, or a Schedule: converted)."""
         t0 = time.perf_counter()
-        nlp = nlp or build_nlp(schedule, rule=rule)
-        self = cls(nlp, 0.0, ipopt_options(schedule.spec.solver), progress)
+        problem = as_problem(problem)
+        nlp = nlp or build_nlp(problem, rule=rule)
+        self = cls(nlp, 0.0, ipopt_options(problem.solver), progress)
         self._key = fingerprint(nlp)
-        if schedule.spec.solver.start == "coarse":
-            self.coarse = _coarse_solver(schedule, nlp.rule, progress)
+        if problem.solver.start == "coarse":
+            self.coarse = _coarse_solver(problem, nlp.rule, progress)
         # the solver most runs use, compiled now (so build_time_s holds it)
         self.function(WARM_START_OPTIONS if self.coarse is not None else None)
         self.build_time_s = time.perf_counter() - t0
@@ -218,7 +220,7 @@ class Solver:
         extra = dict(WARM_START_OPTIONS)
         if not coarse_ok:
             # the coarse grid could not meet the request: a bounded try on the fine grid, then the verdict
-            extra["max_iter"] = min(self.ipopt["max_iter"], self.nlp.schedule.spec.solver.coarse_fail_iter)
+            extra["max_iter"] = min(self.ipopt["max_iter"], self.nlp.problem.solver.coarse_fail_iter)
         res, st = self._call(self.function(extra), x0=x0, lam_x0=lam_x, lam_g0=lam_g, stage="fine")
         start = {"mode": "coarse", "coarse": coarse_info}
         if bool(st.get("success", False)) or not coarse_ok:
@@ -260,16 +262,15 @@ class Solver:
         return make_trajectory(nlp, x, info)
 
 
-def _coarse_solver(schedule: Schedule, rule: str, progress) -> "Solver | None":
-    """The solver of ``schedule`` on its coarse grid, or None when it has none (already coarse, or it does not coarsen)."""
-    from .coarse import coarse_schedule
+def _coarse_solver(problem: HybridProblem, rule: str, progress) -> "Solver | None":
+    """The solver of ``problem`` on its coarse grid, or None when it has none (already coarse, or it does not coarsen)."""
+    from dataclasses import replace
 
-    cs = coarse_schedule(schedule, schedule.spec.solver.coarse_knots)
+    cs = problem.coarsened(problem.solver.coarse_knots)
     if cs is None:
         return None
-    so = cs.spec.solver
-    cs.spec = cs.spec.model_copy(update={"solver": so.model_copy(update={
-        "start": "cold", "max_iter": min(so.max_iter, so.coarse_max_iter)})})
+    so = cs.solver
+    cs = replace(cs, solver=replace(so, start="cold", max_iter=min(so.max_iter, so.coarse_max_iter)))
     try:
         return Solver.create(cs, rule=rule, progress=progress)
     except (ScheduleError, ValueError):
@@ -360,8 +361,8 @@ def check_ipopt_options(opts, source: str = "solver") -> None:
     raise InputError(f"{source}: solver: IPOPT rejects the options: {' '.join(text.split())[-300:]}")
 
 
-def solve(schedule: Schedule, rule: str | None = None, warm: Trajectory | None = None) -> Trajectory:
-    """Build and solve ``schedule``; warm-start from ``warm`` when given."""
+def solve(schedule, rule: str | None = None, warm: Trajectory | None = None) -> Trajectory:
+    """Build and solve ``schedule`` (a Schedule or a :class:`~ollie_mb.problem.HybridProblem`); warm-start from ``warm`` when given."""
     return Solver.create(schedule, rule=rule).run(warm=warm)
 
 
@@ -369,11 +370,11 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     """A :class:`Trajectory` from a solution vector, with efforts, impulses and the report figures."""
     from .physics_report import impact_record, phase_timing, report_peaks
 
-    sch = nlp.schedule
-    spec, model = sch.spec, sch.model
+    problem = nlp.problem
+    model = problem.model
     d = nlp.unpack(x)
     names = list(model.joint_names)
-    phase_names = [spec.phases[i].name for i in d["phase"]]
+    phase_names = [problem.phases[i].name for i in d["phase"]]
     sym = nlp.numeric_sym(x)  # bound to the solution's design, if any
     controlled = [names[j] for j in nlp.controlled]
     efforts = {n: np.zeros(len(d["t"])) for n in controlled}
@@ -388,7 +389,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     transitions = []
     for tr, imp in zip(nlp.transitions, d["impulses"]):
         k = tr.knot
-        item = {"phase": spec.phases[tr.phase].name, "knot": k, "t": float(d["t"][k])}
+        item = {"phase": problem.phases[tr.phase].name, "knot": k, "t": float(d["t"][k])}
         if tr.touchdown is not None:
             item.update(touchdown=tr.touchdown.touchdown, law=tr.touchdown.law, restitution=tr.touchdown.restitution)
             kin = kinetic_energy(sym, d["q"][k], d["v"][k - 1]), kinetic_energy(sym, d["q"][k], d["v"][k])
@@ -396,45 +397,45 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
             if imp is not None:
                 item["impulses"] = {p: float(val) for p, val in zip([tr.touchdown.touchdown] + tr.stay, imp)}
             rec = impact_record(sym, model, d["q"][k], d["v"][k - 1], d["v"][k], nlp.points, tr.touchdown.touchdown,
-                                tr.stay, imp, tr.actuators, spec)
+                                tr.stay, imp, tr.actuators, problem)
             item.update(actuators=rec["actuators"], contacts=rec["contacts"], unexplained_work_J=rec["unexplained_work_J"])
         if tr.liftoffs:
             item["liftoff"] = tr.liftoffs
         transitions.append(item)
     report = {}
-    for name, r in spec.report.items():
-        if r.phase_start is not None:
-            report[name] = float(d["t"][[i for i, p in enumerate(phase_names) if p == r.phase_start][0]])
+    for name, item in problem.report.items():
+        if item.phase_start is not None:
+            report[name] = float(d["t"][[i for i, p in enumerate(phase_names) if p == item.phase_start][0]])
         else:
-            k = resolve_knot(spec, r.at)
+            r, k = item.quantity, problem.knot(item.at)
             if r.joint is not None:
                 arr = d["v"] if r.derivative else d["q"]
                 report[name] = float(arr[k][names.index(r.joint)])
             else:
                 ax = "xyz".index(r.axis)
                 report[name] = float(np.asarray(sym.position(r.frame)(d["q"][k])).ravel()[ax])
-    params = {**sch.all_parameters(), **nlp.design_values(x)}  # a design argument: its optimal value (start: info["design"])
+    params = {**problem.all_parameters(), **nlp.design_values(x)}  # a design argument: its optimal value (start: info["design"])
     info = dict(info)
     # MODEL.md's ollie keys, where the schedule defines them (a generic model's solution.json has neither)
     ollie_keys = {}
-    if "jump_height" in sch.parameters:
+    if "jump_height" in problem.parameters:
         ollie_keys["jump_height"] = params.get("jump_height")
-    if "apex" in spec.report:
+    if "apex" in problem.report:
         ollie_keys["apex"] = report.get("apex")
     info.update(
-        schedule_name=spec.name,
+        schedule_name=problem.name,
         parameters=params,
         **ollie_keys,
-        impact_law=_impact_law(spec),
+        impact_law=problem.impact_law(),
         model={"path": str(model.path), "sha256": model.sha256, "args": {**model.args, **nlp.design_values(x)}},
-        schedule={"path": str(sch.path), "sha256": sch.sha256},
+        schedule={"path": problem.source[0], "sha256": problem.source[1]} if problem.source else None,
         report=report,
         knots=len(d["t"]),
         duration_s=float(d["t"][-1] - d["t"][0]),
         phases=[{"name": L.name, "knots": L.knots, "start_time_s": float(d["t"][L.start]), "step_s": h,
                  "contacts": L.contacts, **{k: v for k, v in tm.items() if k != "name"}}
                 for L, h, tm in zip(nlp.phases, d["h"], phase_timing(nlp, d["h"]))],
-        peaks=report_peaks(spec, model, sym, d["t"], phase_names, d["q"], d["v"]),
+        peaks=report_peaks(problem, model, sym, d["t"], phase_names, d["q"], d["v"]),
         transitions=transitions,
         peak_forces={p: float(np.max(f)) if len(f) else 0.0 for p, f in d["forces"].items()},
         peak_effort={n: float(np.max(np.abs(e))) for n, e in efforts.items()},
@@ -470,13 +471,6 @@ def kinetic_energy(sym, q, v) -> float:
     """``v^T M(q) v / 2`` (J)."""
     v = np.asarray(v, float)
     return float(0.5 * v @ np.asarray(sym.M(q)) @ v)
-
-
-def _impact_law(spec) -> str | None:
-    from .schedule import Touchdown
-
-    laws = [ev.law for ph in spec.phases for ev in ph.enter if isinstance(ev, Touchdown) and ev.restitution > 0]
-    return laws[0] if laws else None
 
 
 def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:

@@ -32,23 +32,18 @@ CONTACT_LEVEL = {"euler": "position", "trapezoidal": "acceleration", "hermite_si
 
 
 def defects(rule: str, h, q0, v0, a0, q1, v1, a1) -> tuple[ca.SX, ca.SX]:
-    """Position and velocity defects of one interval (both must vanish).
-
-    - ``euler``: semi-implicit (symplectic) Euler, first order:
-      ``v1 = v0 + h a0``, ``q1 = q0 + h v1``.
-    - ``trapezoidal``: second order:
-      ``v1 = v0 + h (a0 + a1) / 2``, ``q1 = q0 + h (v0 + v1) / 2``.
+    """Position and velocity defects of one interval (both must vanish): :mod:`ollie_mb.transcription.rules`.
 
     ``hermite_simpson`` needs the interval's midpoint: see
     :func:`ollie_mb.transcription.hermite_simpson.defects`.
     """
-    if rule == "euler":
-        return q1 - q0 - h * v1, v1 - v0 - h * a0
-    if rule == "trapezoidal":
-        return q1 - q0 - 0.5 * h * (v0 + v1), v1 - v0 - 0.5 * h * (a0 + a1)
-    if rule in MIDPOINT_RULES:
+    from .rules import get_rule
+
+    r = get_rule(rule)
+    if r.midpoint:
         raise ValueError(f"rule {rule!r} has midpoint defects (hermite_simpson.defects)")
-    raise ValueError(f"unknown integration rule {rule!r}; known: {', '.join(RULES)}")
+    (_, dq), (_, dv) = r.defects(h, q0, v0, a0, q1, v1, a1)
+    return dq, dv
 
 
 def generalized_force(sym, q, contacts: list[str], forces) -> ca.SX:
@@ -63,3 +58,13 @@ def generalized_force(sym, q, contacts: list[str], forces) -> ca.SX:
 def inverse_dynamics(sym, q, v, a, contacts: list[str], forces) -> ca.SX:
     """``M(q) a + b(q, v) - sum_c J_c^T f_c``: the joint efforts (N or N m) the motion needs."""
     return sym.M(q) @ a + sym.b(q, v) - generalized_force(sym, q, contacts, forces)
+
+
+def dynamics_rows(lay, G, L, k: int) -> ca.SX:
+    """Row family *dynamics*: the free joints' rows of ``M a + b = sum_c J_c^T f_c`` at knot ``k``
+    of phase ``L`` (scaled by ``1/W``); returns every joint's effort there (N, N m) for the limits."""
+    q, v, a = lay.Q[k], lay.Vv[k], lay.A[k]
+    tau = inverse_dynamics(lay.sym, q, v, a, [lay.points[c] for c in L.contacts], [lay.F[k][c] * lay.W for c in L.contacts])
+    names = lay.joint_names
+    G.add(tau[lay.free] / lay.W, [f"phase {L.name}, knot {k - L.start}: dynamics of joint {names[j]}" for j in lay.free])
+    return tau

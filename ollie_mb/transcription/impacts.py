@@ -18,6 +18,7 @@ by the declared law.
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 
 def newton_rows(sym, q, v_minus, v_plus, free_rows, controlled_rows, strike: str, stay: list[str], impulses, e: float,
@@ -54,3 +55,104 @@ def guard_rows(v_minus, v_plus, joint_index: int, e: float) -> ca.SX:
     target = ca.SX(v_minus)
     target[joint_index] = -e * v_minus[joint_index]
     return v_plus - target
+
+
+IMPULSE_TIME = 0.1  # s: impulses are scaled by (total weight x this time)
+
+
+def impact_actuators(problem, impact, model) -> dict:
+    """``{joint: (ImpactActuator, declared)}`` for every motion-controlled joint at ``impact``."""
+    return {n: impact.actuator(n) for n in model.joint_names
+            if n in problem.joints and problem.joints[n].control == "acceleration"}
+
+
+def impulse_bounds(js, act, velocity: float = 0.0) -> tuple[float, float]:
+    """Numeric bounds (N m s or N s) on a held joint's impulse at an impact; ``velocity`` is the held one.
+
+    ``(-inf, inf)`` for an unbounded hold; ``(0, 0)`` for a free joint.
+    """
+    if act.law == "free":
+        return 0.0, 0.0
+    lo, hi = -np.inf, np.inf
+    if act.duration is None:
+        return lo, hi
+    if js.effort is not None:
+        lo, hi = js.effort[0] * act.duration, js.effort[1] * act.duration
+    if js.torque_speed is not None:
+        ts = js.torque_speed
+        cap = act.duration * ts.stall * max(0.0, 1.0 - abs(velocity) / ts.free_speed)
+        lo, hi = max(lo, -cap), min(hi, cap)
+    return lo, hi
+
+
+def impulse_bound_rows(G, js, act, impulse, velocity, W, label) -> None:
+    """Rows bounding a held joint's impulse by its effort limit times the impact's duration (scaled by W x 0.1 s)."""
+    if act.duration is None:
+        return
+    scale = W * IMPULSE_TIME
+    if js.effort is not None:
+        G.add(impulse / scale, label, js.effort[0] * act.duration / scale, js.effort[1] * act.duration / scale)
+    if js.torque_speed is not None:
+        ts = js.torque_speed
+        cap = act.duration * ts.stall
+        for s1 in (1, -1):
+            for s2 in (1, -1):
+                G.add((s1 * impulse + s2 * cap * velocity / ts.free_speed) / scale, label + " (torque-speed line)",
+                      -np.inf, cap / scale)
+
+
+def transition_rows(lay, G) -> list:
+    """Row family *impacts*: what happens at the start of every phase but the first; returns the
+    :class:`~ollie_mb.transcription.layout.Transition` of each (impulse variables added to ``lay.V``).
+
+    Entered smoothly: velocities continuous.  At an impact: the striking point is at its
+    height before it; the guard law (the point approaching), or Newton's law with its
+    impulses (the striking point and each contact that stays down) and what each
+    motion-controlled joint's actuator does; a contact that lifts off leaves upward.
+    """
+    from .layout import Transition
+
+    problem, sym, model, W = lay.problem, lay.sym, lay.problem.model, lay.W
+    names = model.joint_names
+    transitions = []
+    for L in lay.phases[1:]:
+        prev = lay.phases[L.index - 1]
+        e, s = L.start - 1, L.start
+        ev = problem.event(L.index)
+        td, lifts = ev.impact, list(ev.liftoffs)
+        stay = [c for c in prev.contacts if c in L.contacts]
+        tr = Transition(L.index, s, td, lifts, stay)
+        q, v_minus, v_plus = lay.Q[e], lay.Vv[e], lay.Vv[s]
+        where = f"entering phase {L.name}"
+        if td is None:
+            G.add(v_plus - v_minus, [f"{where}: velocity of {n} continuous" for n in names])
+        else:
+            G.add(lay.point_z(td.touchdown, q), f"{where}: {td.touchdown} touches the ground")
+            tr.actuators = impact_actuators(problem, td, model)
+            if td.law == "guard":
+                # (under Newton's law, approaching follows from the impulse being >= 0)
+                vz_minus = (sym.jacobian(lay.points[td.touchdown])(q) @ v_minus)[2]
+                G.add(vz_minus, f"{where}: {td.touchdown} approaches the ground", -np.inf, 0.0)
+                G.add(guard_rows(v_minus, v_plus, lay.jidx[td.joint], td.restitution),
+                      [f"{where}: guard law on v[{n}]" for n in names])
+            else:
+                imp, tr.impulse_idx = lay.V.add(f"impulse[{L.name}]", 1 + len(stay), 0.0, np.inf)
+                held = sorted(lay.jidx[n] for n, (act, _) in tr.actuators.items() if act.law == "hold")
+                unheld = sorted(set(lay.free) | (set(lay.controlled) - set(held)))
+                bal, cont, rest, stays, held_imp = newton_rows(
+                    sym, q, v_minus, v_plus, lay.free, lay.controlled, lay.points[td.touchdown],
+                    [lay.points[c] for c in stay], imp * W * IMPULSE_TIME, td.restitution, held_rows=held)
+                G.add(bal / (W * IMPULSE_TIME), [
+                    f"{where}: impact momentum of joint {names[j]}" + (" (actuator free: zero impulse)" if j in lay.controlled else "")
+                    for j in unheld])
+                G.add(cont, [f"{where}: actuator holds v[{names[j]}]" for j in held])
+                G.add(rest, f"{where}: restitution at {td.touchdown}")
+                G.add(stays, [f"{where}: {c} stays on the ground" for c in stay])
+                for j, pj in zip(held, ca.vertsplit(held_imp)):
+                    impulse_bound_rows(G, problem.joints[names[j]], tr.actuators[names[j]][0], pj, v_minus[j], W,
+                                       f"{where}: impulse of {names[j]} within its effort limit x impact duration")
+            for c in lifts:
+                vz = (sym.jacobian(lay.points[c])(q) @ v_plus)[2]
+                G.add(vz, f"{where}: {c} leaves the ground upward", 0.0, np.inf)
+        transitions.append(tr)
+    return transitions

@@ -23,3 +23,15 @@ def add_effort_limits(G, tau, v, joints: dict, jidx: dict, where: str) -> None:
                 for s2 in (1, -1):
                     G.add(s1 * tau[j] + s2 * ts.stall * v[j] / ts.free_speed,
                           f"{where}: torque-speed limit of {n}", -np.inf, ts.stall)
+
+
+def limit_rows(lay, G, L, k: int, tau) -> None:
+    """Row family *limits* at knot ``k`` of phase ``L``: the ``peak_torque`` epigraph rows (when a term asks
+    for it: ``|tau_j| / W <= peak``) and every controlled joint's effort and torque-speed limits."""
+    where = f"phase {L.name}, knot {k - L.start}"
+    if lay.peak is not None:
+        names = lay.joint_names
+        for j in lay.controlled:
+            G.add(tau[j] / lay.W - lay.peak, f"{where}: peak torque bounds {names[j]}", -np.inf, 0.0)
+            G.add(tau[j] / lay.W + lay.peak, f"{where}: peak torque bounds -{names[j]}", 0.0, np.inf)
+    add_effort_limits(G, tau, lay.Vv[k], lay.problem.joints, lay.jidx, where)

@@ -1,0 +1,434 @@
+"""A hybrid trajectory problem, in Python: what the transcription, the guess and the solver take.
+
+:class:`HybridProblem` says, for one model, which joints are motion-controlled
+and how they are bounded, where the model may touch the ground (contacts), the
+contact phases in order (active contacts, knots, time bounds), what happens
+between two phases (events: an impact and its law, contacts lifting off), the
+initial and final conditions, knot constraints, the objective's terms and the
+solver's options.  Every piece is a frozen dataclass, constructible in Python;
+a schedule file is one front end to it (:meth:`ollie_mb.schedule.Schedule.to_problem`).
+
+Frames and units: positions in the world frame (z up, m), joint coordinates in
+rad (revolute) or m (prismatic), velocities per s, accelerations per s^2,
+forces in N, efforts in N m or N, impulses in N m s or N s, times in s.  The
+ground under a contact is the plane ``z = height`` (world frame), its normal +z;
+a contact pushes along that normal only (a normal force >= 0, no friction).
+
+Nothing here knows what the model is: names are the model's joints and frames
+and the problem's own contact and phase names.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Literal, Mapping, Union
+
+from .errors import ScheduleError
+
+Range = tuple[float, float]
+DEFAULT_STEP = (1e-4, 0.1)  # s: a phase's time-step bounds when it declares neither step nor duration
+
+
+def _frozen_map(m) -> Mapping:
+    return MappingProxyType(dict(m or {}))
+
+
+@dataclass(frozen=True)
+class TorqueSpeed:
+    """Motor line ``|effort| <= stall * (1 - |velocity| / free_speed)`` (stall N m or N, free_speed rad/s or m/s)."""
+
+    stall: float
+    free_speed: float
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Bounds of one joint (its coordinate's units); ``control="acceleration"`` makes it motion-controlled.
+
+    A motion-controlled joint's acceleration is a control within ``acceleration``;
+    its effort is whatever the motion needs, bounded by ``effort`` (``[lo, hi]``,
+    N m or N) and/or ``torque_speed``.  Other joints are free: their rows of the
+    dynamics hold with zero effort.  ``None`` leaves a side unbounded.
+    """
+
+    control: Literal["acceleration"] | None = None
+    position: Range | None = None
+    velocity: Range | None = None
+    acceleration: Range | None = None
+    effort: Range | None = None
+    torque_speed: TorqueSpeed | None = None
+
+    @property
+    def controlled(self) -> bool:
+        return self.control == "acceleration"
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A point that may touch the ground: the model frame ``frame`` (its origin) and the
+    ground's height ``height`` (m, world z) under it; the ground's normal is world +z."""
+
+    frame: str
+    height: float = 0.0
+
+
+@dataclass(frozen=True)
+class Knot:
+    """A knot reference: ``index`` an integer (negative from the end) or ``start``/``middle``/``end``,
+    counted over the whole trajectory (``phase=None``) or inside the phase named ``phase``.
+
+    ``middle`` of the whole trajectory is knot ``T // 2`` of ``T`` knots (phases laid end to end)."""
+
+    index: Union[int, Literal["start", "middle", "end"]] = "start"
+    phase: str | None = None
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One contact mode: its name, the active ``contacts`` (names of :class:`Contact`), the number of
+    ``knots`` (>= 2), bounds on the time step ``step`` and/or on the phase's ``duration`` (s, either may be
+    None), the points held at or above the ground (``clearance``; None: every contact not active here) and
+    ``guess``: joint positions (rad or m) the default guess aims for at the phase's end."""
+
+    name: str
+    contacts: tuple[str, ...] = ()
+    knots: int = 2
+    step: Range | None = None
+    duration: Range | None = None
+    clearance: tuple[str, ...] | None = None
+    guess: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "contacts", tuple(self.contacts))
+        if self.clearance is not None:
+            object.__setattr__(self, "clearance", tuple(self.clearance))
+        object.__setattr__(self, "guess", _frozen_map(self.guess))
+
+    def step_bounds(self) -> Range:
+        """The time step's bounds (s): ``step`` (default :data:`DEFAULT_STEP`) within ``duration / (knots - 1)``."""
+        lo, hi = self.step if self.step is not None else DEFAULT_STEP
+        if self.duration is not None:
+            n = self.knots - 1
+            lo, hi = max(lo, self.duration[0] / n), min(hi, self.duration[1] / n)
+        if lo > hi:
+            raise ScheduleError(f"phase '{self.name}': step and duration bounds do not overlap ([{lo:g}, {hi:g}] s per step)")
+        return lo, hi
+
+
+@dataclass(frozen=True)
+class ImpactActuator:
+    """What a motion-controlled joint's actuator does during an impact (which takes no time).
+
+    ``hold``: its velocity is continuous and it gives the impulse (N m s or N s) that needs; with
+    ``duration`` (s, the impact's real duration, an idealisation) that impulse is bounded by the
+    joint's effort limit times the duration.  ``free``: no impulse (its velocity jumps)."""
+
+    law: Literal["hold", "free"]
+    duration: float | None = None
+
+
+HOLD = ImpactActuator("hold")  # a joint an impact does not name (and that has no effort limit)
+
+
+@dataclass(frozen=True)
+class Impact:
+    """The contact ``touchdown`` reaches the ground at the start of a phase, with an impulse.
+
+    ``law="newton"``: its normal velocity after is ``-restitution`` times the one before, by a
+    non-negative normal impulse (N s) there and at every contact that stays down; each
+    motion-controlled joint does what ``actuators`` says (joint name -> :class:`ImpactActuator`;
+    not named: ``hold``).  ``law="guard"``: the velocity of ``joint`` is multiplied by
+    ``-restitution``, every other velocity is unchanged.
+    """
+
+    touchdown: str
+    law: Literal["newton", "guard"] = "newton"
+    restitution: float = 0.0
+    joint: str | None = None
+    actuators: Mapping[str, ImpactActuator] = field(default_factory=dict)
+
+    def __post_init__(self):
+        acts = {n: ImpactActuator(a) if isinstance(a, str) else a for n, a in dict(self.actuators or {}).items()}
+        object.__setattr__(self, "actuators", _frozen_map(acts))
+
+    def actuator(self, joint: str) -> tuple[ImpactActuator, bool]:
+        """``(law, declared)`` of a motion-controlled joint at this impact."""
+        a = self.actuators.get(joint)
+        return (HOLD, False) if a is None else (a, True)
+
+
+@dataclass(frozen=True)
+class Event:
+    """What happens as phase ``phase`` (its name) starts: at most one ``impact``, and the
+    contacts of the previous phase that leave the ground (``liftoffs``).  A phase with no
+    event is entered smoothly (velocities continuous)."""
+
+    phase: str
+    impact: Impact | None = None
+    liftoffs: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "liftoffs", tuple(self.liftoffs))
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """What a constraint, a term or a report reads at a knot: a joint coordinate (rad or m; its
+    velocity with ``derivative=1``) or one world coordinate ``axis`` of the origin of ``frame`` (m, m/s)."""
+
+    joint: str | None = None
+    derivative: Literal[0, 1] = 0
+    frame: str | None = None
+    axis: Literal["x", "y", "z"] = "z"
+
+    def label(self) -> str:
+        what = self.joint if self.joint else f"{self.frame}.{self.axis}"
+        return what + ("_dot" if self.derivative else "")
+
+
+@dataclass(frozen=True)
+class KnotBound:
+    """``lower <= quantity at knot at <= upper`` (equal bounds: an equality); ``index`` numbers it in labels."""
+
+    quantity: Quantity
+    at: Knot
+    lower: float = -math.inf
+    upper: float = math.inf
+    index: int = 0
+
+    @property
+    def equals(self) -> float | None:
+        return self.lower if self.lower == self.upper else None
+
+
+@dataclass(frozen=True)
+class DesignBound:
+    """``lower <= expr <= upper`` for an expression ``expr`` of the design variables (their units)."""
+
+    expr: str
+    lower: float = -math.inf
+    upper: float = math.inf
+    index: int = 0
+
+
+TermKind = Literal["effort", "torque", "force", "time", "maximize", "minimize", "peak_torque"]
+
+
+@dataclass(frozen=True)
+class Term:
+    """One weighted term of the objective (minimized).
+
+    - ``effort``: integral of the sum of squared controls (accelerations) dt;
+    - ``torque``: integral of the sum of squared motion-controlled efforts dt, over (total weight x 1 m)^2;
+    - ``force``: integral of the sum of squared contact forces dt, over (total weight)^2;
+    - ``time``: total duration (s);
+    - ``peak_torque``: the largest |effort| of the motion-controlled joints over every knot, over (total weight x 1 m);
+    - ``maximize`` / ``minimize``: ``quantity`` at knot ``at``, or ``design``: an expression of the design variables.
+    """
+
+    kind: TermKind
+    weight: float = 1.0
+    quantity: Quantity | None = None
+    at: Knot | None = None
+    design: str | None = None
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """Joint positions (rad or m) and velocities imposed at the first or the last knot (joint name -> value)."""
+
+    position: Mapping[str, float] = field(default_factory=dict)
+    velocity: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "position", _frozen_map(self.position))
+        object.__setattr__(self, "velocity", _frozen_map(self.velocity))
+
+
+@dataclass(frozen=True)
+class ReportItem:
+    """A figure to report: ``quantity`` at knot ``at``, or the time (s) phase ``phase_start`` starts."""
+
+    quantity: Quantity | None = None
+    at: Knot | None = None
+    phase_start: str | None = None
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """IPOPT's options and how a cold solve starts (``cold``: the default guess; ``coarse``: first the same
+    problem with ``coarse_knots`` knots in its longest phase, at most ``coarse_max_iter`` iterations; a fine
+    solve after a failed coarse one gets at most ``coarse_fail_iter``).  ``max_wall_time`` in s."""
+
+    max_iter: int = 1000
+    tol: float = 1e-8
+    linear_solver: str = "mumps"
+    print_level: int = 0
+    max_wall_time: float = 300.0
+    options: Mapping[str, object] = field(default_factory=dict)
+    start: Literal["cold", "coarse"] = "cold"
+    coarse_knots: int = 20
+    coarse_max_iter: int = 200
+    coarse_fail_iter: int = 150
+
+    def __post_init__(self):
+        object.__setattr__(self, "options", _frozen_map(self.options))
+
+
+@dataclass(frozen=True)
+class HybridProblem:
+    """One hybrid trajectory problem (see the module docstring for frames and units).
+
+    ``model``: the :class:`~ollie_mb.model.Model` (its design variables, if any, are decision
+    variables).  ``joints``: limits by joint name (a joint not listed is free and unbounded).
+    ``contacts``: by name.  ``phases``: in order.  ``events``: what starts a phase (by its name).
+    ``rule``: the integration rule (``euler``, ``trapezoidal``, ``hermite_simpson``).
+    ``parameters``: the values the problem was made with (reported); ``origin``: the
+    :class:`~ollie_mb.schedule.Schedule` it came from, or None (never read by the transcription).
+    """
+
+    model: object
+    phases: tuple[Phase, ...]
+    joints: Mapping[str, JointLimits] = field(default_factory=dict)
+    contacts: Mapping[str, Contact] = field(default_factory=dict)
+    events: tuple[Event, ...] = ()
+    initial: Boundary = Boundary()
+    final: Boundary = Boundary()
+    constraints: tuple[KnotBound, ...] = ()
+    design_constraints: tuple[DesignBound, ...] = ()
+    terms: tuple[Term, ...] = (Term("effort"),)
+    report: Mapping[str, ReportItem] = field(default_factory=dict)
+    rule: str = "trapezoidal"
+    solver: SolverOptions = SolverOptions()
+    name: str = "problem"
+    parameters: Mapping[str, object] = field(default_factory=dict)
+    source: tuple[str, str] | None = None  # (path, sha256) of the file it came from
+    origin: object = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self):
+        for f in ("phases", "events", "constraints", "design_constraints", "terms"):
+            object.__setattr__(self, f, tuple(getattr(self, f)))
+        for f in ("joints", "contacts", "report", "parameters"):
+            object.__setattr__(self, f, _frozen_map(getattr(self, f)))
+        problems = self.problems()
+        if problems:
+            raise ScheduleError(f"problem '{self.name}': " + "; ".join(problems))
+
+    # --- checks ------------------------------------------------------------
+    def problems(self) -> list[str]:
+        """What makes the problem inconsistent (names that do not exist, events that do not match)."""
+        out = []
+        names = [p.name for p in self.phases]
+        if not self.phases:
+            out.append("expected at least one phase")
+        if len(set(names)) != len(names):
+            out.append(f"phase names must be unique; found {', '.join(names)}")
+        for ph in self.phases:
+            for c in ph.contacts + (ph.clearance or ()):
+                if c not in self.contacts:
+                    out.append(f"phase '{ph.name}': no contact '{c}'; contacts: {', '.join(self.contacts) or 'none'}")
+            if ph.knots < 2:
+                out.append(f"phase '{ph.name}': expected at least 2 knots; found {ph.knots}")
+        for ev in self.events:
+            if ev.phase not in names:
+                out.append(f"event: no phase '{ev.phase}'; phases: {', '.join(names)}")
+            elif names.index(ev.phase) == 0:
+                out.append(f"event: the first phase '{ev.phase}' has no transition into it")
+            pts = ev.liftoffs + ((ev.impact.touchdown,) if ev.impact else ())
+            for c in pts:
+                if c not in self.contacts:
+                    out.append(f"event into '{ev.phase}': no contact '{c}'")
+        if len({ev.phase for ev in self.events}) != len(self.events):
+            out.append("at most one event per phase")
+        return out
+
+    # --- reading it ----------------------------------------------------------
+    @property
+    def total_knots(self) -> int:
+        return sum(p.knots for p in self.phases)
+
+    def event(self, phase: int) -> Event:
+        """The event that starts phase number ``phase`` (an empty one when it is entered smoothly)."""
+        name = self.phases[phase].name
+        return next((ev for ev in self.events if ev.phase == name), Event(name))
+
+    @property
+    def controlled_joints(self) -> list[str]:
+        """Names of the motion-controlled joints, in the order of ``joints``."""
+        return [n for n, js in self.joints.items() if js.controlled]
+
+    def knot(self, ref: Knot) -> int:
+        """Global index (0-based, phases laid end to end) of a :class:`Knot`; ValueError outside the grid."""
+        total = self.total_knots
+        if ref.phase is None:
+            if isinstance(ref.index, str):
+                return {"start": 0, "middle": total // 2, "end": total - 1}[ref.index]
+            k = ref.index if ref.index >= 0 else total + ref.index
+            if not 0 <= k < total:
+                raise ValueError(f"knot {ref.index} is outside 0..{total - 1}")
+            return k
+        start = 0
+        for ph in self.phases:
+            if ph.name == ref.phase:
+                n = ph.knots
+                k = {"start": 0, "middle": n // 2, "end": n - 1}.get(ref.index, ref.index)
+                k = k if k >= 0 else n + k
+                if not 0 <= k < n:
+                    raise ValueError(f"knot {ref.index} is outside phase '{ph.name}' (0..{n - 1})")
+                return start + k
+            start += ph.knots
+        raise ValueError(f"no phase '{ref.phase}'; phases: {', '.join(p.name for p in self.phases)}")
+
+    def frames_used(self) -> list[str]:
+        """Every model frame the problem refers to (contacts, constraints, terms), once each."""
+        frames = [p.frame for p in self.contacts.values()]
+        frames += [c.quantity.frame for c in self.constraints if c.quantity.frame]
+        frames += [t.quantity.frame for t in self.terms if t.quantity is not None and t.quantity.frame]
+        return list(dict.fromkeys(frames))
+
+    def all_parameters(self) -> dict:
+        """The model's arguments, the problem's parameters and ``g`` (m/s^2), by name."""
+        out = dict(getattr(self.model, "args", {}) or {})
+        out.update(self.parameters)
+        out["g"] = self.model.gravity
+        return out
+
+    def impact_law(self) -> str | None:
+        """The law of the first impact with restitution > 0 (None without one)."""
+        laws = [ev.impact.law for ev in self.events if ev.impact is not None and ev.impact.restitution > 0]
+        return laws[0] if laws else None
+
+    # --- variants --------------------------------------------------------------
+    def replace(self, **changes) -> "HybridProblem":
+        """A copy with some fields changed (:func:`dataclasses.replace`)."""
+        return replace(self, **changes)
+
+    def coarsened(self, knots: int) -> "HybridProblem | None":
+        """The same problem with at most ``knots`` knots in its longest phase (others in proportion, at least 3;
+        step bounds widened by the ratio of the intervals, so the phase durations allowed are the same).
+        None when it is already that coarse."""
+        longest = max(ph.knots for ph in self.phases)
+        if longest <= knots:
+            return None
+        ratio = knots / longest
+        phases = []
+        for ph in self.phases:
+            n = max(3, int(round(ph.knots * ratio)))
+            step = ph.step
+            if step is not None:
+                widen = (ph.knots - 1) / (n - 1)
+                step = (step[0] * widen, step[1] * widen)
+            phases.append(replace(ph, knots=n, step=step))
+        return replace(self, phases=tuple(phases))
+
+
+def as_problem(obj) -> HybridProblem:
+    """``obj`` itself when it is a :class:`HybridProblem`, else ``obj.to_problem()`` (a schedule)."""
+    if isinstance(obj, HybridProblem):
+        return obj
+    to_problem = getattr(obj, "to_problem", None)
+    if to_problem is None:
+        raise TypeError(f"expected a HybridProblem or a Schedule; found {type(obj).__name__}")
+    return to_problem()

@@ -1,0 +1,98 @@
+"""Row families *contacts* and *clearance*: where the model touches the ground, and where it must not go below it.
+
+An active contact is a point on the plane ``z = height`` (world frame, normal +z)
+pushing with a normal force >= 0 (the force's bound, :mod:`.layout`).  At which
+level it is held depends on the rule (:attr:`~ollie_mb.transcription.rules.Rule.contact_level`):
+zero normal acceleration at every knot from a first knot on the ground at rest along
+the normal (``acceleration``), or the point's height at every knot (``position``, with
+zero normal acceleration at the phase's last knot).  Every other point of the phase
+stays at or above its ground (clearance).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ScheduleError
+
+
+def contact_rows(lay, G, L, k: int) -> None:
+    """The rows holding phase ``L``'s active contacts at knot ``k`` (labels ``phase P, knot i: contact C ...``)."""
+    sym, q, v, a = lay.sym, lay.Q[k], lay.Vv[k], lay.A[k]
+    local = k - L.start
+    shared = local == 0 and L.index > 0
+    level = lay.rule.contact_level
+    last = k == L.end
+    for c in L.contacts:
+        frame = lay.points[c]
+        if level == "acceleration" or (last and c not in lay.zero_force_at_end.get(L.index, ())):
+            # zero normal acceleration: every knot for the trapezoidal rule (the
+            # phase starts on the ground at rest along the normal); the last knot
+            # for Euler, whose position rows leave that knot's force undetermined
+            az = (sym.jacobian(frame)(q) @ a + sym.drift(frame)(q, v))[2]
+            G.add(az, f"phase {L.name}, knot {local}: contact {c} does not accelerate off the ground")
+        if shared:
+            # shared q: held on the ground by the previous phase's rows (or its touchdown row)
+            continue
+        if k == 0:
+            _first_knot_rows(lay, G, L, c)
+            continue
+        if level == "position":
+            G.add(lay.point_z(c, q), f"phase {L.name}, knot {local}: contact {c} on the ground")
+
+
+def _first_knot_rows(lay, G, L, c: str) -> None:
+    """The trajectory starts on the ground (and, at acceleration level, at rest along the normal):
+    rows where the initial conditions leave freedom, a check where they fix everything."""
+    sym, q, v = lay.sym, lay.Q[0], lay.Vv[0]
+    rows = [("position", "on the ground", lay.point_z(c, q), "m")]
+    if lay.rule.contact_level == "acceleration":
+        rows.append(("velocity", "at rest along the normal", (sym.jacobian(lay.points[c])(q) @ v)[2], "m/s"))
+    for kind, what, expr, unit in rows:
+        val = fixed_value(expr, [(q, lay.q_idx[0]), (v, lay.v_idx[0])] + lay.design_block, lay.lbx, lay.ubx)
+        if val is None:
+            G.add(expr, f"phase {L.name}, knot 0: contact {c} {what}")
+        elif abs(val) > 1e-9:
+            source = lay.problem.source[0] if lay.problem.source else f"problem '{lay.problem.name}'"
+            raise ScheduleError(
+                f"{source}: initial.{kind} gives point '{c}' {val:+.4g} {unit} where phase "
+                f"'{L.name}' holds it {what}; expected initial conditions consistent with the contacts")
+
+
+def clearance_rows(lay, G, L, k: int) -> None:
+    """Every clearance point of phase ``L`` at or above its ground at knot ``k`` (none at a shared first knot,
+    none for a point touching down at the phase's last knot, none where the fixed bounds decide it)."""
+    if k - L.start == 0 and L.index > 0:
+        return
+    q, T = lay.Q[k], lay.T
+    for c in L.clearance:
+        if c in lay.touching_at_end.get(L.index, ()) and k == L.end:
+            continue  # held at its height by the touchdown row: no duplicate
+        expr = lay.point_z(c, q)
+        if (k in (0, T - 1) and depends_only_on(expr, q, lay.fixed_at(k))
+                and not (lay.design_block and ca.depends_on(expr, lay.design_block[0][0]))):
+            continue
+        G.add(expr, f"phase {L.name}, knot {k - L.start}: clearance of {c}", 0.0, np.inf)
+
+
+def fixed_value(expr, blocks, lbx, ubx) -> float | None:
+    """The value of ``expr`` when every variable it depends on is fixed by its bounds, else None.
+
+    ``blocks`` pairs each symbol vector with its indices into ``x``.
+    """
+    syms, vals = [], []
+    for sym, idx in blocks:
+        for j in range(sym.shape[0]):
+            if ca.depends_on(expr, sym[j]):
+                if lbx[idx[j]] != ubx[idx[j]]:
+                    return None
+            syms.append(sym[j])
+            vals.append(lbx[idx[j]] if np.isfinite(lbx[idx[j]]) else 0.0)
+    f = ca.Function("fixed", [ca.vertcat(*syms)], [expr])
+    return float(f(vals))
+
+
+def depends_only_on(expr, q, fixed: set[int]) -> bool:
+    """True when ``expr`` depends on no coordinate of ``q`` outside ``fixed``."""
+    return all(j in fixed or not ca.depends_on(expr, q[j]) for j in range(q.shape[0]))

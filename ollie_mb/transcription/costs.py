@@ -1,0 +1,69 @@
+"""Row family *costs*: the objective, the weighted sum of the problem's terms (minimized).
+
+Running terms (``effort``, ``torque``, ``force``) are integrated with the rule's
+quadrature (:meth:`~ollie_mb.transcription.rules.Rule.weights`: the trapezoidal
+weights ``h/2`` at each end of an interval, or Simpson's ``h/6, 4h/6, h/6`` with the
+midpoint); ``time`` is the sum of the steps (s); ``maximize``/``minimize`` read a
+quantity at a knot or an expression of the design variables; ``peak_torque`` is
+the epigraph variable of :mod:`.layout` (bounded by the limits' rows).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from . import dynamics
+from .constraints import quantity
+
+
+def objective(lay) -> ca.SX:
+    """The objective of ``lay``'s problem, a CasADi expression of the decision variables."""
+    problem, sym, W, controlled = lay.problem, lay.sym, lay.W, lay.controlled
+    f = ca.SX(0)
+    for term in problem.terms:
+        if term.weight == 0:
+            continue
+        if term.kind == "peak_torque":
+            f += term.weight * (lay.peak if lay.peak is not None else 0)
+        elif term.kind == "time":
+            f += term.weight * sum(lay.H[k] for L in lay.phases for k in range(L.start, L.end))
+        elif term.kind in ("maximize", "minimize"):
+            if term.design is not None:
+                from ..design import design_expression
+
+                val = design_expression(term.design, lay.design_syms)
+            else:
+                k = problem.knot(term.at)
+                val = quantity(sym, problem.model, term.quantity, lay.Q[k], lay.Vv[k])
+            f += (-1 if term.kind == "maximize" else 1) * term.weight * val
+        else:
+            f += term.weight * _integral(lay, term.kind)
+    return f
+
+
+def _running(lay, kind: str, q, v, a, fs, contacts):
+    """The integrand of a running term at one knot or midpoint."""
+    controlled = lay.controlled
+    if kind == "effort":
+        return ca.sumsqr(a[controlled]) if controlled else 0
+    if kind == "force":
+        return sum(fs[c] ** 2 for c in contacts) if contacts else 0
+    tau = dynamics.inverse_dynamics(lay.sym, q, v, a, [lay.points[c] for c in contacts],  # torque
+                                    [fs[c] * lay.W for c in contacts])
+    return ca.sumsqr(tau[controlled] / lay.W) if controlled else 0
+
+
+def _integral(lay, kind: str) -> ca.SX:
+    """The rule's quadrature of a running term over every phase."""
+    w_end, w_mid = lay.rule.weights()
+    H = lay.H
+    acc = ca.SX(0)
+    for L in lay.phases:
+        for k in range(L.start, L.start + L.knots):
+            # quadrature weight of knot k: its share of each adjacent step
+            wh = w_end * ((H[k - 1] if k > L.start else 0) + (H[k] if k < L.end else 0))
+            acc += wh * _running(lay, kind, lay.Q[k], lay.Vv[k], lay.A[k], lay.F[k], L.contacts)
+            m = lay.mids[k]
+            if m is not None:  # Simpson: 4/6 of the step at the midpoint
+                acc += w_mid * H[k] * _running(lay, kind, m.q, m.v, m.a, m.f, L.contacts)
+    return acc

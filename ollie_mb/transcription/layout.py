@@ -1,0 +1,229 @@
+"""The variable layout of the transcription: which decision variables a problem's knots hold.
+
+Knots are laid end to end through the phases (global index ``k``).  Every knot
+holds ``q, v, a`` (all joints) and the normal force of each active contact
+(scaled by the total weight ``W``, N); every interval of a phase holds a time
+step (s), all equal along the phase.  The last knot of a phase and the first of
+the next share ``q`` (a transition takes no time).  A rule with midpoints adds
+their variables per interval.  Design variables, when the model has a design,
+come first; the ``peak_torque`` epigraph variable, when a term asks for it, last
+(then the impulses of the impacts, added with their rows).
+
+:func:`lay_out` adds the variables with their bounds (joint limits, the initial
+and final conditions, a smoothly lifting contact's zero force) and returns the
+:class:`Layout` the row families read.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from . import hermite_simpson
+from .rules import Rule
+from .variables import VariableSet
+
+
+def nominal_step(lo: float, hi: float) -> float:
+    """A representative time step (s) within ``[lo, hi]``: their geometric mean."""
+    return float(np.sqrt(lo * hi)) if lo > 0 else 0.5 * (lo + hi)
+
+
+@dataclass
+class PhaseLayout:
+    """Where a phase's knots and variables live."""
+
+    name: str
+    index: int
+    start: int  # global index of the first knot
+    knots: int
+    contacts: list[str]  # contact names
+    clearance: list[str]
+    h_all: list = field(default_factory=list)  # indices of the phase's time steps (all equal)
+
+    @property
+    def h_idx(self) -> int:
+        """Index of the phase's first time step."""
+        return self.h_all[0]
+
+    @property
+    def end(self) -> int:
+        """Global index of the phase's last knot."""
+        return self.start + self.knots - 1
+
+
+@dataclass
+class Transition:
+    """What happens at the start of phase ``phase`` (global knot ``knot`` = first knot of it)."""
+
+    phase: int
+    knot: int
+    touchdown: object  # the problem's Impact, or None
+    liftoffs: list[str]
+    stay: list[str]
+    impulse_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    actuators: dict = field(default_factory=dict)  # controlled joint name -> (ImpactActuator, declared)
+
+
+@dataclass
+class Layout:
+    """The decision variables of one transcription and what the row families need to read them.
+
+    Symbols per global knot ``k``: ``Q[k], V[k], A[k]`` (nv each), ``F[k][contact]`` (force / W),
+    ``H[k]`` (the step of interval ``k -> k+1``, None at a phase's last knot), ``mids[k]`` (the
+    interval's midpoint, or None); their indices in ``x``: ``q_idx, v_idx, a_idx`` (T x nv),
+    ``f_idx[k][contact]``.
+    """
+
+    problem: object
+    sym: object
+    rule: Rule
+    W: float  # total weight (N): the scale of forces, efforts and impulses
+    points: dict  # contact -> frame
+    heights: dict  # contact -> ground height (m)
+    jidx: dict  # joint name -> velocity index
+    controlled: list[int]
+    free: list[int]
+    phases: list[PhaseLayout]
+    V: VariableSet
+    Q: list = field(default_factory=list)
+    Vv: list = field(default_factory=list)
+    A: list = field(default_factory=list)
+    F: list = field(default_factory=list)
+    H: list = field(default_factory=list)
+    mids: list = field(default_factory=list)
+    q_idx: np.ndarray = None
+    v_idx: np.ndarray = None
+    a_idx: np.ndarray = None
+    f_idx: list = field(default_factory=list)
+    h_nominal: dict = field(default_factory=dict)  # phase index -> nominal step (s), the defects' scale
+    touching_at_end: dict = field(default_factory=dict)  # phase index -> contacts that touch down as the next starts
+    zero_force_at_end: dict = field(default_factory=dict)  # phase index -> contacts lifting smoothly
+    peak: object = None  # the peak_torque epigraph variable, or None
+    design_block: list = field(default_factory=list)  # [(symbol, indices)] of the design variables
+    design_syms: dict = field(default_factory=dict)
+    design_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    lbx: np.ndarray = None  # the bounds after lay_out (of the knots' variables)
+    ubx: np.ndarray = None
+
+    @property
+    def T(self) -> int:
+        return len(self.Q)
+
+    @property
+    def joint_names(self) -> list[str]:
+        return list(self.problem.model.joint_names)
+
+    def point_z(self, p: str, q) -> ca.SX:
+        """Height of contact ``p`` above its ground (m) at configuration ``q``."""
+        return self.sym.position(self.points[p])(q)[2] - self.heights[p]
+
+    def fixed_at(self, knot: int) -> set[int]:
+        """Joints whose position at ``knot`` is fixed by its bounds."""
+        return {j for j in range(len(self.jidx)) if self.lbx[self.q_idx[knot][j]] == self.ubx[self.q_idx[knot][j]]}
+
+
+def joint_bounds(problem, jidx: dict, nv: int) -> tuple:
+    """``(q, v, a)`` bounds, each ``(lower, upper)`` arrays over the velocity coordinates."""
+    out = []
+    for kind in ("position", "velocity", "acceleration"):
+        lo, hi = np.full(nv, -np.inf), np.full(nv, np.inf)
+        for n, js in problem.joints.items():
+            r = getattr(js, kind)
+            if r:
+                lo[jidx[n]], hi[jidx[n]] = r
+        out.append((lo, hi))
+    return tuple(out)
+
+
+def total_weight(model) -> float:
+    """The model's total weight (N; 1 for a massless model): the scale of forces, efforts and impulses."""
+    W = float(sum(model.pinocchio.inertias[i].mass for i in range(model.pinocchio.njoints)) * model.gravity)
+    return W if W > 0 else 1.0
+
+
+def lay_out(problem, sym, rule: Rule) -> Layout:
+    """Add every knot's variables with their bounds; the :class:`Layout` of ``problem`` (see the module)."""
+    model = problem.model
+    nv = model.nv
+    jidx = {n: model.joint_index(n) for n in model.joint_names}
+    controlled = sorted(jidx[n] for n, js in problem.joints.items() if js.control == "acceleration")
+    V = VariableSet()
+    lay = Layout(problem=problem, sym=sym, rule=rule, W=total_weight(model),
+                 points={n: p.frame for n, p in problem.contacts.items()},
+                 heights={n: p.height for n, p in problem.contacts.items()},
+                 jidx=jidx, controlled=controlled, free=[i for i in range(nv) if i not in controlled], phases=[], V=V)
+    if getattr(sym, "design_size", 0):
+        dm = sym.design
+        P, lay.design_idx = V.add("design", dm.size, dm.lower, dm.upper, x0=dm.start)
+        V._labels[-dm.size:] = [f"design {n}" for n in dm.names]
+        lay.design_syms = {n: P[i] for i, n in enumerate(dm.names)}
+        lay.design_block = [(P, lay.design_idx)]
+        lay.sym = sym.bind(P)
+
+    start = 0
+    for i, ph in enumerate(problem.phases):
+        clearance = ph.clearance if ph.clearance is not None else [p for p in lay.points if p not in ph.contacts]
+        lay.phases.append(PhaseLayout(ph.name, i, start, ph.knots, list(ph.contacts), list(clearance)))
+        start += ph.knots
+    T = start
+    (qlb, qub), (vlb, vub), (alb, aub) = joint_bounds(problem, jidx, nv)
+
+    lay.Q, lay.Vv, lay.A, lay.H, lay.mids = [None] * T, [None] * T, [None] * T, [None] * T, [None] * T
+    lay.q_idx, lay.v_idx, lay.a_idx = (np.zeros((T, nv), int) for _ in range(3))
+    lay.F, lay.f_idx = [dict() for _ in range(T)], [dict() for _ in range(T)]
+    # One time step per interval, held equal along the phase by rows h[i+1] = h[i]:
+    # a single step variable per phase would couple every knot of the phase and
+    # fill the KKT factorization; the chain keeps it banded.
+    for L in lay.phases:
+        step_bounds = problem.phases[L.index].step_bounds()
+        for k in range(L.start, L.start + L.knots):
+            if k < L.end:
+                lay.H[k], idx = V.add(f"h[{L.name}][{k - L.start}]", 1, *step_bounds)
+                L.h_all.append(int(idx[0]))
+            if k == L.start and L.index > 0:
+                lay.Q[k], lay.q_idx[k] = lay.Q[k - 1], lay.q_idx[k - 1]  # shared with the previous phase's last knot
+            else:
+                lay.Q[k], lay.q_idx[k] = V.add(f"q[{k}]", nv, qlb, qub)
+            lay.Vv[k], lay.v_idx[k] = V.add(f"v[{k}]", nv, vlb, vub)
+            lay.A[k], lay.a_idx[k] = V.add(f"a[{k}]", nv, alb, aub)
+            for c in L.contacts:
+                s, i = V.add(f"f[{k}][{c}]", 1, 0.0, np.inf, x0=1.0 / max(len(L.contacts), 1))
+                lay.F[k][c], lay.f_idx[k][c] = s, int(i[0])
+            if rule.midpoint and k < L.end:
+                lay.mids[k] = hermite_simpson.add_variables(V, f"{k}+1/2", nv, (qlb, qub), (vlb, vub), (alb, aub), L.contacts)
+    # Integration defects are divided by a nominal step (a constant): in units of
+    # velocity and acceleration their gradients are O(1) in q, v and a alike,
+    # instead of O(h) in v and a, which conditions the KKT system.
+    lay.h_nominal = {L.index: nominal_step(*problem.phases[L.index].step_bounds()) for L in lay.phases}
+
+    # initial and final conditions (bounds)
+    for knot, b in ((0, problem.initial), (T - 1, problem.final)):
+        for n, val in b.position.items():
+            V.set_bounds(lay.q_idx[knot][jidx[n]], val, val)
+        for n, val in b.velocity.items():
+            V.set_bounds(lay.v_idx[knot][jidx[n]], val, val)
+
+    # points that touch down when the next phase starts: at the phase's last knot
+    # they are held at their height by the transition, not by a clearance row
+    for L in lay.phases[1:]:
+        ev = problem.event(L.index)
+        lay.touching_at_end[L.index - 1] = {ev.impact.touchdown} if ev.impact is not None else set()
+    # A contact that lifts off smoothly (no impact at that transition) has zero
+    # force at the phase's last knot: fix the variable (a row lambda = 0 beside the
+    # bound lambda >= 0 would be degenerate).  One that lifts off at an impact
+    # leaves by the impulse; its force before the impact is whatever it is.
+    for L in lay.phases[1:]:
+        ev = problem.event(L.index)
+        if ev.impact is None:
+            for c in ev.liftoffs:
+                V.set_bounds(lay.f_idx[L.start - 1][c], 0.0, 0.0)
+                lay.zero_force_at_end.setdefault(L.index - 1, set()).add(c)
+    lay.lbx, lay.ubx = V.lb, V.ub
+
+    # the largest |effort| of the controlled joints (over W x 1 m), when an objective term asks for it
+    if any(t.kind == "peak_torque" and t.weight != 0 for t in problem.terms) and controlled:
+        lay.peak, _ = V.add("peak_torque", 1, 0.0, np.inf, x0=0.0)
+    return lay
