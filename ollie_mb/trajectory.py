@@ -118,7 +118,8 @@ class Trajectory:
         Trapezoidal: velocities linear, positions their integral (cubic Hermite with
         the knot velocities); Hermite-Simpson: positions the cubic Hermite of the knots'
         ``q, v``, velocities its derivative (quadratic; at the midpoint it is the rule's
-        ``v_m``); Euler: piecewise linear.  At an impact the state after it is returned.
+        ``v_m``); Euler: piecewise linear (:meth:`ollie_mb.transcription.rules.Rule.interpolate`).
+        At an impact the state after it is returned.
         """
         time = float(np.clip(time, self.t[0], self.t[-1]))
         k = int(np.searchsorted(self.t, time, side="right") - 1)
@@ -129,19 +130,10 @@ class Trajectory:
             return self.q[k + 1].copy(), self.v[k + 1].copy()
         h = self.t[k + 1] - self.t[k]
         s = (time - self.t[k]) / h
-        v0, v1 = self.v[k], self.v[k + 1]
-        if self.rule == "trapezoidal":
-            v = v0 + s * (v1 - v0)
-            q = self.q[k] + h * (s * v0 + 0.5 * s * s * (v1 - v0))
-        elif self.rule == "hermite_simpson":
-            q0, q1 = self.q[k], self.q[k + 1]
-            h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-            q = h00 * q0 + h10 * h * v0 + h01 * q1 + h11 * h * v1
-            d00, d10, d01, d11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
-            v = (d00 * q0 + d01 * q1) / h + d10 * v0 + d11 * v1
-        else:
-            v = v1 if s > 0 else v0
-            q = self.q[k] + s * (self.q[k + 1] - self.q[k])
+        from .transcription.rules import RULES  # each rule carries its interpolant
+
+        rule = RULES.get(self.rule, RULES["euler"])
+        q, v = rule.interpolate(s, h, self.q[k], self.v[k], self.q[k + 1], self.v[k + 1])
         return q, v
 
     # --- files ------------------------------------------------------------------

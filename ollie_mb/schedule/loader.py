@@ -1,0 +1,307 @@
+"""Loading a schedule: YAML -> parameters -> substitution -> schema -> references -> :class:`Schedule`."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+from ..errors import InputError, ScheduleError, did_you_mean
+from ..resources import default_schedule
+from .expressions import RESERVED_NAMES, _non_finite, _substitute
+from .messages import _short, _validation_problems, field_path
+from .references import check_references, check_requirements
+from .spec import DesignVar, ScheduleSpec
+
+
+class Schedule:
+    """A validated schedule, its file and the values it was evaluated with.
+
+    Attributes: ``spec`` (the validated :class:`ScheduleSpec`), ``path``,
+    ``sha256`` (of the file), ``parameters`` (schedule parameters after overrides),
+    ``model_args`` (xacro values after overrides), ``model`` (the loaded
+    :class:`~ollie_mb.model.Model`).
+    """
+
+    def __init__(self, spec: ScheduleSpec, path: Path, sha256: str, parameters: dict, model_args: dict, model):
+        self.spec = spec
+        self.path = path
+        self.sha256 = sha256
+        self.parameters = parameters
+        self.model_args = model_args
+        self.model = model
+
+    @property
+    def total_knots(self) -> int:
+        return sum(p.knots for p in self.spec.phases)
+
+    def to_problem(self):
+        """This schedule as a :class:`~ollie_mb.problem.HybridProblem` (converted anew: ``spec`` may have been replaced)."""
+        from .to_problem import to_problem
+
+        return to_problem(self)
+
+    def all_parameters(self) -> dict:
+        """Every model and schedule value by name (model args, parameters, ``g``)."""
+        out = {k: v for k, v in self.model.args.items()}
+        out.update(self.parameters)
+        out["g"] = self.model.gravity
+        return out
+
+
+def _problems_error(path: Path, problems: list[str]) -> ScheduleError:
+    """One error for the file: a single line for one problem, else a list."""
+    grouped: dict[str, list[str]] = {}  # the same problem at several places (a point used by every phase): one line
+    for p in dict.fromkeys(problems):
+        where, sep, text = p.partition(": ")
+        grouped.setdefault(text if sep else p, []).append(where if sep else "")
+    problems = [(", ".join(w for w in wheres) + ": " + text) if any(wheres) else text for text, wheres in grouped.items()]
+    if len(problems) == 1:
+        return ScheduleError(f"{path}: {problems[0]}")
+    return ScheduleError(f"{path}: {len(problems)} problems in the schedule:", problems)
+
+
+def load_schedule(path: str | Path | None = None, overrides: dict | None = None) -> Schedule:
+    """Read, substitute, validate and cross-check a schedule file.
+
+    ``path`` defaults to the shipped ollie.  ``overrides`` maps a schedule
+    parameter or a xacro argument of the model to its new value.  Raises
+    :class:`~ollie_mb.errors.ScheduleError` (or ``ModelError``) naming the file,
+    the field and the value.
+    """
+    path = Path(path) if path is not None else default_schedule()
+    try:
+        return _load_schedule(path, dict(overrides or {}))
+    except RecursionError:
+        raise ScheduleError(f"{path}: the schedule nests too deeply (a recursive YAML alias?)") from None
+
+
+def _load_schedule(path: Path, overrides: dict) -> Schedule:
+    from ..errors import ModelError
+    from ..model import is_xacro, load_model, xacro_arguments
+    from ..resources import find_model_file, folder
+
+    try:
+        raw_bytes = path.read_bytes()
+    except FileNotFoundError:
+        raise ScheduleError(f"{path}: schedule file not found (expected a YAML file, e.g. experiments/schedules/ollie.yaml)") from None
+    except IsADirectoryError:
+        raise ScheduleError(f"{path}: expected a schedule file (YAML), found a folder") from None
+    except OSError as exc:
+        raise ScheduleError(f"{path}: cannot read the schedule: {exc.strerror or exc}") from None
+    from ..safe_yaml import YAMLInputError, load as load_yaml
+
+    try:
+        raw = load_yaml(raw_bytes.decode("utf-8"), str(path))
+    except YAMLInputError as exc:
+        raise ScheduleError(str(exc)) from None
+    except UnicodeDecodeError:
+        raise ScheduleError(f"{path}: expected a YAML text file (UTF-8), found binary data") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        context = getattr(exc, "context", None)
+        raise ScheduleError(f"{path}: malformed YAML{where}: {problem}" + (f" ({context})" if context else "")) from None
+    if not isinstance(raw, dict):
+        raise ScheduleError(
+            f"{path}: expected a mapping of schedule fields at the top level (name:, model:, phases:, ...), "
+            f"found {'an empty file' if raw is None else _short(raw)}"
+        )
+    bad_keys = [k for k in raw if not isinstance(k, str)]
+    if bad_keys:
+        raise ScheduleError(f"{path}: expected field names (text) at the top level, found {_short(bad_keys[0])}")
+
+    params = raw.get("parameters", {})
+    params = {} if params is None else params
+    if not isinstance(params, dict):
+        raise ScheduleError(f"{path}: parameters: expected a mapping of NAME: value, found {_short(params)}")
+    for k, v in params.items():
+        if not isinstance(k, str) or not k.isidentifier():
+            raise ScheduleError(f"{path}: parameters: expected a name (letters, digits, _); found {_short(k)}")
+        if k in RESERVED_NAMES:
+            raise ScheduleError(f"{path}: parameters.{k}: '{k}' is {RESERVED_NAMES[k]} in every expression and cannot "
+                                f"be redefined; found {_short(v)}. Expected another name")
+        if _non_finite(v):
+            raise ScheduleError(f"{path}: parameters.{k}: expected a finite number; found {_short(v)}")
+        if not isinstance(v, (int, float, str, bool)):
+            raise ScheduleError(f"{path}: parameters.{k}: expected a number, a word or '${{...}}'; found {_short(v)}")
+    model_raw = raw.get("model")
+    if not isinstance(model_raw, dict) or not isinstance(model_raw.get("path"), str):
+        found = "nothing" if model_raw is None else (
+            _short(model_raw.get("path")) if isinstance(model_raw, dict) else _short(model_raw))
+        raise ScheduleError(
+            f"{path}: model.path: expected the model file (a .urdf or .urdf.xacro), e.g. "
+            f"model: {{path: skateboard.urdf.xacro}}; found {found}"
+        )
+    model_file = find_model_file(model_raw["path"], path.parent)
+    if model_file is None:
+        raise ScheduleError(
+            f"{path}: model.path: model file not found: {model_raw['path']!r} (looked beside the schedule in "
+            f"{path.parent.resolve()}, in the working directory, and among the shipped models in "
+            f"{folder('xacro')} and {folder('urdf')})"
+        )
+    try:
+        declared = xacro_arguments(model_file) if is_xacro(model_file) else {}
+    except ModelError as exc:
+        raise ModelError(f"{path}: model.path: {exc}") from None
+
+    design_raw = raw.get("design")
+    design_names = [k for k in design_raw if isinstance(k, str)] if isinstance(design_raw, dict) else []
+    from ..safe_yaml import check_int
+
+    for k, v in overrides.items():  # the library's overrides (a sweep's values) as --set's
+        try:
+            check_int(v, f"override {k}")
+        except InputError as exc:
+            raise ScheduleError(f"{path}: {exc}") from None
+    unknown = [k for k in overrides if k not in params and k not in declared and k not in design_names]
+    if unknown:
+        known = list(params) + list(declared)
+        raise ScheduleError(
+            f"{path}: --set: unknown name(s) "
+            + ", ".join(f"'{k}'{did_you_mean(k, known)}" for k in unknown)
+            + f"; schedule parameters: {', '.join(params) or 'none'}; model arguments: {', '.join(declared) or 'none'}"
+        )
+    params = {**params, **{k: v for k, v in overrides.items() if k in params}}
+    names: dict[str, Any] = {"pi": math.pi}
+    # parameters may refer to earlier parameters
+    resolved_params: dict[str, Any] = {}
+    for k, v in params.items():
+        resolved_params[k] = _substitute(v, {**names, **resolved_params}, ("parameters", k), path)
+    names.update(resolved_params)
+
+    model_args_raw = model_raw.get("args", {})
+    model_args_raw = {} if model_args_raw is None else model_args_raw
+    if not isinstance(model_args_raw, dict):
+        raise ScheduleError(f"{path}: model.args: expected a mapping of xacro argument values, found {_short(model_args_raw)}")
+    model_args = {k: _substitute(v, names, ("model", "args", k), path) for k, v in model_args_raw.items()}
+    model_args.update({k: v for k, v in overrides.items() if k in declared and k not in params})
+    bad_args = [k for k in model_args if k not in declared]
+    if bad_args:
+        raise ScheduleError(
+            f"{path}: model.args: the model {model_file.name} declares no xacro argument "
+            + ", ".join(f"'{k}'{did_you_mean(k, declared)}" for k in bad_args)
+            + f"; it declares: {', '.join(declared) or 'none'}"
+        )
+    for k, v in model_args.items():
+        if _non_finite(v) or not isinstance(v, (int, float, str, bool)):
+            via = " (from --set)" if k in overrides else ""
+            raise ScheduleError(f"{path}: model.args.{k}: expected a finite number (or a word){via}; found {_short(v)}")
+    design_vars = _design_variables(design_raw, names, overrides, model_args, declared, is_xacro(model_file), path)
+    try:
+        model = load_model(model_file, model_args)
+        if design_vars is not None:
+            from ..design import read_urdf_number, with_design
+
+            if not is_xacro(model_file):
+                design_vars = [v if v.start is not None else
+                               type(v)(v.name, v.lower, v.upper, read_urdf_number(model.urdf, v.locator, str(model_file)), v.locator)
+                               for v in design_vars]
+                for v in design_vars:
+                    if not v.lower <= v.start <= v.upper:
+                        raise ScheduleError(f"{path}: design.{v.name}: the start value {v.start:g} is outside the bounds "
+                                            f"[{v.lower:g}, {v.upper:g}]; give design.{v.name}.start")
+            model = with_design(model, design_vars)
+    except ModelError as exc:
+        raise ModelError(f"{path}: model: {exc}") from None
+    if design_vars:
+        used = _design_references(raw, {v.name for v in design_vars}, ())
+        if used:
+            raise _problems_error(path, used)
+    for k, v in model.args.items():
+        if isinstance(v, float):
+            names.setdefault(k, v)
+
+    written = {k: v for k, v in raw.items() if k != "parameters"}
+    body = _substitute(written, names, (), path)
+    body["parameters"] = resolved_params
+    body["model"] = {**{k: v for k, v in model_raw.items() if k not in ("path", "args")},
+                     "path": str(model_file), "args": model_args}
+    written["parameters"] = raw.get("parameters")
+    try:
+        spec = ScheduleSpec.model_validate(body)
+    except ValidationError as exc:
+        raise _problems_error(path, _validation_problems(exc, body, written, overrides)) from None
+
+    problems = check_references(spec, model)
+    if problems:
+        raise _problems_error(path, problems)
+    check_requirements(spec, path, raw.get("requires"))
+    return Schedule(spec, path.resolve(), hashlib.sha256(raw_bytes).hexdigest(), resolved_params, model.args, model)
+
+
+def _design_variables(design_raw, names: dict, overrides: dict, model_args: dict, declared: dict, xacro: bool, path: Path):
+    """The schedule's design variables (``design.NAME: {bounds, start, urdf}``), their start
+    values set into ``model_args`` for a xacro model; None when the section is absent or
+    malformed (the schema check then reports it)."""
+    from ..design import DesignVariable, parse_locator
+
+    if not design_raw or not isinstance(design_raw, dict):
+        return None
+    body = _substitute(design_raw, names, ("design",), path)
+    try:
+        specs = {k: DesignVar.model_validate(v) for k, v in body.items()}
+    except ValidationError:
+        return None  # reported with the whole schedule's validation
+    out = []
+    for name, d in specs.items():
+        where = f"{path}: design.{name}"
+        lo, hi = d.bounds
+        start = d.start
+        if name in overrides:
+            try:
+                start = float(overrides[name])
+            except (TypeError, ValueError):
+                raise ScheduleError(f"{where}: --set {name}: expected a number; found {_short(overrides[name])}") from None
+        loc = None
+        if xacro:
+            if d.urdf is not None:
+                raise ScheduleError(f"{where}.urdf: the model is a xacro: a design variable is one of its arguments "
+                                    f"({', '.join(declared)}), named by the key; drop urdf:")
+            if name not in declared:
+                raise ScheduleError(f"{where}: the model declares no xacro argument '{name}'{did_you_mean(name, declared)}; "
+                                    f"it declares: {', '.join(declared) or 'none'}")
+            if start is None:
+                given = model_args.get(name, declared[name])
+                try:
+                    start = float(given)
+                except (TypeError, ValueError):
+                    raise ScheduleError(f"{where}: the argument's value {_short(given)} is not a number") from None
+            model_args[name] = start
+        else:
+            if d.urdf is None:
+                raise ScheduleError(f"{where}.urdf: a plain URDF's design variable names its number, e.g. "
+                                    f"urdf: 'joint elbow origin z' or 'link forearm mass'")
+            try:
+                loc = parse_locator(d.urdf)
+            except ValueError as exc:
+                raise ScheduleError(f"{where}.urdf: {exc}") from None
+        if start is not None and not lo <= start <= hi:
+            raise ScheduleError(f"{where}: the start value {start:g} is outside the bounds [{lo:g}, {hi:g}]")
+        out.append(DesignVariable(name, float(lo), float(hi), None if start is None else float(start), loc))
+    return out
+
+
+def _design_references(node, design: set, loc: tuple) -> list[str]:
+    """Fields whose ``${...}`` expressions use a design variable (they would be fixed at its start value)."""
+    out = []
+    if isinstance(node, str) and "${" in node:
+        hit = sorted(set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", node)) & design)
+        if hit:
+            out.append(f"{field_path(loc)}: {node!r} uses the design variable(s) {', '.join(hit)}, which would be "
+                       f"fixed at the start value; a field of the schedule cannot follow a design variable")
+    elif isinstance(node, dict):
+        for k, v in node.items():
+            if loc == () and k in ("design", "design_constraints", "model"):
+                continue
+            out += _design_references(v, design, loc + (k,))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            out += _design_references(v, design, loc + (i,))
+    return out

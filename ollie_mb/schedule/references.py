@@ -1,0 +1,275 @@
+"""Checks of a validated schedule against itself and its model: names, transitions, requirements."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..errors import ScheduleError, did_you_mean
+from .spec import JointSpec, ScheduleSpec, Touchdown
+
+
+class RequestRefused(ScheduleError):
+    """A request the schedule declares it cannot meet (``requires:``): refused before solving."""
+
+
+def check_requirements(spec: ScheduleSpec, path: Path, written=None) -> None:
+    """Raise :class:`RequestRefused` naming the first ``requires`` entry the values do not meet."""
+    for i, req in enumerate(spec.requires):
+        lo = -math.inf if req.min is None else req.min
+        hi = math.inf if req.max is None else req.max
+        if not lo <= req.value <= hi:
+            src = ""
+            if isinstance(written, list) and i < len(written) and isinstance(written[i], dict):
+                src = f" ('{written[i].get('value')}')"
+            bound = f"below the minimum {lo:.4g}" if req.value < lo else f"above the maximum {hi:.4g}"
+            raise RequestRefused(f"{path}: requires[{i}]: value {req.value:.4g}{src} is {bound}: {req.message}")
+
+
+def resolve_knot(spec: ScheduleSpec, ref) -> int:
+    """Global knot index (0-based, phases laid end to end) of a knot reference.
+
+    ``middle`` is knot ``T // 2`` of the whole trajectory (the paper's
+    ``y_{T/2}``); a phase reference counts inside the phase.
+    """
+    total = sum(p.knots for p in spec.phases)
+    pos = {"start": 0, "middle": total // 2, "end": total - 1}
+    if isinstance(ref, str):
+        return pos[ref]
+    if isinstance(ref, int):
+        k = ref if ref >= 0 else total + ref
+        if not 0 <= k < total:
+            raise ValueError(f"knot {ref} is outside 0..{total - 1}")
+        return k
+    start = 0
+    for ph in spec.phases:
+        if ph.name == ref.phase:
+            n = ph.knots
+            k = {"start": 0, "middle": n // 2, "end": n - 1}.get(ref.knot, ref.knot)
+            k = k if k >= 0 else n + k
+            if not 0 <= k < n:
+                raise ValueError(f"knot {ref.knot} is outside phase '{ph.name}' (0..{n - 1})")
+            return start + k
+        start += ph.knots
+    names = [ph.name for ph in spec.phases]
+    raise ValueError(f"no phase '{ref.phase}'{did_you_mean(ref.phase, names)}; phases: {', '.join(names)}")
+
+
+def duplicate_problems(spec: ScheduleSpec) -> list[str]:
+    """A name listed twice where each may appear once: a contact (its force would be split in two), a
+    clearance point, a point in one transition's events; two contacts of a phase on one frame."""
+    problems: list[str] = []
+
+    def once(items, where: str, what: str):
+        seen: dict = {}
+        for j, x in enumerate(items):
+            if x in seen:
+                problems.append(f"{where}[{j}]: '{x}' is listed twice (also at {where}[{seen[x]}]); expected each {what} once")
+            else:
+                seen.setdefault(x, j)
+
+    for i, ph in enumerate(spec.phases):
+        where = f"phases[{i}]"
+        once(ph.contacts, f"{where}.contacts", "contact")
+        once(ph.clearance or [], f"{where}.clearance", "point")
+        events = [ev.touchdown if isinstance(ev, Touchdown) else ev.liftoff for ev in ph.enter]
+        once(events, f"{where}.enter", "point (one event per point and transition)")
+        frames: dict = {}
+        for j, c in enumerate(dict.fromkeys(ph.contacts)):
+            p = spec.points.get(c)
+            if p is None:
+                continue
+            if p.frame in frames:
+                problems.append(f"{where}.contacts: '{frames[p.frame]}' and '{c}' are both the frame '{p.frame}'; "
+                                f"expected contacts at distinct frames")
+            frames.setdefault(p.frame, c)
+    return problems
+
+
+def check_references(spec: ScheduleSpec, model) -> list[str]:
+    """Every name the schedule uses must exist: frames and joints in the model,
+    points, phases; transitions must agree with the change of contacts."""
+    problems: list[str] = []
+    frames = set(model.frame_names)
+    joints = list(model.joint_names)
+    m = model.pinocchio
+    if m.nq != m.nv:
+        problems.append(f"model: {model.path.name} has nq={m.nq} != nv={m.nv}; only models with one coordinate per velocity are supported")
+
+    def joint_ok(name, where):
+        if name not in joints:
+            problems.append(f"{where}: the model {model.path.name} has no joint '{name}'{did_you_mean(name, joints)}; its joints: {', '.join(joints)}")
+            return False
+        return True
+
+    def point_ok(name, where):
+        if name not in spec.points:
+            declared = (f"expected one of the declared points: {', '.join(spec.points)}" if spec.points else
+                        "the schedule declares no points (points: {NAME: {frame: FRAME, height: H}})")
+            problems.append(f"{where}: no point '{name}'{did_you_mean(name, spec.points)}; {declared}")
+            return False
+        return True
+
+    for jn in spec.joints:
+        joint_ok(jn, f"joints.{jn}")
+    def frame_problem(name, where):
+        hint = did_you_mean(name, frames)
+        listed = "" if hint else f"; its frames: {', '.join(f for f in model.frame_names if f != 'universe')}"
+        return f"{where}: the model {model.path.name} has no frame '{name}'{hint}{listed}"
+
+    for pn, p in spec.points.items():
+        if p.frame not in frames:
+            problems.append(frame_problem(p.frame, f"points.{pn}.frame"))
+        elif m.frames[m.getFrameId(p.frame)].parentJoint == 0:
+            problems.append(f"points.{pn}.frame: '{p.frame}' is fixed to the world (no joint of {model.path.name} "
+                            f"moves it), so it cannot touch or leave the ground; expected a frame on a moving body")
+    problems += duplicate_problems(spec)
+    names = [p.name for p in spec.phases]
+    for i, n in enumerate(names):
+        if names.index(n) != i:
+            problems.append(f"phases[{i}].name: '{n}' is used by phases[{names.index(n)}] too; phase names must be unique")
+    prev: set[str] = set()
+    for i, ph in enumerate(spec.phases):
+        where = f"phases[{i}]"
+        for j, c in enumerate(ph.contacts):
+            point_ok(c, f"{where}.contacts[{j}]")
+        for j, c in enumerate(ph.clearance or []):
+            point_ok(c, f"{where}.clearance[{j}]")
+        for gn in ph.guess:
+            joint_ok(gn, f"{where}.guess.{gn}")
+        cur = set(ph.contacts)
+        if i == 0 and ph.enter:
+            problems.append(f"{where}.enter: the first phase has no transition into it; found {len(ph.enter)} event(s)")
+        if i > 0:
+            touched, lifted = set(), set()
+            for j, ev in enumerate(ph.enter):
+                w = f"{where}.enter[{j}]"
+                if isinstance(ev, Touchdown):
+                    if not point_ok(ev.touchdown, f"{w}.touchdown"):
+                        touched.add(ev.touchdown)  # reported once: not again as an undeclared landing
+                        continue
+                    if ev.touchdown in prev:
+                        problems.append(f"{w}.touchdown: '{ev.touchdown}' is already in contact in phases[{i - 1}]")
+                    if ev.touchdown in cur and ev.restitution != 0:
+                        problems.append(
+                            f"{w}.restitution: '{ev.touchdown}' stays in contact in this phase, so it must land plastically (0); found {ev.restitution:g}"
+                        )
+                    if ev.law == "guard" and ev.joint is not None:
+                        joint_ok(ev.joint, f"{w}.joint")
+                    if ev.law == "newton" and ev.joint is not None and ev.joint not in joints:
+                        joint_ok(ev.joint, f"{w}.joint")
+                    problems += impact_actuator_problems(spec, ev, w, prev & cur)
+                    touched.add(ev.touchdown)
+                else:
+                    if not point_ok(ev.liftoff, f"{w}.liftoff"):
+                        lifted.add(ev.liftoff)
+                        continue
+                    if ev.liftoff not in prev or ev.liftoff in cur:
+                        problems.append(f"{w}.liftoff: '{ev.liftoff}' must be a contact of phases[{i - 1}] and not of this phase")
+                    lifted.add(ev.liftoff)
+            if sum(isinstance(ev, Touchdown) for ev in ph.enter) > 1:
+                problems.append(f"{where}.enter: at most one touchdown per transition")
+            for c in sorted(cur - prev - touched):
+                problems.append(f"{where}.contacts: '{c}' is not in contact in phases[{i - 1}]; declare how it lands: enter: [{{touchdown: {c}}}]")
+            for c in sorted(prev - cur - lifted):
+                problems.append(f"{where}.contacts: '{c}' leaves the ground; declare enter: [{{liftoff: {c}}}]")
+        prev = cur
+    for section in ("initial", "final"):
+        b = getattr(spec, section)
+        for kind in ("position", "velocity"):
+            for jn, val in getattr(b, kind).items():
+                if joint_ok(jn, f"{section}.{kind}.{jn}"):
+                    bounds = getattr(spec.joints[jn], kind) if jn in spec.joints else None
+                    if bounds is not None and not bounds[0] <= val <= bounds[1]:
+                        problems.append(f"{section}.{kind}.{jn}: {val:g} is outside joints.{jn}.{kind} "
+                                        f"[{bounds[0]:g}, {bounds[1]:g}]; expected a value within the bounds")
+    for i, c in enumerate(spec.constraints):
+        if c.joint is not None and c.joint in spec.joints:
+            bounds = getattr(spec.joints[c.joint], "velocity" if c.derivative else "position")
+            lo, hi = (c.equals, c.equals) if c.equals is not None else (c.min, c.max)
+            if bounds is not None and ((lo is not None and lo > bounds[1]) or (hi is not None and hi < bounds[0])):
+                kind = "velocity" if c.derivative else "position"
+                asked = (f"= {c.equals:g}" if c.equals is not None else
+                         " and ".join(t for t in (c.min is not None and f">= {c.min:g}", c.max is not None and f"<= {c.max:g}") if t))
+                problems.append(f"constraints[{i}]: asks {c.joint} {asked}, outside joints.{c.joint}.{kind} "
+                                f"[{bounds[0]:g}, {bounds[1]:g}]; expected a value the bounds allow")
+
+    def quantity_ok(q, where):
+        if q.joint is not None:
+            joint_ok(q.joint, f"{where}.joint")
+        if q.frame is not None and q.frame not in frames:
+            problems.append(frame_problem(q.frame, f"{where}.frame"))
+        if q.at is not None:
+            try:
+                resolve_knot(spec, q.at)
+            except ValueError as exc:
+                problems.append(f"{where}.at: {exc}")
+
+    for i, c in enumerate(spec.constraints):
+        quantity_ok(c, f"constraints[{i}]")
+    design = getattr(model, "design", None)
+    design_names = list(design.names) if design is not None else []
+
+    def design_ok(text, where):
+        from ..design import design_expression
+
+        try:
+            design_expression(text, {n: 1.0 for n in design_names})
+        except (ValueError, ZeroDivisionError) as exc:
+            problems.append(f"{where}: {exc}")
+
+    for i, t in enumerate(spec.objective):
+        if t.term in ("maximize", "minimize") and t.design is not None:
+            design_ok(t.design, f"objective[{i}].design")
+        elif t.term in ("maximize", "minimize"):
+            quantity_ok(t, f"objective[{i}]")
+    for i, c in enumerate(spec.design_constraints):
+        design_ok(c.expr, f"design_constraints[{i}].expr")
+    for name, r in spec.report.items():
+        if r.phase_start is not None:
+            if r.phase_start not in names:
+                problems.append(f"report.{name}.phase_start: no phase '{r.phase_start}'{did_you_mean(r.phase_start, names)}; "
+                                f"phases: {', '.join(names)}")
+        else:
+            quantity_ok(r, f"report.{name}")
+    return problems
+
+
+def torque_limited(js: JointSpec) -> bool:
+    """True when the joint's effort is bounded (``effort`` or ``torque_speed``)."""
+    return js.effort is not None or js.torque_speed is not None
+
+
+def impact_actuator_problems(spec: ScheduleSpec, ev: Touchdown, where: str, stay: set[str]) -> list[str]:
+    """What is wrong with a touchdown's actuator declarations (and the guard's scope)."""
+    problems = []
+    controlled = [n for n, js in spec.joints.items() if js.control == "acceleration"]
+    for jn in ev.actuators:
+        if jn not in controlled:
+            problems.append(f"{where}.actuators.{jn}: '{jn}' is not a motion-controlled joint{did_you_mean(jn, controlled)}; "
+                            f"expected one of: {', '.join(controlled) or '(none: no joint has control: acceleration)'}")
+    if ev.law == "guard":
+        if stay:
+            problems.append(f"{where}.law: guard changes only v[{ev.joint}] and keeps every other velocity, so it cannot keep "
+                            f"{', '.join(sorted(stay))} (staying down through the impact) at rest on the ground; "
+                            f"expected law: newton here (it zeroes the staying contacts' normal velocity)")
+        for jn in controlled:
+            act, declared = ev.actuator(jn)
+            if declared and act.law == "free":
+                problems.append(f"{where}.actuators.{jn}: the guard keeps v[{jn}] (hold); found free; expected law: newton for a free actuator")
+            elif torque_limited(spec.joints[jn]):
+                problems.append(f"{where}.law: guard keeps v[{jn}] by an unbounded impulse, but joints.{jn} is torque-limited; "
+                                f"expected law: newton with actuators: {{{jn}: free}} or {{{jn}: {{law: hold, duration: S}}}}")
+        return problems
+    for jn in controlled:
+        act, declared = ev.actuator(jn)
+        limited = torque_limited(spec.joints[jn])
+        if act.law == "hold" and act.duration is None and limited:
+            found = "hold with no duration" if declared else "nothing (the default is an unbounded hold)"
+            problems.append(f"{where}.actuators.{jn}: joints.{jn} is torque-limited, so it cannot take an unbounded impulse at the "
+                            f"impact; found {found}; expected {jn}: free or {jn}: {{law: hold, duration: S}} "
+                            f"(impulse <= effort limit x S)")
+        if act.law == "hold" and act.duration is not None and not limited:
+            problems.append(f"{where}.actuators.{jn}.duration: a bounded hold needs an effort limit on joints.{jn} "
+                            f"(effort or torque_speed); found none")
+    return problems

@@ -1,0 +1,383 @@
+"""The schedule file's schema: pydantic models of every field (after parameters are substituted).
+
+Unions whose branch the value's shape decides (an event, an impact actuator, a knot
+reference) are discriminated (:func:`pydantic.Discriminator`), so a mistake is reported
+against the branch the user meant.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+
+Number = Annotated[float, Field(allow_inf_nan=False)]
+MAX_KNOTS = 100_000  # knots per phase: a bound against a typo's endless build (5 phases x 100 knots is the ollie)
+Range = tuple[Number, Number]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _check_range(v: Range | None) -> Range | None:
+    if v is not None and v[0] > v[1]:
+        raise ValueError(f"expected [lower, upper] with lower <= upper (here lower {v[0]:g} > upper {v[1]:g})")
+    return v
+
+
+class ModelRef(_Strict):
+    """The model file (``.urdf`` or ``.urdf.xacro``) and its xacro argument values."""
+
+    path: str
+    args: dict[str, Union[Number, str]] = {}
+
+
+class JointSpec(_Strict):
+    """Bounds of one joint; ``control: acceleration`` makes it motion-controlled.
+
+    A motion-controlled joint's acceleration (rad/s^2 or m/s^2) is a control with
+    the given bounds; its effort is whatever the motion needs (reported).  Other
+    joints are free: their rows of the dynamics hold with zero effort.
+    """
+
+    control: Literal["acceleration"] | None = None
+    position: Range | None = None
+    velocity: Range | None = None
+    acceleration: Range | None = None
+    effort: Range | None = None
+    torque_speed: "TorqueSpeed | None" = None
+
+    _ranges = field_validator("position", "velocity", "acceleration", "effort")(_check_range)
+
+    @model_validator(mode="after")
+    def _control_bounds(self):
+        if self.control is None and (self.acceleration is not None or self.effort is not None or self.torque_speed is not None):
+            raise ValueError("acceleration, effort and torque_speed bounds need control: acceleration")
+        return self
+
+
+class TorqueSpeed(_Strict):
+    """Motor line ``|effort| <= stall * (1 - |velocity| / free_speed)`` (N m, rad/s)."""
+
+    stall: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    free_speed: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+
+JointSpec.model_rebuild()
+
+
+class Point(_Strict):
+    """A named model frame and the height z (m, world frame) at which it touches the ground."""
+
+    frame: str
+    height: Number = 0.0
+
+
+class ImpactActuator(_Strict):
+    """What a motion-controlled joint's actuator does during an impact (which takes no time).
+
+    ``law: hold`` — the joint is locked: its velocity is continuous through the
+    impact and the actuator delivers whatever impulse (N m s for a revolute
+    joint, N s for a prismatic one) that needs.  With ``duration`` (s, the
+    impact's real duration, an idealisation declared in the schedule) that
+    impulse is bounded by the joint's effort limit times the duration:
+    ``effort`` gives ``[lo, hi] x duration``; ``torque_speed`` gives
+    ``|impulse| <= duration x stall (1 - |velocity| / free_speed)`` at the held
+    velocity.  A joint with an effort limit cannot hold without ``duration``.
+    ``law: free`` — no impulsive effort: the joint's row of the momentum balance
+    holds with zero impulse (its velocity jumps as the impact makes it);
+    ``duration`` is then only recorded.
+    """
+
+    law: Literal["hold", "free"]
+    duration: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+
+
+DEFAULT_ACTUATOR = ImpactActuator(law="hold")  # a joint without an effort limit that a touchdown does not name
+
+
+class Touchdown(_Strict):
+    """A point reaches the ground at the start of a phase, with an impact.
+
+    ``law: newton`` — Newton's restitution at the point: its normal velocity after
+    is ``-restitution`` times the one before, by a non-negative normal impulse;
+    each motion-controlled joint does what ``actuators`` declares for it
+    (:class:`ImpactActuator`: ``hold``, ``free``, or ``hold`` with an impulse
+    bound ``duration``); a joint it does not name holds (the paper's
+    assumption), unless the joint has an effort limit: then it must be named.
+    ``law: guard`` — the paper's guard: the velocity of ``joint`` is multiplied by
+    ``-restitution``, every other velocity is unchanged (motion-controlled joints
+    hold).  It cannot keep contacts that stay down at rest, so it is refused
+    where a contact stays down through the impact.
+    A point that is a contact of the new phase must land plastically
+    (``restitution: 0``); otherwise it strikes and leaves.
+    """
+
+    touchdown: str
+    law: Literal["newton", "guard"] = "newton"
+    restitution: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 0.0
+    joint: str | None = None
+    actuators: dict[str, Union[Literal["hold", "free"], ImpactActuator]] = {}
+
+    def actuator(self, joint: str) -> tuple[ImpactActuator, bool]:
+        """``(law, declared)`` of a motion-controlled joint at this impact."""
+        a = self.actuators.get(joint)
+        if a is None:
+            return DEFAULT_ACTUATOR, False
+        return (ImpactActuator(law=a) if isinstance(a, str) else a), True
+
+    @model_validator(mode="after")
+    def _guard_joint(self):
+        if self.law == "guard" and self.joint is None:
+            raise ValueError("law: guard needs the joint whose velocity it reverses (joint: NAME)")
+        return self
+
+
+class Liftoff(_Strict):
+    """A contact of the previous phase leaves the ground: its force is 0 at the phase's last knot."""
+
+    liftoff: str
+
+
+class Phase(_Strict):
+    """One contact mode: the active contacts, the knots, the time-step bounds (s)."""
+
+    name: str
+    contacts: list[str] = []
+    knots: Annotated[int, Field(ge=2, le=MAX_KNOTS)]
+    step: Range | None = None
+    duration: Range | None = None
+    clearance: list[str] | None = None
+    enter: list[Union[Touchdown, Liftoff]] = []
+    guess: dict[str, Number] = {}
+
+    _ranges = field_validator("step", "duration")(_check_range)
+
+    @field_validator("step", "duration")
+    @classmethod
+    def _positive(cls, v):
+        if v is not None and v[0] < 0:
+            raise ValueError("expected time bounds >= 0 s")
+        return v
+
+
+class Boundary(_Strict):
+    """Joint positions and velocities imposed at the first or last knot."""
+
+    position: dict[str, Number] = {}
+    velocity: dict[str, Number] = {}
+
+
+KnotRef = Union[int, Literal["start", "middle", "end"], "PhaseKnot"]
+
+
+class PhaseKnot(_Strict):
+    """A knot of one phase: an index from 0 (negative from the end) or start/middle/end."""
+
+    phase: str
+    knot: Union[int, Literal["start", "middle", "end"]] = "start"
+
+
+class Quantity(_Strict):
+    """What a knot constraint or objective term reads: a joint coordinate (or its
+    velocity with ``derivative: 1``) or one world coordinate of a frame (m)."""
+
+    joint: str | None = None
+    derivative: Literal[0, 1] = 0
+    frame: str | None = None
+    axis: Literal["x", "y", "z"] = "z"
+
+    @model_validator(mode="after")
+    def _one(self):
+        if (self.joint is None) == (self.frame is None):
+            raise ValueError("give exactly one of joint or frame")
+        return self
+
+
+class _Bounded(_Strict):
+    """A value that ``equals`` a number or lies within ``[min, max]`` (either side may be open)."""
+
+    equals: Number | None = None
+    min: Number | None = None
+    max: Number | None = None
+
+    @model_validator(mode="after")
+    def _bound(self):
+        if self.equals is None and self.min is None and self.max is None:
+            raise ValueError("give equals, or min and/or max")
+        if self.equals is not None and (self.min is not None or self.max is not None):
+            raise ValueError("give equals or min/max, not both")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ValueError(f"min {self.min:g} is greater than max {self.max:g}")
+        return self
+
+    def bounds(self) -> tuple[float, float]:
+        """``(lower, upper)`` of the row: ``(equals, equals)``, or ``min``/``max`` with open sides infinite."""
+        if self.equals is not None:
+            return self.equals, self.equals
+        return (-math.inf if self.min is None else self.min, math.inf if self.max is None else self.max)
+
+
+class KnotConstraint(Quantity, _Bounded):
+    """``quantity`` at knot ``at`` equals a value or lies within ``[min, max]``."""
+
+    at: KnotRef
+
+
+class Term(_Strict):
+    """One weighted objective term.
+
+    - ``effort``: integral of the sum of squared controls (accelerations) dt;
+    - ``torque``: integral of the sum of squared motion-controlled efforts dt, over (total weight x 1 m)^2;
+    - ``force``: integral of the sum of squared contact forces dt, over (total weight)^2;
+    - ``time``: total duration (s);
+    - ``peak_torque``: the largest |effort| of the motion-controlled joints over every knot,
+      over (total weight x 1 m) (an epigraph variable bounds each knot's effort);
+    - ``maximize`` / ``minimize``: a quantity at a knot, or ``design:`` an expression
+      of the design variables (e.g. ``"L + 2*w"``, in their units).
+    """
+
+    term: Literal["effort", "torque", "force", "time", "maximize", "minimize", "peak_torque"]
+    weight: Number = 1.0
+    joint: str | None = None
+    derivative: Literal[0, 1] = 0
+    frame: str | None = None
+    axis: Literal["x", "y", "z"] = "z"
+    at: KnotRef | None = None
+    design: str | None = None
+
+    @model_validator(mode="after")
+    def _quantity(self):
+        if self.term in ("maximize", "minimize") and self.design is not None:
+            if self.joint is not None or self.frame is not None or self.at is not None:
+                raise ValueError(f"term {self.term} with design takes no joint, frame or at")
+        elif self.term in ("maximize", "minimize"):
+            if (self.joint is None) == (self.frame is None) or self.at is None:
+                raise ValueError(f"term {self.term} needs one of joint or frame, and at")
+        return self
+
+
+class DesignVar(_Strict):
+    """A design variable (a decision variable of the NLP that changes the model).
+
+    For a xacro model its name is a declared xacro argument; for a plain URDF,
+    ``urdf`` names the number it sets: ``"joint NAME origin x|y|z"``,
+    ``"link NAME mass"``, ``"link NAME com x|y|z"`` or ``"link NAME inertia ixx|..."``.
+    ``bounds`` and ``start`` are in the argument's units (default start: the
+    model's value, or ``--set NAME=VALUE``).
+    """
+
+    bounds: Range
+    start: Number | None = None
+    urdf: str | None = None
+
+    @field_validator("bounds")
+    @classmethod
+    def _bounds_ok(cls, v):
+        return _check_range(v)
+
+
+class DesignConstraint(_Bounded):
+    """``expr`` (an expression of design variables, e.g. ``"L + 2*w"``) equals a value or lies in ``[min, max]``."""
+
+    expr: str
+
+
+class ReportItem(_Strict):
+    """A figure to report in ``solution.json`` and the summary: a quantity at a
+    knot (``joint``/``frame`` with ``at``), or the time a phase starts (``phase_start``)."""
+
+    joint: str | None = None
+    derivative: Literal[0, 1] = 0
+    frame: str | None = None
+    axis: Literal["x", "y", "z"] = "z"
+    at: KnotRef | None = None
+    phase_start: str | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        if self.phase_start is None and ((self.joint is None) == (self.frame is None) or self.at is None):
+            raise ValueError("give phase_start, or one of joint or frame with at")
+        return self
+
+
+class Transcription(_Strict):
+    """The integration rule between knots: ``euler`` (semi-implicit, first order), ``trapezoidal`` (second order)
+    or ``hermite_simpson`` (separated form with a midpoint per interval, fourth order)."""
+
+    rule: Literal["euler", "trapezoidal", "hermite_simpson"] = "trapezoidal"
+
+
+class Solver(_Strict):
+    """IPOPT options; ``options`` passes any other IPOPT option through."""
+
+    max_iter: Annotated[int, Field(gt=0, lt=2**31)] = 1000  # IPOPT's int
+    tol: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 1e-8
+    linear_solver: str = "mumps"
+    print_level: Annotated[int, Field(ge=0, le=12)] = 0
+    max_wall_time: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 300.0
+    options: dict[str, Union[Number, str, int]] = {}
+    # how a cold solve starts: "cold" from the default guess on the schedule's grid;
+    # "coarse" from the solution (primal and multipliers) of the same schedule on a
+    # grid of ``coarse_knots`` knots in its longest phase (ollie_mb.coarse)
+    start: Literal["cold", "coarse"] = "cold"
+    coarse_knots: Annotated[int, Field(ge=3)] = 20
+    coarse_max_iter: Annotated[int, Field(gt=0)] = 200  # the coarse grid's iteration limit
+    # iteration budget of the fine solve when the coarse one did not succeed: a request
+    # the coarse grid cannot meet ends after this many fine iterations instead of max_iter
+    coarse_fail_iter: Annotated[int, Field(gt=0)] = 150
+
+
+class Requirement(_Strict):
+    """A precondition of the request, checked before anything is built: ``value`` within
+    ``[min, max]``; ``message`` says why in the field's words."""
+
+    value: Number
+    min: Number | None = None
+    max: Number | None = None
+    message: str
+
+
+class Tracking(_Strict):
+    """Weights of the tracking controller (``ollie-mb track``), as Bryson scales: the error of each kind that
+    costs as much as the control ``control`` (default: the magnitude of each controlled joint's acceleration
+    bound); ``terminal`` multiplies the state weight at the plan's end."""
+
+    position: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.01  # m
+    angle: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.02  # rad
+    velocity: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.1  # m/s
+    angular_velocity: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.2  # rad/s
+    control: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None  # rad/s^2 or m/s^2
+    terminal: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 10.0
+
+
+class ScheduleSpec(_Strict):
+    """The whole schedule file, after parameters are substituted."""
+
+    name: str = "schedule"
+    model: ModelRef
+    parameters: dict[str, Union[Number, str, bool]] = {}
+    joints: dict[str, JointSpec] = {}
+    points: dict[str, Point] = {}
+    phases: Annotated[list[Phase], Field(min_length=1)]
+    requires: list[Requirement] = []
+    initial: Boundary = Boundary()
+    final: Boundary = Boundary()
+    constraints: list[KnotConstraint] = []
+    objective: list[Term] = [Term(term="effort")]
+    report: dict[str, ReportItem] = {}
+    design: dict[str, DesignVar] = {}
+    design_constraints: list[DesignConstraint] = []
+    transcription: Transcription = Transcription()
+    solver: Solver = Solver()
+    tracking: Tracking | None = None
+
+
+PhaseKnot.model_rebuild()
+KnotConstraint.model_rebuild()
+Term.model_rebuild()
+ReportItem.model_rebuild()
+ScheduleSpec.model_rebuild()

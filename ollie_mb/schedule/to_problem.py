@@ -1,0 +1,66 @@
+"""The schedule as a :class:`~ollie_mb.problem.HybridProblem`: the one place that converts."""
+
+from __future__ import annotations
+
+from .spec import Liftoff, PhaseKnot, Touchdown
+
+
+def _knot_of(ref):
+    from ..problem import Knot
+
+    if ref is None:
+        return None
+    if isinstance(ref, PhaseKnot):
+        return Knot(ref.knot, ref.phase)
+    return Knot(ref)
+
+
+def _quantity_of(item):
+    from ..problem import Quantity as Q
+
+    if item.joint is None and item.frame is None:
+        return None
+    return Q(joint=item.joint, derivative=item.derivative, frame=item.frame, axis=item.axis)
+
+
+def to_problem(schedule):
+    """The :class:`~ollie_mb.problem.HybridProblem` a validated schedule states (its model, values and file)."""
+    from .. import problem as P
+
+    spec = schedule.spec
+    joints = {
+        n: P.JointLimits(control=js.control, position=js.position, velocity=js.velocity, acceleration=js.acceleration,
+                         effort=js.effort,
+                         torque_speed=None if js.torque_speed is None else P.TorqueSpeed(js.torque_speed.stall, js.torque_speed.free_speed))
+        for n, js in spec.joints.items()
+    }
+    contacts = {n: P.Contact(p.frame, p.height) for n, p in spec.points.items()}
+    phases, events = [], []
+    for ph in spec.phases:
+        phases.append(P.Phase(ph.name, tuple(ph.contacts), ph.knots, ph.step, ph.duration,
+                              None if ph.clearance is None else tuple(ph.clearance), dict(ph.guess)))
+        td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
+        lifts = tuple(ev.liftoff for ev in ph.enter if isinstance(ev, Liftoff))
+        if td is None and not lifts:
+            continue
+        impact = None
+        if td is not None:
+            acts = {n: (P.ImpactActuator(a) if isinstance(a, str) else P.ImpactActuator(a.law, a.duration))
+                    for n, a in td.actuators.items()}
+            impact = P.Impact(td.touchdown, td.law, td.restitution, td.joint, acts)
+        events.append(P.Event(ph.name, impact, lifts))
+    constraints = tuple(P.KnotBound(_quantity_of(c), _knot_of(c.at), *c.bounds(), index=i)
+                        for i, c in enumerate(spec.constraints))
+    design = tuple(P.DesignBound(c.expr, *c.bounds(), index=i) for i, c in enumerate(spec.design_constraints))
+    terms = tuple(P.Term(t.term, t.weight, _quantity_of(t), _knot_of(t.at), t.design) for t in spec.objective)
+    report = {n: P.ReportItem(_quantity_of(r), _knot_of(r.at), r.phase_start) for n, r in spec.report.items()}
+    so = spec.solver
+    solver = P.SolverOptions(so.max_iter, so.tol, so.linear_solver, so.print_level, so.max_wall_time, dict(so.options),
+                             so.start, so.coarse_knots, so.coarse_max_iter, so.coarse_fail_iter)
+    return P.HybridProblem(
+        model=schedule.model, phases=tuple(phases), joints=joints, contacts=contacts, events=tuple(events),
+        initial=P.Boundary(spec.initial.position, spec.initial.velocity),
+        final=P.Boundary(spec.final.position, spec.final.velocity),
+        constraints=constraints, design_constraints=design, terms=terms, report=report,
+        rule=spec.transcription.rule, solver=solver, name=spec.name, parameters=dict(schedule.parameters),
+        source=(str(schedule.path), schedule.sha256), origin=schedule)
