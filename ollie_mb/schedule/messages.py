@@ -9,7 +9,7 @@ import types
 import typing
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, Tag, ValidationError
 
 from ..errors import did_you_mean
 from . import spec as _spec
@@ -90,6 +90,9 @@ def _branch_for(tag, branches):
     """The branch of a union that pydantic names ``tag`` in an error location."""
     if not isinstance(tag, str):
         return None
+    for b in branches:  # a discriminated union: each branch carries its Tag
+        if typing.get_origin(b) is Annotated and any(isinstance(m, Tag) and m.tag == tag for m in b.__metadata__):
+            return b
     for b in branches:
         u = _unwrap(b)
         if _is_model(u):
@@ -227,8 +230,12 @@ def _validation_problems(exc: ValidationError, body: dict, written: dict, overri
         tags, at = _walk(loc)
         errors.append({**err, "loc": loc, "tags": list(tags), "alltags": tags, "at": at})
 
-    # Pick the branch of each union that the value was meant to be (the one whose
-    # errors are about its content, fewest first); when none fits, one message.
+    # The branch of each union the value was meant to be.  The unions of models (an
+    # event, an impact actuator, a knot reference) are discriminated by the value's
+    # shape (spec.py): their errors carry one branch's tag.  A plain union of scalars
+    # (a number or a word) has errors from every branch: the one branch whose errors
+    # are about the value's content (a number that is not finite) is kept; when none
+    # or several are, one message names every branch.
     synthetic = []
     for _ in range(8):  # nesting depth of unions in the schema
         pending = [e for e in errors if e["tags"]]
@@ -240,9 +247,7 @@ def _validation_problems(exc: ValidationError, body: dict, written: dict, overri
             sites.setdefault(e["loc"][:i], {}).setdefault(e["loc"][i], []).append(e)
         for site, by_tag in sites.items():
             fits = {tag: es for tag, es in by_tag.items() if not any(_is_shallow(e, len(site) + 1) for e in es)}
-            best = min(fits.values(), key=len) if fits else None
-            if best is not None and sum(len(es) == len(best) for es in fits.values()) > 1:
-                best = None
+            best = next(iter(fits.values())) if len(fits) == 1 else None
             for es in by_tag.values():
                 for e in es:
                     if best is not None and es is best:
@@ -288,6 +293,8 @@ def _validation_problems(exc: ValidationError, body: dict, written: dict, overri
             continue
         if e["type"] == "union":
             text = f"expected {_describe_type(e['union'])}; found {_short(e['input'])}"
+        elif e["type"] in ("union_tag_not_found", "union_tag_invalid"):  # a discriminated union: no branch fits
+            text = f"expected {_describe_type(t)}; found {_short(value if value is not _MISSING else e.get('input'))}"
         elif e["type"] in ("value_error", "assertion_error"):
             msg = str((e.get("ctx") or {}).get("error") or e["msg"])
             text = f"{msg}; found {_short(value if value is not _MISSING else e.get('input'))}"

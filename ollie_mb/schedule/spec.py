@@ -10,12 +10,56 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
 
 
 Number = Annotated[float, Field(allow_inf_nan=False)]
 MAX_KNOTS = 100_000  # knots per phase: a bound against a typo's endless build (5 phases x 100 knots is the ollie)
 Range = tuple[Number, Number]
+
+
+KNOT_WORDS = ("start", "middle", "end")
+
+
+def _event_tag(value) -> str | None:
+    """Which event a value of ``enter:`` is: ``touchdown`` or ``liftoff`` by its key (None: neither or both)."""
+    if isinstance(value, BaseModel):
+        return type(value).__name__.lower()
+    if isinstance(value, dict):
+        keys = {"touchdown", "liftoff"} & set(value)
+        return keys.pop() if len(keys) == 1 else None
+    return None
+
+
+def _actuator_tag(value) -> str | None:
+    """An impact actuator written as a word (``hold``/``free``) or as a mapping ``{law, duration}``."""
+    if isinstance(value, str):
+        return "word" if value in ("hold", "free") else None
+    if isinstance(value, (dict, BaseModel)):
+        return "mapping"
+    return None
+
+
+def _knot_tag(value) -> str | None:
+    """A knot reference written as an index, a word (``start``/``middle``/``end``) or a mapping ``{phase, knot}``."""
+    if isinstance(value, (dict, BaseModel)):
+        return "phase knot"
+    return _index_tag(value)
+
+
+def _index_tag(value) -> str | None:
+    """A knot written as an index (an integer, also as text or a whole float) or as a word."""
+    if isinstance(value, str):
+        if value in KNOT_WORDS:
+            return "word"
+        try:
+            int(value)
+        except ValueError:
+            return None
+        return "index"
+    if isinstance(value, (bool, int)) or (isinstance(value, float) and value.is_integer()):
+        return "index"
+    return None
 
 
 class _Strict(BaseModel):
@@ -96,6 +140,10 @@ class ImpactActuator(_Strict):
     duration: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
 
 
+ActuatorRef = Annotated[
+    Union[Annotated[Literal["hold", "free"], Tag("word")], Annotated[ImpactActuator, Tag("mapping")]],
+    Discriminator(_actuator_tag)]
+
 DEFAULT_ACTUATOR = ImpactActuator(law="hold")  # a joint without an effort limit that a touchdown does not name
 
 
@@ -120,7 +168,7 @@ class Touchdown(_Strict):
     law: Literal["newton", "guard"] = "newton"
     restitution: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 0.0
     joint: str | None = None
-    actuators: dict[str, Union[Literal["hold", "free"], ImpactActuator]] = {}
+    actuators: dict[str, ActuatorRef] = {}
 
     def actuator(self, joint: str) -> tuple[ImpactActuator, bool]:
         """``(law, declared)`` of a motion-controlled joint at this impact."""
@@ -142,6 +190,10 @@ class Liftoff(_Strict):
     liftoff: str
 
 
+Event = Annotated[Union[Annotated[Touchdown, Tag("touchdown")], Annotated[Liftoff, Tag("liftoff")]],
+                  Discriminator(_event_tag)]
+
+
 class Phase(_Strict):
     """One contact mode: the active contacts, the knots, the time-step bounds (s)."""
 
@@ -151,7 +203,7 @@ class Phase(_Strict):
     step: Range | None = None
     duration: Range | None = None
     clearance: list[str] | None = None
-    enter: list[Union[Touchdown, Liftoff]] = []
+    enter: list[Event] = []
     guess: dict[str, Number] = {}
 
     _ranges = field_validator("step", "duration")(_check_range)
@@ -171,14 +223,17 @@ class Boundary(_Strict):
     velocity: dict[str, Number] = {}
 
 
-KnotRef = Union[int, Literal["start", "middle", "end"], "PhaseKnot"]
+KnotIndex = Annotated[Union[Annotated[int, Tag("index")], Annotated[Literal["start", "middle", "end"], Tag("word")]],
+                      Discriminator(_index_tag)]
+KnotRef = Annotated[Union[Annotated[int, Tag("index")], Annotated[Literal["start", "middle", "end"], Tag("word")],
+                          Annotated["PhaseKnot", Tag("phase knot")]], Discriminator(_knot_tag)]
 
 
 class PhaseKnot(_Strict):
     """A knot of one phase: an index from 0 (negative from the end) or start/middle/end."""
 
     phase: str
-    knot: Union[int, Literal["start", "middle", "end"]] = "start"
+    knot: KnotIndex = "start"
 
 
 class Quantity(_Strict):
