@@ -12,6 +12,9 @@ The Python API in ten lines (the same path the ``ollie-mb`` command takes)::
     traj.write("out")                                  # trajectory.csv, solution.json, effort.csv (MODEL.md)
     om.write_html([traj], "ollie.html", schedule=schedule)   # a self-contained Meshcat page
 
+A problem can also be built in Python, without a schedule file:
+``om.problem.HybridProblem(model=om.load_model(path), phases=(...), ...)`` (or
+``schedule.to_problem()`` and ``.replace(...)``); ``om.solve`` takes either.
 ``load_model`` loads a URDF or xacro (with argument overrides) on its own;
 ``Trajectory.read(folder)`` reads a written result back.  Names are imported on
 first use, so ``import ollie_mb`` stays cheap (the compiled Pinocchio/CasADi
@@ -23,7 +26,7 @@ from __future__ import annotations
 import importlib
 
 __all__ = ["load_model", "load_schedule", "solve", "Solver", "verify", "Trajectory", "write_html", "InputError",
-           "ScheduleError", "ModelError"]
+           "ScheduleError", "ModelError", "HybridProblem", "problem"]
 
 # public name -> (module, attribute)
 _EXPORTS = {
@@ -37,6 +40,8 @@ _EXPORTS = {
     "InputError": ("ollie_mb.errors", "InputError"),
     "ScheduleError": ("ollie_mb.errors", "ScheduleError"),
     "ModelError": ("ollie_mb.errors", "ModelError"),
+    "HybridProblem": ("ollie_mb.problem", "HybridProblem"),
+    "problem": ("ollie_mb.problem", None),  # the module: Phase, Contact, Event, Impact, Term, ... (a problem in Python)
 }
 
 
@@ -45,7 +50,8 @@ def __getattr__(name: str):
         module, attr = _EXPORTS[name]
     except KeyError:
         raise AttributeError(f"module 'ollie_mb' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), attr)
+    value = importlib.import_module(module)
+    value = value if attr is None else getattr(value, attr)
     globals()[name] = value  # later look-ups skip this function
     return value
 

@@ -342,6 +342,16 @@ class HybridProblem:
                     out.append(f"event into '{ev.phase}': no contact '{c}'")
         if len({ev.phase for ev in self.events}) != len(self.events):
             out.append("at most one event per phase")
+        for ev in self.events:  # an effort-limited joint cannot give an unbounded impulse
+            if ev.impact is None:
+                continue
+            for n in self.controlled_joints:
+                js, (act, _) = self.joints[n], ev.impact.actuator(n)
+                limited = js.effort is not None or js.torque_speed is not None
+                if limited and act.law == "hold" and (act.duration is None or ev.impact.law == "guard"):
+                    out.append(f"event into '{ev.phase}': joint '{n}' is effort-limited, so it cannot hold through "
+                               f"the impact by an unbounded impulse; expected ImpactActuator('free') or "
+                               f"ImpactActuator('hold', duration=S) under law 'newton'")
         return out
 
     # --- reading it ----------------------------------------------------------

@@ -496,14 +496,23 @@ def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
             if p in warm.forces:
                 forces[p][L.start : L.start + L.knots] = np.interp(s_new, s_old, warm.forces[p][sl])
         h.append(dur / (L.knots - 1) if dur > 0 else nlp.lbx[L.h_idx])
-    # free joints' accelerations are not in the CSV: recover them by differencing the velocities
-    for L, hv in zip(nlp.phases, h):
-        sl = slice(L.start, L.start + L.knots)
-        if hv > 0:
-            acc = np.gradient(V[sl], hv, axis=0)
-            A[sl][:, nlp.free] = acc[:, nlp.free]
+    # free joints' accelerations are not in the CSV (a trajectory read back has zeros there):
+    # recover them by differencing the velocities; a solved trajectory in memory carries them
+    if not np.any(warm.a[:, nlp.free]):
+        for L, hv in zip(nlp.phases, h):
+            sl = slice(L.start, L.start + L.knots)
+            if hv > 0:
+                acc = np.gradient(V[sl], hv, axis=0)
+                A[sl][:, nlp.free] = acc[:, nlp.free]
+    # the impacts' normal impulses (N s) where the warm trajectory reports them for the same contacts
+    by_phase = {tr.get("phase"): tr.get("impulses") for tr in (warm.info or {}).get("transitions") or []}
+    impulses = []
+    for tr in nlp.transitions:
+        rec = by_phase.get(nlp.phases[tr.phase].name) or {}
+        pts = [tr.touchdown.touchdown] + tr.stay if tr.touchdown is not None else []
+        impulses.append([float(rec[p]) for p in pts] if len(tr.impulse_idx) and all(p in rec for p in pts) else None)
     design = None
     if nlp.design_names:
         wd = ((warm.info or {}).get("design") or {}).get("values") or {}
         design = {n: float(wd.get(n, s)) for n, s in zip(nlp.design_names, nlp.sym.design.start)}
-    return nlp.pack(Q, V, A, forces, h, design=design)
+    return nlp.pack(Q, V, A, forces, h, impulses=impulses, design=design)

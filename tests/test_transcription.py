@@ -182,12 +182,36 @@ def test_newton_impact_law_across_kickoff(ollie):
 
 
 def test_guard_law_is_one_override_away(tmp_path):
-    sch = load_schedule(None, {"knots": 6, "impact_law": "guard"})
+    """``impact_law=guard``: at the tail strike one row per joint velocity, ``v+ - target`` with
+    ``target[phi] = -e v-[phi]`` and every other ``target[j] = v-[j]``: zero for velocities related by
+    the guard, the difference otherwise (evaluated on the NLP's own rows)."""
+    import casadi as ca
+
     from ollie_mb.transcription.formulation import build_nlp
 
+    sch = load_schedule(None, {"knots": 6, "impact_law": "guard"})
+    e_rest = sch.parameters["e"]
     nlp = build_nlp(sch)
-    labels = [lab for lab in nlp.g_labels if "guard law" in lab]
-    assert len(labels) == 4  # one row per joint velocity
+    rows = [i for i, lab in enumerate(nlp.g_labels) if "guard law" in lab]
+    names = list(sch.model.joint_names)
+    assert [nlp.g_labels[i] for i in rows] == [f"entering phase flight: guard law on v[{n}]" for n in names]
+    tr = next(t for t in nlp.transitions if t.touchdown is not None and t.touchdown.law == "guard")
+    k = tr.knot
+    g = ca.Function("g", [nlp.x], [nlp.g])
+    rng = np.random.default_rng(1)
+    x = rng.uniform(-1, 1, nlp.x.shape[0])
+    vm = rng.uniform(-2, 2, len(names))
+    vp = vm.copy()
+    j = names.index("phi")
+    vp[j] = -e_rest * vm[j]
+    x[nlp.v_idx[k - 1]], x[nlp.v_idx[k]] = vm, vp
+    assert np.asarray(g(x)).ravel()[rows] == pytest.approx(np.zeros(len(names)), abs=1e-12)
+    dv = rng.uniform(-1, 1, len(names))
+    x[nlp.v_idx[k]] = vp + dv
+    assert np.asarray(g(x)).ravel()[rows] == pytest.approx(dv)
+    # the only law at that strike: no momentum balance, no impulse variable
+    assert not any("entering phase flight: impact momentum" in lab for lab in nlp.g_labels)
+    assert len(tr.impulse_idx) == 0
 
 
 # ---------------------------------------------------------------------------
