@@ -215,7 +215,7 @@ class Solver:
                        "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                        "ipopt_time_s": stc["t_wall_call"]}
         ctraj = make_trajectory(C.nlp, rc["x"], {"success": coarse_ok, "rule": C.nlp.rule})
-        x0 = warm_start_point(nlp, ctraj)
+        x0 = warm_start_point(nlp, ctraj, carry=False)
         lam_x, lam_g = map_point(nlp, C.nlp, rc["x"], rc["lam_x"], rc["lam_g"], x0)
         extra = dict(WARM_START_OPTIONS)
         if not coarse_ok:
@@ -473,8 +473,13 @@ def kinetic_energy(sym, q, v) -> float:
     return float(0.5 * v @ np.asarray(sym.M(q)) @ v)
 
 
-def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
-    """Resample ``warm`` onto ``nlp``'s knots, phase by phase (by fraction of the phase's duration)."""
+def warm_start_point(nlp: HybridNLP, warm: Trajectory, carry: bool = True) -> np.ndarray:
+    """Resample ``warm`` onto ``nlp``'s knots, phase by phase (by fraction of the phase's duration).
+
+    With ``carry`` the free joints' accelerations of a solved trajectory (a file has none: then
+    differenced from the velocities) and its impacts' impulses are carried over; without it (the
+    coarse-to-fine start, whose multipliers come from :func:`~ollie_mb.coarse.map_point`) the
+    accelerations are always differenced and the impulses start at 0."""
     T = nlp.total_knots
     nv = len(warm.joints)
     Q, V, A = np.zeros((T, nv)), np.zeros((T, nv)), np.zeros((T, nv))
@@ -498,7 +503,7 @@ def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
         h.append(dur / (L.knots - 1) if dur > 0 else nlp.lbx[L.h_idx])
     # free joints' accelerations are not in the CSV (a trajectory read back has zeros there):
     # recover them by differencing the velocities; a solved trajectory in memory carries them
-    if not np.any(warm.a[:, nlp.free]):
+    if not carry or not np.any(warm.a[:, nlp.free]):
         for L, hv in zip(nlp.phases, h):
             sl = slice(L.start, L.start + L.knots)
             if hv > 0:
@@ -510,7 +515,8 @@ def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
     for tr in nlp.transitions:
         rec = by_phase.get(nlp.phases[tr.phase].name) or {}
         pts = [tr.touchdown.touchdown] + tr.stay if tr.touchdown is not None else []
-        impulses.append([float(rec[p]) for p in pts] if len(tr.impulse_idx) and all(p in rec for p in pts) else None)
+        ok = carry and len(tr.impulse_idx) and all(p in rec for p in pts)
+        impulses.append([float(rec[p]) for p in pts] if ok else None)
     design = None
     if nlp.design_names:
         wd = ((warm.info or {}).get("design") or {}).get("values") or {}

@@ -18,7 +18,7 @@ from .constraints import quantity
 
 def objective(lay) -> ca.SX:
     """The objective of ``lay``'s problem, a CasADi expression of the decision variables."""
-    problem, sym, W, controlled = lay.problem, lay.sym, lay.W, lay.controlled
+    problem, sym = lay.problem, lay.sym
     f = ca.SX(0)
     for term in problem.terms:
         if term.weight == 0:

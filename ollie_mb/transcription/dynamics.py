@@ -7,28 +7,15 @@ accelerations of all joints).  The free joints' rows of
 
 hold at every knot; the controlled joints' rows give the effort the motion needs.
 Between two knots of a phase, an integration rule ties them with the phase's
-time step ``h`` (s).
+time step ``h`` (s): :mod:`ollie_mb.transcription.rules` (each rule carries its
+defects, how it holds contacts, its quadrature and its interpolant).
 """
 
 from __future__ import annotations
 
 import casadi as ca
 
-RULES = ("euler", "trapezoidal", "hermite_simpson")
-RULE_ORDER = {"euler": 1, "trapezoidal": 2, "hermite_simpson": 4}
-# Rules with a midpoint per interval (variables and rows of their own: see hermite_simpson.py).
-MIDPOINT_RULES = ("hermite_simpson",)
-# How an active contact is held at the knots of a phase, per rule.
-# - Semi-implicit Euler: the point's height at every knot (its velocities are
-#   secants, so the discrete motion stays on the ground exactly); at the phase's
-#   last knot also zero normal acceleration, which fixes that knot's force.
-# - Trapezoidal: zero normal acceleration at every knot (index 1, like an ODE),
-#   from a first knot on the ground at rest along the normal, so height and
-#   normal velocity drift only by the rule's O(h^2) error.  Position- or
-#   velocity-level rows at every knot would fix only the sum of neighbouring
-#   forces and leave an alternating (sawtooth) force pattern nearly free.
-# - Hermite-Simpson: as trapezoidal, at the knots and at the midpoints.
-CONTACT_LEVEL = {"euler": "position", "trapezoidal": "acceleration", "hermite_simpson": "acceleration"}
+RULES = ("euler", "trapezoidal", "hermite_simpson")  # the rules' names (each rule: ollie_mb.transcription.rules)
 
 
 def defects(rule: str, h, q0, v0, a0, q1, v1, a1) -> tuple[ca.SX, ca.SX]:

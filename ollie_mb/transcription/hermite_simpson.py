@@ -75,7 +75,7 @@ def add_rows(G, sym, m: Midpoint, where: str, joint_names, free: list[int], cont
              W: float, joints: dict, jidx: dict, clearance=(), height=None) -> ca.SX:
     """Dynamics, contact, clearance and effort rows at the midpoint; returns the joint efforts there (N, N m).
 
-    ``frames`` maps contact points to model frames; ``joints`` is the schedule's
+    ``frames`` maps contact points to model frames; ``joints`` is the problem's
     joint table (effort and torque-speed limits), ``jidx`` joint name -> index;
     ``clearance`` the points that must stay at or above their height, ``height(p, q)``
     a point's height above its touching height (m).
