@@ -371,25 +371,7 @@ class HybridProblem:
 
     def knot(self, ref: Knot) -> int:
         """Global index (0-based, phases laid end to end) of a :class:`Knot`; ValueError outside the grid."""
-        total = self.total_knots
-        if ref.phase is None:
-            if isinstance(ref.index, str):
-                return {"start": 0, "middle": total // 2, "end": total - 1}[ref.index]
-            k = ref.index if ref.index >= 0 else total + ref.index
-            if not 0 <= k < total:
-                raise ValueError(f"knot {ref.index} is outside 0..{total - 1}")
-            return k
-        start = 0
-        for ph in self.phases:
-            if ph.name == ref.phase:
-                n = ph.knots
-                k = {"start": 0, "middle": n // 2, "end": n - 1}.get(ref.index, ref.index)
-                k = k if k >= 0 else n + k
-                if not 0 <= k < n:
-                    raise ValueError(f"knot {ref.index} is outside phase '{ph.name}' (0..{n - 1})")
-                return start + k
-            start += ph.knots
-        raise ValueError(f"no phase '{ref.phase}'; phases: {', '.join(p.name for p in self.phases)}")
+        return knot_index(self.phases, ref.index, ref.phase)
 
     def frames_used(self) -> list[str]:
         """Every model frame the problem refers to (contacts, constraints, terms), once each."""
@@ -432,6 +414,35 @@ class HybridProblem:
                 step = (step[0] * widen, step[1] * widen)
             phases.append(replace(ph, knots=n, step=step))
         return replace(self, phases=tuple(phases))
+
+
+def knot_index(phases, index, phase: str | None = None) -> int:
+    """Global knot index (0-based, phases laid end to end) of knot ``index`` (an integer, negative from the
+    end, or ``start``/``middle``/``end``) of the whole trajectory (``phase=None``) or of the phase named
+    ``phase``.  ``phases``: anything with ``name`` and ``knots``.  ``middle`` is knot ``T // 2`` of ``T``
+    knots (the paper's ``y_{T/2}``).  ValueError outside the grid or for an unknown phase."""
+    from .errors import did_you_mean
+
+    total = sum(p.knots for p in phases)
+    if phase is None:
+        if isinstance(index, str):
+            return {"start": 0, "middle": total // 2, "end": total - 1}[index]
+        k = index if index >= 0 else total + index
+        if not 0 <= k < total:
+            raise ValueError(f"knot {index} is outside 0..{total - 1}")
+        return k
+    start = 0
+    for ph in phases:
+        if ph.name == phase:
+            n = ph.knots
+            k = {"start": 0, "middle": n // 2, "end": n - 1}.get(index, index)
+            k = k if k >= 0 else n + k
+            if not 0 <= k < n:
+                raise ValueError(f"knot {index} is outside phase '{ph.name}' (0..{n - 1})")
+            return start + k
+        start += ph.knots
+    names = [ph.name for ph in phases]
+    raise ValueError(f"no phase '{phase}'{did_you_mean(phase, names)}; phases: {', '.join(names)}")
 
 
 def as_problem(obj) -> HybridProblem:

@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 
 from ..errors import ScheduleError, did_you_mean
-from .spec import JointSpec, ScheduleSpec, Touchdown
+from .spec import JointSpec, PhaseKnot, ScheduleSpec, Touchdown
 
 
 class RequestRefused(ScheduleError):
@@ -27,32 +27,14 @@ def check_requirements(spec: ScheduleSpec, path: Path, written=None) -> None:
 
 
 def resolve_knot(spec: ScheduleSpec, ref) -> int:
-    """Global knot index (0-based, phases laid end to end) of a knot reference.
+    """Global knot index (0-based, phases laid end to end) of a knot reference
+    (:func:`ollie_mb.problem.knot_index`: ``middle`` is knot ``T // 2`` of the whole
+    trajectory, the paper's ``y_{T/2}``; a phase reference counts inside the phase)."""
+    from ..problem import knot_index
 
-    ``middle`` is knot ``T // 2`` of the whole trajectory (the paper's
-    ``y_{T/2}``); a phase reference counts inside the phase.
-    """
-    total = sum(p.knots for p in spec.phases)
-    pos = {"start": 0, "middle": total // 2, "end": total - 1}
-    if isinstance(ref, str):
-        return pos[ref]
-    if isinstance(ref, int):
-        k = ref if ref >= 0 else total + ref
-        if not 0 <= k < total:
-            raise ValueError(f"knot {ref} is outside 0..{total - 1}")
-        return k
-    start = 0
-    for ph in spec.phases:
-        if ph.name == ref.phase:
-            n = ph.knots
-            k = {"start": 0, "middle": n // 2, "end": n - 1}.get(ref.knot, ref.knot)
-            k = k if k >= 0 else n + k
-            if not 0 <= k < n:
-                raise ValueError(f"knot {ref.knot} is outside phase '{ph.name}' (0..{n - 1})")
-            return start + k
-        start += ph.knots
-    names = [ph.name for ph in spec.phases]
-    raise ValueError(f"no phase '{ref.phase}'{did_you_mean(ref.phase, names)}; phases: {', '.join(names)}")
+    if isinstance(ref, PhaseKnot):
+        return knot_index(spec.phases, ref.knot, ref.phase)
+    return knot_index(spec.phases, ref)
 
 
 def duplicate_problems(spec: ScheduleSpec) -> list[str]:

@@ -107,14 +107,11 @@ class Layout:
     design_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     lbx: np.ndarray = None  # the bounds after lay_out (of the knots' variables)
     ubx: np.ndarray = None
+    joint_names: list = field(default_factory=list)  # the model's joints, in velocity order
 
     @property
     def T(self) -> int:
         return len(self.Q)
-
-    @property
-    def joint_names(self) -> list[str]:
-        return list(self.problem.model.joint_names)
 
     def point_z(self, p: str, q) -> ca.SX:
         """Height of contact ``p`` above its ground (m) at configuration ``q``."""
@@ -154,7 +151,8 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
     lay = Layout(problem=problem, sym=sym, rule=rule, W=total_weight(model),
                  points={n: p.frame for n, p in problem.contacts.items()},
                  heights={n: p.height for n, p in problem.contacts.items()},
-                 jidx=jidx, controlled=controlled, free=[i for i in range(nv) if i not in controlled], phases=[], V=V)
+                 jidx=jidx, controlled=controlled, free=[i for i in range(nv) if i not in controlled], phases=[], V=V,
+                 joint_names=list(model.joint_names))
     if getattr(sym, "design_size", 0):
         dm = sym.design
         P, lay.design_idx = V.add("design", dm.size, dm.lower, dm.upper, x0=dm.start)
