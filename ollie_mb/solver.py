@@ -215,7 +215,7 @@ class Solver:
                        "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                        "ipopt_time_s": stc["t_wall_call"]}
         ctraj = make_trajectory(C.nlp, rc["x"], {"success": coarse_ok, "rule": C.nlp.rule})
-        x0 = warm_start_point(nlp, ctraj, carry=False)
+        x0 = warm_start_point(nlp, ctraj)
         lam_x, lam_g = map_point(nlp, C.nlp, rc["x"], rc["lam_x"], rc["lam_g"], x0)
         extra = dict(WARM_START_OPTIONS)
         if not coarse_ok:
@@ -473,13 +473,8 @@ def kinetic_energy(sym, q, v) -> float:
     return float(0.5 * v @ np.asarray(sym.M(q)) @ v)
 
 
-def warm_start_point(nlp: HybridNLP, warm: Trajectory, carry: bool = True) -> np.ndarray:
-    """Resample ``warm`` onto ``nlp``'s knots, phase by phase (by fraction of the phase's duration).
-
-    With ``carry`` the free joints' accelerations of a solved trajectory (a file has none: then
-    differenced from the velocities) and its impacts' impulses are carried over; without it (the
-    coarse-to-fine start, whose multipliers come from :func:`~ollie_mb.coarse.map_point`) the
-    accelerations are always differenced and the impulses start at 0."""
+def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
+    """Resample ``warm`` onto ``nlp``'s knots, phase by phase (by fraction of the phase's duration)."""
     T = nlp.total_knots
     nv = len(warm.joints)
     Q, V, A = np.zeros((T, nv)), np.zeros((T, nv)), np.zeros((T, nv))
@@ -501,24 +496,14 @@ def warm_start_point(nlp: HybridNLP, warm: Trajectory, carry: bool = True) -> np
             if p in warm.forces:
                 forces[p][L.start : L.start + L.knots] = np.interp(s_new, s_old, warm.forces[p][sl])
         h.append(dur / (L.knots - 1) if dur > 0 else nlp.lbx[L.h_idx])
-    # free joints' accelerations are not in the CSV (a trajectory read back has zeros there):
-    # recover them by differencing the velocities; a solved trajectory in memory carries them
-    if not carry or not np.any(warm.a[:, nlp.free]):
-        for L, hv in zip(nlp.phases, h):
-            sl = slice(L.start, L.start + L.knots)
-            if hv > 0:
-                acc = np.gradient(V[sl], hv, axis=0)
-                A[sl][:, nlp.free] = acc[:, nlp.free]
-    # the impacts' normal impulses (N s) where the warm trajectory reports them for the same contacts
-    by_phase = {tr.get("phase"): tr.get("impulses") for tr in (warm.info or {}).get("transitions") or []}
-    impulses = []
-    for tr in nlp.transitions:
-        rec = by_phase.get(nlp.phases[tr.phase].name) or {}
-        pts = [tr.touchdown.touchdown] + tr.stay if tr.touchdown is not None else []
-        ok = carry and len(tr.impulse_idx) and all(p in rec for p in pts)
-        impulses.append([float(rec[p]) for p in pts] if ok else None)
+    # free joints' accelerations are not in the CSV: recover them by differencing the velocities
+    for L, hv in zip(nlp.phases, h):
+        sl = slice(L.start, L.start + L.knots)
+        if hv > 0:
+            acc = np.gradient(V[sl], hv, axis=0)
+            A[sl][:, nlp.free] = acc[:, nlp.free]
     design = None
     if nlp.design_names:
         wd = ((warm.info or {}).get("design") or {}).get("values") or {}
         design = {n: float(wd.get(n, s)) for n, s in zip(nlp.design_names, nlp.sym.design.start)}
-    return nlp.pack(Q, V, A, forces, h, impulses=impulses, design=design)
+    return nlp.pack(Q, V, A, forces, h, design=design)
