@@ -7,48 +7,30 @@ accelerations of all joints).  The free joints' rows of
 
 hold at every knot; the controlled joints' rows give the effort the motion needs.
 Between two knots of a phase, an integration rule ties them with the phase's
-time step ``h`` (s).
+time step ``h`` (s): :mod:`ollie_mb.transcription.rules` (each rule carries its
+defects, how it holds contacts, its quadrature and its interpolant).
 """
 
 from __future__ import annotations
 
 import casadi as ca
 
-RULES = ("euler", "trapezoidal", "hermite_simpson")
-RULE_ORDER = {"euler": 1, "trapezoidal": 2, "hermite_simpson": 4}
-# Rules with a midpoint per interval (variables and rows of their own: see hermite_simpson.py).
-MIDPOINT_RULES = ("hermite_simpson",)
-# How an active contact is held at the knots of a phase, per rule.
-# - Semi-implicit Euler: the point's height at every knot (its velocities are
-#   secants, so the discrete motion stays on the ground exactly); at the phase's
-#   last knot also zero normal acceleration, which fixes that knot's force.
-# - Trapezoidal: zero normal acceleration at every knot (index 1, like an ODE),
-#   from a first knot on the ground at rest along the normal, so height and
-#   normal velocity drift only by the rule's O(h^2) error.  Position- or
-#   velocity-level rows at every knot would fix only the sum of neighbouring
-#   forces and leave an alternating (sawtooth) force pattern nearly free.
-# - Hermite-Simpson: as trapezoidal, at the knots and at the midpoints.
-CONTACT_LEVEL = {"euler": "position", "trapezoidal": "acceleration", "hermite_simpson": "acceleration"}
+RULES = ("euler", "trapezoidal", "hermite_simpson")  # the rules' names (each rule: ollie_mb.transcription.rules)
 
 
 def defects(rule: str, h, q0, v0, a0, q1, v1, a1) -> tuple[ca.SX, ca.SX]:
-    """Position and velocity defects of one interval (both must vanish).
-
-    - ``euler``: semi-implicit (symplectic) Euler, first order:
-      ``v1 = v0 + h a0``, ``q1 = q0 + h v1``.
-    - ``trapezoidal``: second order:
-      ``v1 = v0 + h (a0 + a1) / 2``, ``q1 = q0 + h (v0 + v1) / 2``.
+    """Position and velocity defects of one interval (both must vanish): :mod:`ollie_mb.transcription.rules`.
 
     ``hermite_simpson`` needs the interval's midpoint: see
     :func:`ollie_mb.transcription.hermite_simpson.defects`.
     """
-    if rule == "euler":
-        return q1 - q0 - h * v1, v1 - v0 - h * a0
-    if rule == "trapezoidal":
-        return q1 - q0 - 0.5 * h * (v0 + v1), v1 - v0 - 0.5 * h * (a0 + a1)
-    if rule in MIDPOINT_RULES:
+    from .rules import get_rule
+
+    r = get_rule(rule)
+    if r.midpoint:
         raise ValueError(f"rule {rule!r} has midpoint defects (hermite_simpson.defects)")
-    raise ValueError(f"unknown integration rule {rule!r}; known: {', '.join(RULES)}")
+    (_, dq), (_, dv) = r.defects(h, q0, v0, a0, q1, v1, a1)
+    return dq, dv
 
 
 def generalized_force(sym, q, contacts: list[str], forces) -> ca.SX:
@@ -63,3 +45,13 @@ def generalized_force(sym, q, contacts: list[str], forces) -> ca.SX:
 def inverse_dynamics(sym, q, v, a, contacts: list[str], forces) -> ca.SX:
     """``M(q) a + b(q, v) - sum_c J_c^T f_c``: the joint efforts (N or N m) the motion needs."""
     return sym.M(q) @ a + sym.b(q, v) - generalized_force(sym, q, contacts, forces)
+
+
+def dynamics_rows(lay, G, L, k: int) -> ca.SX:
+    """Row family *dynamics*: the free joints' rows of ``M a + b = sum_c J_c^T f_c`` at knot ``k``
+    of phase ``L`` (scaled by ``1/W``); returns every joint's effort there (N, N m) for the limits."""
+    q, v, a = lay.Q[k], lay.Vv[k], lay.A[k]
+    tau = inverse_dynamics(lay.sym, q, v, a, [lay.points[c] for c in L.contacts], [lay.F[k][c] * lay.W for c in L.contacts])
+    names = lay.joint_names
+    G.add(tau[lay.free] / lay.W, [f"phase {L.name}, knot {k - L.start}: dynamics of joint {names[j]}" for j in lay.free])
+    return tau
