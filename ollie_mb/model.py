@@ -403,6 +403,14 @@ def _parse_value(text: str):
     return v
 
 
+def total_weight(model: Model) -> float:
+    """The model's total weight (N; 1 for a massless model): the scale of forces, efforts and impulses
+    (the NLP's and the verification's)."""
+    m = model.pinocchio
+    W = float(sum(m.inertias[i].mass for i in range(m.njoints)) * model.gravity)
+    return W if W > 0 else 1.0
+
+
 def load_model(path: str | Path, args: dict | None = None, relative_to: Path | None = None) -> Model:
     """Load a ``.urdf`` or ``.urdf.xacro`` model.
 

@@ -29,6 +29,7 @@ from .errors import ScheduleError
 
 Range = tuple[float, float]
 DEFAULT_STEP = (1e-4, 0.1)  # s: a phase's time-step bounds when it declares neither step nor duration
+IMPULSE_TIME = 0.1  # s: impulses are scaled (NLP) and compared (verify) in units of total weight x this time
 
 
 def _frozen_map(m) -> Mapping:
@@ -368,6 +369,12 @@ class HybridProblem:
     def controlled_joints(self) -> list[str]:
         """Names of the motion-controlled joints, in the order of ``joints``."""
         return [n for n, js in self.joints.items() if js.controlled]
+
+    def controlled_split(self) -> tuple[list[int], list[int]]:
+        """``(controlled, free)``: the model's velocity indices of the motion-controlled joints (ascending)
+        and of every other coordinate (ascending)."""
+        controlled = sorted(self.model.joint_index(n) for n in self.controlled_joints)
+        return controlled, [i for i in range(self.model.nv) if i not in controlled]
 
     def knot(self, ref: Knot) -> int:
         """Global index (0-based, phases laid end to end) of a :class:`Knot`; ValueError outside the grid."""

@@ -74,7 +74,10 @@ class Trajectory:
     ``a`` (T x n, joint order ``joints``), ``forces`` (point -> T, N; 0 where not
     in contact), ``efforts`` (controlled joint -> T, N m or N).
     ``controlled`` names the motion-controlled joints.  ``info`` is the content of
-    ``solution.json``.
+    ``solution.json``.  ``problem``: the :class:`~ollie_mb.problem.HybridProblem` the
+    solver solved (attached by the solver; never written to the files, so a
+    trajectory read from a folder has None and :func:`ollie_mb.verify.problem_of`
+    rebuilds it from the schedule ``solution.json`` records).
     """
 
     joints: list[str]
@@ -88,6 +91,7 @@ class Trajectory:
     efforts: dict[str, np.ndarray] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
     rule: str = "trapezoidal"
+    problem: object = field(default=None, compare=False, repr=False)
 
     # --- derived -------------------------------------------------------------
     @property

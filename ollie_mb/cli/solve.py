@@ -91,7 +91,7 @@ def cmd_solve(args) -> int:
         from ..verify import verify_trajectory
 
         print("  verifying by re-simulation ...", flush=True)
-        rep = verify_trajectory(traj, optimal)
+        rep = verify_trajectory(traj)  # the problem the solver attached, at the solution's design
         traj.info["verify"] = rep.to_json()
         if traj.success and not rep.ok:
             rejected = rep.verdict

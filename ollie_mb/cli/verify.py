@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..verify.checks import DEFAULT_TOLERANCES, verify_trajectory
-from ..verify.source import schedule_of
+from ..verify.source import problem_of
 
 
 def _nonneg(text: str) -> float:
@@ -61,13 +61,13 @@ def cmd_verify(args) -> int:
     from ..trajectory import Trajectory, _jsonable, atomic_write
 
     traj = Trajectory.read(args.folder)
-    sch = schedule_of(traj, args.schedule)
+    prob = problem_of(traj, args.schedule)  # a folder: the recorded schedule, as a problem
     tol = {"position_mm": args.tol_position, "angle_mrad": args.tol_angle, "velocity_mm_s": args.tol_velocity,
            "angular_mrad_s": args.tol_angular_velocity, "force_rel": args.tol_force_rel,
            "penetration_mm": args.tol_penetration, "bounds": args.tol_bounds, "impact_mm_s": args.tol_impact}
-    rep = verify_trajectory(traj, sch, tol, shadow=not args.no_shadow)
+    rep = verify_trajectory(traj, prob, tol, shadow=not args.no_shadow)
     i = traj.info
-    title = (f"verify {args.folder}: '{sch.spec.name}', {len(traj.t)} knots, {traj.rule} rule, "
+    title = (f"verify {args.folder}: '{prob.name}', {len(traj.t)} knots, {traj.rule} rule, "
              f"solver {'succeeded' if i.get('success') else 'did NOT succeed'} ({i.get('status', '?')})")
     print(rep.format(title))
     if args.json:

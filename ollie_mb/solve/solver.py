@@ -367,7 +367,8 @@ def solve(schedule, rule: str | None = None, warm: Trajectory | None = None) -> 
 
 
 def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
-    """A :class:`Trajectory` from a solution vector, with efforts, impulses and the report figures."""
+    """A :class:`Trajectory` from a solution vector, with efforts, impulses and the report figures; it carries
+    the problem solved (``Trajectory.problem``, not written to the files)."""
     from ..physics_report import impact_record, phase_timing, report_peaks
 
     problem = nlp.problem
@@ -440,8 +441,9 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     )
     if nlp.design_names:
         info["design"] = design_report(nlp, x)
+    solved = problem if problem.rule == nlp.rule else problem.replace(rule=nlp.rule)  # the problem as solved (its rule)
     return Trajectory(joints=names, controlled=controlled, t=d["t"], phase=phase_names, q=d["q"], v=d["v"], a=d["a"],
-                      forces=d["forces"], efforts=efforts, info=info, rule=nlp.rule)
+                      forces=d["forces"], efforts=efforts, info=info, rule=nlp.rule, problem=solved)
 
 
 def design_report(nlp: HybridNLP, x: np.ndarray) -> dict:

@@ -20,6 +20,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..problem import IMPULSE_TIME  # noqa: F401 - s: impulses are scaled by (total weight x this time)
+
 
 def newton_rows(sym, q, v_minus, v_plus, free_rows, controlled_rows, strike: str, stay: list[str], impulses, e: float,
                 held_rows=None):
@@ -57,7 +59,6 @@ def guard_rows(v_minus, v_plus, joint_index: int, e: float) -> ca.SX:
     return v_plus - target
 
 
-IMPULSE_TIME = 0.1  # s: impulses are scaled by (total weight x this time)
 
 
 def impact_actuators(problem, impact, model) -> dict:

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ..model import total_weight
 from . import hermite_simpson
 from .rules import Rule
 from .variables import VariableSet
@@ -135,23 +136,17 @@ def joint_bounds(problem, jidx: dict, nv: int) -> tuple:
     return tuple(out)
 
 
-def total_weight(model) -> float:
-    """The model's total weight (N; 1 for a massless model): the scale of forces, efforts and impulses."""
-    W = float(sum(model.pinocchio.inertias[i].mass for i in range(model.pinocchio.njoints)) * model.gravity)
-    return W if W > 0 else 1.0
-
-
 def lay_out(problem, sym, rule: Rule) -> Layout:
     """Add every knot's variables with their bounds; the :class:`Layout` of ``problem`` (see the module)."""
     model = problem.model
     nv = model.nv
     jidx = {n: model.joint_index(n) for n in model.joint_names}
-    controlled = sorted(jidx[n] for n, js in problem.joints.items() if js.control == "acceleration")
+    controlled, free = problem.controlled_split()
     V = VariableSet()
     lay = Layout(problem=problem, sym=sym, rule=rule, W=total_weight(model),
                  points={n: p.frame for n, p in problem.contacts.items()},
                  heights={n: p.height for n, p in problem.contacts.items()},
-                 jidx=jidx, controlled=controlled, free=[i for i in range(nv) if i not in controlled], phases=[], V=V,
+                 jidx=jidx, controlled=controlled, free=free, phases=[], V=V,
                  joint_names=list(model.joint_names))
     if getattr(sym, "design_size", 0):
         dm = sym.design

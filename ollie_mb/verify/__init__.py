@@ -1,8 +1,10 @@
 """Trust the result: check a written trajectory by independent re-simulation.
 
 ``ollie-mb verify DIR`` (and :func:`verify_trajectory`) never calls the optimizer
-nor the project's CasADi functions.  It rebuilds the schedule that produced the
-folder (:func:`schedule_of`) and, with numeric Pinocchio and SciPy only:
+nor the project's CasADi functions.  It checks the trajectory against its
+:class:`~ollie_mb.problem.HybridProblem` (:func:`problem_of`: the one the solver
+attached to the trajectory, or, for a folder, the schedule that produced it,
+converted with ``to_problem()``) and, with numeric Pinocchio and SciPy only:
 
 1. **Re-simulates every phase** from the phase's first written knot with
    ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10, atol 1e-12), interval by
@@ -82,10 +84,10 @@ impact_mm_s         1.0      post-impact velocity against the law (mm/s, mrad/s)
 The package: ``simulate.py`` (numeric dynamics, re-simulation, shadowing),
 ``checks.py`` (the verdicts and tolerances: :func:`verify_trajectory`),
 ``report.py`` (:class:`VerifyReport`: ``to_json()``, ``format()``), ``source.py``
-(:func:`schedule_of`: the schedule a folder was solved from); the command
-``ollie-mb verify`` is :mod:`ollie_mb.cli.verify`.  ``ollie_mb.verify(traj, schedule)`` is
-:func:`verify_trajectory` (this package's module calls it, see
-:mod:`ollie_mb._callable`).
+(:func:`problem_of`: the problem a trajectory is checked against; :func:`schedule_of`: the
+schedule a folder was solved from); the command ``ollie-mb verify`` is
+:mod:`ollie_mb.cli.verify`.  ``ollie_mb.verify(traj)`` (or ``ollie_mb.verify(traj, problem)``) is
+:func:`verify_trajectory` (this package's module calls it, see :mod:`ollie_mb._callable`).
 """
 
 from __future__ import annotations
@@ -94,9 +96,9 @@ from .._callable import make_callable
 from .checks import DEFAULT_TOLERANCES, verify_trajectory
 from .report import VerifyReport, format_report
 from .simulate import SimulationFailure, resimulate
-from .source import schedule_of
+from .source import problem_of, schedule_of
 
-__all__ = ["verify_trajectory", "VerifyReport", "format_report", "schedule_of", "resimulate", "SimulationFailure",
-           "DEFAULT_TOLERANCES"]
+__all__ = ["verify_trajectory", "VerifyReport", "format_report", "problem_of", "schedule_of", "resimulate",
+           "SimulationFailure", "DEFAULT_TOLERANCES"]
 
 make_callable(__name__, "verify_trajectory")

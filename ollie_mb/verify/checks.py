@@ -1,4 +1,4 @@
-"""The verdicts: every check of a written trajectory against its schedule, with the tolerances
+"""The verdicts: every check of a written trajectory against its problem, with the tolerances
 (:data:`DEFAULT_TOLERANCES`; the method and the table of tolerances: :mod:`ollie_mb.verify`)."""
 
 from __future__ import annotations
@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
+from ..problem import IMPULSE_TIME  # noqa: F401 - impulses are compared in units of total weight x this time, as in the NLP
 from .report import VerifyReport
 from .simulate import SimulationFailure, _Dynamics, _joint_units, _nmax, _nmin, resimulate
 
@@ -21,7 +22,6 @@ DEFAULT_TOLERANCES = {
     "bounds": 1e-6,
     "impact_mm_s": 1.0,
 }
-IMPULSE_TIME = 0.1  # s: impulses are compared in units of (total weight x this time), as in the NLP
 
 
 def _tolerances(tolerances) -> dict:
@@ -38,8 +38,12 @@ def _tolerances(tolerances) -> dict:
     return tol
 
 
-def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bool = True) -> VerifyReport:
-    """Check ``traj`` against ``schedule`` by re-simulation (the method: :mod:`ollie_mb.verify`).
+def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow: bool = True) -> VerifyReport:
+    """Check ``traj`` against ``problem`` by re-simulation (the method: :mod:`ollie_mb.verify`).
+
+    ``problem``: the :class:`~ollie_mb.problem.HybridProblem` (with its Model) ``traj`` solves (a
+    Schedule is converted with ``to_problem()``); None: the one :func:`~ollie_mb.verify.source.problem_of`
+    gives (``traj.problem``, attached by the solver, else the schedule ``solution.json`` records).
 
     Returns a :class:`~ollie_mb.verify.report.VerifyReport`: ``ok``, ``verdict`` (one
     line), ``problems`` (one line each), ``phases``, ``impacts``, ``transitions``,
@@ -47,15 +51,18 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
     (``.to_json()`` is the dict of ``verify --json`` and ``solution.json``'s ``verify``;
     ``.format(title)`` the text ``ollie-mb verify`` prints; ``report["ok"]`` reads a field).
     """
-    from ..schedule import Touchdown, resolve_knot
+    from ..model import total_weight
+    from ..problem import as_problem
+    from .source import problem_of
 
     tol = _tolerances(tolerances)
-    spec, model = schedule.spec, schedule.model
+    problem = problem_of(traj) if problem is None else as_problem(problem)
+    model = problem.model
     m = model.pinocchio
     names = list(model.joint_names)
-    _check_match(traj, schedule)
+    _check_match(traj, problem)
     units = _joint_units(m)
-    W = float(sum(m.inertias[i].mass for i in range(m.njoints)) * model.gravity) or 1.0
+    W = total_weight(model)
     arrays = [traj.t, traj.q, traj.v, traj.a] + list(traj.forces.values())
     if not all(np.all(np.isfinite(np.asarray(x, float))) for x in arrays):
         from ..trajectory import _jsonable
@@ -65,14 +72,14 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
             "ok": False, "verdict": f"FAIL (1 problem): {problem}", "summary": "", "problems": [problem],
             "rule": traj.rule, "weight_N": W, "tolerances": tol, "phases": [], "impacts": [],
             "transitions": [], "constraints": [], "report": {}}))
-    heights = {p: float(pt.height) for p, pt in spec.points.items()}
+    heights = {p: float(pt.height) for p, pt in problem.contacts.items()}
     pos_tol = [tol["position_mm"] if u == "mm" else tol["angle_mrad"] for u in units]
     vel_tol = [tol["velocity_mm_s"] if u == "mm" else tol["angular_mrad_s"] for u in units]
     btol = tol["bounds"]
     imp_tol = tol["force_rel"] * W * IMPULSE_TIME
 
     weights = 1.0 / np.maximum(np.array(pos_tol + vel_tol) / 1000.0, 1e-15)
-    R = resimulate(traj, schedule, weights=weights, shadow=shadow)
+    R = resimulate(traj, problem, weights=weights, shadow=shadow)
     dyn: _Dynamics = R["dyn"]
     Qw, Vw, Aw = R["q_written"], R["v_written"], R["a_written"]
     Qr, Vr = R["q"], R["v"]
@@ -88,14 +95,14 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
 
     # bounds per joint
     jb = {}
-    for jn, js in spec.joints.items():
+    for jn, js in problem.joints.items():
         jb[model.joint_index(jn)] = js
 
     def per_joint(arr):
         return {j: float(arr[i]) for i, j in enumerate(names)}
 
     phases = []
-    for pi_, ph in enumerate(spec.phases):
+    for pi_, ph in enumerate(problem.phases):
         sim = R["phases"][pi_]
         ks = sim["knots"]
         where = f"phase {ph.name}"
@@ -250,16 +257,17 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
 
     # --- transitions -----------------------------------------------------------
     impacts, transitions = [], []
-    starts = [traj.phase_slice(ph.name).start for ph in spec.phases]
-    for i, ph in enumerate(spec.phases[1:], start=1):
+    starts = [traj.phase_slice(ph.name).start for ph in problem.phases]
+    for i, ph in enumerate(problem.phases[1:], start=1):
         s = starts[i]
         e = s - 1
-        prev = spec.phases[i - 1]
+        prev = problem.phases[i - 1]
         where = f"entering {ph.name}"
         nprob = len(problems)
         jump = (Qw[s] - Qw[e]) * 1000
-        td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
-        lifts = [ev.liftoff for ev in ph.enter if not isinstance(ev, Touchdown)]
+        event = problem.event(i)
+        td = event.impact
+        lifts = list(event.liftoffs)
         stay = [c for c in prev.contacts if c in ph.contacts]
         item = {"phase": ph.name, "knot": int(s), "t": float(traj.t[s]),
                 "position_jump": {j: float(jump[k]) for k, j in enumerate(names)}}
@@ -339,7 +347,7 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
                     contact_work=float(contact @ mean_v), motor_work=float(motor[controlled] @ mean_v[controlled]),
                     motor_impulse={names[j]: float(motor[j]) for j in controlled})
         if td.law == "newton":
-            _check_actuator_impulses(spec, td, names, controlled, motor, vm, btol * W * IMPULSE_TIME, item, flag, where)
+            _check_actuator_impulses(problem, td, names, controlled, motor, vm, btol * W * IMPULSE_TIME, item, flag, where)
         item["problems"] = problems[nprob:]
         item["ok"] = len(problems) == nprob
         impacts.append(item)
@@ -362,16 +370,15 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
             return float(Jf[ax] @ vv)
         return float(dyn.d.oMf[fid].translation[ax])
 
-    for i, c in enumerate(spec.constraints):
-        k = resolve_knot(spec, c.at)
-        what = (c.joint if c.joint else f"{c.frame}.{c.axis}") + ("_dot" if c.derivative else "")
-        val, val_r = quantity(Qw[k], Vw[k], c), quantity(Qr[k], Vr[k], c)
-        lo = c.equals if c.equals is not None else (-np.inf if c.min is None else c.min)
-        hi = c.equals if c.equals is not None else (np.inf if c.max is None else c.max)
+    for i, c in enumerate(problem.constraints):
+        k = problem.knot(c.at)
+        what = c.quantity.label()
+        val, val_r = quantity(Qw[k], Vw[k], c.quantity), quantity(Qr[k], Vr[k], c.quantity)
+        lo, hi = c.lower, c.upper
         over = max(lo - val, val - hi, 0.0)
         constraints.append({"what": what, "knot": int(k), "written": val, "resim": val_r, "min": lo, "max": hi, "violation": over})
         flag(over > btol, f"constraints[{i}]: {what} = {val:.6g} at knot {k} outside [{lo:.6g}, {hi:.6g}]")
-    for label, knot, b in (("initial", 0, spec.initial), ("final", len(traj.t) - 1, spec.final)):
+    for label, knot, b in (("initial", 0, problem.initial), ("final", len(traj.t) - 1, problem.final)):
         for kind, arr in (("position", Qw), ("velocity", Vw)):
             for jn, val in getattr(b, kind).items():
                 j = model.joint_index(jn)
@@ -382,11 +389,11 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
 
     # --- report items (apex ...) on the re-simulation ---------------------------
     report = {}
-    for name, r in spec.report.items():
+    for name, r in problem.report.items():
         if r.phase_start is not None or r.at is None:
             continue
-        k = resolve_knot(spec, r.at)
-        wv, rv = quantity(Qw[k], Vw[k], r), quantity(Qr[k], Vr[k], r)
+        k = problem.knot(r.at)
+        wv, rv = quantity(Qw[k], Vw[k], r.quantity), quantity(Qr[k], Vr[k], r.quantity)
         report[name] = {"knot": int(k), "written": wv, "resim": rv, "error": rv - wv}
 
     ok = not problems
@@ -415,7 +422,7 @@ def verify_trajectory(traj, schedule, tolerances: dict | None = None, shadow: bo
     }))
 
 
-def _check_actuator_impulses(spec, td, names, controlled, motor, vm, slack, item, flag, where) -> None:
+def _check_actuator_impulses(problem, td, names, controlled, motor, vm, slack, item, flag, where) -> None:
     """Each motion-controlled joint's impulse at an impact against its declared law: zero when free,
     within effort limit x duration for a bounded hold (``motor``: the joint rows of M dv - J^T P)."""
     from ..transcription.formulation import impulse_bounds
@@ -424,7 +431,7 @@ def _check_actuator_impulses(spec, td, names, controlled, motor, vm, slack, item
     for j in controlled:
         n = names[j]
         act, declared = td.actuator(n)
-        lo, hi = impulse_bounds(spec.joints[n], act, float(vm[j]))
+        lo, hi = impulse_bounds(problem.joints[n], act, float(vm[j]))
         x = float(motor[j])
         law[n] = {"law": act.law, "declared": declared, "duration_s": act.duration, "impulse": x,
                   "bounds": [lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None]}
@@ -475,20 +482,20 @@ def _summary(phases, impacts, tol, W) -> str:
             f"penetration {pen:.3g} mm, contact gap {gap:.3g} mm, impact law {imp:.3g} mm/s")
 
 
-def _check_match(traj, schedule) -> None:
-    """The trajectory's joints and phases must be the schedule's."""
-    spec, model = schedule.spec, schedule.model
+def _check_match(traj, problem) -> None:
+    """The trajectory's joints and phases must be the problem's."""
+    model = problem.model
     src = traj.info.get("schedule", {}).get("path", "the schedule") if traj.info else "the schedule"
     if sorted(traj.joints) != sorted(model.joint_names):
         raise InputError(f"trajectory.csv: joints {traj.joints} are not the model's {list(model.joint_names)}")
-    want = [p.name for p in spec.phases]
+    want = [p.name for p in problem.phases]
     if traj.phase_names != want:
         raise InputError(f"trajectory.csv: phases {traj.phase_names} are not {src}'s {want}")
-    for p in spec.phases:
+    for p in problem.phases:
         sl = traj.phase_slice(p.name)
         if sl.stop - sl.start != p.knots or any(traj.phase[k] != p.name for k in range(sl.start, sl.stop)):
             raise InputError(f"trajectory.csv: phase {p.name} has {sl.stop - sl.start} knots (or is split); {src} says {p.knots}")
-    want_c = sorted(n for n, js in spec.joints.items() if js.control == "acceleration")
+    want_c = sorted(problem.controlled_joints)
     if sorted(traj.controlled) != want_c:
         raise InputError(f"trajectory.csv: accelerations given for {traj.controlled}, the schedule controls {want_c}")
 

@@ -349,8 +349,9 @@ class _PhaseSim:
         return N
 
 
-def resimulate(traj, schedule, weights=None, shadow=True, only=None, one_step=True) -> dict:
-    """Re-simulate every phase of ``traj`` (see the module docstring).
+def resimulate(traj, problem, weights=None, shadow=True, only=None, one_step=True) -> dict:
+    """Re-simulate every phase of ``traj`` against ``problem`` (a :class:`~ollie_mb.problem.HybridProblem`;
+    a Schedule is converted) (see the module docstring).
 
     For each phase: ``plain`` (knot states from the written first knot, K x 2n), the
     one-step ``defects`` (from each written knot to the next, minus the written next
@@ -365,13 +366,15 @@ def resimulate(traj, schedule, weights=None, shadow=True, only=None, one_step=Tr
     work to those phases (the others keep the written states); ``one_step=False`` skips
     the one-step errors (and with them the shadowing).
     """
-    spec, model = schedule.spec, schedule.model
+    from ..problem import as_problem
+
+    problem = as_problem(problem)
+    model = problem.model
     m = model.pinocchio
     names = list(model.joint_names)
-    controlled = sorted(model.joint_index(n) for n, js in spec.joints.items() if js.control == "acceleration")
-    free = [j for j in range(m.nv) if j not in controlled]
-    points = {n: p.frame for n, p in spec.points.items()}
-    heights = {n: float(p.height) for n, p in spec.points.items()}
+    controlled, free = problem.controlled_split()
+    points = {n: p.frame for n, p in problem.contacts.items()}
+    heights = {n: float(p.height) for n, p in problem.contacts.items()}
     dyn = _Dynamics(m, points, controlled)
     n = m.nv
     T = len(traj.t)
@@ -386,7 +389,7 @@ def resimulate(traj, schedule, weights=None, shadow=True, only=None, one_step=Tr
     tau = np.zeros((T, n))
     pnames = list(points)
     phases = []
-    for ph in spec.phases:
+    for ph in problem.phases:
         if only is not None and ph.name not in only:
             continue
         sl = traj.phase_slice(ph.name)

@@ -1,4 +1,6 @@
-"""The schedule that produced a written trajectory (recorded in its ``solution.json``)."""
+"""The problem a trajectory is verified against: the one the solver attached to it, or, for a
+trajectory read from a folder, the schedule recorded in its ``solution.json`` converted with
+``to_problem()`` (the one place verify meets a schedule file)."""
 
 from __future__ import annotations
 
@@ -59,3 +61,26 @@ def schedule_of(traj, path: str | Path | None = None):
             f"solution.json records {msha[:12]}...)"
         )
     return sch
+
+
+def problem_of(traj, path: str | Path | None = None):
+    """The :class:`~ollie_mb.problem.HybridProblem` to verify ``traj`` against.
+
+    ``traj.problem`` (attached by the solver) when there is one and no ``path`` is given, its
+    model at the solution's design (``solution.json``'s ``design.values``) when it has design
+    variables; otherwise the schedule of :func:`schedule_of` (``path`` or the recorded one),
+    converted with ``to_problem()`` (its model already at the recorded design).
+    """
+    prob = getattr(traj, "problem", None)
+    if prob is None or path is not None:
+        return schedule_of(traj, path).to_problem()
+    return at_solution_design(prob, traj)
+
+
+def at_solution_design(problem, traj):
+    """``problem`` with its model at ``traj``'s optimal design (a fixed model), or ``problem`` itself
+    when the solution has no design."""
+    values = ((traj.info or {}).get("design") or {}).get("values")
+    if not values or getattr(problem.model, "design", None) is None:
+        return problem
+    return problem.replace(model=problem.model.at_design(values))
