@@ -485,7 +485,8 @@ def _summary(phases, impacts, tol, W) -> str:
 def _check_match(traj, problem) -> None:
     """The trajectory's joints and phases must be the problem's."""
     model = problem.model
-    src = traj.info.get("schedule", {}).get("path", "the schedule") if traj.info else "the schedule"
+    rec = (traj.info or {}).get("schedule", {})
+    src = rec.get("path", "the schedule") if rec is not None else f"the problem '{problem.name}'"
     if sorted(traj.joints) != sorted(model.joint_names):
         raise InputError(f"trajectory.csv: joints {traj.joints} are not the model's {list(model.joint_names)}")
     want = [p.name for p in problem.phases]

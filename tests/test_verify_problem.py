@@ -1,0 +1,104 @@
+"""verify works from the problem (ollie_mb.problem.HybridProblem), not from a schedule file.
+
+- a problem built in Python (the hopper of tests/tiny_problem.py) is solved and verified in
+  memory; the Trajectory the solver returns carries that problem, and ``ollie_mb.verify(traj)``
+  uses it;
+- verify never reads a schedule's YAML spec: with the schedule package made unimportable the
+  Python problem still solves and verifies, and a changed problem (same schedule) changes the
+  verdict;
+- the problem is not written to the files: a trajectory read back has none, and verifying it
+  (through the schedule recorded in solution.json, converted to a problem) gives the same report
+  as verifying in memory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from tiny_problem import HOP_YAML, hop_problem, hopper_model
+
+from ollie_mb import problem as P
+from ollie_mb.trajectory import Trajectory
+
+KNOTS = 6
+
+
+@pytest.fixture(scope="module")
+def hop(tmp_path_factory):
+    from ollie_mb.solve.solver import solve
+
+    folder = tmp_path_factory.mktemp("hopv")
+    prob = hop_problem(hopper_model(folder), knots=KNOTS)
+    traj = solve(prob)
+    assert traj.success, traj.info
+    return folder, prob, traj
+
+
+def test_the_solver_attaches_its_problem_and_verify_uses_it(hop):
+    import ollie_mb as om
+
+    _, prob, traj = hop
+    assert traj.problem == prob and traj.problem.origin is None
+    rep = om.verify(traj)  # no schedule anywhere: the attached problem
+    assert rep.ok, rep.problems
+    assert rep.to_json() == om.verify(traj, prob).to_json()
+    bare = dataclasses.replace(traj, problem=None)
+    with pytest.raises(om.InputError, match="schedule"):  # nothing to verify against: it says so
+        om.verify(bare)
+
+
+def test_verify_reads_the_problem_not_a_spec(hop):
+    """The same trajectory against a problem whose knot constraint says 0.30 m (the solve's: 0.35 m) fails there."""
+    from ollie_mb.verify import verify_trajectory
+
+    _, prob, traj = hop
+    moved = prob.replace(constraints=(P.KnotBound(P.Quantity(joint="z"), P.Knot("end", "fly"), 0.30, 0.30),))
+    rep = verify_trajectory(traj, moved)
+    assert not rep.ok
+    assert any(p.startswith("constraints[0]: z = 0.35") for p in rep.problems), rep.problems
+    assert rep["constraints"][0]["min"] == 0.30
+
+
+def test_verify_without_the_schedule_package(tmp_path):
+    """Solve and verify the Python hopper with ``ollie_mb.schedule`` unimportable: fails if verify (or the
+    solver, or the report of the result) reaches for a schedule's spec."""
+    tests = Path(__file__).parent
+    code = (
+        "import sys; sys.modules['ollie_mb.schedule'] = None\n"  # any import of it raises ImportError
+        f"sys.path.insert(0, {str(tests)!r})\n"
+        "from pathlib import Path\n"
+        "from tiny_problem import hop_problem, hopper_model\n"
+        "import ollie_mb as om\n"
+        f"traj = om.solve(hop_problem(hopper_model(Path({str(tmp_path)!r})), knots=4))\n"
+        "rep = om.verify(traj)\n"
+        "print(traj.success, rep.ok, any(m.startswith('ollie_mb.schedule.') for m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["True", "True", "False"]
+
+
+def test_a_folder_is_verified_through_its_recorded_schedule(hop, tmp_path):
+    """Solved from the hopper's schedule file: in memory the attached problem (origin: the schedule), from the
+    folder the recorded schedule converted with to_problem(): the same report.  The files do not change with
+    the problem attached."""
+    import ollie_mb as om
+    from ollie_mb.schedule import load_schedule
+
+    folder, _, _ = hop
+    (folder / "hop.yaml").write_text(HOP_YAML.format(knots=KNOTS, rule="trapezoidal"))
+    sch = load_schedule(folder / "hop.yaml")
+    traj = om.solve(sch)
+    assert traj.success and traj.problem.origin is sch
+    back = Trajectory.read(traj.write(tmp_path / "with"))
+    assert back.problem is None
+    dataclasses.replace(traj, problem=None).write(tmp_path / "without")
+    for name in ("trajectory.csv", "solution.json", "effort.csv"):
+        assert (tmp_path / "with" / name).read_bytes() == (tmp_path / "without" / name).read_bytes(), name
+    mem, disk = om.verify(traj), om.verify(back)
+    assert mem.ok, mem.problems
+    assert disk.to_json() == mem.to_json()
