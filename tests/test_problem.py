@@ -19,9 +19,9 @@ from tiny_problem import HOP_YAML, STANCE, hop_problem, hopper_model
 
 from ollie_mb import problem as P
 from ollie_mb.errors import ScheduleError
-from ollie_mb.nlpcache import fingerprint
+from ollie_mb.solve.nlpcache import fingerprint
 from ollie_mb.schedule import load_schedule
-from ollie_mb.solver import Solver, solve, warm_start_point
+from ollie_mb.solve.solver import Solver, solve, warm_start_point
 from ollie_mb.trajectory import Trajectory
 from ollie_mb.transcription.formulation import build_nlp, transcribe
 
@@ -144,7 +144,7 @@ def test_knot_references():
 
 
 def test_transcription_guess_and_solver_do_not_import_the_schedule():
-    code = ("import sys, ollie_mb.transcription.formulation, ollie_mb.guess, ollie_mb.solver, ollie_mb.problem; "
+    code = ("import sys, ollie_mb.transcription.formulation, ollie_mb.solve.guess, ollie_mb.solve.solver, ollie_mb.problem; "
             "print(any(m.startswith('ollie_mb.schedule') for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "False"
