@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ollie_mb.model import total_weight
 from ollie_mb.schedule import load_schedule, resolve_knot
 from ollie_mb.solve.solver import Solver
 from ollie_mb.verify.checks import _force_at
@@ -68,8 +69,7 @@ def measure(traj, sch) -> dict:
     ang = [i for i, u in enumerate(units) if u != "mm"]
     # knot-force consistency: written force against the force the written state needs
     dyn = R["dyn"]
-    m = model.pinocchio
-    W = float(sum(m.inertias[i].mass for i in range(m.njoints)) * model.gravity)
+    W = total_weight(model)
     ferr = 0.0
     for ph in spec.phases:
         if not ph.contacts:

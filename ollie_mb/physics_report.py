@@ -40,6 +40,12 @@ def position_unit(kind: str) -> str:
     return "m" if kind == "prismatic" else "rad"
 
 
+def kinetic_energy(sym, q, v) -> float:
+    """``v^T M(q) v / 2`` (J), ``M`` the mass matrix of ``sym`` (a numeric :class:`~ollie_mb.symbolic.SymbolicModel`)."""
+    v = np.asarray(v, float)
+    return float(0.5 * v @ np.asarray(sym.M(q)) @ v)
+
+
 def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike: str, stay: list[str],
                   contact_impulses, actuators: dict, problem) -> dict:
     """Impulses and work of every contact and motion-controlled joint at one impact.
@@ -59,8 +65,7 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
     pts = [strike] + list(stay)
     J = np.array([np.asarray(sym.jacobian(points[p])(q), float)[2, :] for p in pts]).reshape(len(pts), len(q))
     gen = M @ (vp - vm)
-    controlled = [names.index(n) for n in actuators]
-    free = [i for i in range(len(q)) if i not in controlled]
+    _, free = problem.controlled_split()  # the actuators are the motion-controlled joints
     if contact_impulses is None:
         P = np.linalg.lstsq(J[:, free].T, gen[free], rcond=None)[0]
     else:
@@ -81,7 +86,7 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
     contacts = {p: {"impulse_Ns": float(P[i]), "normal_velocity_before": float(J[i] @ vm),
                     "normal_velocity_after": float(J[i] @ vp), "work_J": float(P[i] * (J[i] @ mean_v))}
                 for i, p in enumerate(pts)}
-    dK = float(0.5 * vp @ M @ vp - 0.5 * vm @ M @ vm)
+    dK = kinetic_energy(sym, q, vp) - kinetic_energy(sym, q, vm)
     work = sum(a["work_J"] for a in out_act.values()) + sum(c["work_J"] for c in contacts.values())
     return {"actuators": out_act, "contacts": contacts,
             # what no contact and no actuator gives (the free joints' rows): 0 for Newton, not for the guard

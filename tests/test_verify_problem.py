@@ -32,7 +32,9 @@ def hop(tmp_path_factory):
     from ollie_mb.solve.solver import solve
 
     folder = tmp_path_factory.mktemp("hopv")
-    prob = hop_problem(hopper_model(folder), knots=KNOTS)
+    report = {"foot_vz": P.ReportItem(P.Quantity(frame="foot", derivative=1, axis="z"), P.Knot("middle", "fly")),
+              "body_z": P.ReportItem(P.Quantity(joint="z"), P.Knot("end", "fly"))}
+    prob = hop_problem(hopper_model(folder), knots=KNOTS, report=report)
     traj = solve(prob)
     assert traj.success, traj.info
     return folder, prob, traj
@@ -49,6 +51,22 @@ def test_the_solver_attaches_its_problem_and_verify_uses_it(hop):
     bare = dataclasses.replace(traj, problem=None)
     with pytest.raises(om.InputError, match="schedule"):  # nothing to verify against: it says so
         om.verify(bare)
+
+
+def test_report_quantities_read_as_the_constraints_and_verify_read_them(hop):
+    """The solver's report figures are the quantities the knot constraints use: a frame's velocity is a
+    velocity (the foot's vertical velocity is z_dot + leg_dot: the foot sits at z + leg), the same number
+    verify's numeric Pinocchio gives."""
+    import ollie_mb as om
+
+    _, prob, traj = hop
+    k = prob.knot(P.Knot("middle", "fly"))
+    assert traj.info["report"]["foot_vz"] == pytest.approx(traj.v[k, 0] + traj.v[k, 1], abs=1e-12)
+    assert abs(traj.info["report"]["foot_vz"]) > 0.01  # not zero ...
+    assert abs(traj.info["report"]["foot_vz"] - (traj.q[k, 0] + traj.q[k, 1])) > 0.01  # ... nor the foot's height
+    assert traj.info["report"]["body_z"] == pytest.approx(0.35, abs=1e-7)
+    rep = om.verify(traj)["report"]
+    assert rep["foot_vz"]["written"] == pytest.approx(traj.info["report"]["foot_vz"], abs=1e-9)
 
 
 def test_verify_reads_the_problem_not_a_spec(hop):

@@ -369,7 +369,8 @@ def solve(schedule, rule: str | None = None, warm: Trajectory | None = None) -> 
 def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     """A :class:`Trajectory` from a solution vector, with efforts, impulses and the report figures; it carries
     the problem solved (``Trajectory.problem``, not written to the files)."""
-    from ..physics_report import impact_record, phase_timing, report_peaks
+    from ..physics_report import impact_record, kinetic_energy, phase_timing, report_peaks
+    from ..transcription.constraints import quantity
 
     problem = nlp.problem
     model = problem.model
@@ -408,13 +409,8 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         if item.phase_start is not None:
             report[name] = float(d["t"][[i for i, p in enumerate(phase_names) if p == item.phase_start][0]])
         else:
-            r, k = item.quantity, problem.knot(item.at)
-            if r.joint is not None:
-                arr = d["v"] if r.derivative else d["q"]
-                report[name] = float(arr[k][names.index(r.joint)])
-            else:
-                ax = "xyz".index(r.axis)
-                report[name] = float(np.asarray(sym.position(r.frame)(d["q"][k])).ravel()[ax])
+            k = problem.knot(item.at)
+            report[name] = float(quantity(sym, model, item.quantity, d["q"][k], d["v"][k]))  # as the knot constraints read it
     params = {**problem.all_parameters(), **nlp.design_values(x)}  # a design argument: its optimal value (start: info["design"])
     info = dict(info)
     from ..schedule_report import figures_record, solution_keys
@@ -465,12 +461,6 @@ def design_report(nlp: HybridNLP, x: np.ndarray) -> dict:
         "at_bound": at_bound,
         "fit_max_relative_error": float(dm.max_error),
     }
-
-
-def kinetic_energy(sym, q, v) -> float:
-    """``v^T M(q) v / 2`` (J)."""
-    v = np.asarray(v, float)
-    return float(0.5 * v @ np.asarray(sym.M(q)) @ v)
 
 
 def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
