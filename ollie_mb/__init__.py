@@ -7,7 +7,7 @@ The Python API in ten lines (the same path the ``ollie-mb`` command takes)::
     schedule = om.load_schedule()                      # the shipped ollie; or a path, overrides={"jump_height": 0.35}
     traj = om.solve(schedule)                          # build the NLP, run IPOPT; a failure is a result
     print(traj.success, traj.info["status"], traj.info["objective"])
-    report = om.verify(traj, schedule)                 # independent re-simulation (numeric Pinocchio, SciPy)
+    report = om.verify(traj)                           # independent re-simulation against traj.problem (numeric Pinocchio, SciPy)
     print(report.verdict)                              # report.format(): the text; report.to_json(): verify.json
     traj.write("out")                                  # trajectory.csv, solution.json, effort.csv (MODEL.md)
     om.write_html([traj], "ollie.html", schedule=schedule)   # a self-contained Meshcat page

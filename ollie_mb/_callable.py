@@ -1,6 +1,6 @@
 """A package that is also its own public function (``ollie_mb.solve``, ``ollie_mb.verify``).
 
-``ollie_mb.solve(schedule)`` and ``ollie_mb.verify(traj, schedule)`` are the public
+``ollie_mb.solve(problem)`` and ``ollie_mb.verify(traj)`` are the public
 functions of the API, and ``ollie_mb/solve/`` and ``ollie_mb/verify/`` are packages of
 the same names.  Importing a submodule (``ollie_mb.verify.checks``) makes Python set
 the attribute ``ollie_mb.verify`` to the package, which would hide the function; so
