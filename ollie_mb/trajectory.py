@@ -75,8 +75,8 @@ class Trajectory:
     in contact), ``efforts`` (controlled joint -> T, N m or N).
     ``controlled`` names the motion-controlled joints.  ``info`` is the content of
     ``solution.json``.  ``problem``: the :class:`~ollie_mb.problem.HybridProblem` the
-    solver solved (attached by the solver; never written to the files, so a
-    trajectory read from a folder has None and :func:`ollie_mb.verify.problem_of`
+    solver solved (attached by the solver; never written to the files nor pickled,
+    so a trajectory read from a folder has None and :func:`ollie_mb.verify.problem_of`
     rebuilds it from the schedule ``solution.json`` records).
     """
 
@@ -92,6 +92,13 @@ class Trajectory:
     info: dict = field(default_factory=dict)
     rule: str = "trapezoidal"
     problem: object = field(default=None, compare=False, repr=False)
+
+    def __getstate__(self) -> dict:
+        """Pickled (a sweep's worker returns its result) without ``problem``: it is this process's object (its
+        model holds compiled functions), as it is not written to the files either."""
+        state = dict(self.__dict__)
+        state["problem"] = None
+        return state
 
     # --- derived -------------------------------------------------------------
     @property

@@ -48,6 +48,9 @@ def test_the_solver_attaches_its_problem_and_verify_uses_it(hop):
     rep = om.verify(traj)  # no schedule anywhere: the attached problem
     assert rep.ok, rep.problems
     assert rep.to_json() == om.verify(traj, prob).to_json()
+    import pickle
+
+    assert pickle.loads(pickle.dumps(traj)).problem is None and traj.problem is not None  # a worker's result pickles
     bare = dataclasses.replace(traj, problem=None)
     with pytest.raises(om.InputError, match="schedule"):  # nothing to verify against: it says so
         om.verify(bare)
