@@ -178,6 +178,8 @@ def _coarse_text(info: dict) -> str:
     start = info.get("start")
     if isinstance(start, dict) and start.get("coarse"):
         c = start["coarse"]
+        if start.get("fine") == "not tried":
+            return f"   (on the coarse grid of {c['knots']} knots, {c['status']}; the full grid not tried)"
         text = f"   (after {c['iterations']} on a coarse grid of {c['knots']} knots, {c['status']})"
         return text + ("; then cold" if start.get("then") == "cold" else "")
     return ""
@@ -359,9 +361,12 @@ def failure_text(info: dict, opts=None) -> str:
         cwhy = _STATUS_WORDS.get(coarse.get("status"), f"IPOPT status {coarse.get('status')}").format(
             max_iter=cap, max_wall_time=getattr(opts, "max_wall_time", float("nan")))
         why = (f"no solution found: on the coarse grid ({coarse.get('knots')} knots, {coarse.get('iterations')} "
-               f"iterations) {cwhy.replace('solver.max_iter', 'solver.coarse_max_iter')}; the full grid, started from there, "
-               f"ended after {info.get('iterations')} iterations ({status}; solver.coarse_fail_iter = "
-               f"{getattr(opts, 'coarse_fail_iter', '?')} bounds that try)")
+               f"iterations) {cwhy.replace('solver.max_iter', 'solver.coarse_max_iter')}; ")
+        if start.get("fine") == "not tried":
+            why += f"the full grid ({info.get('requested_knots')} knots) was not tried: {start.get('fine_not_tried')}"
+        else:
+            why += (f"the full grid, started from there, ended after {info.get('iterations')} iterations ({status}; "
+                    f"solver.coarse_fail_iter = {getattr(opts, 'coarse_fail_iter', '?')} bounds that try)")
     else:
         why = _STATUS_WORDS.get(status, f"did not converge (IPOPT status {status})").format(**fields)
     viol = info.get("max_violation")

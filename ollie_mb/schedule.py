@@ -345,8 +345,9 @@ class Solver(_Strict):
     coarse_knots: Annotated[int, Field(ge=3)] = 20
     coarse_max_iter: Annotated[int, Field(gt=0)] = 200  # the coarse grid's iteration limit
     # iteration budget of the fine solve when the coarse one did not succeed: a request
-    # the coarse grid cannot meet ends after this many fine iterations instead of max_iter
-    coarse_fail_iter: Annotated[int, Field(gt=0)] = 150
+    # the coarse grid cannot meet ends after this many fine iterations instead of max_iter;
+    # 0: no fine try (the coarse grid's verdict is the answer)
+    coarse_fail_iter: Annotated[int, Field(ge=0)] = 150
 
 
 class Requirement(_Strict):

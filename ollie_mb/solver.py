@@ -93,8 +93,10 @@ class Solver:
         self._key = fingerprint(nlp)
         if schedule.spec.solver.start == "coarse":
             self.coarse = _coarse_solver(schedule, nlp.rule, progress)
-        # the solver most runs use, compiled now (so build_time_s holds it)
-        self.function(WARM_START_OPTIONS if self.coarse is not None else None)
+        if self.coarse is None:
+            self.function(None)  # the solver a cold run uses, compiled now (so build_time_s holds it)
+        # with a coarse grid the fine solver is compiled when first needed (``function``; its time is
+        # added to build_time_s): a request the coarse grid rules out never pays for it
         self.build_time_s = time.perf_counter() - t0
         return self
 
@@ -111,6 +113,7 @@ class Solver:
         key = (self._key, repr(sorted(opts.items())), progress)
         fn = _NLPSOL_CACHE.get(key)
         if fn is None:
+            t0 = time.perf_counter()
             nlp = self.nlp
             problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
             cas = {"ipopt": opts, "print_time": False, "error_on_fail": False}
@@ -119,6 +122,8 @@ class Solver:
                            iteration_callback_step=1)
             fn = ca.nlpsol("hybrid", "ipopt", problem, cas)
             _NLPSOL_CACHE.put(key, fn)
+            if self.build_time_s:  # compiled after create (a lazy fine solver): part of the build
+                self.build_time_s += time.perf_counter() - t0
         return fn
 
     def run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
@@ -202,7 +207,12 @@ class Solver:
         return {k: np.asarray(v).ravel() for k, v in res.items()}, stats
 
     def _run_coarse_to_fine(self):
-        """Solve the coarse grid cold, then the fine one from it; (Trajectory, None) or (None, start info) to go cold."""
+        """Solve the coarse grid cold, then the fine one from it; (Trajectory, None) or (None, start info) to go cold.
+
+        When the coarse solve fails, the fine grid gets a try of at most ``solver.coarse_fail_iter``
+        iterations; none (the coarse grid's result is the answer, marked failed and saying so) when
+        that is 0 or when IPOPT declared the coarse grid infeasible (its restoration phase converged
+        to a point of least infeasibility that violates the rows)."""
         from .coarse import map_point
 
         nlp, C = self.nlp, self.coarse
@@ -212,19 +222,30 @@ class Solver:
         coarse_info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
                        "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                        "ipopt_time_s": stc["t_wall_call"]}
+        start = {"mode": "coarse", "coarse": coarse_info}
+        extra = dict(WARM_START_OPTIONS)
+        if not coarse_ok:
+            # the coarse grid could not meet the request: a bounded try on the fine grid, or none, then the verdict
+            budget = min(self.ipopt["max_iter"], self.nlp.schedule.spec.solver.coarse_fail_iter)
+            why = fine_skip_reason(coarse_info["status"], budget)
+            if why:
+                return self._coarse_verdict(rc, stc, {**start, "fine": "not tried", "fine_not_tried": why}), None
+            extra["max_iter"] = budget
         ctraj = make_trajectory(C.nlp, rc["x"], {"success": coarse_ok, "rule": C.nlp.rule})
         x0 = warm_start_point(nlp, ctraj)
         lam_x, lam_g = map_point(nlp, C.nlp, rc["x"], rc["lam_x"], rc["lam_g"], x0)
-        extra = dict(WARM_START_OPTIONS)
-        if not coarse_ok:
-            # the coarse grid could not meet the request: a bounded try on the fine grid, then the verdict
-            extra["max_iter"] = min(self.ipopt["max_iter"], self.nlp.schedule.spec.solver.coarse_fail_iter)
         res, st = self._call(self.function(extra), x0=x0, lam_x0=lam_x, lam_g0=lam_g, stage="fine")
-        start = {"mode": "coarse", "coarse": coarse_info}
         if bool(st.get("success", False)) or not coarse_ok:
             return self._result(res, st, 0.0, {"warm_start": False, "start": start}), None
         start["fine_from_coarse"] = str(st.get("return_status"))
         return None, {**start, "then": "cold"}  # a good coarse solution the fine grid did not follow: go cold
+
+    def _coarse_verdict(self, rc: dict, stc: dict, start: dict) -> Trajectory:
+        """The coarse grid's failed result as the answer (its knots, its worst constraint), the fine grid not tried."""
+        traj = self.coarse._result(rc, stc, 0.0, {"warm_start": False, "start": start, "grid": "coarse"})
+        traj.info.update(build_time_s=self.build_time_s, requested_knots=self.nlp.total_knots)
+        traj.info["ipopt_time_s"] = start["coarse"]["ipopt_time_s"]
+        return traj
 
     def _result(self, res: dict, stats: dict, wall: float, extra: dict) -> Trajectory:
         nlp = self.nlp
@@ -255,9 +276,23 @@ class Solver:
         }
         info.update(extra)
         start = info.get("start")
-        if isinstance(start, dict) and "coarse" in start:
+        if isinstance(start, dict) and "coarse" in start and "fine" not in start:
             info["ipopt_time_s"] += start["coarse"]["ipopt_time_s"]  # coarse and fine together
         return make_trajectory(nlp, x, info)
+
+
+# IPOPT's verdict that the problem has no feasible point (near where it ended): after a coarse solve
+# with this status, the fine grid is not tried
+INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected",)
+
+
+def fine_skip_reason(coarse_status: str, budget: int) -> str:
+    """Why the fine grid is not tried after a failed coarse solve ('' when it is: a bounded try)."""
+    if coarse_status in INFEASIBLE_STATUSES:
+        return f"IPOPT found the coarse grid infeasible ({coarse_status})"
+    if budget <= 0:
+        return "solver.coarse_fail_iter = 0: no fine try after a failed coarse solve"
+    return ""
 
 
 def _coarse_solver(schedule: Schedule, rule: str, progress) -> "Solver | None":

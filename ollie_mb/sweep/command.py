@@ -34,7 +34,7 @@ def cmd_sweep(args) -> int:
         scheduler = None  # OLLIE_MB_SCHEDULER set, but this run wants the local pool
     res = run_sweep(args.schedule, params if len(params) > 1 else params[0],
                     values if len(params) > 1 else values[0], sets, jobs=args.jobs, out=out, html=args.html,
-                    warm=not args.cold, retry_failed=args.retry_failed, plot_joints=plot,
+                    warm=False if args.cold else (True if args.warm else None), retry_failed=args.retry_failed, plot_joints=plot,
                     progress=not args.no_progress, log=print, solver=solver, reuse=not args.no_reuse,
                     zipped=args.zip, scheduler=scheduler, maps=maps)
     for line in table_lines(res):
@@ -89,7 +89,8 @@ def add_command(subparsers) -> None:
                     "arguments of its model): one --param NAME --values SPEC per axis, their cartesian product "
                     "(or, with --zip, the lists side by side). The points are solved in parallel (local processes, "
                     "or a Dask cluster with --scheduler), each warm-started from its nearest solved neighbour "
-                    "(scaled distance; a failed warm solve is retried cold). Writes DIR/NAME=VALUE/ per point "
+                    "(scaled distance; a failed warm solve is retried cold), or each cold for a schedule that starts "
+                    "on a coarse grid (solver.start: coarse, as the shipped ollie). Writes DIR/NAME=VALUE/ per point "
                     "(DIR/L=0.4,w=0.12/ for two parameters; trajectory.csv, effort.csv, trajectory.png, "
                     "solution.json last), DIR/summary.csv (a column per parameter) and figures (one parameter: "
                     "DIR/family_JOINT.png, DIR/report_NAME.png; two: DIR/map_NAME.png heat maps). Points already "
@@ -129,8 +130,12 @@ def add_command(subparsers) -> None:
     s.add_argument("--map", metavar="REPORT[,REPORT]", default=None,
                    help="report figures of the schedule to draw (heat maps over a 2-D grid, curves otherwise), "
                         "e.g. apex (default: every report figure)")
-    s.add_argument("--cold", action="store_true", help="solve every point cold (default: warm-start from the nearest "
-                                                       "solved neighbour, cold when that fails)")
+    start = s.add_mutually_exclusive_group()
+    start.add_argument("--cold", action="store_true", help="solve every point cold (default: warm-start from the "
+                       "nearest solved neighbour, cold when that fails; cold for a schedule with solver.start: "
+                       "coarse, whose coarse-to-fine start measures faster)")
+    start.add_argument("--warm", action="store_true", help="warm-start from the nearest solved neighbour even when "
+                       "the schedule starts on a coarse grid (solver.start: coarse)")
     s.add_argument("--no-reuse", action="store_true",
                    help="solve every point again, even those already solved in DIR (default: reuse them; the check "
                         "compares the schedule file, the model and the values, not the version of ollie-mb)")

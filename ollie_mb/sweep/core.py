@@ -158,7 +158,7 @@ def _axes(param, values) -> tuple[list[str], list[list]]:
 
 # --------------------------------------------------------------------------- the sweep
 def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, jobs: int | None = None,
-              out: str | Path = "sweep", html: bool = False, warm: bool = True, retry_failed: bool = False,
+              out: str | Path = "sweep", html: bool = False, warm: bool | None = None, retry_failed: bool = False,
               plot_joints: list[str] | None = None, progress: bool = True, log=None,
               solver: dict | None = None, reuse: bool = True, zipped: bool = False, scheduler: str | None = None,
               maps: list[str] | None = None) -> SweepResult:
@@ -169,7 +169,9 @@ def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, j
     by side).  ``sets`` are further overrides (``--set``); ``jobs`` worker
     processes (default: the number of CPUs); ``scheduler`` a Dask scheduler
     address or ``"local"`` (None: the local process pool); ``warm``
-    warm-starts from solved neighbours; ``retry_failed`` solves again the
+    warm-starts from solved neighbours (None: unless the schedule starts on a
+    coarse grid, ``solver.start: coarse``, whose cold start is the better one:
+    :func:`warm_by_default`); ``retry_failed`` solves again the
     points whose reused result failed; ``solver`` replaces some of the
     schedule's IPOPT settings (e.g. ``{"max_iter": 300}``); ``reuse=False``
     solves every point again; ``maps`` the report figures drawn as heat maps of
@@ -190,6 +192,8 @@ def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, j
     _check_out(out)
     items = plan(schedule_path, params, value_lists, sets, out, solver, zipped)
     sch0 = items[0].schedule
+    if warm is None:
+        warm = warm_by_default(sch0)
     plot_joints = _plot_joints(sch0, plot_joints)
     maps = _check_maps(sch0, maps)
     summary = out / SUMMARY_NAME
@@ -228,6 +232,20 @@ def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, j
     rows = [it.row for it in items]
     return SweepResult(name, rows, out, summary, figs, page, time.perf_counter() - t_start, params, where,
                        len(todo))
+
+
+def warm_by_default(sch) -> bool:
+    """Whether a sweep of ``sch`` warm-starts each point from a solved neighbour when not told.
+
+    Not for a schedule with a coarse-to-fine start (``solver.start: coarse``): measured on the
+    default ollie (Fig. 5 sweep, 0.25-0.5 m), a warm start from the neighbour's motion (primal
+    point only, IPOPT's cold barrier) took 30-134 fine iterations, the coarse-to-fine start
+    18-47 fine iterations after a coarse solve that costs about a fifth of a fine iteration per
+    iteration (experiments/README.md, "Speed"); and cold points need not wait for neighbours,
+    so the workers start at once."""
+    so = sch.spec.solver
+    coarsens = so.start == "coarse" and max(ph.knots for ph in sch.spec.phases) > so.coarse_knots
+    return not coarsens
 
 
 def _base_values(schedule_path, sets, params) -> dict:
