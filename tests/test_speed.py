@@ -111,3 +111,66 @@ def test_progress_quiet_in_a_pipe_and_on_request(capsys, tmp_path):
     assert rc == 0
     lines = [ln for ln in err.splitlines() if "iteration" in ln]
     assert lines and "objective" in lines[0] and "violation" in lines[0]
+
+
+def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
+    """coarse_fail_iter 0: a request the coarse grid cannot meet ends there (its result, marked failed,
+    saying the fine grid was not tried), and the fine grid's IPOPT is never compiled."""
+    from ollie_mb.nlpcache import NLPSOL_CACHE
+    from ollie_mb.solver import Solver
+
+    NLPSOL_CACHE.clear()
+    sch = _schedule(jump_height=2.0)
+    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(
+        update={"start": "coarse", "coarse_max_iter": 15, "coarse_fail_iter": 0})})
+    solver = Solver.create(sch)
+    assert len(NLPSOL_CACHE._items) == 1  # the coarse grid's only: the fine one waits until needed
+    traj = solver.run()
+    i = traj.info
+    assert not traj.success
+    assert i["start"]["fine"] == "not tried" and "coarse_fail_iter = 0" in i["start"]["fine_not_tried"]
+    assert i["grid"] == "coarse" and i["knots"] == 30 and i["requested_knots"] == 60
+    assert i["iterations"] == i["start"]["coarse"]["iterations"] == 15
+    assert i["max_violation"] > 1e-3 and i["worst_constraint"]
+    assert len(NLPSOL_CACHE._items) == 1  # still not compiled
+
+    # with a budget the fine grid is tried, within it
+    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(update={"coarse_fail_iter": 4})})
+    tried = Solver.create(sch).run()
+    assert not tried.success and "fine" not in tried.info["start"]
+    assert tried.info["knots"] == 60 and tried.info["iterations"] <= 4
+
+
+def test_coarse_infeasibility_verdict_skips_the_fine_try():
+    from ollie_mb.solver import fine_skip_reason
+
+    assert "infeasible" in fine_skip_reason("Infeasible_Problem_Detected", 150)
+    assert fine_skip_reason("Maximum_Iterations_Exceeded", 150) == ""
+    assert "coarse_fail_iter = 0" in fine_skip_reason("Maximum_Iterations_Exceeded", 0)
+
+
+def test_cli_says_the_full_grid_was_not_tried(capsys, tmp_path):
+    from ollie_mb.resources import default_schedule
+
+    text = default_schedule().read_text()
+    assert "coarse_knots: 40" in text and "coarse_fail_iter: 0" in text  # the shipped choice this test scales down
+    text = text.replace("coarse_knots: 40", "coarse_knots: 4").replace("coarse_max_iter: 100", "coarse_max_iter: 10")
+    path = tmp_path / "ollie.yaml"
+    path.write_text(text)
+    rc, out, err = run_cli(capsys, "solve", "--schedule", str(path), "--set", "knots=8", "--height", "2",
+                           "--out", str(tmp_path / "o"), "--no-plot")
+    assert rc == 1 and "Traceback" not in err
+    assert "on the coarse grid (20 knots, 10 iterations)" in err and "the full grid (40 knots) was not tried" in err
+    assert "largest violation" in err
+    import json
+
+    info = json.loads((tmp_path / "o" / "solution.json").read_text())
+    assert info["success"] is False and info["knots"] == 20
+
+
+def test_sweeps_of_a_coarse_start_go_cold_by_default():
+    from ollie_mb.sweep.core import warm_by_default
+
+    assert warm_by_default(_schedule(knots=12, start="cold"))
+    assert not warm_by_default(_schedule(knots=12, start="coarse", coarse_knots=6))
+    assert warm_by_default(_schedule(knots=6, start="coarse", coarse_knots=6))  # nothing to coarsen
