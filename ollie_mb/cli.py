@@ -284,6 +284,12 @@ def cmd_solve(args) -> int:
         traj = solver.run(warm=warm)
     optimal = optimal_design_schedule(sch, traj)
     rejected = None
+    plot = None
+    if not args.no_plot:  # drawn in a forked process while this one verifies (ollie_mb/background.py)
+        from .background import start
+        from .plots import plot_trajectory
+
+        plot = start(plot_trajectory, traj, out / "trajectory.png", model=sch.model)
     if not args.no_verify and not traj.success:
         print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
     elif not args.no_verify:
@@ -301,10 +307,8 @@ def cmd_solve(args) -> int:
             from .trajectory import atomic_write
 
             atomic_write(out / "model.urdf", optimal.model.urdf)
-        if not args.no_plot:
-            from .plots import plot_trajectory
-
-            plot_trajectory(traj, out / "trajectory.png", model=sch.model)
+        if plot is not None:
+            plot.wait()
         if args.html:
             from .view import write_html
 

@@ -92,7 +92,10 @@ class PoolExecutor:
         return out
 
     def close(self) -> None:
-        self.pool.shutdown(wait=True)
+        if self.running:
+            self.pool.shutdown(wait=True)
+        else:  # every solve has ended: the idle workers hold only their caches (measured: a graceful
+            self.terminate()  # exit frees hundreds of MB of solvers, 1-2 s), so end them at once
 
     def terminate(self) -> None:
         """End our worker processes (by their ids) and the pool."""

@@ -1,0 +1,112 @@
+"""Run one side job (drawing a figure) in a forked process while this one goes on.
+
+``ollie-mb solve`` draws ``trajectory.png`` (matplotlib's import, layout and
+PNG encoding: 0.6-0.8 s) while it verifies the result by re-simulation (the
+same order of time); on two cores the two overlap.  :func:`start` forks where
+the platform can (POSIX), and runs the job at once, in this process, where it
+cannot; :meth:`Job.wait` returns the job's return value when it is done (a
+value JSON can carry: a path as text, None) and raises :class:`BackgroundError`
+with the child's message when it failed.  The job writes its own output (a
+figure goes through a temporary file and a rename: nothing half-written
+survives a failure or an interrupt).  :func:`run_all` runs several such jobs,
+at most one per CPU at a time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+
+class BackgroundError(RuntimeError):
+    """The side job failed; the message is the child's exception."""
+
+
+class Job:
+    """A started side job: a child process id and the read end of its error pipe, or a finished inline job."""
+
+    def __init__(self, pid: int | None, fd: int | None, error: BaseException | None = None, value=None):
+        self.pid, self.fd, self.error, self.value = pid, fd, error, value
+
+    def wait(self):
+        """Wait for the job and return its value; raise :class:`BackgroundError` (or the inline job's
+        exception) when it failed."""
+        if self.pid is None:
+            if self.error is not None:
+                raise self.error
+            return self.value
+        chunks = []
+        while True:
+            data = os.read(self.fd, 65536)
+            if not data:
+                break
+            chunks.append(data)
+        os.close(self.fd)
+        _, status = os.waitpid(self.pid, 0)
+        self.pid = None
+        code = os.waitstatus_to_exitcode(status)
+        text = b"".join(chunks).decode("utf-8", "replace").strip()
+        if code != 0:
+            raise BackgroundError(text or f"the side process ended with status {code}")
+        self.value = json.loads(text) if text else None
+        return self.value
+
+
+def start(fn, *args, **kwargs) -> Job:
+    """Run ``fn(*args, **kwargs)`` in a forked child (or here, at once, without ``os.fork``); see :class:`Job`."""
+    if not hasattr(os, "fork") or os.environ.get("OLLIE_MB_NO_FORK"):
+        try:
+            value = fn(*args, **kwargs)
+        except Exception as exc:  # reported by wait(), as a child's failure would be
+            return Job(None, None, exc)
+        return Job(None, None, value=_plain(value))
+    sys.stdout.flush()
+    sys.stderr.flush()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: do the job, report a failure on the pipe, never return into the caller
+        code = 0
+        try:
+            os.close(r)
+            os.write(w, json.dumps(_plain(fn(*args, **kwargs))).encode("utf-8"))
+        except BaseException as exc:  # noqa: BLE001 - everything ends the child, with its message
+            code = 130 if isinstance(exc, KeyboardInterrupt) else 1
+            try:
+                os.write(w, f"{type(exc).__name__}: {exc}".encode("utf-8", "replace"))
+            except OSError:
+                pass
+        finally:
+            os._exit(code)
+    os.close(w)
+    return Job(pid, r)
+
+
+def _plain(value):
+    """The job's value as JSON carries it (a path becomes its text)."""
+    return str(value) if isinstance(value, os.PathLike) else value
+
+
+def run_all(jobs: list) -> list:
+    """Run ``(fn, args)`` jobs, at most one per CPU at a time; their values in order.
+
+    Every job is waited for; the first failure is raised after that."""
+    width = max(1, os.cpu_count() or 1)
+    values, errors, running = [None] * len(jobs), [], []
+    for i, (fn, args) in enumerate(jobs):
+        if len(running) >= width:
+            _collect(running.pop(0), values, errors)
+        running.append((i, start(fn, *args)))
+    for item in running:
+        _collect(item, values, errors)
+    if errors:
+        raise errors[0]
+    return values
+
+
+def _collect(item, values, errors) -> None:
+    i, job = item
+    try:
+        values[i] = job.wait()
+    except Exception as exc:  # noqa: BLE001 - raised by run_all once every job has ended
+        errors.append(exc)
