@@ -8,8 +8,12 @@ cannot; :meth:`Job.wait` returns the job's return value when it is done (a
 value JSON can carry: a path as text, None) and raises :class:`BackgroundError`
 with the child's message when it failed.  The job writes its own output (a
 figure goes through a temporary file and a rename: nothing half-written
-survives a failure or an interrupt).  :func:`run_all` runs several such jobs,
-at most one per CPU at a time.
+survives a failure or an interrupt).
+
+Measured and not used for the sweep's figures: five small figures drawn in
+forked children of the sweep's client took 1.9-2.5 s against 0.8 s one after
+the other (load average 7.8): a fork of a large process and a figure of
+0.16 s do not pair well.
 """
 
 from __future__ import annotations
@@ -86,27 +90,3 @@ def _plain(value):
     """The job's value as JSON carries it (a path becomes its text)."""
     return str(value) if isinstance(value, os.PathLike) else value
 
-
-def run_all(jobs: list) -> list:
-    """Run ``(fn, args)`` jobs, at most one per CPU at a time; their values in order.
-
-    Every job is waited for; the first failure is raised after that."""
-    width = max(1, os.cpu_count() or 1)
-    values, errors, running = [None] * len(jobs), [], []
-    for i, (fn, args) in enumerate(jobs):
-        if len(running) >= width:
-            _collect(running.pop(0), values, errors)
-        running.append((i, start(fn, *args)))
-    for item in running:
-        _collect(item, values, errors)
-    if errors:
-        raise errors[0]
-    return values
-
-
-def _collect(item, values, errors) -> None:
-    i, job = item
-    try:
-        values[i] = job.wait()
-    except Exception as exc:  # noqa: BLE001 - raised by run_all once every job has ended
-        errors.append(exc)
