@@ -2,6 +2,7 @@
 
     python experiments/benchmark.py [--runs 5] [--heights 0.25 0.3 0.4 0.5] [--old-venv /work/oldvenv]
                                     [--old-commit a093081] [--no-process] [--no-old]
+                                    [--infeasible 0.55 2] [--sweep-runs 3]
 
 For each case (the default 500-knot ollie at each height, and the max-height
 schedule ``ollie_max.yaml``) and for each code (this checkout, and the release
@@ -24,7 +25,15 @@ release had no time term, so that is the same problem (the same optimum).
 Then the whole ``ollie-mb solve`` process (start-up, build, solve, verify,
 files, plot) for both, the first run and the median of the others.  There is no
 on-disk cache (measured not to pay: ``ollie_mb/nlpcache.py``), so "cold" and
-"warm" differ only by the operating system's file caches.
+"warm" differ only by the operating system's file caches.  A lazily compiled
+fine solver (coarse-to-fine start: compiled after the coarse solve) counts in
+``build``, not in ``first``.
+
+Then (this checkout only) the requests the default schedule cannot meet
+(``--infeasible``, default 0.55 and 2 m: whole ``ollie-mb solve --height H``
+processes, their exit code and verdict), and the Fig. 5 sweep
+(``--sweep-runs``: ``ollie-mb sweep --param jump_height --values
+0.25:0.55:0.05 --set time_weight=0`` on every CPU), with the load average.
 
 Every process runs with one BLAS/OpenMP thread and, where ``taskset`` exists,
 pinned to CPU 0.  The machine may be shared: the figures are medians, and the
@@ -63,9 +72,12 @@ for name in ("first", "cached"):
     sch = load_schedule(path, over)
     solver = Solver.create(sch)
     build = time.perf_counter() - t
+    built = solver.build_time_s
     t = time.perf_counter()
     traj = solver.run()
     solve = time.perf_counter() - t
+    late = max(solver.build_time_s - built, 0.0)  # a fine solver compiled lazily, after the coarse solve
+    build, solve = build + late, solve - late
     i = traj.info
     start = i.get("start") if isinstance(i.get("start"), dict) else {}
     coarse = (start or {}).get("coarse") or {}
@@ -111,6 +123,35 @@ def run_process(exe: str, old: bool, out: Path) -> float:
     return time.perf_counter() - t
 
 
+def run_request(exe: str, height: float, out: Path) -> tuple[float, int, str]:
+    """One whole ``ollie-mb solve --height H`` process on the default schedule (its own objective): (wall s, exit code, verdict)."""
+    t = time.perf_counter()
+    res = subprocess.run(_pin() + [exe, "solve", "--height", str(height), "--out", str(out), "--no-progress"],
+                         capture_output=True, text=True, env=_env(False), cwd=tempfile.gettempdir())
+    wall = time.perf_counter() - t
+    said = [ln for ln in res.stderr.splitlines() if ln.startswith("ollie-mb:")]
+    return wall, res.returncode, (said[-1] if said else "solved")
+
+
+def run_sweep(exe: str, out: Path) -> tuple[float, str]:
+    """The Fig. 5 sweep (7 heights 0.25-0.55 m, paper's objective) on every CPU, not pinned: (wall s, last line)."""
+    shutil.rmtree(out, ignore_errors=True)
+    t = time.perf_counter()
+    res = subprocess.run([exe, "sweep", "--param", "jump_height", "--values", "0.25:0.55:0.05", "--set",
+                          "time_weight=0", "--out", str(out), "--no-progress"],
+                         capture_output=True, text=True, env=_env(False), cwd=tempfile.gettempdir())
+    wall = time.perf_counter() - t
+    lines = [ln for ln in res.stdout.splitlines() if "point(s) solved" in ln]
+    return wall, (lines[-1][:90] if lines else res.stderr[-300:])
+
+
+def load_average() -> str:
+    try:
+        return ", ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "?"
+
+
 def med(values) -> float:
     values = [v for v in values if v is not None]
     return statistics.median(values) if values else float("nan")
@@ -127,6 +168,11 @@ def main() -> None:
     ap.add_argument("--codes", nargs="+", choices=["new", "old"], default=["new", "old"], help="which codes to measure")
     ap.add_argument("--no-max", action="store_true", help="skip the max-height schedule")
     ap.add_argument("--cpu", default="0", help="the CPU every process is pinned to (default 0)")
+    ap.add_argument("--infeasible", type=float, nargs="*", default=[0.55, 2.0],
+                    help="heights (m) the default schedule cannot meet, answered by a whole `ollie-mb solve` "
+                         "process each (default 0.55 2; none: skip)")
+    ap.add_argument("--sweep-runs", type=int, default=3,
+                    help="runs of the Fig. 5 sweep on every CPU (default 3; 0: skip)")
     args = ap.parse_args()
     global CPU
     CPU = args.cpu
@@ -197,6 +243,21 @@ def main() -> None:
             times = [run_process(exe, old, tmp / f"proc_{code}_{i}") for i in range(args.runs)]
             print(f"  {code}: first run {times[0]:.2f}, median of the next {len(times) - 1}: {med(times[1:]):.2f}  "
                   f"(all: {', '.join(f'{t:.1f}' for t in times)})", flush=True)
+    new_exe = str(Path(sys.executable).parent / "ollie-mb")
+    if args.infeasible and "new" in codes:
+        print(f"\nrequests the default schedule cannot meet: whole `ollie-mb solve --height H` processes "
+              f"(pinned; load average {load_average()}), s:")
+        for h in args.infeasible:
+            runs = [run_request(new_exe, h, tmp / f"req_{h}_{i}") for i in range(args.runs)]
+            print(f"  {h:g} m: median {med(r[0] for r in runs):.2f} (all: {', '.join(f'{r[0]:.1f}' for r in runs)}), "
+                  f"exit {sorted({r[1] for r in runs})}; {runs[-1][2][:400]}", flush=True)
+    if args.sweep_runs > 0 and "new" in codes:
+        print(f"\nFig. 5 sweep (7 heights 0.25-0.55 m, time_weight 0, {os.cpu_count()} CPUs, not pinned; "
+              f"load average {load_average()}), s:")
+        runs = [run_sweep(new_exe, tmp / f"sweep_{i}") for i in range(args.sweep_runs)]
+        print(f"  median {med(r[0] for r in runs):.2f} (all: {', '.join(f'{r[0]:.1f}' for r in runs)}); {runs[-1][1]}",
+              flush=True)
+    print(f"\nload average at the end: {load_average()}")
     shutil.rmtree(tmp, ignore_errors=True)
 
 

@@ -174,3 +174,29 @@ def test_sweeps_of_a_coarse_start_go_cold_by_default():
     assert warm_by_default(_schedule(knots=12, start="cold"))
     assert not warm_by_default(_schedule(knots=12, start="coarse", coarse_knots=6))
     assert warm_by_default(_schedule(knots=6, start="coarse", coarse_knots=6))  # nothing to coarsen
+
+
+def _write_and_say(path, text):
+    from pathlib import Path
+
+    Path(path).write_text(text)
+    return path
+
+
+def _fail(message):
+    raise ValueError(message)
+
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_side_job_returns_its_value_and_reports_its_failure(tmp_path, monkeypatch, fork):
+    """The solve's plot runs as a side job (a forked child, or inline without fork): its file is
+    written, its value comes back, and a failure is raised with the child's message."""
+    from ollie_mb.background import BackgroundError, start
+
+    if not fork:
+        monkeypatch.setenv("OLLIE_MB_NO_FORK", "1")
+    job = start(_write_and_say, tmp_path / "a.txt", "drawn")
+    assert job.wait() == str(tmp_path / "a.txt") and (tmp_path / "a.txt").read_text() == "drawn"
+    bad = start(_fail, "no figure today")
+    with pytest.raises((BackgroundError, ValueError), match="no figure today"):
+        bad.wait()
