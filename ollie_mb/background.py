@@ -57,6 +57,33 @@ class Job:
         return self.value
 
 
+def cancel(job: "Job | None") -> None:
+    """End ``job``'s child if it still runs (SIGTERM: the handler it inherited raises there, so a figure
+    being written removes its temporary file), and reap it; nothing for a finished or inline job."""
+    if job is None or job.pid is None:
+        return
+    import signal
+
+    import time
+
+    try:
+        os.kill(job.pid, signal.SIGTERM)
+        deadline = time.monotonic() + 2.0
+        while os.waitpid(job.pid, os.WNOHANG) == (0, 0):
+            if time.monotonic() > deadline:  # it did not leave: end it for good
+                os.kill(job.pid, signal.SIGKILL)
+                os.waitpid(job.pid, 0)
+                break
+            time.sleep(0.01)
+    except OSError:
+        pass
+    try:
+        os.close(job.fd)
+    except OSError:
+        pass
+    job.pid = None
+
+
 def start(fn, *args, **kwargs) -> Job:
     """Run ``fn(*args, **kwargs)`` in a forked child (or here, at once, without ``os.fork``); see :class:`Job`."""
     if not hasattr(os, "fork") or os.environ.get("OLLIE_MB_NO_FORK"):
@@ -72,6 +99,9 @@ def start(fn, *args, **kwargs) -> Job:
     if pid == 0:  # the child: do the job, report a failure on the pipe, never return into the caller
         code = 0
         try:
+            import signal
+
+            signal.signal(signal.SIGTERM, _leave)  # cancel(): raise here, so a file being written is cleaned up
             os.close(r)
             os.write(w, json.dumps(_plain(fn(*args, **kwargs))).encode("utf-8"))
         except BaseException as exc:  # noqa: BLE001 - everything ends the child, with its message
@@ -84,6 +114,10 @@ def start(fn, *args, **kwargs) -> Job:
             os._exit(code)
     os.close(w)
     return Job(pid, r)
+
+
+def _leave(signum, frame):
+    raise SystemExit(143)
 
 
 def _plain(value):

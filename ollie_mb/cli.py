@@ -283,13 +283,22 @@ def cmd_solve(args) -> int:
               + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
         traj = solver.run(warm=warm)
     optimal = optimal_design_schedule(sch, traj)
-    rejected = None
+    from .background import cancel, start
+
     plot = None
     if not args.no_plot:  # drawn in a forked process while this one verifies (ollie_mb/background.py)
-        from .background import start
         from .plots import plot_trajectory
 
         plot = start(plot_trajectory, traj, out / "trajectory.png", model=sch.model)
+    try:
+        return _verify_and_write(args, sch, optimal, traj, out, opts, plot)
+    finally:
+        cancel(plot)  # an interruption (or an error) before the figure was waited for ends its process
+
+
+def _verify_and_write(args, sch, optimal, traj, out, opts, plot) -> int:
+    """The second half of ``cmd_solve``: verify, write the files (the figure from ``plot``), print the summary."""
+    rejected = None
     if not args.no_verify and not traj.success:
         print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
     elif not args.no_verify:

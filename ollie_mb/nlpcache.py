@@ -69,4 +69,4 @@ class SolverCache:
         self.hits = self.misses = 0
 
 
-NLPSOL_CACHE = SolverCache()
+NLPSOL_CACHE = SolverCache(4)  # a schedule's fine grid (warm-start and plain options) and two coarse grids

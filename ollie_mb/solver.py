@@ -83,6 +83,7 @@ class Solver:
     progress: object = None  # callable(dict) for a line every few iterations, or None
     coarse: "Solver | None" = None
     _key: str = ""
+    _schedule: "Schedule | None" = None  # for the second coarse grid, built when first needed
 
     @classmethod
     def create(cls, schedule: Schedule, rule: str | None = None, nlp: HybridNLP | None = None,
@@ -93,6 +94,7 @@ class Solver:
         self._key = fingerprint(nlp)
         if schedule.spec.solver.start == "coarse":
             self.coarse = _coarse_solver(schedule, nlp.rule, progress)
+            self._schedule = schedule
         if self.coarse is None:
             self.function(None)  # the solver a cold run uses, compiled now (so build_time_s holds it)
         # with a coarse grid the fine solver is compiled when first needed (``function``; its time is
@@ -216,20 +218,18 @@ class Solver:
         from .coarse import map_point
 
         nlp, C = self.nlp, self.coarse
-        t0 = time.perf_counter()
-        rc, stc = C._call(C.solver, x0=initial_guess(C.nlp), stage="coarse")
+        C, rc, stc, coarse_info, tried = self._solve_coarse(C)
         coarse_ok = bool(stc.get("success", False))
-        coarse_info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
-                       "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
-                       "ipopt_time_s": stc["t_wall_call"]}
         start = {"mode": "coarse", "coarse": coarse_info}
+        if tried:
+            start["coarse_first"] = tried
         extra = dict(WARM_START_OPTIONS)
         if not coarse_ok:
             # the coarse grid could not meet the request: a bounded try on the fine grid, or none, then the verdict
             budget = min(self.ipopt["max_iter"], self.nlp.schedule.spec.solver.coarse_fail_iter)
             why = fine_skip_reason(coarse_info["status"], budget)
             if why:
-                return self._coarse_verdict(rc, stc, {**start, "fine": "not tried", "fine_not_tried": why}), None
+                return self._coarse_verdict(C, rc, stc, {**start, "fine": "not tried", "fine_not_tried": why}), None
             extra["max_iter"] = budget
         ctraj = make_trajectory(C.nlp, rc["x"], {"success": coarse_ok, "rule": C.nlp.rule})
         x0 = warm_start_point(nlp, ctraj)
@@ -240,9 +240,33 @@ class Solver:
         start["fine_from_coarse"] = str(st.get("return_status"))
         return None, {**start, "then": "cold"}  # a good coarse solution the fine grid did not follow: go cold
 
-    def _coarse_verdict(self, rc: dict, stc: dict, start: dict) -> Trajectory:
+    def _solve_coarse(self, C: "Solver"):
+        """The coarse grid solved cold; when it fails and ``solver.coarse_retry_knots`` names a finer coarse
+        grid, that one too (built now; its build time counts in ``build_time_s``).  Returns (the coarse solver
+        used, its result, its stats, its report, the first grid's report when a second was solved)."""
+        t0 = time.perf_counter()
+        rc, stc = C._call(C.solver, x0=initial_guess(C.nlp), stage="coarse")
+        info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
+                "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
+                "ipopt_time_s": stc["t_wall_call"]}
+        retry = self._schedule.spec.solver.coarse_retry_knots if self._schedule is not None else 0
+        if bool(stc.get("success", False)) or retry <= self._schedule.spec.solver.coarse_knots:
+            return C, rc, stc, info, None
+        t1 = time.perf_counter()
+        C2 = _coarse_solver(self._schedule, self.nlp.rule, self.progress, knots=retry)
+        self.build_time_s += time.perf_counter() - t1
+        if C2 is None or C2.nlp.total_knots <= C.nlp.total_knots:
+            return C, rc, stc, info, None
+        t0 = time.perf_counter()
+        rc2, stc2 = C2._call(C2.solver, x0=initial_guess(C2.nlp), stage="coarse")
+        info2 = {"knots": C2.nlp.total_knots, "status": str(stc2.get("return_status")),
+                 "iterations": int(stc2.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
+                 "ipopt_time_s": stc2["t_wall_call"] + info["ipopt_time_s"]}  # both coarse grids' IPOPT time
+        return C2, rc2, stc2, info2, info
+
+    def _coarse_verdict(self, C: "Solver", rc: dict, stc: dict, start: dict) -> Trajectory:
         """The coarse grid's failed result as the answer (its knots, its worst constraint), the fine grid not tried."""
-        traj = self.coarse._result(rc, stc, 0.0, {"warm_start": False, "start": start, "grid": "coarse"})
+        traj = C._result(rc, stc, 0.0, {"warm_start": False, "start": start, "grid": "coarse"})
         traj.info.update(build_time_s=self.build_time_s, requested_knots=self.nlp.total_knots)
         traj.info["ipopt_time_s"] = start["coarse"]["ipopt_time_s"]
         return traj
@@ -295,11 +319,12 @@ def fine_skip_reason(coarse_status: str, budget: int) -> str:
     return ""
 
 
-def _coarse_solver(schedule: Schedule, rule: str, progress) -> "Solver | None":
-    """The solver of ``schedule`` on its coarse grid, or None when it has none (already coarse, or it does not coarsen)."""
+def _coarse_solver(schedule: Schedule, rule: str, progress, knots: int | None = None) -> "Solver | None":
+    """The solver of ``schedule`` on its coarse grid (``knots`` in the longest phase; default
+    ``solver.coarse_knots``), or None when it has none (already coarse, or it does not coarsen)."""
     from .coarse import coarse_schedule
 
-    cs = coarse_schedule(schedule, schedule.spec.solver.coarse_knots)
+    cs = coarse_schedule(schedule, knots or schedule.spec.solver.coarse_knots)
     if cs is None:
         return None
     so = cs.spec.solver

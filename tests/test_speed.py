@@ -134,6 +134,19 @@ def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
     assert i["max_violation"] > 1e-3 and i["worst_constraint"]
     assert len(NLPSOL_CACHE._items) == 1  # still not compiled
 
+    # a second coarse grid, tried when the first fails, built only then; its verdict is the answer
+    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(update={"coarse_retry_knots": 9})})
+    NLPSOL_CACHE.clear()
+    solver = Solver.create(sch)
+    assert len(NLPSOL_CACHE._items) == 1
+    two = solver.run()
+    j = two.info
+    assert not two.success and j["start"]["fine"] == "not tried"
+    assert j["start"]["coarse_first"]["knots"] == 30 and j["start"]["coarse"]["knots"] == j["knots"] == 45
+    assert j["ipopt_time_s"] > j["start"]["coarse_first"]["ipopt_time_s"]  # both grids' IPOPT time
+    assert len(NLPSOL_CACHE._items) == 2  # the two coarse grids; the fine one still not compiled
+    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(update={"coarse_retry_knots": 0})})
+
     # with a budget the fine grid is tried, within it
     sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(update={"coarse_fail_iter": 4})})
     tried = Solver.create(sch).run()
@@ -153,13 +166,16 @@ def test_cli_says_the_full_grid_was_not_tried(capsys, tmp_path):
     from ollie_mb.resources import default_schedule
 
     text = default_schedule().read_text()
-    assert "coarse_knots: 40" in text and "coarse_fail_iter: 0" in text  # the shipped choice this test scales down
-    text = text.replace("coarse_knots: 40", "coarse_knots: 4").replace("coarse_max_iter: 100", "coarse_max_iter: 10")
+    shipped = ("coarse_knots: 20", "coarse_retry_knots: 40", "coarse_max_iter: 100", "coarse_fail_iter: 0")
+    assert all(f in text for f in shipped)  # the shipped choice this test scales down
+    text = (text.replace("coarse_knots: 20", "coarse_knots: 3").replace("coarse_retry_knots: 40", "coarse_retry_knots: 4")
+            .replace("coarse_max_iter: 100", "coarse_max_iter: 10"))
     path = tmp_path / "ollie.yaml"
     path.write_text(text)
     rc, out, err = run_cli(capsys, "solve", "--schedule", str(path), "--set", "knots=8", "--height", "2",
                            "--out", str(tmp_path / "o"), "--no-plot")
     assert rc == 1 and "Traceback" not in err
+    # the first coarse grid (15 knots) failed, then the second (20 knots): its verdict is the answer
     assert "on the coarse grid (20 knots, 10 iterations)" in err and "the full grid (40 knots) was not tried" in err
     assert "largest violation" in err
     import json
@@ -200,3 +216,29 @@ def test_side_job_returns_its_value_and_reports_its_failure(tmp_path, monkeypatc
     bad = start(_fail, "no figure today")
     with pytest.raises((BackgroundError, ValueError), match="no figure today"):
         bad.wait()
+
+
+def _sleep_then_write(path):
+    import time
+    from pathlib import Path
+
+    time.sleep(30)
+    Path(path).write_text("late")
+
+
+def test_cancelled_side_job_ends_and_writes_nothing(tmp_path):
+    import os
+    import time
+
+    from ollie_mb.background import cancel, start
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no fork here: side jobs run inline")
+    t0 = time.monotonic()
+    job = start(_sleep_then_write, tmp_path / "late.txt")
+    pid = job.pid
+    cancel(job)
+    assert time.monotonic() - t0 < 10 and job.pid is None
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, 0)  # reaped
+    assert not (tmp_path / "late.txt").exists()

@@ -144,8 +144,10 @@ solver:
   max_iter: 1000
   tol: 1.0e-8
   start: coarse          # solve a coarse grid first, then start the fine grid from it (ollie_mb/coarse.py)
-  coarse_knots: 40       # per phase: the coarse grid reaches 0.5 m (20 knots per phase cannot: 200 + 47 iterations)
-  coarse_max_iter: 100   # cold coarse solves of feasible heights 0.25-0.5 m take 33-53 iterations
+  coarse_knots: 20       # per phase, first: cold solves of feasible heights 0.25-0.45 m take 23-50 iterations
+  coarse_retry_knots: 40 # per phase, when 20 fail: 40 reach 0.5 m (38 iterations; 20 cannot)
+  coarse_max_iter: 100   # per coarse grid; cold solves of feasible heights 0.25-0.5 m take 23-53 iterations
   coarse_fail_iter: 0    # a failed coarse solve is the answer (no fine try): 40 knots per phase reach within
-                         # ~3 mm of the fine grid's maximum height, and fine tries of 60-200 iterations from a
-                         # failed coarse solve found nothing at 0.502, 0.55 or 2 m (experiments/README.md, "Speed")
+                         # ~2 mm of the fine grid's maximum height, and fine tries of 60-200 iterations from a
+                         # failed 40-knot solve found nothing at 0.502, 0.55 or 2 m (experiments/README.md,
+                         # "Speed, round 2")
