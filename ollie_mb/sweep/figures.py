@@ -42,22 +42,21 @@ def solved_trajectories(items):
 
 
 def figures(items, params, joints, out: Path, sch, maps, zipped=False) -> list[Path]:
-    """Write the sweep's figures into ``out``; their paths.
-
-    Each figure is drawn in a forked process of its own, as many at a time as
-    there are CPUs (:func:`ollie_mb.background.run_all`; in this process where
-    the platform has no ``fork``)."""
-    from ..background import run_all
-
-    jobs = []
+    """Write the sweep's figures into ``out``; their paths."""
+    paths = []
     if len(params) == 1:
-        solved = solved_trajectories(items)
-        jobs += [(_family, (items, params[0], j, out, sch, solved)) for j in joints]
+        paths += _families(items, params[0], joints, out, sch)
     if len(params) == 2 and not zipped:
-        jobs += [(_map, (items, params, name, out, sch)) for name in maps]
+        for name in maps:
+            p = _map(items, params, name, out, sch)
+            if p is not None:
+                paths.append(p)
     else:
-        jobs += [(_report_line, (items, params, name, out, sch)) for name in maps]
-    return [Path(p) for p in run_all(jobs) if p is not None]
+        for name in maps:
+            p = _report_line(items, params, name, out, sch)
+            if p is not None:
+                paths.append(p)
+    return paths
 
 
 def _what(sch, name: str) -> tuple[str, str]:
@@ -172,17 +171,11 @@ def _report_line(items, params, name, out: Path, sch) -> Path | None:
     return _save(fig, plt, path)
 
 
-def _family(items, param, joint, out: Path, sch, solved) -> Path | None:
-    """``family_JOINT.png`` of the ``solved`` (item, trajectory) pairs, or None (and no file) without any."""
-    paths = _families(items, param, [joint], out, sch, solved)
-    return paths[0] if paths else None
-
-
-def _families(items, param, joints, out: Path, sch, solved=None) -> list[Path]:
+def _families(items, param, joints, out: Path, sch) -> list[Path]:
     from ..plots import plot_family
     from .core import joint_unit
 
-    solved = solved_trajectories(items) if solved is None else solved
+    solved = solved_trajectories(items)
     paths = []
     for j in joints:
         path = out / f"family_{j}.png"
