@@ -15,6 +15,10 @@ An on-disk cache was measured and not kept: the serialized expanded Jacobian
 and Hessian functions of the 500-knot NLP are 80 MB and load in 2.2 s against
 2.9 s to build them (and the whole ``nlpsol`` 2.3-2.9 s against 1.6 s to
 create it), so loading does not pay; see experiments/README.md, "Speed".
+Nor generated C (measured in "Speed, round 2"): the 500-knot ``nlpsol``'s
+dependencies are 39.7 MB of C, which gcc -O0 had not compiled after 4.5 min
+at 6.8 GB; the 100-knot coarse grid's 7.4 MB took 34.6 s (-O0) and 103.7 s
+(-O1), then loads in 5-7 ms and solves no faster than CasADi's SX machine.
 """
 
 from __future__ import annotations
