@@ -178,9 +178,11 @@ def _coarse_text(info: dict) -> str:
     start = info.get("start")
     if isinstance(start, dict) and start.get("coarse"):
         c = start["coarse"]
+        f = start.get("coarse_first")
+        first = f"; before it {f['iterations']} on {f['knots']} knots, {f['status']}" if f else ""
         if start.get("fine") == "not tried":
-            return f"   (on the coarse grid of {c['knots']} knots, {c['status']}; the full grid not tried)"
-        text = f"   (after {c['iterations']} on a coarse grid of {c['knots']} knots, {c['status']})"
+            return f"   (on the coarse grid of {c['knots']} knots, {c['status']}{first}; the full grid not tried)"
+        text = f"   (after {c['iterations']} on a coarse grid of {c['knots']} knots, {c['status']}{first})"
         return text + ("; then cold" if start.get("then") == "cold" else "")
     return ""
 
