@@ -261,7 +261,8 @@ class ReportItem:
 class SolverOptions:
     """IPOPT's options and how a cold solve starts (``cold``: the default guess; ``coarse``: first the same
     problem with ``coarse_knots`` knots in its longest phase, at most ``coarse_max_iter`` iterations; a fine
-    solve after a failed coarse one gets at most ``coarse_fail_iter``).  ``max_wall_time`` in s."""
+    solve after a failed coarse one gets at most ``coarse_fail_iter``, 0: none; ``coarse_retry_knots``: a
+    second coarse grid tried when the first fails).  ``max_wall_time`` in s."""
 
     max_iter: int = 1000
     tol: float = 1e-8
@@ -273,6 +274,7 @@ class SolverOptions:
     coarse_knots: int = 20
     coarse_max_iter: int = 200
     coarse_fail_iter: int = 150
+    coarse_retry_knots: int = 0  # a second coarse grid (knots in the longest phase), solved only when the first fails
 
     def __post_init__(self):
         object.__setattr__(self, "options", _frozen_map(self.options))

@@ -111,3 +111,134 @@ def test_progress_quiet_in_a_pipe_and_on_request(capsys, tmp_path):
     assert rc == 0
     lines = [ln for ln in err.splitlines() if "iteration" in ln]
     assert lines and "objective" in lines[0] and "violation" in lines[0]
+
+
+def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
+    """coarse_fail_iter 0: a request the coarse grid cannot meet ends there (its result, marked failed,
+    saying the fine grid was not tried), and the fine grid's IPOPT is never compiled."""
+    from ollie_mb.solve.nlpcache import NLPSOL_CACHE
+    from ollie_mb.solve.solver import Solver
+
+    NLPSOL_CACHE.clear()
+    sch = _schedule(jump_height=2.0)
+    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(
+        update={"start": "coarse", "coarse_max_iter": 15, "coarse_fail_iter": 0})})
+    solver = Solver.create(sch)
+    assert len(NLPSOL_CACHE._items) == 1  # the coarse grid's only: the fine one waits until needed
+    traj = solver.run()
+    i = traj.info
+    assert not traj.success
+    assert i["start"]["fine"] == "not tried" and "coarse_fail_iter = 0" in i["start"]["fine_not_tried"]
+    assert i["grid"] == "coarse" and i["knots"] == 30 and i["requested_knots"] == 60
+    assert i["iterations"] == i["start"]["coarse"]["iterations"] == 15
+    assert i["max_violation"] > 1e-3 and i["worst_constraint"]
+    assert len(NLPSOL_CACHE._items) == 1  # still not compiled
+
+    # a second coarse grid, tried when the first fails, built only then; its verdict is the answer
+    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(update={"coarse_retry_knots": 9})})
+    NLPSOL_CACHE.clear()
+    solver = Solver.create(sch)
+    assert len(NLPSOL_CACHE._items) == 1
+    two = solver.run()
+    j = two.info
+    assert not two.success and j["start"]["fine"] == "not tried"
+    assert j["start"]["coarse_first"]["knots"] == 30 and j["start"]["coarse"]["knots"] == j["knots"] == 45
+    assert j["ipopt_time_s"] > j["start"]["coarse_first"]["ipopt_time_s"]  # both grids' IPOPT time
+    assert len(NLPSOL_CACHE._items) == 2  # the two coarse grids; the fine one still not compiled
+    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(update={"coarse_retry_knots": 0})})
+
+    # with a budget the fine grid is tried, within it
+    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(update={"coarse_fail_iter": 4})})
+    tried = Solver.create(sch).run()
+    assert not tried.success and "fine" not in tried.info["start"]
+    assert tried.info["knots"] == 60 and tried.info["iterations"] <= 4
+
+
+def test_coarse_infeasibility_verdict_skips_the_fine_try():
+    from ollie_mb.solve.solver import fine_skip_reason
+
+    assert "infeasible" in fine_skip_reason("Infeasible_Problem_Detected", 150)
+    assert fine_skip_reason("Maximum_Iterations_Exceeded", 150) == ""
+    assert "coarse_fail_iter = 0" in fine_skip_reason("Maximum_Iterations_Exceeded", 0)
+
+
+def test_cli_says_the_full_grid_was_not_tried(capsys, tmp_path):
+    from ollie_mb.resources import default_schedule
+
+    text = default_schedule().read_text()
+    shipped = ("coarse_knots: 20", "coarse_retry_knots: 40", "coarse_max_iter: 100", "coarse_fail_iter: 0")
+    assert all(f in text for f in shipped)  # the shipped choice this test scales down
+    text = (text.replace("coarse_knots: 20", "coarse_knots: 3").replace("coarse_retry_knots: 40", "coarse_retry_knots: 4")
+            .replace("coarse_max_iter: 100", "coarse_max_iter: 10"))
+    path = tmp_path / "ollie.yaml"
+    path.write_text(text)
+    rc, out, err = run_cli(capsys, "solve", "--schedule", str(path), "--set", "knots=8", "--height", "2",
+                           "--out", str(tmp_path / "o"), "--no-plot")
+    assert rc == 1 and "Traceback" not in err
+    # the first coarse grid (15 knots) failed, then the second (20 knots): its verdict is the answer
+    assert "on the coarse grid (20 knots, 10 iterations)" in err and "the full grid (40 knots) was not tried" in err
+    assert "largest violation" in err
+    import json
+
+    info = json.loads((tmp_path / "o" / "solution.json").read_text())
+    assert info["success"] is False and info["knots"] == 20
+
+
+def test_sweeps_of_a_coarse_start_go_cold_by_default():
+    from ollie_mb.sweep.core import warm_by_default
+
+    assert warm_by_default(_schedule(knots=12, start="cold"))
+    assert not warm_by_default(_schedule(knots=12, start="coarse", coarse_knots=6))
+    assert warm_by_default(_schedule(knots=6, start="coarse", coarse_knots=6))  # nothing to coarsen
+
+
+def _write_and_say(path, text):
+    from pathlib import Path
+
+    Path(path).write_text(text)
+    return path
+
+
+def _fail(message):
+    raise ValueError(message)
+
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_side_job_returns_its_value_and_reports_its_failure(tmp_path, monkeypatch, fork):
+    """The solve's plot runs as a side job (a forked child, or inline without fork): its file is
+    written, its value comes back, and a failure is raised with the child's message."""
+    from ollie_mb.cli.background import BackgroundError, start
+
+    if not fork:
+        monkeypatch.setenv("OLLIE_MB_NO_FORK", "1")
+    job = start(_write_and_say, tmp_path / "a.txt", "drawn")
+    assert job.wait() == str(tmp_path / "a.txt") and (tmp_path / "a.txt").read_text() == "drawn"
+    bad = start(_fail, "no figure today")
+    with pytest.raises((BackgroundError, ValueError), match="no figure today"):
+        bad.wait()
+
+
+def _sleep_then_write(path):
+    import time
+    from pathlib import Path
+
+    time.sleep(30)
+    Path(path).write_text("late")
+
+
+def test_cancelled_side_job_ends_and_writes_nothing(tmp_path):
+    import os
+    import time
+
+    from ollie_mb.cli.background import cancel, start
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no fork here: side jobs run inline")
+    t0 = time.monotonic()
+    job = start(_sleep_then_write, tmp_path / "late.txt")
+    pid = job.pid
+    cancel(job)
+    assert time.monotonic() - t0 < 10 and job.pid is None
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, 0)  # reaped
+    assert not (tmp_path / "late.txt").exists()

@@ -158,4 +158,11 @@ transcription:
 solver:
   max_iter: 1000
   tol: 1.0e-8
-  start: coarse          # solve 20 knots per phase first, then start the fine grid from it (ollie_mb/solve/coarse.py)
+  start: coarse          # solve a coarse grid first, then start the fine grid from it (ollie_mb/solve/coarse.py)
+  coarse_knots: 20       # per phase, first: cold solves of feasible heights 0.25-0.45 m take 23-50 iterations
+  coarse_retry_knots: 40 # per phase, when 20 fail: 40 reach 0.5 m (38 iterations; 20 cannot)
+  coarse_max_iter: 100   # per coarse grid; cold solves of feasible heights 0.25-0.5 m take 23-53 iterations
+  coarse_fail_iter: 0    # a failed coarse solve is the answer (no fine try): 40 knots per phase reach within
+                         # ~2 mm of the fine grid's maximum height, and fine tries of 60-200 iterations from a
+                         # failed 40-knot solve found nothing at 0.502, 0.55 or 2 m (experiments/README.md,
+                         # "Speed, round 2")

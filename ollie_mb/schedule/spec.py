@@ -379,13 +379,17 @@ class Solver(_Strict):
     options: dict[str, Union[Number, str, int]] = {}
     # how a cold solve starts: "cold" from the default guess on the schedule's grid;
     # "coarse" from the solution (primal and multipliers) of the same schedule on a
-    # grid of ``coarse_knots`` knots in its longest phase (ollie_mb.coarse)
+    # grid of ``coarse_knots`` knots in its longest phase (ollie_mb.solve.coarse)
     start: Literal["cold", "coarse"] = "cold"
     coarse_knots: Annotated[int, Field(ge=3)] = 20
     coarse_max_iter: Annotated[int, Field(gt=0)] = 200  # the coarse grid's iteration limit
     # iteration budget of the fine solve when the coarse one did not succeed: a request
-    # the coarse grid cannot meet ends after this many fine iterations instead of max_iter
-    coarse_fail_iter: Annotated[int, Field(gt=0)] = 150
+    # the coarse grid cannot meet ends after this many fine iterations instead of max_iter;
+    # 0: no fine try (the coarse grid's verdict is the answer)
+    coarse_fail_iter: Annotated[int, Field(ge=0)] = 150
+    # a second, finer coarse grid (knots in the longest phase) solved cold when the first fails,
+    # before the verdict or the fine try; 0: none
+    coarse_retry_knots: Annotated[int, Field(ge=0)] = 0
 
 
 class Requirement(_Strict):

@@ -56,7 +56,8 @@ def to_problem(schedule):
     report = {n: P.ReportItem(_quantity_of(r), _knot_of(r.at), r.phase_start) for n, r in spec.report.items()}
     so = spec.solver
     solver = P.SolverOptions(so.max_iter, so.tol, so.linear_solver, so.print_level, so.max_wall_time, dict(so.options),
-                             so.start, so.coarse_knots, so.coarse_max_iter, so.coarse_fail_iter)
+                             so.start, so.coarse_knots, so.coarse_max_iter, so.coarse_fail_iter,
+                             so.coarse_retry_knots)
     return P.HybridProblem(
         model=schedule.model, phases=tuple(phases), joints=joints, contacts=contacts, events=tuple(events),
         initial=P.Boundary(spec.initial.position, spec.initial.velocity),

@@ -72,9 +72,9 @@ class Solver:
     ``nlp`` at each call, so :meth:`for_schedule` can hand the compiled IPOPT of one
     schedule to another whose NLP is the same function (a sweep over a value that
     only enters bounds, such as the jump height).  The compiled ``nlpsol`` objects
-    live in an in-process cache (:mod:`ollie_mb.nlpcache`) keyed by the NLP's
+    live in an in-process cache (:mod:`ollie_mb.solve.nlpcache`) keyed by the NLP's
     fingerprint and the IPOPT options.  With ``solver.start: coarse`` a cold ``run``
-    first solves the schedule on a coarse grid (:mod:`ollie_mb.coarse`).
+    first solves the schedule on a coarse grid (:mod:`ollie_mb.solve.coarse`).
     """
 
     nlp: HybridNLP
@@ -83,6 +83,7 @@ class Solver:
     progress: object = None  # callable(dict) for a line every few iterations, or None
     coarse: "Solver | None" = None
     _key: str = ""
+    _problem: "HybridProblem | None" = None  # for the second coarse grid, built when first needed
 
     @classmethod
     def create(cls, problem, rule: str | None = None, nlp: HybridNLP | None = None,
@@ -95,8 +96,11 @@ class Solver:
         self._key = fingerprint(nlp)
         if problem.solver.start == "coarse":
             self.coarse = _coarse_solver(problem, nlp.rule, progress)
-        # the solver most runs use, compiled now (so build_time_s holds it)
-        self.function(WARM_START_OPTIONS if self.coarse is not None else None)
+            self._problem = problem
+        if self.coarse is None:
+            self.function(None)  # the solver a cold run uses, compiled now (so build_time_s holds it)
+        # with a coarse grid the fine solver is compiled when first needed (``function``; its time is
+        # added to build_time_s): a request the coarse grid rules out never pays for it
         self.build_time_s = time.perf_counter() - t0
         return self
 
@@ -113,6 +117,7 @@ class Solver:
         key = (self._key, repr(sorted(opts.items())), progress)
         fn = _NLPSOL_CACHE.get(key)
         if fn is None:
+            t0 = time.perf_counter()
             nlp = self.nlp
             problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
             cas = {"ipopt": opts, "print_time": False, "error_on_fail": False}
@@ -121,6 +126,8 @@ class Solver:
                            iteration_callback_step=1)
             fn = ca.nlpsol("hybrid", "ipopt", problem, cas)
             _NLPSOL_CACHE.put(key, fn)
+            if self.build_time_s:  # compiled after create (a lazy fine solver): part of the build
+                self.build_time_s += time.perf_counter() - t0
         return fn
 
     def run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
@@ -204,29 +211,67 @@ class Solver:
         return {k: np.asarray(v).ravel() for k, v in res.items()}, stats
 
     def _run_coarse_to_fine(self):
-        """Solve the coarse grid cold, then the fine one from it; (Trajectory, None) or (None, start info) to go cold."""
+        """Solve the coarse grid cold, then the fine one from it; (Trajectory, None) or (None, start info) to go cold.
+
+        When the coarse solve fails, the fine grid gets a try of at most ``solver.coarse_fail_iter``
+        iterations; none (the coarse grid's result is the answer, marked failed and saying so) when
+        that is 0 or when IPOPT declared the coarse grid infeasible (its restoration phase converged
+        to a point of least infeasibility that violates the rows)."""
         from .coarse import map_point
 
         nlp, C = self.nlp, self.coarse
-        t0 = time.perf_counter()
-        rc, stc = C._call(C.solver, x0=initial_guess(C.nlp), stage="coarse")
+        C, rc, stc, coarse_info, tried = self._solve_coarse(C)
         coarse_ok = bool(stc.get("success", False))
-        coarse_info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
-                       "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
-                       "ipopt_time_s": stc["t_wall_call"]}
+        start = {"mode": "coarse", "coarse": coarse_info}
+        if tried:
+            start["coarse_first"] = tried
+        extra = dict(WARM_START_OPTIONS)
+        if not coarse_ok:
+            # the coarse grid could not meet the request: a bounded try on the fine grid, or none, then the verdict
+            budget = min(self.ipopt["max_iter"], self.nlp.problem.solver.coarse_fail_iter)
+            why = fine_skip_reason(coarse_info["status"], budget)
+            if why:
+                return self._coarse_verdict(C, rc, stc, {**start, "fine": "not tried", "fine_not_tried": why}), None
+            extra["max_iter"] = budget
         ctraj = make_trajectory(C.nlp, rc["x"], {"success": coarse_ok, "rule": C.nlp.rule})
         x0 = warm_start_point(nlp, ctraj)
         lam_x, lam_g = map_point(nlp, C.nlp, rc["x"], rc["lam_x"], rc["lam_g"], x0)
-        extra = dict(WARM_START_OPTIONS)
-        if not coarse_ok:
-            # the coarse grid could not meet the request: a bounded try on the fine grid, then the verdict
-            extra["max_iter"] = min(self.ipopt["max_iter"], self.nlp.problem.solver.coarse_fail_iter)
         res, st = self._call(self.function(extra), x0=x0, lam_x0=lam_x, lam_g0=lam_g, stage="fine")
-        start = {"mode": "coarse", "coarse": coarse_info}
         if bool(st.get("success", False)) or not coarse_ok:
             return self._result(res, st, 0.0, {"warm_start": False, "start": start}), None
         start["fine_from_coarse"] = str(st.get("return_status"))
         return None, {**start, "then": "cold"}  # a good coarse solution the fine grid did not follow: go cold
+
+    def _solve_coarse(self, C: "Solver"):
+        """The coarse grid solved cold; when it fails and ``solver.coarse_retry_knots`` names a finer coarse
+        grid, that one too (built now; its build time counts in ``build_time_s``).  Returns (the coarse solver
+        used, its result, its stats, its report, the first grid's report when a second was solved)."""
+        t0 = time.perf_counter()
+        rc, stc = C._call(C.solver, x0=initial_guess(C.nlp), stage="coarse")
+        info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
+                "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
+                "ipopt_time_s": stc["t_wall_call"]}
+        retry = self._problem.solver.coarse_retry_knots if self._problem is not None else 0
+        if bool(stc.get("success", False)) or retry <= self._problem.solver.coarse_knots:
+            return C, rc, stc, info, None
+        t1 = time.perf_counter()
+        C2 = _coarse_solver(self._problem, self.nlp.rule, self.progress, knots=retry)
+        self.build_time_s += time.perf_counter() - t1
+        if C2 is None or C2.nlp.total_knots <= C.nlp.total_knots:
+            return C, rc, stc, info, None
+        t0 = time.perf_counter()
+        rc2, stc2 = C2._call(C2.solver, x0=initial_guess(C2.nlp), stage="coarse")
+        info2 = {"knots": C2.nlp.total_knots, "status": str(stc2.get("return_status")),
+                 "iterations": int(stc2.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
+                 "ipopt_time_s": stc2["t_wall_call"] + info["ipopt_time_s"]}  # both coarse grids' IPOPT time
+        return C2, rc2, stc2, info2, info
+
+    def _coarse_verdict(self, C: "Solver", rc: dict, stc: dict, start: dict) -> Trajectory:
+        """The coarse grid's failed result as the answer (its knots, its worst constraint), the fine grid not tried."""
+        traj = C._result(rc, stc, 0.0, {"warm_start": False, "start": start, "grid": "coarse"})
+        traj.info.update(build_time_s=self.build_time_s, requested_knots=self.nlp.total_knots)
+        traj.info["ipopt_time_s"] = start["coarse"]["ipopt_time_s"]
+        return traj
 
     def _result(self, res: dict, stats: dict, wall: float, extra: dict) -> Trajectory:
         nlp = self.nlp
@@ -257,16 +302,31 @@ class Solver:
         }
         info.update(extra)
         start = info.get("start")
-        if isinstance(start, dict) and "coarse" in start:
+        if isinstance(start, dict) and "coarse" in start and "fine" not in start:
             info["ipopt_time_s"] += start["coarse"]["ipopt_time_s"]  # coarse and fine together
         return make_trajectory(nlp, x, info)
 
 
-def _coarse_solver(problem: HybridProblem, rule: str, progress) -> "Solver | None":
-    """The solver of ``problem`` on its coarse grid, or None when it has none (already coarse, or it does not coarsen)."""
+# IPOPT's verdict that the problem has no feasible point (near where it ended): after a coarse solve
+# with this status, the fine grid is not tried
+INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected",)
+
+
+def fine_skip_reason(coarse_status: str, budget: int) -> str:
+    """Why the fine grid is not tried after a failed coarse solve ('' when it is: a bounded try)."""
+    if coarse_status in INFEASIBLE_STATUSES:
+        return f"IPOPT found the coarse grid infeasible ({coarse_status})"
+    if budget <= 0:
+        return "solver.coarse_fail_iter = 0: no fine try after a failed coarse solve"
+    return ""
+
+
+def _coarse_solver(problem: HybridProblem, rule: str, progress, knots: int | None = None) -> "Solver | None":
+    """The solver of ``problem`` on its coarse grid (``knots`` in the longest phase; default
+    ``solver.coarse_knots``), or None when it has none (already coarse, or it does not coarsen)."""
     from dataclasses import replace
 
-    cs = problem.coarsened(problem.solver.coarse_knots)
+    cs = problem.coarsened(knots or problem.solver.coarse_knots)
     if cs is None:
         return None
     so = cs.solver

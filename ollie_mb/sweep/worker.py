@@ -8,7 +8,7 @@ shared disk).
 
 Worker-local state: each worker process keeps, between tasks, the compiled
 IPOPT solvers of the last few NLP *structures* it built (the solve module's
-cache, :mod:`ollie_mb.nlpcache`: keyed by the NLP's function ``x -> (f, g)`` and
+cache, :mod:`ollie_mb.solve.nlpcache`: keyed by the NLP's function ``x -> (f, g)`` and
 the IPOPT options); parameters that enter only bounds (``jump_height`` of the ollie: ``y(T/2)`` is a
 constraint row whose bounds are the height) keep the structure, so a sweep over
 them builds IPOPT's solver (its exact Hessian and Jacobian) once per worker; the
@@ -36,10 +36,10 @@ _stats = {"built": 0, "reused": 0}
 
 
 def cached_solver(sch):
-    """A :class:`~ollie_mb.solver.Solver` for ``sch``; returns (solver, reused).
+    """A :class:`~ollie_mb.solve.solver.Solver` for ``sch``; returns (solver, reused).
 
     The compiled IPOPT solvers live in the solve module's per-process cache
-    (:mod:`ollie_mb.nlpcache`, keyed by the NLP's function of ``x`` and the IPOPT
+    (:mod:`ollie_mb.solve.nlpcache`, keyed by the NLP's function of ``x`` and the IPOPT
     options): ``reused`` says whether this process had already built the one
     ``sch`` needs."""
     from ..solve.nlpcache import NLPSOL_CACHE
