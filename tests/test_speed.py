@@ -16,9 +16,7 @@ def _schedule(knots=12, start="cold", coarse_knots=6, **over):
     from ollie_mb.schedule import load_schedule
 
     sch = load_schedule(None, {"knots": knots, **over})
-    solver = sch.spec.solver.model_copy(update={"start": start, "coarse_knots": coarse_knots})
-    sch.spec = sch.spec.model_copy(update={"solver": solver})
-    return sch
+    return sch.with_solver(start=start, coarse_knots=coarse_knots)
 
 
 def test_coarse_start_reaches_the_cold_optimum():
@@ -121,8 +119,7 @@ def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
 
     NLPSOL_CACHE.clear()
     sch = _schedule(jump_height=2.0)
-    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(
-        update={"start": "coarse", "coarse_max_iter": 15, "coarse_fail_iter": 0})})
+    sch = sch.with_solver(**{"start": "coarse", "coarse_max_iter": 15, "coarse_fail_iter": 0})
     solver = Solver.create(sch)
     assert len(NLPSOL_CACHE._items) == 1  # the coarse grid's only: the fine one waits until needed
     traj = solver.run()
@@ -135,7 +132,7 @@ def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
     assert len(NLPSOL_CACHE._items) == 1  # still not compiled
 
     # a second coarse grid, tried when the first fails, built only then; its verdict is the answer
-    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(update={"coarse_retry_knots": 9})})
+    sch = sch.with_solver(**{"coarse_retry_knots": 9})
     NLPSOL_CACHE.clear()
     solver = Solver.create(sch)
     assert len(NLPSOL_CACHE._items) == 1
@@ -145,10 +142,10 @@ def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
     assert j["start"]["coarse_first"]["knots"] == 30 and j["start"]["coarse"]["knots"] == j["knots"] == 45
     assert j["ipopt_time_s"] > j["start"]["coarse_first"]["ipopt_time_s"]  # both grids' IPOPT time
     assert len(NLPSOL_CACHE._items) == 2  # the two coarse grids; the fine one still not compiled
-    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(update={"coarse_retry_knots": 0})})
+    sch = sch.with_solver(**{"coarse_retry_knots": 0})
 
     # with a budget the fine grid is tried, within it
-    sch.spec = sch.spec.model_copy(update={"solver": sch.spec.solver.model_copy(update={"coarse_fail_iter": 4})})
+    sch = sch.with_solver(**{"coarse_fail_iter": 4})
     tried = Solver.create(sch).run()
     assert not tried.success and "fine" not in tried.info["start"]
     assert tried.info["knots"] == 60 and tried.info["iterations"] <= 4

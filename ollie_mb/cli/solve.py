@@ -63,8 +63,7 @@ def cmd_solve(args) -> int:
         _check_file_writable(Path(args.html), "--html")
     _check_writable(out)
     if args.verbose:
-        spec = sch.spec
-        sch.spec = spec.model_copy(update={"solver": spec.solver.model_copy(update={"print_level": max(5, spec.solver.print_level)})})
+        sch = sch.with_solver(print_level=max(5, sch.spec.solver.print_level))
     opts = sch.spec.solver
     check_ipopt_options(opts, str(sch.path))  # IPOPT's own verdict on the options, before anything is touched
     print(f"solving '{sch.spec.name}' ({sch.total_knots} knots) on {sch.model.path.name} ...", flush=True)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+
 import hashlib
 import math
 import re
@@ -19,8 +22,10 @@ from .references import check_references, check_requirements
 from .spec import DesignVar, ScheduleSpec
 
 
+@dataclass(frozen=True, eq=False)
 class Schedule:
-    """A validated schedule, its file and the values it was evaluated with.
+    """A validated schedule, its file and the values it was evaluated with (immutable:
+    :meth:`replace` gives a changed copy).
 
     Attributes: ``spec`` (the validated :class:`ScheduleSpec`), ``path``,
     ``sha256`` (of the file), ``parameters`` (schedule parameters after overrides),
@@ -28,13 +33,20 @@ class Schedule:
     :class:`~ollie_mb.model.Model`).
     """
 
-    def __init__(self, spec: ScheduleSpec, path: Path, sha256: str, parameters: dict, model_args: dict, model):
-        self.spec = spec
-        self.path = path
-        self.sha256 = sha256
-        self.parameters = parameters
-        self.model_args = model_args
-        self.model = model
+    spec: ScheduleSpec
+    path: Path
+    sha256: str
+    parameters: dict
+    model_args: dict
+    model: object
+
+    def replace(self, **changes) -> "Schedule":
+        """A copy with ``changes`` (``spec=``, ``model=``, ...); this schedule is left as it is."""
+        return dataclasses.replace(self, **changes)
+
+    def with_solver(self, **options) -> "Schedule":
+        """A copy whose ``solver:`` section has ``options`` changed (``print_level=5``, ``start="cold"``, ...)."""
+        return self.replace(spec=self.spec.model_copy(update={"solver": self.spec.solver.model_copy(update=options)}))
 
     @property
     def total_knots(self) -> int:

@@ -23,7 +23,6 @@ NLP's index arrays.
 
 from __future__ import annotations
 
-import copy
 import re
 
 import numpy as np
@@ -59,9 +58,7 @@ def coarse_schedule(schedule, knots: int = COARSE_KNOTS):
             widen = (ph.knots - 1) / (n - 1)
             upd["step"] = (ph.step[0] * widen, ph.step[1] * widen)
         phases.append(ph.model_copy(update=upd))
-    coarse = copy.copy(schedule)
-    coarse.spec = spec.model_copy(update={"phases": phases})
-    return coarse
+    return schedule.replace(spec=spec.model_copy(update={"phases": phases}))
 
 
 def _nearest(local: int, n_fine: int, n_coarse: int) -> int:

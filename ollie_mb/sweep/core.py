@@ -118,8 +118,7 @@ def with_solver_options(sch, options: dict | None):
     except ValidationError as exc:
         raise InputError("solver options: " + "; ".join(
             f"{'.'.join(str(x) for x in e['loc'])}: {e['msg']}" for e in exc.errors())) from None
-    sch.spec = spec.model_copy(update={"solver": solver})
-    return sch
+    return sch.replace(spec=spec.model_copy(update={"solver": solver}))
 
 
 def plan(schedule_path, params: list[str], values: list[list], sets: dict, out: Path, solver: dict | None = None,
