@@ -103,6 +103,8 @@ from .dynamics import PlantDynamics
 
 GAINS_NAME = "gains.npz"
 FD_STEP = 1e-6
+SYMMETRY_TOL = 1e-6  # relative: a column of A below this (x its largest entry) is zero; central differences at FD_STEP
+# carry round-off of about 1e-16 / FD_STEP^2 ~ 1e-9 in the acceleration rows, so a tolerance at that level misses a symmetry
 CHAINS = ("none", "saltation", "event")  # a phase's terminal cost: terminal x Q, or the next phase's cost-to-go mapped
 DEFAULT_SCALES = {"position": 0.01, "angle": 0.02, "velocity": 0.1, "angular_velocity": 0.2, "control": None,
                   "terminal": 10.0}
@@ -207,6 +209,15 @@ def saltation(dyn: PlantDynamics, plan, s: int, hold="hold", eps: float = FD_STE
     return DR + np.outer(fp - DR @ fm, Dg) / rate
 
 
+def _between(tk, Vs, t):
+    """``Vs`` (one per knot time ``tk``) linear between the knots at ``t``."""
+    if len(tk) < 2:
+        return Vs[0]
+    k = int(np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2))
+    w = float(np.clip((t - tk[k]) / (tk[k + 1] - tk[k]), 0.0, 1.0)) if tk[k + 1] > tk[k] else 0.0
+    return (1 - w) * Vs[k] + w * Vs[k + 1]
+
+
 def _clip(P, top):
     """The symmetric ``P`` with its eigenvalues clipped to ``[0, top]``."""
     w, V = np.linalg.eigh(0.5 * (P + P.T))
@@ -262,7 +273,7 @@ class Gains:
                    u_max=z["u_max"], info=json.loads(str(z["info"])))
 
 
-def symmetries(dyn: PlantDynamics, plan, lins, tol: float = 1e-9) -> list[int]:
+def symmetries(dyn: PlantDynamics, plan, lins, tol: float = SYMMETRY_TOL) -> list[int]:
     """Joint coordinates along which the plan is invariant (cyclic): no phase's linearized dynamics depend on them
     and no point's height does (for the ollie: the horizontal position on flat frictionless ground)."""
     n = plan.n
@@ -313,7 +324,8 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP, cont
 
 
 def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
-          chain="event", cap: float | None = None, rest_free: bool = True) -> Gains:
+          chain="event", cap: float | None = None, rest_free: bool = True, liftoff_chain: bool = False,
+          fine: bool = True) -> Gains:
     """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
     coordinates (see :func:`minimal_coordinates` and the module docstring)."""
     from scipy.integrate import solve_ivp
@@ -349,7 +361,8 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
         Bs = np.array([b[ind] for _, b in lin])
         Qs = np.array([N[k].T @ Q @ N[k] for k in range(len(st.t))])
         cont = rest_free and st.resting and set(held(st)) == set(plan.stages[s + 1].contacts)  # the same dynamics on
-        if Pnext is None or chain == "none" or (chain == "event" and plan.stages[s + 1].touchdown is None and not cont):
+        if Pnext is None or chain == "none" or (chain == "event" and plan.stages[s + 1].touchdown is None and not cont
+                                                     and not liftoff_chain):
             PT = N[-1].T @ Qf @ N[-1]
         else:
             Xi = saltation(dyn, plan, s + 1, hold, resync=chain == "event")
@@ -370,12 +383,17 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
                 return dP.ravel()
 
             sol = solve_ivp(rhs, (st.t1, st.t0), PT.ravel(), method="RK45", rtol=rtol,
-                            atol=1e-8 * max(1.0, float(np.max(np.abs(PT)))), t_eval=st.t[::-1])
+                            atol=1e-8 * max(1.0, float(np.max(np.abs(PT)))), dense_output=True)
             if not sol.success:
                 raise RuntimeError(f"the Riccati equation of phase {st.name} failed: {sol.message}")
-            Ps = sol.y.T[::-1].reshape(-1, m, m)
+            Ps = np.array([sol.sol(t) for t in st.t]).reshape(-1, m, m)
+            # the controller's gain schedule: the knots and the integrator's own steps (they crowd where P changes
+            # fast, as at a phase's end after a large terminal cost; a gain linear between knots there is wrong)
+            tf = np.union1d(st.t, sol.t) if fine else st.t.copy()
+            Pf = np.array([sol.sol(t) for t in tf]).reshape(-1, m, m)
         else:
             Ps = np.repeat(PT[None], len(st.t), axis=0)
+            tf, Pf = st.t.copy(), Ps.copy()
         Ps = 0.5 * (Ps + np.transpose(Ps, (0, 2, 1)))
         Kst = np.zeros((len(st.t), len(plan.controlled), mfull))
         for i, k in enumerate(st.knots):
@@ -383,7 +401,10 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
             if i == 0 or not np.any(K[k]):  # a shared knot keeps the later stage's gain
                 P[k][np.ix_(ind, ind)] = Ps[i]
                 K[k] = Kst[i]
-        parts[st.index] = (st.t.copy(), Kst)
+        Kf = np.zeros((len(tf), len(plan.controlled), mfull))
+        for i, t in enumerate(tf):
+            Kf[i][:, ind] = Rinv @ _between(st.t, Bs, t).T @ (0.5 * (Pf[i] + Pf[i].T))
+        parts[st.index] = (tf, Kf)
         Pnext, ind_next = Ps[0], ind
     stage = np.zeros(T, int)
     for st in plan.stages:
