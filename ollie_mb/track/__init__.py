@@ -67,6 +67,9 @@ def add_command(subparsers) -> None:
                    help="a phase's terminal cost: none (terminal x Q), saltation (the next phase's cost-to-go "
                         "through the saltation matrix at every transition), event (through the impact map and the "
                         "guard projection of a clock restarted at the detected impact, at touchdowns only; the default)")
+    p.add_argument("--terminal-at-liftoff", action="store_true",
+                   help="with --chain event: a phase that ends on a lift-off ends on terminal x Q (before: the next "
+                        "stage's cost-to-go, the lift-off being smooth; the default)")
     p.add_argument("--cap", type=_pos, metavar="X", help="with --chain: clip the mapped cost-to-go's eigenvalues to X "
                                                            "times the terminal weight's largest (default: no clipping)")
     p.add_argument("--hold", type=_hold, default="hold", metavar="MODE",
@@ -114,7 +117,8 @@ def cmd_track(args) -> int:
     over = {"position": args.position, "angle": args.angle, "velocity": args.velocity,
             "angular_velocity": args.angular_velocity, "control": args.control, "terminal": args.terminal}
     t0 = time.perf_counter()
-    gains = tvlqr(plan, overrides=over, hold=args.hold, chain=args.chain, cap=args.cap)
+    gains = tvlqr(plan, overrides=over, hold=args.hold, chain=args.chain, cap=args.cap,
+                  liftoff_chain=not args.terminal_at_liftoff)
     path = gains.write(args.folder)
     print(f"gains: {path} ({len(gains.t)} knots, {gains.K.shape[1]} input(s) x {gains.K.shape[2]} states) in "
           f"{time.perf_counter() - t0:.1f} s; coordinates: " + "; ".join(

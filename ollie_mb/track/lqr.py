@@ -324,7 +324,7 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP, cont
 
 
 def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
-          chain="event", cap: float | None = None, rest_free: bool = True, liftoff_chain: bool = False,
+          chain="event", cap: float | None = None, rest_free: bool = True, liftoff_chain: bool = True,
           fine: bool = True) -> Gains:
     """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
     coordinates (see :func:`minimal_coordinates` and the module docstring)."""
@@ -410,6 +410,7 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
     for st in plan.stages:
         stage[st.knots] = st.index
     info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain, "cap": cap, "rest_free": rest_free,
+            "liftoff_chain": liftoff_chain, "fine": fine,
             "symmetries": [plan.state_names[j] for j in sym],
             "method": "continuous differential Riccati equation backwards per phase (solve_ivp RK45) on minimal "
                       "coordinates; saltation matrices at impacts; terminal weight terminal x Q",
