@@ -147,3 +147,91 @@ def test_resynchronised_impact_map_of_the_dropped_block(tmp_path):
     f_plus = np.array([e * v, -G])
     closed = np.diag([1.0, -e]) + np.outer(f_plus - np.diag([1.0, -e]) @ f_minus, [1.0, 0.0]) / (-v)
     assert Xc == pytest.approx(closed, rel=1e-5, abs=1e-6)
+
+
+SLIDER_URDF = """<?xml version="1.0"?>
+<robot name="slider">
+  <link name="world"/>
+  <joint name="x" type="prismatic">
+    <parent link="world"/><child link="rail"/>
+    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="100" velocity="100"/>
+  </joint>
+  <link name="rail">
+    <inertial><mass value="1.0"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="y" type="prismatic">
+    <parent link="rail"/><child link="cart"/>
+    <axis xyz="0 1 0"/><limit lower="-10" upper="10" effort="0" velocity="100"/>
+  </joint>
+  <link name="cart">
+    <inertial><mass value="1.0"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="top_joint" type="fixed"><parent link="cart"/><child link="top"/><origin xyz="0 0 1"/></joint>
+  <link name="top"/>
+</robot>
+"""
+
+
+def test_gain_schedule_follows_the_riccati_solution_between_knots(tmp_path):
+    """A rail driven by its acceleration along x (a free cart on it, across): x and y are symmetries (no weight, no
+    gain), and the rail's velocity
+    obeys v' = u, whose Riccati equation -p' = q - p^2 / r, p(T) = pf has the closed form
+    p(s) = a (pf + a tanh(a s / r)) / (a + pf tanh(a s / r)), a = sqrt(q r), s = T - t.  The controller's gain
+    p / r must follow it between the knots, where the terminal cost decays within a few ms (20 knots over 1 s)."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.track.lqr import tvlqr
+    from ollie_mb.track.plan import Plan
+    from ollie_mb.track.simulate import Controller
+    from ollie_mb.trajectory import Trajectory
+
+    (tmp_path / "slider.urdf").write_text(SLIDER_URDF)
+    (tmp_path / "slider.yaml").write_text("""
+name: slider
+model: {path: slider.urdf}
+joints: {x: {control: acceleration, acceleration: [-10, 10]}}
+points: {top: {frame: top, height: 0}}
+phases:
+  - {name: glide, knots: 20}
+""")
+    sch = load_schedule(tmp_path / "slider.yaml")
+    T = 1.0
+    t = np.linspace(0, T, 20)
+    z = np.zeros((20, 2))
+    traj = Trajectory(joints=["x", "y"], controlled=["x"], t=t, phase=["glide"] * 20, q=z, v=z, a=z, forces={})
+    plan = Plan(traj, sch)
+    q, r, pf = 1 / 0.1 ** 2, 1 / 10.0 ** 2, 10.0 / 0.1 ** 2  # velocity scale 0.1 m/s, the bound 10 m/s^2, terminal 10
+    a = math.sqrt(q * r)
+
+    def k_exact(tt):
+        th = math.tanh(a * (T - tt) / r)
+        return a * (pf + a * th) / (a + pf * th) / r
+
+    ts = np.concatenate([np.linspace(0, T, 41), T - np.geomspace(1e-4, 0.1, 30)])
+    g = tvlqr(plan)
+    assert g.info["symmetries"] == ["x", "y"]
+    ctrl = Controller(plan, g)
+    vx = plan.state_names.index("x_dot")
+    for tt in ts:
+        K = ctrl.gain(0, tt)
+        assert np.all(K[0, [0, 1]] == 0.0)
+        assert K[0, vx] == pytest.approx(k_exact(tt), rel=1e-3), tt
+    # the gains only at the knots, linear between them, miss it by orders of magnitude in the last interval
+    lin = Controller(plan, tvlqr(plan, fine=False))
+    mid = 0.5 * (t[-2] + t[-1])
+    assert lin.gain(0, mid)[0, vx] > 100 * k_exact(mid)
+
+
+def test_the_ollie_gains_ignore_the_horizontal_position(coarse_ollie):
+    """On flat frictionless ground no internal motor moves the centre of mass horizontally: x is a symmetry of the
+    ollie (found despite the round-off of the central differences), and no gain acts on it in any phase."""
+    from ollie_mb.track.lqr import tvlqr
+    from ollie_mb.track.plan import Plan
+
+    sch, traj = coarse_ollie
+    plan = Plan(traj, sch)
+    g = tvlqr(plan)
+    assert g.info["symmetries"] == ["x"]
+    j = plan.state_names.index("x")
+    assert g.Q[j, j] == 0.0
+    assert all(np.all(K[:, :, j] == 0.0) for _, K in g.parts.values())
+    assert np.any(g.K[:, :, plan.state_names.index("x_dot")] != 0.0)  # its velocity is no symmetry

@@ -387,9 +387,12 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
             if not sol.success:
                 raise RuntimeError(f"the Riccati equation of phase {st.name} failed: {sol.message}")
             Ps = np.array([sol.sol(t) for t in st.t]).reshape(-1, m, m)
-            # the controller's gain schedule: the knots and the integrator's own steps (they crowd where P changes
-            # fast, as at a phase's end after a large terminal cost; a gain linear between knots there is wrong)
-            tf = np.union1d(st.t, sol.t) if fine else st.t.copy()
+            # the controller's gain schedule: the knots and the integrator's own steps, each in quarters (they crowd
+            # where P changes fast, as at a phase's end after a large terminal cost; a gain linear between knots is
+            # wrong there by orders of magnitude)
+            steps = np.sort(sol.t)
+            sub = (steps[:-1, None] + np.diff(steps)[:, None] * np.array([0.25, 0.5, 0.75])).ravel()
+            tf = np.union1d(st.t, np.concatenate([steps, sub])) if fine else st.t.copy()
             Pf = np.array([sol.sol(t) for t in tf]).reshape(-1, m, m)
         else:
             Ps = np.repeat(PT[None], len(st.t), axis=0)
@@ -404,6 +407,9 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
         Kf = np.zeros((len(tf), len(plan.controlled), mfull))
         for i, t in enumerate(tf):
             Kf[i][:, ind] = Rinv @ _between(st.t, Bs, t).T @ (0.5 * (Pf[i] + Pf[i].T))
+        for j in sym:  # no gain along a symmetry (what the round-off of the differences leaves there)
+            Kst[:, :, j] = Kf[:, :, j] = 0.0
+            K[st.knots, :, j] = 0.0
         parts[st.index] = (tf, Kf)
         Pnext, ind_next = Ps[0], ind
     stage = np.zeros(T, int)
