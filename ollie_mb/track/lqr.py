@@ -325,7 +325,7 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP, cont
 
 def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
           chain="event", cap: float | None = None, rest_free: bool = True, liftoff_chain: bool = True,
-          fine: bool = True) -> Gains:
+          fine: bool = True, stage_weights: dict | None = None) -> Gains:
     """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
     coordinates (see :func:`minimal_coordinates` and the module docstring)."""
     from scipy.integrate import solve_ivp
@@ -359,7 +359,8 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
         lin = lins[st.index]
         As = np.array([a[ind] @ N[k] for k, (a, _) in enumerate(lin)])
         Bs = np.array([b[ind] for _, b in lin])
-        Qs = np.array([N[k].T @ Q @ N[k] for k in range(len(st.t))])
+        wq = float((stage_weights or {}).get(st.phase, 1.0))
+        Qs = np.array([wq * (N[k].T @ Q @ N[k]) for k in range(len(st.t))])
         cont = rest_free and st.resting and set(held(st)) == set(plan.stages[s + 1].contacts)  # the same dynamics on
         if Pnext is None or chain == "none" or (chain == "event" and plan.stages[s + 1].touchdown is None and not cont
                                                      and not liftoff_chain):

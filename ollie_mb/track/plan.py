@@ -27,6 +27,7 @@ import numpy as np
 from ..schedule import Touchdown
 from ..trajectory import Trajectory
 
+REFERENCE = "dynamics"  # between knots: "dynamics" (velocities from the knot accelerations) or "rule" (see reference)
 GRAZE = 1e-6  # m: a declared lift-off point within this of its height still rests on the ground
 
 
@@ -139,13 +140,56 @@ class Plan:
     def t_end(self) -> float:
         return float(self.traj.t[-1])
 
+    def knot_accelerations(self, s: int) -> np.ndarray:
+        """Every joint's acceleration (K x n) at stage ``s``'s knots under the plan's controls and the stage's
+        contacts, from the model's constrained dynamics (numeric Pinocchio; cached)."""
+        cache = self.__dict__.setdefault("_acc", {})
+        if s not in cache:
+            from .lqr import plan_dynamics
+
+            dyn = self.__dict__.get("_dyn") or self.__dict__.setdefault("_dyn", plan_dynamics(self))
+            st, n = self.stages[s], self.n
+            cache[s] = np.array([dyn.solve(x[:n], x[n:], u, list(st.contacts))[0] for x, u in zip(st.X, st.U)])
+        return cache[s]
+
     def reference(self, s: int, tau: float):
-        """``(x_ref, u_ref)`` of stage ``s`` at plan time ``tau`` (clipped to the phase's span)."""
+        """``(x_ref, u_ref)`` of stage ``s`` at plan time ``tau``.
+
+        Past the stage's end: its last knot.  Before its start, a stage entered by a lift-off (on the running clock,
+        early): the state is the stage before's reference at ``tau`` (the plan's motion at that time; the stage's
+        first knot would be a reference up to the early lift-off's lead ahead), the control the stage's first (the
+        plan's command once the point is off).
+
+        Between knots, with ``REFERENCE = "dynamics"`` (default) and the trapezoidal rule: the velocities are the
+        integral of the knot accelerations linear in time, ``v = v_k + h (a_k s + (a_k+1 - a_k) s^2 / 2)`` (they
+        meet both knots by the rule), the positions the cubic Hermite of the knots' ``q, v``, the controls linear.
+        A velocity linear between knots (``"rule"``: the transcription's own interpolation, positions its
+        integral) is off the motion by ``h^2 jerk / 8`` mid-interval, which the gains of the one-wheel phases
+        (1e4 rad/s^2 per rad/s) turned into a spurious command of about 1.3 rad/s^2, one-signed, on the default
+        ollie.  Other rules: ``"rule"``.
+        """
         st = self.stages[s]
+        if tau < st.t0 and s > 0 and st.touchdown is None:
+            return self.reference(s - 1, tau)[0], st.U[0].copy()
         tau = min(max(tau, st.t0), st.t1)
-        q, v = st.sub.state(tau)
         if len(st.t) < 2 or st.t1 <= st.t0:
+            q, v = st.sub.state(tau)
             return np.concatenate([q, v]), st.U[0].copy()
+        if self.rule == "trapezoidal" and REFERENCE == "dynamics":
+            k = int(np.clip(np.searchsorted(st.t, tau, side="right") - 1, 0, len(st.t) - 2))
+            while k + 1 < len(st.t) - 1 and st.t[k + 1] <= tau and st.t[k + 1] == st.t[k + 2]:
+                k += 1
+            h = st.t[k + 1] - st.t[k]
+            if h > 0:
+                A = self.knot_accelerations(s)
+                n = self.n
+                x0, x1, a0, a1 = st.X[k], st.X[k + 1], A[k], A[k + 1]
+                w = (tau - st.t[k]) / h
+                v = x0[n:] + h * (a0 * w + (a1 - a0) * (0.5 * w * w))
+                h00, h10, h01, h11 = 2 * w**3 - 3 * w**2 + 1, w**3 - 2 * w**2 + w, -2 * w**3 + 3 * w**2, w**3 - w**2
+                q = h00 * x0[:n] + h10 * h * x0[n:] + h01 * x1[:n] + h11 * h * x1[n:]
+                return np.concatenate([q, v]), st.U[k] + w * (st.U[k + 1] - st.U[k])
+        q, v = st.sub.state(tau)
         if self.rule == "trapezoidal":
             u = np.array([np.interp(tau, st.t, st.U[:, i]) for i in range(st.U.shape[1])])
         else:

@@ -60,6 +60,7 @@ METHOD = "LSODA"  # stiff-aware: the closed loop on one wheel is stiff (gains of
 FALLBACK = "Radau"  # the integrator of a segment whose event location failed with METHOD
 MAX_EVALUATIONS = 2_000_000
 TOUCH_TOL = 1e-7  # m: a point touches down when it is this far below its height (a lifted contact starts at 0)
+KEEP_PRESSED = True  # a lift-off that switches the controller: the point stays if the new command presses it again
 BLEND = 0.0  # s: bumpless transfer at a switch on a lift-off event (0: none)
 
 
@@ -328,7 +329,18 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
             c = C[i]
             contacts = tuple(p for p in C if p != c)
             ev = _event(t, "liftoff", c, ctrl, False)
+            stage_before = ctrl.stage
             _advance(plan, ctrl, ev, contacts, t, x)
+            if ctrl.stage != stage_before and KEEP_PRESSED:
+                # the lift-off switched the controller; if the new stage's command presses the point again (its held
+                # force >= 0: zero gap, zero normal velocity, a non-negative force) it stays: no lift-off
+                try:
+                    lam = dynamics(t, x, C)[1]
+                except SimulationFailure:
+                    lam = None
+                if lam is not None and lam[i] >= 0.0:
+                    contacts = C
+                    ev = {**ev, "kind": "handover", "point": None, "scheduled": True, "kept": c}
             events.append(ev)
             continue
         p = others[i - len(C)]
@@ -408,6 +420,7 @@ def _advance(plan, ctrl, ev, contacts, t, x=None):
     elif (ev["kind"] == "liftoff" and st.touchdown is None and ev["point"] in st.resting and s + 1 < len(plan.stages)
           and set(contacts) == set(plan.stages[s + 1].contacts)):
         ok = True  # the lift-off the plan has coming after a resting stage, early: into the resting stage
+        ev["graze"] = True  # as a lift-off within the resting stage: the plan keeps the point on the ground till its end
     else:
         ok = False
     if ok:
