@@ -12,6 +12,8 @@ Cases (``--cases``, comma-separated groups):
 - ``sizes``: the same at 0.3, 0.5, 1.5, 2 times that size;
 - ``model``: the nominal offsets plus rider mass ``m_r`` x (1 + U(-0.1, 0.1)), or pole length ``H`` x (1 + U(-0.05,
   0.05)) (the plant's URDF from those xacro arguments; the controller keeps the plan's model);
+- ``servo``: the same two with the pole motor an acceleration servo (its effort what the *plant* needs for the
+  commanded acceleration) instead of computed torque from the plan's model;
 - ``noise``: the nominal offsets plus Gaussian effort noise (std 5 and 10 N m, 100 Hz samples);
 - ``strike``: the nominal offsets plus the ground under the tail lowered by U(0, 5 mm) and U(0, 10 mm) (a delayed
   tail strike).
@@ -37,6 +39,8 @@ GROUPS = {
     "nominal": [("nominal", {})],
     "sizes": [(f"size {s:g}", {"offset_position": 0.01 * s, "offset_angle": 0.02 * s}) for s in (0.3, 0.5, 1.5, 2.0)],
     "model": [("rider mass +-10 %", {"vary": {"m_r": 0.10}}), ("pole length +-5 %", {"vary": {"H": 0.05}})],
+    "servo": [("rider mass +-10 %, acceleration servo", {"vary": {"m_r": 0.10}, "servo": True}),
+              ("pole length +-5 %, acceleration servo", {"vary": {"H": 0.05}, "servo": True})],
     "noise": [("effort noise 5 N m", {"effort_noise": 5.0}), ("effort noise 10 N m", {"effort_noise": 10.0})],
     "strike": [("tail strike delayed, ground -U(0, 5 mm)", {"strike_depth": 0.005}),
                ("tail strike delayed, ground -U(0, 10 mm)", {"strike_depth": 0.01})],
@@ -97,6 +101,7 @@ def main() -> None:
     with Pool(a.procs, initializer=_init, initargs=(a.folder, kw, a.reference)) as pool:
         for case, extra in cases:
             sizes = {**NOMINAL, **extra}
+            sizes.setdefault("servo", False)
             for mode in ("closed loop", "open loop"):
                 t0 = time.perf_counter()
                 keep = case == "nominal" and mode == "closed loop"

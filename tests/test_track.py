@@ -235,3 +235,44 @@ def test_the_ollie_gains_ignore_the_horizontal_position(coarse_ollie):
     assert g.Q[j, j] == 0.0
     assert all(np.all(K[:, :, j] == 0.0) for _, K in g.parts.values())
     assert np.any(g.K[:, :, plan.state_names.index("x_dot")] != 0.0)  # its velocity is no symmetry
+
+
+def test_reference_between_knots_follows_a_motion_with_jerk(tmp_path):
+    """The rail driven with a = c t (exact motion v = c t^2 / 2, q = c t^3 / 6), its knots exact: the reference from
+    the knot accelerations is exact between the knots (v quadratic, q the cubic Hermite of a cubic); the transcription's
+    own interpolation (velocity linear between knots) is off by h^2 c / 8 at mid-interval."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.track import plan as track_plan
+    from ollie_mb.trajectory import Trajectory
+
+    (tmp_path / "slider.urdf").write_text(SLIDER_URDF)
+    (tmp_path / "slider.yaml").write_text("""
+name: slider
+model: {path: slider.urdf}
+joints: {x: {control: acceleration, acceleration: [-10, 10]}}
+points: {top: {frame: top, height: 0}}
+phases:
+  - {name: glide, knots: 11}
+""")
+    sch = load_schedule(tmp_path / "slider.yaml")
+    c, T = 3.0, 1.0
+    t = np.linspace(0, T, 11)
+    h = t[1] - t[0]
+    zero = np.zeros(11)
+    traj = Trajectory(joints=["x", "y"], controlled=["x"], t=t, phase=["glide"] * 11,
+                      q=np.c_[c * t ** 3 / 6, zero], v=np.c_[c * t ** 2 / 2, zero], a=np.c_[c * t, zero], forces={})
+    plan = track_plan.Plan(traj, sch)
+    mids = 0.5 * (t[:-1] + t[1:])
+    vx = plan.state_names.index("x_dot")
+    for tau in mids:
+        x, u = plan.reference(0, tau)
+        assert x[0] == pytest.approx(c * tau ** 3 / 6, abs=1e-12)
+        assert x[vx] == pytest.approx(c * tau ** 2 / 2, abs=1e-12)
+        assert u[0] == pytest.approx(c * tau, abs=1e-12)
+    old = track_plan.REFERENCE
+    try:
+        track_plan.REFERENCE = "rule"
+        x, _ = plan.reference(0, mids[3])
+        assert x[vx] - c * mids[3] ** 2 / 2 == pytest.approx(h ** 2 * c / 8, rel=1e-6)
+    finally:
+        track_plan.REFERENCE = old

@@ -112,13 +112,15 @@ def evaluate(plan, run, samples: int = 1500) -> dict:
             "_t": ts, "_X": X, "_S": S}
 
 
-def monte_carlo(plan, gains, runs: int, seed: int = 0, rtol: float = 1e-7, hold="hold", progress=None, **sizes) -> list:
-    """``runs`` seeded perturbed runs (seeds ``seed .. seed + runs - 1``); ``sizes`` as :func:`draw`."""
+def monte_carlo(plan, gains, runs: int, seed: int = 0, rtol: float = 1e-7, hold="hold", progress=None, servo=False,
+                **sizes) -> list:
+    """``runs`` seeded perturbed runs (seeds ``seed .. seed + runs - 1``); ``sizes`` as :func:`draw`; ``servo`` as
+    :func:`~ollie_mb.track.simulate.simulate`."""
     out = []
     for i in range(runs):
         rng = np.random.default_rng(seed + i)
         pert = draw(plan, rng, seed + i, **sizes)
-        run = simulate(plan, gains, pert, rtol=rtol, atol=rtol * 1e-2, hold=hold)
+        run = simulate(plan, gains, pert, rtol=rtol, atol=rtol * 1e-2, hold=hold, servo=servo)
         res = evaluate(plan, run)
         res["seed"] = seed + i
         res["perturbation"] = {"offset": pert.offset.tolist(), "model_args": pert.model_args, "ground": pert.ground,

@@ -193,10 +193,12 @@ def project_initial(plan, model, x0, contacts, heights):
 
 
 def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle: float = 0.5, hold="hold",
-             rtol: float = RTOL, atol: float = ATOL, plant_model=None, x0=None) -> Run:
+             rtol: float = RTOL, atol: float = ATOL, plant_model=None, x0=None, servo: bool = False) -> Run:
     """Simulate ``plan`` under ``gains`` (None: open loop) from the plan's first knot (plus the perturbation's
     offset) to the plan's end plus ``settle`` s.  ``plant_model``: the plant's :class:`~ollie_mb.model.Model`
-    (default: the plan's with the perturbation's model arguments)."""
+    (default: the plan's with the perturbation's model arguments).  ``servo``: the motor is an acceleration servo
+    (its effort is what the *plant* needs for the commanded acceleration, then limits and noise), instead of the
+    default computed torque from the controller's (the plan's) model; the two differ only under model mismatch."""
     from scipy.integrate import solve_ivp
 
     from ..model import load_model
@@ -211,7 +213,7 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
     n = plan.n
     heights = {p: h + float(pert.ground.get(p, 0.0)) for p, h in plan.heights.items()}
     limited = any(e is not None or ts is not None for e, ts in plan.effort_bounds)
-    exact = plant_model is nominal and pert.effort_noise == 0 and not limited
+    exact = (plant_model is nominal or servo) and pert.effort_noise == 0 and not limited
     t_end = plan.t_end + settle
     rng = np.random.default_rng(pert.seed)
     if pert.effort_noise > 0:
@@ -226,7 +228,7 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
     count = [0]
 
     def effort(t, q, v, u, C):
-        _, _, tau = ctrl_dyn.solve(q, v, u, list(C))
+        _, _, tau = (plant if servo else ctrl_dyn).solve(q, v, u, list(C))
         tc = tau[plan.controlled]
         for i, (rng_e, ts) in enumerate(plan.effort_bounds):
             if rng_e is not None:
