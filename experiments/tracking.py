@@ -49,14 +49,16 @@ GROUPS = {
 _W = {}
 
 
-def _init(folder, kw, reference="dynamics"):
+def _init(folder, kw, reference="dynamics", strict_graze=False):
     from ollie_mb.track import plan as track_plan
+    from ollie_mb.track import simulate as track_simulate
     from ollie_mb.track.lqr import tvlqr
     from ollie_mb.track.plan import Plan
     from ollie_mb.trajectory import Trajectory
     from ollie_mb.verification import schedule_of
 
     track_plan.REFERENCE = reference
+    track_simulate.GRAZE_INTO_RESTING = not strict_graze
     traj = Trajectory.read(folder)
     _W["plan"] = plan = Plan(traj, schedule_of(traj))
     _W["gains"] = tvlqr(plan, **kw)
@@ -84,6 +86,8 @@ def main() -> None:
     ap.add_argument("--terminal-at-liftoff", action="store_true", help="the controller of before (see ollie-mb track)")
     ap.add_argument("--reference", default="dynamics", choices=("dynamics", "rule"),
                     help="the reference between knots (ollie_mb.track.plan.REFERENCE)")
+    ap.add_argument("--strict-graze", action="store_true",
+                    help="an early lift-off into a resting stage is no graze (the evaluation before this change)")
     ap.add_argument("--append", action="store_true", help="keep OUT/summary.json's other cases")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "tracking" / "closed_loop"))
     a = ap.parse_args()
@@ -98,7 +102,7 @@ def main() -> None:
     rows = [r for r in old if r["case"] not in names]
     from ollie_mb.track import robustness as rb
 
-    with Pool(a.procs, initializer=_init, initargs=(a.folder, kw, a.reference)) as pool:
+    with Pool(a.procs, initializer=_init, initargs=(a.folder, kw, a.reference, a.strict_graze)) as pool:
         for case, extra in cases:
             sizes = {**NOMINAL, **extra}
             sizes.setdefault("servo", False)
@@ -107,13 +111,14 @@ def main() -> None:
                 keep = case == "nominal" and mode == "closed loop"
                 res = pool.map(_one, [(mode, s, sizes, keep) for s in range(a.runs)], chunksize=1)
                 sm = rb.summary(res)
-                rows.append({"case": case, "mode": mode, "sizes": sizes, "reference": a.reference, **sm, "wall_s": time.perf_counter() - t0,
+                rows.append({"case": case, "mode": mode, "sizes": sizes, "reference": a.reference,
+                             "strict_graze": a.strict_graze, **sm, "wall_s": time.perf_counter() - t0,
                              "median_run_s": float(np.median([r["wall_s"] for r in res])),
                              "failures": {str(r["seed"]): r["reasons"][:2] for r in res if not r["success"]}})
                 print(f"{case}, {mode}: {sm['completed']} / {sm['runs']} complete ({100 * sm['fraction']:.0f} %) "
                       f"[{rows[-1]['wall_s']:.0f} s]", flush=True)
                 if keep:
-                    _init(a.folder, kw, a.reference)
+                    _init(a.folder, kw, a.reference, a.strict_graze)
                     rb.plot(_W["plan"], res, out / "runs_nominal.png",
                             title=f"{len(res)} runs, U(+-1 cm, +-20 mrad): plan (black), completed (green), not (red)")
                 (out / "summary.json").write_text(json.dumps(rows, indent=2, default=float) + "\n")

@@ -85,6 +85,9 @@ def add_command(subparsers) -> None:
     m.add_argument("--strike-depth", type=_pos, default=0.0, metavar="M",
                    help="the ground under the first striking point lower by U(0, M): a delayed strike (default 0)")
     m.add_argument("--open-loop", action="store_true", help="also run every perturbation open loop")
+    m.add_argument("--servo", action="store_true",
+                   help="the motor an acceleration servo (effort from the plant's model) instead of computed torque "
+                        "from the plan's model (they differ under --vary only)")
     p.add_argument("--rtol", type=_pos, default=1e-7, help="integrator relative tolerance (default 1e-7)")
     p.add_argument("--html", metavar="FILE", help="Meshcat page of the plan and up to 8 runs, overlaid")
     p.set_defaults(func=cmd_track)
@@ -140,7 +143,8 @@ def cmd_track(args) -> int:
         modes = [("closed loop", gains)] + ([("open loop", None)] if args.open_loop else [])
         for name, g in modes:
             t1 = time.perf_counter()
-            results[name] = rb.monte_carlo(plan, g, args.runs, seed=args.seed, rtol=args.rtol, hold=args.hold, **sizes)
+            results[name] = rb.monte_carlo(plan, g, args.runs, seed=args.seed, rtol=args.rtol, hold=args.hold,
+                                           servo=args.servo, **sizes)
             s = rb.summary(results[name])
             s["wall_s"] = time.perf_counter() - t1
             s["sizes"] = sizes

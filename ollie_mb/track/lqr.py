@@ -19,10 +19,20 @@ horizontal centre of mass, which no internal motor can move on frictionless
 ground): no infinite-horizon (algebraic) Riccati solution exists for this system,
 so the phases end on a terminal cost instead (below).
 
+*Gain schedule.*  ``Gains.K`` holds the gains at the knots (the file); the controller
+(``Gains.parts``) uses them on a finer grid: the knots and the Riccati integrator's own
+steps, each in quarters (``fine``, default), linear between.  After a large terminal cost
+``P`` falls within milliseconds at a phase's end, and gains linear between knots 5 ms
+apart were wrong there by orders of magnitude.
+
 *Symmetries.*  A joint coordinate that no phase's linearized dynamics and no point's
 height depend on (cyclic: the horizontal position on flat frictionless ground, where
 no internal motor can move the centre of mass) gets zero weight: an error along it is
-a shifted copy of the plan, not an error, and the gains ignore it.
+a shifted copy of the plan, not an error, and the gains ignore it (its gain columns are
+set to zero).  "Depend" within ``SYMMETRY_TOL`` (1e-6, relative): the central differences'
+round-off is about 1e-9, so a tolerance at that level found no symmetry on the default
+ollie, and the gains then traded the pole angle against the unreachable horizontal
+position (13 mrad of pole error left at the lift-off from 18 mrad offsets).
 
 *Riccati.*  The continuous differential Riccati equation
 
@@ -38,8 +48,11 @@ is integrated backwards over each phase with ``scipy.integrate.solve_ivp``
   impact map ``R`` (numerically differentiated; ``g`` the striking point's height).
   That is the linear map of the error *as the simulation's controller sees it*: its
   clock restarts at the detected impact, so an earlier or later impact is no error.
-  A phase that ends on a lift-off (handed over on the plan's clock) and the last
-  phase end on ``terminal * Q``.  On the default ollie this cuts the unperturbed
+  A phase that ends on a lift-off (handed over on the plan's clock; smooth, ``Xi = I``)
+  takes the next stage's initial cost-to-go as it is (``liftoff_chain``, default; before:
+  ``terminal * Q``, whose weight on the velocities made gains of 5e5 in the last knot of
+  ``both_down`` on the default ollie and lifted the front wheel early); the last phase
+  ends on ``terminal * Q``.  On the default ollie this cuts the unperturbed
   deviation from 1.24 mm / 6.0 mrad (``"none"``) to 0.34 mm / 2.0 mrad: the
   one-wheel landing phase no longer spends its start correcting what only its end
   (the back wheel's landing, whose time is free) cares about.  Chaining across the
@@ -325,7 +338,7 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP, cont
 
 def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
           chain="event", cap: float | None = None, rest_free: bool = True, liftoff_chain: bool = True,
-          fine: bool = True, stage_weights: dict | None = None) -> Gains:
+          fine: bool = True) -> Gains:
     """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
     coordinates (see :func:`minimal_coordinates` and the module docstring)."""
     from scipy.integrate import solve_ivp
@@ -359,8 +372,7 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
         lin = lins[st.index]
         As = np.array([a[ind] @ N[k] for k, (a, _) in enumerate(lin)])
         Bs = np.array([b[ind] for _, b in lin])
-        wq = float((stage_weights or {}).get(st.phase, 1.0))
-        Qs = np.array([wq * (N[k].T @ Q @ N[k]) for k in range(len(st.t))])
+        Qs = np.array([N[k].T @ Q @ N[k] for k in range(len(st.t))])
         cont = rest_free and st.resting and set(held(st)) == set(plan.stages[s + 1].contacts)  # the same dynamics on
         if Pnext is None or chain == "none" or (chain == "event" and plan.stages[s + 1].touchdown is None and not cont
                                                      and not liftoff_chain):

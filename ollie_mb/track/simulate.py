@@ -23,7 +23,12 @@ The contacts are what the state says, not what the plan says.  The controller
 - a smooth *lift-off* is the controller's own doing (it unloads the contact): the
   controller hands over to the next stage when its clock reaches the phase's planned
   end (its clock runs on), and the contact leaves when its force reaches zero; a
-  lift-off detected earlier switches at once (clock running on).  (Switching only on
+  lift-off detected earlier switches at once (clock running on; the reference before
+  the new stage's start is the stage before's motion with the new stage's control,
+  :meth:`~ollie_mb.track.plan.Plan.reference`).  If the new stage's command presses
+  the point again (its held force >= 0 at that instant; ``KEEP_PRESSED``), the point
+  stays on the ground: the plan's lift-off is grazing, and without this the point
+  re-touched the ground within 2 ms, 0.1 µm deep.  (Switching only on
   the force's zero makes the new stage's command push the wheel straight back down:
   the plan's lift-off is grazing, with zero force, velocity and acceleration.)
 
@@ -60,6 +65,7 @@ METHOD = "LSODA"  # stiff-aware: the closed loop on one wheel is stiff (gains of
 FALLBACK = "Radau"  # the integrator of a segment whose event location failed with METHOD
 MAX_EVALUATIONS = 2_000_000
 TOUCH_TOL = 1e-7  # m: a point touches down when it is this far below its height (a lifted contact starts at 0)
+GRAZE_INTO_RESTING = True  # an early lift-off into a resting stage is a graze, as one within it (robustness._hop)
 KEEP_PRESSED = True  # a lift-off that switches the controller: the point stays if the new command presses it again
 BLEND = 0.0  # s: bumpless transfer at a switch on a lift-off event (0: none)
 
@@ -422,7 +428,7 @@ def _advance(plan, ctrl, ev, contacts, t, x=None):
     elif (ev["kind"] == "liftoff" and st.touchdown is None and ev["point"] in st.resting and s + 1 < len(plan.stages)
           and set(contacts) == set(plan.stages[s + 1].contacts)):
         ok = True  # the lift-off the plan has coming after a resting stage, early: into the resting stage
-        ev["graze"] = True  # as a lift-off within the resting stage: the plan keeps the point on the ground till its end
+        ev["graze"] = GRAZE_INTO_RESTING  # as one within the resting stage: the plan keeps the point down till its end
     else:
         ok = False
     if ok:
