@@ -10,6 +10,7 @@ Cases (``--cases``, comma-separated groups):
 - ``nominal``: initial offsets U(+-1 cm, +-20 mrad) on every position coordinate (velocities zero; projected onto the
   first phase's contacts), the issue's case;
 - ``sizes``: the same at 0.3, 0.5, 1.5, 2 times that size;
+- ``large``: 3 and 5 times;
 - ``model``: the nominal offsets plus rider mass ``m_r`` x (1 + U(-0.1, 0.1)), or pole length ``H`` x (1 + U(-0.05,
   0.05)) (the plant's URDF from those xacro arguments; the controller keeps the plan's model);
 - ``servo``: the same two with the pole motor an acceleration servo (its effort what the *plant* needs for the
@@ -38,6 +39,7 @@ NOMINAL = {"offset_position": 0.01, "offset_angle": 0.02}
 GROUPS = {
     "nominal": [("nominal", {})],
     "sizes": [(f"size {s:g}", {"offset_position": 0.01 * s, "offset_angle": 0.02 * s}) for s in (0.3, 0.5, 1.5, 2.0)],
+    "large": [(f"size {s:g}", {"offset_position": 0.01 * s, "offset_angle": 0.02 * s}) for s in (3.0, 5.0)],
     "model": [("rider mass +-10 %", {"vary": {"m_r": 0.10}}), ("pole length +-5 %", {"vary": {"H": 0.05}})],
     "servo": [("rider mass +-10 %, acceleration servo", {"vary": {"m_r": 0.10}, "servo": True}),
               ("pole length +-5 %, acceleration servo", {"vary": {"H": 0.05}, "servo": True})],
@@ -156,7 +158,8 @@ def _figures(rows, out):
     ax.barh(y - 0.2, [frac(c, "open loop") or 0 for c in cases], 0.4, label="open loop")
     ax.set_yticks(y, [f"{c} ({next(x['runs'] for x in rows if x['case'] == c)} runs)" for c in cases], fontsize=8)
     ax.invert_yaxis()
-    ax.set_xlabel("runs completing the trick [%] (all with U(+-1 cm, +-20 mrad) offsets unless sized)")
+    ax.set_xlabel("runs completing the trick [%]")
+    ax.set_title("offsets U(+-1 cm, +-20 mrad) (x size where sized), plus the case's perturbation", fontsize=8)
     ax.set_xlim(0, 105)
     ax.legend(fontsize=8)
     fig.tight_layout()
