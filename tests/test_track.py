@@ -123,6 +123,9 @@ def test_gains_file_and_command(coarse_ollie, tmp_path, capsys):
     g.write(folder)
     back = Gains.read(folder)
     assert np.array_equal(back.K, g.K) and back.phase == g.phase and back.state_names == plan.state_names
+    assert sorted(back.parts) == sorted(g.parts)  # the controller's finer gain schedule, read back unchanged
+    assert all(np.array_equal(back.parts[s][0], g.parts[s][0]) and np.array_equal(back.parts[s][1], g.parts[s][1])
+               for s in g.parts)
     assert not [p for p in folder.iterdir() if p.name.startswith(f".{GAINS_NAME}")]
     rc, out, err = run_cli(capsys, "track", str(folder), "--vary", "nope=0.1")
     assert rc == 2 and "nope" in err and "Traceback" not in err

@@ -99,6 +99,9 @@ input_names     (nu,) str                   ``theta_ddot``, ...
 Q, R, Qf        (2n,2n), (nu,nu), (2n,2n)   the weights
 u_min, u_max    (nu,)                       the saturation bounds
 info            () str                      JSON: scales, method, rule
+fine_t          (F,)                        the controller's gain schedule: times (s), per stage ascending
+fine_stage      (F,)                        its stage index (a time two stages share appears in both)
+fine_K          (F, nu, 2n)                 its gains (linear between its times, within a stage)
 ==============  ==========================  ===================================
 """
 
@@ -265,9 +268,16 @@ class Gains:
     def write(self, folder) -> Path:
         path = Path(folder) / GAINS_NAME
         buf = io.BytesIO()
+        fine = {}
+        if self.parts:
+            order = sorted(self.parts)
+            fine = {"fine_t": np.concatenate([self.parts[s][0] for s in order]),
+                    "fine_stage": np.concatenate([np.full(len(self.parts[s][0]), s) for s in order]),
+                    "fine_K": np.concatenate([self.parts[s][1] for s in order])}
         np.savez(buf, t=self.t, stage=self.stage, phase=np.array(self.phase), K=self.K, P=self.P, x_ref=self.x_ref,
                  u_ref=self.u_ref, state_names=np.array(self.state_names), input_names=np.array(self.input_names),
-                 Q=self.Q, R=self.R, Qf=self.Qf, u_min=self.u_min, u_max=self.u_max, info=np.array(json.dumps(self.info)))
+                 Q=self.Q, R=self.R, Qf=self.Qf, u_min=self.u_min, u_max=self.u_max, info=np.array(json.dumps(self.info)),
+                 **fine)
         from ..trajectory import atomic_write
 
         atomic_write(path, buf.getvalue())
@@ -280,10 +290,14 @@ class Gains:
             z = np.load(path, allow_pickle=False)
         except (OSError, ValueError) as exc:
             raise InputError(f"{path}: unreadable gains: {exc}") from None
+        parts = None
+        if "fine_t" in z.files:
+            fs = z["fine_stage"]
+            parts = {int(s): (z["fine_t"][fs == s], z["fine_K"][fs == s]) for s in np.unique(fs)}
         return cls(t=z["t"], stage=z["stage"], phase=[str(p) for p in z["phase"]], K=z["K"], P=z["P"], x_ref=z["x_ref"],
                    u_ref=z["u_ref"], state_names=[str(s) for s in z["state_names"]],
                    input_names=[str(s) for s in z["input_names"]], Q=z["Q"], R=z["R"], Qf=z["Qf"], u_min=z["u_min"],
-                   u_max=z["u_max"], info=json.loads(str(z["info"])))
+                   u_max=z["u_max"], info=json.loads(str(z["info"])), parts=parts)
 
 
 def symmetries(dyn: PlantDynamics, plan, lins, tol: float = SYMMETRY_TOL) -> list[int]:
