@@ -279,3 +279,25 @@ phases:
         assert x[vx] - c * mids[3] ** 2 / 2 == pytest.approx(h ** 2 * c / 8, rel=1e-6)
     finally:
         track_plan.REFERENCE = old
+
+
+def test_reference_before_an_early_entered_stage_is_the_motion_of_the_stage_before(coarse_ollie):
+    """A stage entered by a lift-off before its planned start (the clock running on): the reference state there is
+    the stage before's motion at that time (the plan's state), not the new stage's first knot, with the new stage's
+    first control; a stage entered by an impact restarts its clock and keeps its first knot."""
+    from ollie_mb.track.plan import Plan
+
+    sch, traj = coarse_ollie
+    plan = Plan(traj, sch)
+    lifted = [st for st in plan.stages[1:] if st.touchdown is None]
+    assert lifted
+    for st in lifted:
+        prev = plan.stages[st.index - 1]
+        tau = st.t0 - 0.3 * (prev.t[-1] - prev.t[-2])
+        x, u = plan.reference(st.index, tau)
+        assert np.allclose(x, plan.reference(prev.index, tau)[0], atol=1e-12)
+        assert not np.allclose(x, st.X[0], atol=1e-9)
+        assert np.array_equal(u, st.U[0])
+    struck = next(st for st in plan.stages if st.touchdown is not None)
+    x, _ = plan.reference(struck.index, struck.t0 - 0.01)
+    assert np.allclose(x, struck.X[0], atol=1e-12)
