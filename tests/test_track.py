@@ -123,6 +123,9 @@ def test_gains_file_and_command(coarse_ollie, tmp_path, capsys):
     g.write(folder)
     back = Gains.read(folder)
     assert np.array_equal(back.K, g.K) and back.phase == g.phase and back.state_names == plan.state_names
+    assert sorted(back.parts) == sorted(g.parts)  # the controller's finer gain schedule, read back unchanged
+    assert all(np.array_equal(back.parts[s][0], g.parts[s][0]) and np.array_equal(back.parts[s][1], g.parts[s][1])
+               for s in g.parts)
     assert not [p for p in folder.iterdir() if p.name.startswith(f".{GAINS_NAME}")]
     rc, out, err = run_cli(capsys, "track", str(folder), "--vary", "nope=0.1")
     assert rc == 2 and "nope" in err and "Traceback" not in err
@@ -147,3 +150,154 @@ def test_resynchronised_impact_map_of_the_dropped_block(tmp_path):
     f_plus = np.array([e * v, -G])
     closed = np.diag([1.0, -e]) + np.outer(f_plus - np.diag([1.0, -e]) @ f_minus, [1.0, 0.0]) / (-v)
     assert Xc == pytest.approx(closed, rel=1e-5, abs=1e-6)
+
+
+SLIDER_URDF = """<?xml version="1.0"?>
+<robot name="slider">
+  <link name="world"/>
+  <joint name="x" type="prismatic">
+    <parent link="world"/><child link="rail"/>
+    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="100" velocity="100"/>
+  </joint>
+  <link name="rail">
+    <inertial><mass value="1.0"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="y" type="prismatic">
+    <parent link="rail"/><child link="cart"/>
+    <axis xyz="0 1 0"/><limit lower="-10" upper="10" effort="0" velocity="100"/>
+  </joint>
+  <link name="cart">
+    <inertial><mass value="1.0"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="top_joint" type="fixed"><parent link="cart"/><child link="top"/><origin xyz="0 0 1"/></joint>
+  <link name="top"/>
+</robot>
+"""
+
+
+def test_gain_schedule_follows_the_riccati_solution_between_knots(tmp_path):
+    """A rail driven by its acceleration along x (a free cart on it, across): x and y are symmetries (no weight, no
+    gain), and the rail's velocity
+    obeys v' = u, whose Riccati equation -p' = q - p^2 / r, p(T) = pf has the closed form
+    p(s) = a (pf + a tanh(a s / r)) / (a + pf tanh(a s / r)), a = sqrt(q r), s = T - t.  The controller's gain
+    p / r must follow it between the knots, where the terminal cost decays within a few ms (20 knots over 1 s)."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.track.lqr import tvlqr
+    from ollie_mb.track.plan import Plan
+    from ollie_mb.track.simulate import Controller
+    from ollie_mb.trajectory import Trajectory
+
+    (tmp_path / "slider.urdf").write_text(SLIDER_URDF)
+    (tmp_path / "slider.yaml").write_text("""
+name: slider
+model: {path: slider.urdf}
+joints: {x: {control: acceleration, acceleration: [-10, 10]}}
+points: {top: {frame: top, height: 0}}
+phases:
+  - {name: glide, knots: 20}
+""")
+    sch = load_schedule(tmp_path / "slider.yaml")
+    T = 1.0
+    t = np.linspace(0, T, 20)
+    z = np.zeros((20, 2))
+    traj = Trajectory(joints=["x", "y"], controlled=["x"], t=t, phase=["glide"] * 20, q=z, v=z, a=z, forces={})
+    plan = Plan(traj, sch)
+    q, r, pf = 1 / 0.1 ** 2, 1 / 10.0 ** 2, 10.0 / 0.1 ** 2  # velocity scale 0.1 m/s, the bound 10 m/s^2, terminal 10
+    a = math.sqrt(q * r)
+
+    def k_exact(tt):
+        th = math.tanh(a * (T - tt) / r)
+        return a * (pf + a * th) / (a + pf * th) / r
+
+    ts = np.concatenate([np.linspace(0, T, 41), T - np.geomspace(1e-4, 0.1, 30)])
+    g = tvlqr(plan)
+    assert g.info["symmetries"] == ["x", "y"]
+    ctrl = Controller(plan, g)
+    vx = plan.state_names.index("x_dot")
+    for tt in ts:
+        K = ctrl.gain(0, tt)
+        assert np.all(K[0, [0, 1]] == 0.0)
+        assert K[0, vx] == pytest.approx(k_exact(tt), rel=1e-3), tt
+    # the gains only at the knots, linear between them, miss it by orders of magnitude in the last interval
+    lin = Controller(plan, tvlqr(plan, fine=False))
+    mid = 0.5 * (t[-2] + t[-1])
+    assert lin.gain(0, mid)[0, vx] > 100 * k_exact(mid)
+
+
+def test_the_ollie_gains_ignore_the_horizontal_position(coarse_ollie):
+    """On flat frictionless ground no internal motor moves the centre of mass horizontally: x is a symmetry of the
+    ollie (found despite the round-off of the central differences), and no gain acts on it in any phase."""
+    from ollie_mb.track.lqr import tvlqr
+    from ollie_mb.track.plan import Plan
+
+    sch, traj = coarse_ollie
+    plan = Plan(traj, sch)
+    g = tvlqr(plan)
+    assert g.info["symmetries"] == ["x"]
+    j = plan.state_names.index("x")
+    assert g.Q[j, j] == 0.0
+    assert all(np.all(K[:, :, j] == 0.0) for _, K in g.parts.values())
+    assert np.any(g.K[:, :, plan.state_names.index("x_dot")] != 0.0)  # its velocity is no symmetry
+
+
+def test_reference_between_knots_follows_a_motion_with_jerk(tmp_path):
+    """The rail driven with a = c t (exact motion v = c t^2 / 2, q = c t^3 / 6), its knots exact: the reference from
+    the knot accelerations is exact between the knots (v quadratic, q the cubic Hermite of a cubic); the transcription's
+    own interpolation (velocity linear between knots) is off by h^2 c / 8 at mid-interval."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.track import plan as track_plan
+    from ollie_mb.trajectory import Trajectory
+
+    (tmp_path / "slider.urdf").write_text(SLIDER_URDF)
+    (tmp_path / "slider.yaml").write_text("""
+name: slider
+model: {path: slider.urdf}
+joints: {x: {control: acceleration, acceleration: [-10, 10]}}
+points: {top: {frame: top, height: 0}}
+phases:
+  - {name: glide, knots: 11}
+""")
+    sch = load_schedule(tmp_path / "slider.yaml")
+    c, T = 3.0, 1.0
+    t = np.linspace(0, T, 11)
+    h = t[1] - t[0]
+    zero = np.zeros(11)
+    traj = Trajectory(joints=["x", "y"], controlled=["x"], t=t, phase=["glide"] * 11,
+                      q=np.c_[c * t ** 3 / 6, zero], v=np.c_[c * t ** 2 / 2, zero], a=np.c_[c * t, zero], forces={})
+    plan = track_plan.Plan(traj, sch)
+    mids = 0.5 * (t[:-1] + t[1:])
+    vx = plan.state_names.index("x_dot")
+    for tau in mids:
+        x, u = plan.reference(0, tau)
+        assert x[0] == pytest.approx(c * tau ** 3 / 6, abs=1e-12)
+        assert x[vx] == pytest.approx(c * tau ** 2 / 2, abs=1e-12)
+        assert u[0] == pytest.approx(c * tau, abs=1e-12)
+    old = track_plan.REFERENCE
+    try:
+        track_plan.REFERENCE = "rule"
+        x, _ = plan.reference(0, mids[3])
+        assert x[vx] - c * mids[3] ** 2 / 2 == pytest.approx(h ** 2 * c / 8, rel=1e-6)
+    finally:
+        track_plan.REFERENCE = old
+
+
+def test_reference_before_an_early_entered_stage_is_the_motion_of_the_stage_before(coarse_ollie):
+    """A stage entered by a lift-off before its planned start (the clock running on): the reference state there is
+    the stage before's motion at that time (the plan's state), not the new stage's first knot, with the new stage's
+    first control; a stage entered by an impact restarts its clock and keeps its first knot."""
+    from ollie_mb.track.plan import Plan
+
+    sch, traj = coarse_ollie
+    plan = Plan(traj, sch)
+    lifted = [st for st in plan.stages[1:] if st.touchdown is None]
+    assert lifted
+    for st in lifted:
+        prev = plan.stages[st.index - 1]
+        tau = st.t0 - 0.3 * (prev.t[-1] - prev.t[-2])
+        x, u = plan.reference(st.index, tau)
+        assert np.allclose(x, plan.reference(prev.index, tau)[0], atol=1e-12)
+        assert not np.allclose(x, st.X[0], atol=1e-9)
+        assert np.array_equal(u, st.U[0])
+    struck = next(st for st in plan.stages if st.touchdown is not None)
+    x, _ = plan.reference(struck.index, struck.t0 - 0.01)
+    assert np.allclose(x, struck.X[0], atol=1e-12)

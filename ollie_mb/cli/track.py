@@ -56,6 +56,9 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
                    help="a phase's terminal cost: none (terminal x Q), saltation (the next phase's cost-to-go "
                         "through the saltation matrix at every transition), event (through the impact map and the "
                         "guard projection of a clock restarted at the detected impact, at touchdowns only; the default)")
+    p.add_argument("--terminal-at-liftoff", action="store_true",
+                   help="with --chain event: a phase that ends on a lift-off ends on terminal x Q (before: the next "
+                        "stage's cost-to-go, the lift-off being smooth; the default)")
     p.add_argument("--cap", type=_pos, metavar="X", help="with --chain: clip the mapped cost-to-go's eigenvalues to X "
                                                            "times the terminal weight's largest (default: no clipping)")
     p.add_argument("--hold", type=_hold, default="hold", metavar="MODE",
@@ -71,6 +74,9 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
     m.add_argument("--strike-depth", type=_pos, default=0.0, metavar="M",
                    help="the ground under the first striking point lower by U(0, M): a delayed strike (default 0)")
     m.add_argument("--open-loop", action="store_true", help="also run every perturbation open loop")
+    m.add_argument("--servo", action="store_true",
+                   help="the motor an acceleration servo (effort from the plant's model) instead of computed torque "
+                        "from the plan's model (they differ under --vary only)")
     p.add_argument("--rtol", type=_pos, default=1e-7, help="integrator relative tolerance (default 1e-7)")
     p.add_argument("--html", metavar="FILE", help="Meshcat page of the plan and up to 8 runs, overlaid")
     p.set_defaults(func=cmd_track)
@@ -103,7 +109,8 @@ def cmd_track(args) -> int:
     over = {"position": args.position, "angle": args.angle, "velocity": args.velocity,
             "angular_velocity": args.angular_velocity, "control": args.control, "terminal": args.terminal}
     t0 = time.perf_counter()
-    gains = tvlqr(plan, overrides=over, hold=args.hold, chain=args.chain, cap=args.cap)
+    gains = tvlqr(plan, overrides=over, hold=args.hold, chain=args.chain, cap=args.cap,
+                  liftoff_chain=not args.terminal_at_liftoff)
     path = gains.write(args.folder)
     print(f"gains: {path} ({len(gains.t)} knots, {gains.K.shape[1]} input(s) x {gains.K.shape[2]} states) in "
           f"{time.perf_counter() - t0:.1f} s; coordinates: " + "; ".join(
@@ -125,7 +132,8 @@ def cmd_track(args) -> int:
         modes = [("closed loop", gains)] + ([("open loop", None)] if args.open_loop else [])
         for name, g in modes:
             t1 = time.perf_counter()
-            results[name] = rb.monte_carlo(plan, g, args.runs, seed=args.seed, rtol=args.rtol, hold=args.hold, **sizes)
+            results[name] = rb.monte_carlo(plan, g, args.runs, seed=args.seed, rtol=args.rtol, hold=args.hold,
+                                           servo=args.servo, **sizes)
             s = rb.summary(results[name])
             s["wall_s"] = time.perf_counter() - t1
             s["sizes"] = sizes

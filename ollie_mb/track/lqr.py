@@ -19,10 +19,20 @@ horizontal centre of mass, which no internal motor can move on frictionless
 ground): no infinite-horizon (algebraic) Riccati solution exists for this system,
 so the phases end on a terminal cost instead (below).
 
+*Gain schedule.*  ``Gains.K`` holds the gains at the knots (the file); the controller
+(``Gains.parts``) uses them on a finer grid: the knots and the Riccati integrator's own
+steps, each in quarters (``fine``, default), linear between.  After a large terminal cost
+``P`` falls within milliseconds at a phase's end, and gains linear between knots 5 ms
+apart were wrong there by orders of magnitude.
+
 *Symmetries.*  A joint coordinate that no phase's linearized dynamics and no point's
 height depend on (cyclic: the horizontal position on flat frictionless ground, where
 no internal motor can move the centre of mass) gets zero weight: an error along it is
-a shifted copy of the plan, not an error, and the gains ignore it.
+a shifted copy of the plan, not an error, and the gains ignore it (its gain columns are
+set to zero).  "Depend" within ``SYMMETRY_TOL`` (1e-6, relative): the central differences'
+round-off is about 1e-9, so a tolerance at that level found no symmetry on the default
+ollie, and the gains then traded the pole angle against the unreachable horizontal
+position (13 mrad of pole error left at the lift-off from 18 mrad offsets).
 
 *Riccati.*  The continuous differential Riccati equation
 
@@ -38,8 +48,11 @@ is integrated backwards over each phase with ``scipy.integrate.solve_ivp``
   impact map ``R`` (numerically differentiated; ``g`` the striking point's height).
   That is the linear map of the error *as the simulation's controller sees it*: its
   clock restarts at the detected impact, so an earlier or later impact is no error.
-  A phase that ends on a lift-off (handed over on the plan's clock) and the last
-  phase end on ``terminal * Q``.  On the default ollie this cuts the unperturbed
+  A phase that ends on a lift-off (handed over on the plan's clock; smooth, ``Xi = I``)
+  takes the next stage's initial cost-to-go as it is (``liftoff_chain``, default; before:
+  ``terminal * Q``, whose weight on the velocities made gains of 5e5 in the last knot of
+  ``both_down`` on the default ollie and lifted the front wheel early); the last phase
+  ends on ``terminal * Q``.  On the default ollie this cuts the unperturbed
   deviation from 1.24 mm / 6.0 mrad (``"none"``) to 0.34 mm / 2.0 mrad: the
   one-wheel landing phase no longer spends its start correcting what only its end
   (the back wheel's landing, whose time is free) cares about.  Chaining across the
@@ -86,6 +99,9 @@ input_names     (nu,) str                   ``theta_ddot``, ...
 Q, R, Qf        (2n,2n), (nu,nu), (2n,2n)   the weights
 u_min, u_max    (nu,)                       the saturation bounds
 info            () str                      JSON: scales, method, rule
+fine_t          (F,)                        the controller's gain schedule: times (s), per stage ascending
+fine_stage      (F,)                        its stage index (a time two stages share appears in both)
+fine_K          (F, nu, 2n)                 its gains (linear between its times, within a stage)
 ==============  ==========================  ===================================
 """
 
@@ -103,6 +119,8 @@ from .dynamics import PlantDynamics
 
 GAINS_NAME = "gains.npz"
 FD_STEP = 1e-6
+SYMMETRY_TOL = 1e-6  # relative: a column of A below this (x its largest entry) is zero; central differences at FD_STEP
+# carry round-off of about 1e-16 / FD_STEP^2 ~ 1e-9 in the acceleration rows, so a tolerance at that level misses a symmetry
 CHAINS = ("none", "saltation", "event")  # a phase's terminal cost: terminal x Q, or the next phase's cost-to-go mapped
 DEFAULT_SCALES = {"position": 0.01, "angle": 0.02, "velocity": 0.1, "angular_velocity": 0.2, "control": None,
                   "terminal": 10.0}
@@ -207,6 +225,15 @@ def saltation(dyn: PlantDynamics, plan, s: int, hold="hold", eps: float = FD_STE
     return DR + np.outer(fp - DR @ fm, Dg) / rate
 
 
+def _between(tk, Vs, t):
+    """``Vs`` (one per knot time ``tk``) linear between the knots at ``t``."""
+    if len(tk) < 2:
+        return Vs[0]
+    k = int(np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2))
+    w = float(np.clip((t - tk[k]) / (tk[k + 1] - tk[k]), 0.0, 1.0)) if tk[k + 1] > tk[k] else 0.0
+    return (1 - w) * Vs[k] + w * Vs[k + 1]
+
+
 def _clip(P, top):
     """The symmetric ``P`` with its eigenvalues clipped to ``[0, top]``."""
     w, V = np.linalg.eigh(0.5 * (P + P.T))
@@ -241,9 +268,16 @@ class Gains:
     def write(self, folder) -> Path:
         path = Path(folder) / GAINS_NAME
         buf = io.BytesIO()
+        fine = {}
+        if self.parts:
+            order = sorted(self.parts)
+            fine = {"fine_t": np.concatenate([self.parts[s][0] for s in order]),
+                    "fine_stage": np.concatenate([np.full(len(self.parts[s][0]), s) for s in order]),
+                    "fine_K": np.concatenate([self.parts[s][1] for s in order])}
         np.savez(buf, t=self.t, stage=self.stage, phase=np.array(self.phase), K=self.K, P=self.P, x_ref=self.x_ref,
                  u_ref=self.u_ref, state_names=np.array(self.state_names), input_names=np.array(self.input_names),
-                 Q=self.Q, R=self.R, Qf=self.Qf, u_min=self.u_min, u_max=self.u_max, info=np.array(json.dumps(self.info)))
+                 Q=self.Q, R=self.R, Qf=self.Qf, u_min=self.u_min, u_max=self.u_max, info=np.array(json.dumps(self.info)),
+                 **fine)
         from ..trajectory import atomic_write
 
         atomic_write(path, buf.getvalue())
@@ -256,13 +290,17 @@ class Gains:
             z = np.load(path, allow_pickle=False)
         except (OSError, ValueError) as exc:
             raise InputError(f"{path}: unreadable gains: {exc}") from None
+        parts = None
+        if "fine_t" in z.files:
+            fs = z["fine_stage"]
+            parts = {int(s): (z["fine_t"][fs == s], z["fine_K"][fs == s]) for s in np.unique(fs)}
         return cls(t=z["t"], stage=z["stage"], phase=[str(p) for p in z["phase"]], K=z["K"], P=z["P"], x_ref=z["x_ref"],
                    u_ref=z["u_ref"], state_names=[str(s) for s in z["state_names"]],
                    input_names=[str(s) for s in z["input_names"]], Q=z["Q"], R=z["R"], Qf=z["Qf"], u_min=z["u_min"],
-                   u_max=z["u_max"], info=json.loads(str(z["info"])))
+                   u_max=z["u_max"], info=json.loads(str(z["info"])), parts=parts)
 
 
-def symmetries(dyn: PlantDynamics, plan, lins, tol: float = 1e-9) -> list[int]:
+def symmetries(dyn: PlantDynamics, plan, lins, tol: float = SYMMETRY_TOL) -> list[int]:
     """Joint coordinates along which the plan is invariant (cyclic): no phase's linearized dynamics depend on them
     and no point's height does (for the ollie: the horizontal position on flat frictionless ground)."""
     n = plan.n
@@ -313,7 +351,8 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP, cont
 
 
 def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
-          chain="event", cap: float | None = None, rest_free: bool = True) -> Gains:
+          chain="event", cap: float | None = None, rest_free: bool = True, liftoff_chain: bool = True,
+          fine: bool = True) -> Gains:
     """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
     coordinates (see :func:`minimal_coordinates` and the module docstring)."""
     from scipy.integrate import solve_ivp
@@ -349,7 +388,8 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
         Bs = np.array([b[ind] for _, b in lin])
         Qs = np.array([N[k].T @ Q @ N[k] for k in range(len(st.t))])
         cont = rest_free and st.resting and set(held(st)) == set(plan.stages[s + 1].contacts)  # the same dynamics on
-        if Pnext is None or chain == "none" or (chain == "event" and plan.stages[s + 1].touchdown is None and not cont):
+        if Pnext is None or chain == "none" or (chain == "event" and plan.stages[s + 1].touchdown is None and not cont
+                                                     and not liftoff_chain):
             PT = N[-1].T @ Qf @ N[-1]
         else:
             Xi = saltation(dyn, plan, s + 1, hold, resync=chain == "event")
@@ -370,12 +410,20 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
                 return dP.ravel()
 
             sol = solve_ivp(rhs, (st.t1, st.t0), PT.ravel(), method="RK45", rtol=rtol,
-                            atol=1e-8 * max(1.0, float(np.max(np.abs(PT)))), t_eval=st.t[::-1])
+                            atol=1e-8 * max(1.0, float(np.max(np.abs(PT)))), dense_output=True)
             if not sol.success:
                 raise RuntimeError(f"the Riccati equation of phase {st.name} failed: {sol.message}")
-            Ps = sol.y.T[::-1].reshape(-1, m, m)
+            Ps = np.array([sol.sol(t) for t in st.t]).reshape(-1, m, m)
+            # the controller's gain schedule: the knots and the integrator's own steps, each in quarters (they crowd
+            # where P changes fast, as at a phase's end after a large terminal cost; a gain linear between knots is
+            # wrong there by orders of magnitude)
+            steps = np.sort(sol.t)
+            sub = (steps[:-1, None] + np.diff(steps)[:, None] * np.array([0.25, 0.5, 0.75])).ravel()
+            tf = np.union1d(st.t, np.concatenate([steps, sub])) if fine else st.t.copy()
+            Pf = np.array([sol.sol(t) for t in tf]).reshape(-1, m, m)
         else:
             Ps = np.repeat(PT[None], len(st.t), axis=0)
+            tf, Pf = st.t.copy(), Ps.copy()
         Ps = 0.5 * (Ps + np.transpose(Ps, (0, 2, 1)))
         Kst = np.zeros((len(st.t), len(plan.controlled), mfull))
         for i, k in enumerate(st.knots):
@@ -383,12 +431,19 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
             if i == 0 or not np.any(K[k]):  # a shared knot keeps the later stage's gain
                 P[k][np.ix_(ind, ind)] = Ps[i]
                 K[k] = Kst[i]
-        parts[st.index] = (st.t.copy(), Kst)
+        Kf = np.zeros((len(tf), len(plan.controlled), mfull))
+        for i, t in enumerate(tf):
+            Kf[i][:, ind] = Rinv @ _between(st.t, Bs, t).T @ (0.5 * (Pf[i] + Pf[i].T))
+        for j in sym:  # no gain along a symmetry (what the round-off of the differences leaves there)
+            Kst[:, :, j] = Kf[:, :, j] = 0.0
+            K[st.knots, :, j] = 0.0
+        parts[st.index] = (tf, Kf)
         Pnext, ind_next = Ps[0], ind
     stage = np.zeros(T, int)
     for st in plan.stages:
         stage[st.knots] = st.index
     info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain, "cap": cap, "rest_free": rest_free,
+            "liftoff_chain": liftoff_chain, "fine": fine,
             "symmetries": [plan.state_names[j] for j in sym],
             "method": "continuous differential Riccati equation backwards per phase (solve_ivp RK45) on minimal "
                       "coordinates; saltation matrices at impacts; terminal weight terminal x Q",

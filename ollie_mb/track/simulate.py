@@ -23,7 +23,12 @@ The contacts are what the state says, not what the plan says.  The controller
 - a smooth *lift-off* is the controller's own doing (it unloads the contact): the
   controller hands over to the next stage when its clock reaches the phase's planned
   end (its clock runs on), and the contact leaves when its force reaches zero; a
-  lift-off detected earlier switches at once (clock running on).  (Switching only on
+  lift-off detected earlier switches at once (clock running on; the reference before
+  the new stage's start is the stage before's motion with the new stage's control,
+  :meth:`~ollie_mb.track.plan.Plan.reference`).  If the new stage's command presses
+  the point again (its held force >= 0 at that instant; ``KEEP_PRESSED``), the point
+  stays on the ground: the plan's lift-off is grazing, and without this the point
+  re-touched the ground within 2 ms, 0.1 µm deep.  (Switching only on
   the force's zero makes the new stage's command push the wheel straight back down:
   the plan's lift-off is grazing, with zero force, velocity and acceleration.)
 
@@ -60,6 +65,8 @@ METHOD = "LSODA"  # stiff-aware: the closed loop on one wheel is stiff (gains of
 FALLBACK = "Radau"  # the integrator of a segment whose event location failed with METHOD
 MAX_EVALUATIONS = 2_000_000
 TOUCH_TOL = 1e-7  # m: a point touches down when it is this far below its height (a lifted contact starts at 0)
+GRAZE_INTO_RESTING = True  # an early lift-off into a resting stage is a graze, as one within it (robustness._hop)
+KEEP_PRESSED = True  # a lift-off that switches the controller: the point stays if the new command presses it again
 BLEND = 0.0  # s: bumpless transfer at a switch on a lift-off event (0: none)
 
 
@@ -192,10 +199,12 @@ def project_initial(plan, model, x0, contacts, heights):
 
 
 def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle: float = 0.5, hold="hold",
-             rtol: float = RTOL, atol: float = ATOL, plant_model=None, x0=None) -> Run:
+             rtol: float = RTOL, atol: float = ATOL, plant_model=None, x0=None, servo: bool = False) -> Run:
     """Simulate ``plan`` under ``gains`` (None: open loop) from the plan's first knot (plus the perturbation's
     offset) to the plan's end plus ``settle`` s.  ``plant_model``: the plant's :class:`~ollie_mb.model.Model`
-    (default: the plan's with the perturbation's model arguments)."""
+    (default: the plan's with the perturbation's model arguments).  ``servo``: the motor is an acceleration servo
+    (its effort is what the *plant* needs for the commanded acceleration, then limits and noise), instead of the
+    default computed torque from the controller's (the plan's) model; the two differ only under model mismatch."""
     from scipy.integrate import solve_ivp
 
     from ..model import load_model
@@ -210,7 +219,7 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
     n = plan.n
     heights = {p: h + float(pert.ground.get(p, 0.0)) for p, h in plan.heights.items()}
     limited = any(e is not None or ts is not None for e, ts in plan.effort_bounds)
-    exact = plant_model is nominal and pert.effort_noise == 0 and not limited
+    exact = (plant_model is nominal or servo) and pert.effort_noise == 0 and not limited
     t_end = plan.t_end + settle
     rng = np.random.default_rng(pert.seed)
     if pert.effort_noise > 0:
@@ -225,7 +234,7 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
     count = [0]
 
     def effort(t, q, v, u, C):
-        _, _, tau = ctrl_dyn.solve(q, v, u, list(C))
+        _, _, tau = (plant if servo else ctrl_dyn).solve(q, v, u, list(C))
         tc = tau[plan.controlled]
         for i, (rng_e, ts) in enumerate(plan.effort_bounds):
             if rng_e is not None:
@@ -328,7 +337,18 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
             c = C[i]
             contacts = tuple(p for p in C if p != c)
             ev = _event(t, "liftoff", c, ctrl, False)
+            stage_before = ctrl.stage
             _advance(plan, ctrl, ev, contacts, t, x)
+            if ctrl.stage != stage_before and KEEP_PRESSED:
+                # the lift-off switched the controller; if the new stage's command presses the point again (its held
+                # force >= 0: zero gap, zero normal velocity, a non-negative force) it stays: no lift-off
+                try:
+                    lam = dynamics(t, x, C)[1]
+                except SimulationFailure:
+                    lam = None
+                if lam is not None and lam[i] >= 0.0:
+                    contacts = C
+                    ev = {**ev, "kind": "handover", "point": None, "scheduled": True, "kept": c}
             events.append(ev)
             continue
         p = others[i - len(C)]
@@ -408,6 +428,7 @@ def _advance(plan, ctrl, ev, contacts, t, x=None):
     elif (ev["kind"] == "liftoff" and st.touchdown is None and ev["point"] in st.resting and s + 1 < len(plan.stages)
           and set(contacts) == set(plan.stages[s + 1].contacts)):
         ok = True  # the lift-off the plan has coming after a resting stage, early: into the resting stage
+        ev["graze"] = GRAZE_INTO_RESTING  # as one within the resting stage: the plan keeps the point down till its end
     else:
         ok = False
     if ok:
