@@ -51,7 +51,7 @@ GROUPS = {
 _W = {}
 
 
-def _init(folder, kw, reference="dynamics", strict_graze=False):
+def _init(folder, kw, reference="consistent", strict_graze=False):
     from ollie_mb.track import plan as track_plan
     from ollie_mb.track import simulate as track_simulate
     from ollie_mb.track.lqr import tvlqr
@@ -59,10 +59,10 @@ def _init(folder, kw, reference="dynamics", strict_graze=False):
     from ollie_mb.trajectory import Trajectory
     from ollie_mb.verify import schedule_of
 
-    track_plan.REFERENCE = reference
+    track_plan.REFERENCE = "dynamics" if reference == "consistent" else reference
     track_simulate.GRAZE_INTO_RESTING = not strict_graze
     traj = Trajectory.read(folder)
-    _W["plan"] = plan = Plan(traj, schedule_of(traj))
+    _W["plan"] = plan = Plan(traj, schedule_of(traj), reference="consistent" if reference == "consistent" else "knots")
     _W["gains"] = tvlqr(plan, **kw)
 
 
@@ -86,14 +86,19 @@ def main() -> None:
     ap.add_argument("--cases", default="nominal,sizes,model,noise,strike")
     ap.add_argument("--procs", type=int, default=2)
     ap.add_argument("--terminal-at-liftoff", action="store_true", help="the controller of before (see ollie-mb track)")
-    ap.add_argument("--reference", default="dynamics", choices=("dynamics", "rule"),
-                    help="the reference between knots (ollie_mb.track.plan.REFERENCE)")
+    ap.add_argument("--reference", default="consistent", choices=("consistent", "dynamics", "rule"),
+                    help="the reference tracked: consistent (default: the model's motion near the knots, ollie-mb "
+                         "track's default) or the plan's knots with the interpolation between them "
+                         "(ollie_mb.track.plan.REFERENCE: dynamics, the previous default, or rule)")
     ap.add_argument("--strict-graze", action="store_true",
                     help="an early lift-off into a resting stage is no graze (the evaluation before this change)")
     ap.add_argument("--append", action="store_true", help="keep OUT/summary.json's other cases")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "tracking" / "closed_loop"))
     a = ap.parse_args()
     from multiprocessing import Pool
+
+    if a.procs < 1:
+        ap.error("--procs: expected >= 1")
 
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

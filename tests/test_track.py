@@ -264,7 +264,7 @@ phases:
     zero = np.zeros(11)
     traj = Trajectory(joints=["x", "y"], controlled=["x"], t=t, phase=["glide"] * 11,
                       q=np.c_[c * t ** 3 / 6, zero], v=np.c_[c * t ** 2 / 2, zero], a=np.c_[c * t, zero], forces={})
-    plan = track_plan.Plan(traj, sch)
+    plan = track_plan.Plan(traj, sch, reference="knots")  # the plan's own knots and their interpolation
     mids = 0.5 * (t[:-1] + t[1:])
     vx = plan.state_names.index("x_dot")
     for tau in mids:
@@ -288,7 +288,7 @@ def test_reference_before_an_early_entered_stage_is_the_motion_of_the_stage_befo
     from ollie_mb.track.plan import Plan
 
     sch, traj = coarse_ollie
-    plan = Plan(traj, sch)
+    plan = Plan(traj, sch, reference="knots")
     lifted = [st for st in plan.stages[1:] if st.touchdown is None]
     assert lifted
     for st in lifted:
@@ -301,3 +301,58 @@ def test_reference_before_an_early_entered_stage_is_the_motion_of_the_stage_befo
     struck = next(st for st in plan.stages if st.touchdown is not None)
     x, _ = plan.reference(struck.index, struck.t0 - 0.01)
     assert np.allclose(x, struck.X[0], atol=1e-12)
+
+
+def test_consistent_reference_is_a_motion_of_the_model_near_the_knots(coarse_ollie, tmp_path, capsys):
+    """The default reference (verify's re-simulation of each phase) obeys the model's constrained dynamics between
+    the knots -- its velocity's rate equals the acceleration Pinocchio gives for its state and control, far closer
+    than the plan's own interpolation on this coarse grid -- and stays within verify's tolerances of the knots;
+    ``reference="knots"`` keeps the knots; the command records which reference it tracked."""
+    import json
+
+    from conftest import run_cli
+    from ollie_mb.track.lqr import Gains, plan_dynamics
+    from ollie_mb.track.plan import Plan
+    from ollie_mb.track.reference import verify_weights
+
+    sch, traj = coarse_ollie
+    plan = Plan(traj, sch)
+    raw = Plan(traj, sch, reference="knots")
+    assert raw.motion is None and np.array_equal(raw.X, raw.X_plan) and np.array_equal(plan.X_plan, raw.X_plan)
+    ref = plan.reference_summary
+    assert ref["kind"] == "consistent"
+    moved = [r for r in ref["phases"] if r["judged_by"] != "knots"]
+    assert moved
+    w = verify_weights(sch.model)
+    for r in moved:
+        ks = plan.motion.phases[r["phase"]]["knots"]
+        assert np.max(np.abs((plan.X[ks] - plan.X_plan[ks]) * w)) <= 1.0 + 1e-9, r
+    dyn = plan_dynamics(plan)
+    contacts = {ph.name: list(ph.contacts) for ph in sch.spec.phases}
+    n, d = plan.n, 1e-5
+    free = [j for j in range(n) if j not in plan.controlled]
+    res_c, res_k = [], []
+    for st in plan.stages:
+        if plan.motion.phases[st.phase]["judged_by"] == "knots":
+            continue
+        for k in range(len(st.t) - 1):
+            tau = 0.5 * (st.t[k] + st.t[k + 1])
+            for which, out in ((plan, res_c), (raw, res_k)):
+                x, u = which.reference(st.index, tau)
+                vdot = (which.reference(st.index, tau + d)[0][n:] - which.reference(st.index, tau - d)[0][n:]) / (2 * d)
+                a = dyn.solve(x[:n], x[n:], u, contacts[st.phase])[0]
+                out.append(np.max(np.abs(vdot - a)[free]))
+    assert res_c and max(res_c) < 1e-3 and max(res_c) < 1e-2 * max(res_k), (max(res_c), max(res_k))
+    folder = traj.write(tmp_path / "run")
+    rc, out, err = run_cli(capsys, "track", str(folder))
+    assert rc == 0, err
+    rep = json.loads((folder / "tracking.json").read_text())
+    assert rep["reference"]["kind"] == "consistent" and "reference" in out
+    assert set(rep["nominal"]["closed loop"]) >= {"worst_deviation", "worst_tracking_error", "worst_deviation_knots"}
+    g = Gains.read(folder)
+    assert g.info["reference"]["kind"] == "consistent" and np.array_equal(g.x_plan, plan.X_plan)
+    assert np.allclose(g.x_ref, plan.X)
+    rc, out, err = run_cli(capsys, "track", str(folder), "--reference", "knots")
+    assert rc == 0, err
+    g = Gains.read(folder)
+    assert g.info["reference"]["kind"] == "knots" and np.array_equal(g.x_ref, g.x_plan)

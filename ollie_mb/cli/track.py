@@ -61,6 +61,10 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
                         "stage's cost-to-go, the lift-off being smooth; the default)")
     p.add_argument("--cap", type=_pos, metavar="X", help="with --chain: clip the mapped cost-to-go's eigenvalues to X "
                                                            "times the terminal weight's largest (default: no clipping)")
+    p.add_argument("--reference", choices=("consistent", "knots"), default="consistent",
+                   help="the reference tracked: consistent (default: the model's own motion near the plan's knots, "
+                        "verify's re-simulation of each phase, shadowed where verify shadows) or knots (the plan's "
+                        "knots and their interpolation, as before)")
     p.add_argument("--hold", type=_hold, default="hold", metavar="MODE",
                    help="the motion-controlled joints through an impact: hold (default), free, or an impulse bound N m s")
     m = p.add_argument_group("Monte Carlo")
@@ -83,10 +87,35 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
 
 
 def _line(name, res):
-    dev = ", ".join(f"{j} {v:.3g} {res['units'][j]}" for j, v in res["worst_deviation"].items())
+    def fmt(d):
+        return ", ".join(f"{j} {v:.3g} {res['units'][j]}" for j, v in d.items())
+
     apex = f", apex {res['apex']:.4f} m" if res["apex"] is not None else ""
-    return f"{name}: {'COMPLETES' if res['success'] else 'fails'}{apex}; worst deviation {dev}" + (
-        f" ({'; '.join(res['reasons'])})" if res["reasons"] else "")
+    return (f"{name}: {'COMPLETES' if res['success'] else 'fails'}{apex}; worst deviation from the plan "
+            f"{fmt(res['worst_deviation'])} (at its knots {fmt(res['worst_deviation_knots'])}; tracking error "
+            f"{fmt(res['worst_tracking_error'])})" + (f" ({'; '.join(res['reasons'])})" if res["reasons"] else ""))
+
+
+def _reference_line(plan):
+    ref = plan.reference_summary
+    if ref["kind"] == "knots":
+        return "reference: the plan's knots (--reference knots)"
+    e = ref["error_to_knots"]
+    names = plan.names
+    units = ["mm" if u == "mm" else "mrad" for u in _units(plan)]
+    pos = ", ".join(f"{j} {e[j]:.3g} {u}" for j, u in zip(names, units))
+    vel = ", ".join(f"{j}_dot {e[j + '_dot']:.3g} {u}/s" for j, u in zip(names, units))
+    how = ", ".join(f"{r['phase']} {r['judged_by']}" for r in ref["phases"])
+    jump = max((max(t["jump"].values()) for t in ref["transitions"]), default=0.0)
+    return (f"reference: the model's motion near the plan (verify's re-simulation per phase: {how}); from the plan's "
+            f"knots at most {pos}; {vel}; largest jump at a transition (through the impact law) {jump:.3g} "
+            f"(mm, mrad, /s)")
+
+
+def _units(plan):
+    from ..verify.simulate import _joint_units
+
+    return _joint_units(plan.schedule.model.pinocchio)
 
 
 def cmd_track(args) -> int:
@@ -101,7 +130,9 @@ def cmd_track(args) -> int:
 
     traj = Trajectory.read(args.folder)
     sch = schedule_of(traj, args.schedule)
-    plan = Plan(traj, sch)
+    t0 = time.perf_counter()
+    plan = Plan(traj, sch, reference=args.reference)
+    print(_reference_line(plan) + f" [{time.perf_counter() - t0:.1f} s]")
     for k, _ in args.vary or []:
         if k not in sch.model.args:
             raise InputError(f"--vary {k}: the model {sch.model.path.name} has no xacro argument '{k}'; "
@@ -115,7 +146,7 @@ def cmd_track(args) -> int:
     print(f"gains: {path} ({len(gains.t)} knots, {gains.K.shape[1]} input(s) x {gains.K.shape[2]} states) in "
           f"{time.perf_counter() - t0:.1f} s; coordinates: " + "; ".join(
               f"{k} eliminates {', '.join(v['eliminated']) or 'none'}" for k, v in gains.info["coordinates"].items()))
-    report = {"gains": gains.info, "nominal": {}, "monte_carlo": {}}
+    report = {"reference": plan.reference_summary, "gains": gains.info, "nominal": {}, "monte_carlo": {}}
     shown = []
     for name, g in (("closed loop", gains), ("open loop", None)):
         t1 = time.perf_counter()

@@ -1,6 +1,7 @@
 """From plan to execution (the command: :mod:`ollie_mb.cli.track`).
 
-Modules: :mod:`.plan` (the solved trajectory as stages), :mod:`.lqr` (time-varying
+Modules: :mod:`.plan` (the solved trajectory as stages), :mod:`.reference` (the reference tracked by default: the
+model's own motion near the knots, verify's re-simulation per phase), :mod:`.lqr` (time-varying
 LQR on each phase's constrained dynamics, ``gains.npz``), :mod:`.dynamics`
 (effort-driven constrained dynamics, the impact map with the motor's ``hold`` mode
 as a parameter), :mod:`.simulate` (event-triggered closed-loop simulation),

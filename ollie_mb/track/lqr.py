@@ -93,12 +93,14 @@ stage           (T,)                        phase index per knot
 phase           (T,) str                    phase name per knot
 K               (T, nu, 2n)                 feedback gain per knot (SI)
 P               (T, 2n, 2n)                 Riccati solution (cost-to-go) per knot
-x_ref, u_ref    (T, 2n), (T, nu)            the plan in these coordinates
+x_ref, u_ref    (T, 2n), (T, nu)            the tracked reference at the knots (info's ``reference``)
+x_plan          (T, 2n)                     the plan's own knot states (= x_ref with reference "knots")
 state_names     (2n,) str                   ``q`` then ``v`` names (x, ..., x_dot, ...)
 input_names     (nu,) str                   ``theta_ddot``, ...
 Q, R, Qf        (2n,2n), (nu,nu), (2n,2n)   the weights
 u_min, u_max    (nu,)                       the saturation bounds
-info            () str                      JSON: scales, method, rule
+info            () str                      JSON: scales, method, rule, ``reference`` (kind; per phase how
+                                            it was made and its distance from the plan's knots, mm / mrad)
 fine_t          (F,)                        the controller's gain schedule: times (s), per stage ascending
 fine_stage      (F,)                        its stage index (a time two stages share appears in both)
 fine_K          (F, nu, 2n)                 its gains (linear between its times, within a stage)
@@ -260,6 +262,7 @@ class Gains:
     u_max: np.ndarray
     info: dict
     parts: dict | None = None  # stage index -> (t, K) of that stage's own knots (a knot two stages share has both)
+    x_plan: np.ndarray | None = None  # the plan's own knot states (x_ref is the tracked reference's)
 
     def stage_gains(self, s: int):
         idx = np.flatnonzero(self.stage == s)
@@ -274,6 +277,8 @@ class Gains:
             fine = {"fine_t": np.concatenate([self.parts[s][0] for s in order]),
                     "fine_stage": np.concatenate([np.full(len(self.parts[s][0]), s) for s in order]),
                     "fine_K": np.concatenate([self.parts[s][1] for s in order])}
+        if self.x_plan is not None:
+            fine["x_plan"] = self.x_plan
         np.savez(buf, t=self.t, stage=self.stage, phase=np.array(self.phase), K=self.K, P=self.P, x_ref=self.x_ref,
                  u_ref=self.u_ref, state_names=np.array(self.state_names), input_names=np.array(self.input_names),
                  Q=self.Q, R=self.R, Qf=self.Qf, u_min=self.u_min, u_max=self.u_max, info=np.array(json.dumps(self.info)),
@@ -297,7 +302,8 @@ class Gains:
         return cls(t=z["t"], stage=z["stage"], phase=[str(p) for p in z["phase"]], K=z["K"], P=z["P"], x_ref=z["x_ref"],
                    u_ref=z["u_ref"], state_names=[str(s) for s in z["state_names"]],
                    input_names=[str(s) for s in z["input_names"]], Q=z["Q"], R=z["R"], Qf=z["Qf"], u_min=z["u_min"],
-                   u_max=z["u_max"], info=json.loads(str(z["info"])), parts=parts)
+                   u_max=z["u_max"], info=json.loads(str(z["info"])), parts=parts,
+                   x_plan=z["x_plan"] if "x_plan" in z.files else None)
 
 
 def symmetries(dyn: PlantDynamics, plan, lins, tol: float = SYMMETRY_TOL) -> list[int]:
@@ -444,7 +450,7 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
         stage[st.knots] = st.index
     info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain, "cap": cap, "rest_free": rest_free,
             "liftoff_chain": liftoff_chain, "fine": fine,
-            "symmetries": [plan.state_names[j] for j in sym],
+            "symmetries": [plan.state_names[j] for j in sym], "reference": plan.reference_summary,
             "method": "continuous differential Riccati equation backwards per phase (solve_ivp RK45) on minimal "
                       "coordinates; saltation matrices at impacts; terminal weight terminal x Q",
             "linearization": f"central differences of the constrained dynamics, step {FD_STEP:g}"}

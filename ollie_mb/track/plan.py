@@ -16,6 +16,12 @@ on its duration bound; its clearance bound is active): the plan's real lift-off 
 later.  Such a phase becomes two stages: ``NAME (P resting)`` with P held as a contact
 (the constrained dynamics the plan actually follows there), then ``NAME`` from the
 knot where P leaves its height by more than ``GRAZE``.
+
+*The reference* (``reference``): ``"consistent"`` (default) tracks the model's own motion near the knots
+(:class:`~ollie_mb.track.reference.ModelMotion`, verify's re-simulation, shadowed where verify shadows):
+``X`` and each stage's ``X`` are its knot states and :meth:`Plan.reference` its dense output; ``"knots"`` tracks
+the plan's knots as before (:meth:`Plan.plan_reference`).  ``X_plan`` (and ``Stage.X_plan``) always hold the plan's
+own knots.
 """
 
 from __future__ import annotations
@@ -47,6 +53,7 @@ class Stage:
     sub: object = None  # Trajectory of this phase's knots only
     phase: str = ""  # the schedule's phase this stage is (part of)
     resting: list = field(default_factory=list)  # points the plan keeps on the ground with no force in this stage
+    X_plan: object = None  # the plan's own knot states (X: the tracked reference's, see Plan)
 
     @property
     def t0(self) -> float:
@@ -60,7 +67,13 @@ class Stage:
 class Plan:
     """A solved trajectory and its schedule, as the tracking controller reads them."""
 
-    def __init__(self, traj: Trajectory, schedule):
+    def __init__(self, traj: Trajectory, schedule, reference: str = "consistent"):
+        from .reference import KINDS
+
+        if reference not in KINDS:
+            from ..errors import InputError
+
+            raise InputError(f"tracking reference: expected one of {', '.join(KINDS)}, got {reference!r}")
         spec, model = schedule.spec, schedule.model
         self.traj, self.schedule = traj, schedule
         self.names = list(model.joint_names)
@@ -127,6 +140,26 @@ class Plan:
         for j in self.controlled:
             js = spec.joints[self.names[j]]
             self.effort_bounds.append((js.effort, js.torque_speed))
+        # the reference tracked: the plan's knots (X_plan) or the model's motion near them (X; :mod:`.reference`)
+        self.X_plan = self.X
+        for st in self.stages:
+            st.X_plan = st.X
+        self.reference_kind = reference
+        self.motion = None
+        if reference == "consistent":
+            from .reference import ModelMotion
+
+            self.motion = ModelMotion(self)
+            self.X = self.motion.X
+            for st in self.stages:
+                st.X = self.motion.knot_states(st)
+
+    @property
+    def reference_summary(self) -> dict:
+        """Which reference is tracked and how far it is from the plan's knots (mm, mrad, mm/s, mrad/s)."""
+        if self.motion is None:
+            return {"kind": "knots", "error_to_knots": {k: 0.0 for k in self.state_names}}
+        return self.motion.summary
 
     @property
     def duration(self) -> float:
@@ -149,11 +182,18 @@ class Plan:
 
             dyn = self.__dict__.get("_dyn") or self.__dict__.setdefault("_dyn", plan_dynamics(self))
             st, n = self.stages[s], self.n
-            cache[s] = np.array([dyn.solve(x[:n], x[n:], u, list(st.contacts))[0] for x, u in zip(st.X, st.U)])
+            cache[s] = np.array([dyn.solve(x[:n], x[n:], u, list(st.contacts))[0] for x, u in zip(st.X_plan, st.U)])
         return cache[s]
 
     def reference(self, s: int, tau: float):
-        """``(x_ref, u_ref)`` of stage ``s`` at plan time ``tau``.
+        """``(x_ref, u_ref)`` of stage ``s`` at plan time ``tau``: the tracked reference, the model's motion
+        (:class:`~ollie_mb.track.reference.ModelMotion`) or with ``reference="knots"`` :meth:`plan_reference`."""
+        if self.motion is not None:
+            return self.motion.reference(self, s, tau)
+        return self.plan_reference(s, tau)
+
+    def plan_reference(self, s: int, tau: float):
+        """``(x, u)`` of the plan's own knots of stage ``s`` at plan time ``tau``.
 
         Past the stage's end: its last knot.  Before its start, a stage entered by a lift-off (on the running clock,
         early): the state is the stage before's reference at ``tau`` (the plan's motion at that time; the stage's
@@ -170,7 +210,7 @@ class Plan:
         """
         st = self.stages[s]
         if tau < st.t0 and s > 0 and st.touchdown is None:
-            return self.reference(s - 1, tau)[0], st.U[0].copy()
+            return self.plan_reference(s - 1, tau)[0], st.U[0].copy()
         tau = min(max(tau, st.t0), st.t1)
         if len(st.t) < 2 or st.t1 <= st.t0:
             q, v = st.sub.state(tau)
@@ -183,7 +223,7 @@ class Plan:
             if h > 0:
                 A = self.knot_accelerations(s)
                 n = self.n
-                x0, x1, a0, a1 = st.X[k], st.X[k + 1], A[k], A[k + 1]
+                x0, x1, a0, a1 = st.X_plan[k], st.X_plan[k + 1], A[k], A[k + 1]
                 w = (tau - st.t[k]) / h
                 v = x0[n:] + h * (a0 * w + (a1 - a0) * (0.5 * w * w))
                 h00, h10, h01, h11 = 2 * w**3 - 3 * w**2 + 1, w**3 - 2 * w**2 + w, -2 * w**3 + 3 * w**2, w**3 - w**2

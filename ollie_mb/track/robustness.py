@@ -7,8 +7,13 @@ mode would have needed a pulling force; an unscheduled touchdown, a point below
 the ground), it ends on the last phase's contacts and at rest (every joint speed
 below ``REST`` m/s or rad/s).  Reported per run: the outcome and its reason, the
 apex (the largest value over the run of the schedule's ``report.apex`` joint, if
-any), the worst deviation from the plan per coordinate (mm / mrad, against the
-stage-synchronized reference), the event times against the planned ones.
+any), the worst deviation per coordinate (mm / mrad, stage-synchronized: each stage on the
+controller's clock): ``worst_deviation`` from the plan (its knots and their interpolation,
+:meth:`~ollie_mb.track.plan.Plan.plan_reference`), ``worst_tracking_error`` from the reference
+tracked (the model's motion near the knots by default; the same with ``reference="knots"``),
+``worst_deviation_knots`` at the plan's knot times against the written knots only; the event
+times against the planned ones.  Deviation from the plan <= the reference's distance from it
+(``Plan.reference_summary``) + the tracking error.
 """
 
 from __future__ import annotations
@@ -99,17 +104,40 @@ def evaluate(plan, run, samples: int = 1500) -> dict:
         reasons.append(f"not at rest (speed {speed:.3g})")
     ts = np.linspace(plan.t_start, run.t_end, samples)
     X, C, S, TS = run.sample(ts)
-    err = np.array([X[i] - plan.reference(S[i], ts[i] - TS[i] + plan.stages[S[i]].t0)[0] for i in range(len(ts))])
-    scale = np.array([1000.0] * plan.n)
-    worst = {plan.names[j]: float(np.max(np.abs(err[:, j])) * scale[j]) for j in range(plan.n)}
+    taus = [ts[i] - TS[i] + plan.stages[S[i]].t0 for i in range(len(ts))]
+    err = np.array([X[i] - plan.plan_reference(S[i], taus[i])[0] for i in range(len(ts))])
+    worst = {plan.names[j]: float(np.max(np.abs(err[:, j])) * 1000.0) for j in range(plan.n)}
+    if plan.motion is None:
+        tracking = dict(worst)
+    else:
+        terr = np.array([X[i] - plan.reference(S[i], taus[i])[0] for i in range(len(ts))])
+        tracking = {plan.names[j]: float(np.max(np.abs(terr[:, j])) * 1000.0) for j in range(plan.n)}
     apex = None
     rep = plan.schedule.spec.report.get("apex")
     if rep is not None and rep.joint is not None:
         apex = float(np.max(X[:, plan.names.index(rep.joint)]))
     events = [{k: v for k, v in e.items() if k in ("t", "kind", "point", "scheduled", "planned_t")} for e in run.events]
     return {"success": not reasons, "reasons": reasons, "apex": apex, "worst_deviation": worst,
+            "worst_tracking_error": tracking, "worst_deviation_knots": deviation_at_knots(plan, run),
             "units": dict(zip(plan.names, units)), "events": events, "t_end": run.t_end, "evaluations": run.evaluations,
             "_t": ts, "_X": X, "_S": S}
+
+
+def deviation_at_knots(plan, run) -> dict:
+    """Worst ``|x - x_knot|`` per joint (mm / mrad) at the plan's knots, each knot of stage ``s`` taken when the
+    controller tracks ``s`` and its clock reads the knot's time (knots a run never reaches in their stage, as the
+    last knot before an early impact, are skipped)."""
+    n = plan.n
+    worst = np.zeros(n)
+    for seg in run.segments:
+        if seg.sol is None:
+            continue
+        st = plan.stages[seg.stage]
+        tt = st.t - st.t0 + seg.t_switch
+        sel = (tt >= seg.t0) & (tt <= seg.t1)
+        for t, x in zip(tt[sel], st.X_plan[sel]):
+            worst = np.maximum(worst, np.abs(seg.sol(t)[:n] - x[:n]))
+    return {plan.names[j]: float(worst[j] * 1000.0) for j in range(n)}
 
 
 def monte_carlo(plan, gains, runs: int, seed: int = 0, rtol: float = 1e-7, hold="hold", progress=None, servo=False,
@@ -156,7 +184,7 @@ def plot(plan, results: list, path, title: str = "") -> None:
     for j, ax in enumerate(np.atleast_1d(axes)):
         for r in results:
             ax.plot(r["_t"], r["_X"][:, j], color="tab:green" if r["success"] else "tab:red", lw=0.6, alpha=0.5)
-        ax.plot(plan.traj.t, plan.X[:, j], color="k", lw=1.5)
+        ax.plot(plan.traj.t, plan.X_plan[:, j], color="k", lw=1.5)
         ax.set_ylabel(plan.names[j])
     np.atleast_1d(axes)[-1].set_xlabel("t [s]")
     if title:
