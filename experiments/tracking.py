@@ -1,9 +1,9 @@
 """Tracking experiment: seeded Monte Carlo of the tracked plan, closed loop against open loop, per perturbation case.
 
-    ollie-mb solve --out /tmp/trk3_plan          # the default ollie (500 knots, time_weight 10)
-    python experiments/tracking.py /tmp/trk3_plan --runs 100 --cases nominal --out experiments/results/tracking/closed_loop
+    ollie-mb solve --out /tmp/t4plan             # the default ollie (500 knots, time_weight 10)
+    python experiments/tracking.py /tmp/t4plan --runs 100 --cases nominal --procs 1 --out /tmp/t4mc
     python experiments/tracking.py /tmp/trk3_plan --runs 20 --cases sizes,model,noise,strike --append \
-        --out experiments/results/tracking/closed_loop
+        --reference dynamics --out experiments/results/tracking/closed_loop   # the third round's figures
 
 Cases (``--cases``, comma-separated groups):
 
@@ -20,7 +20,9 @@ Cases (``--cases``, comma-separated groups):
   tail strike).
 
 Seeds 0..N-1 in each case, closed loop (the default time-varying LQR of ``ollie-mb track``) and open loop (the plan's
-controls on the same event-synchronised clock), ``--procs`` worker processes (default 2).  Writes ``OUT/summary.json``
+controls on the same event-synchronised clock), ``--procs`` worker processes (default 2).  ``--reference``: the
+reference tracked, ``consistent`` (default, ``ollie-mb track``'s: the model's own motion near the knots) or the plan's
+knots with ``dynamics`` (the third round's) or ``rule`` interpolation; the deviations reported are from the plan.  Writes ``OUT/summary.json``
 (one row per case and mode: fraction, apex range, worst deviations, the failures' first reasons), ``OUT/success.png``
 (success against the offset size) and ``OUT/cases.png`` (every case), and with ``nominal`` ``OUT/runs_nominal.png``
 (the closed-loop runs around the plan).

@@ -456,4 +456,4 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
             "linearization": f"central differences of the constrained dynamics, step {FD_STEP:g}"}
     return Gains(t=plan.traj.t.copy(), stage=stage, phase=list(plan.traj.phase), K=K, P=P, x_ref=plan.X.copy(),
                  u_ref=plan.U.copy(), state_names=plan.state_names, input_names=plan.input_names, Q=Q, R=R, Qf=Qf,
-                 u_min=plan.u_min, u_max=plan.u_max, info=info, parts=parts)
+                 u_min=plan.u_min, u_max=plan.u_max, info=info, parts=parts, x_plan=plan.X_plan.copy())
