@@ -16,6 +16,6 @@ def test_schedule_cannot_be_patched_and_copies_leave_it_unchanged():
     assert loud.spec.solver.print_level == 5 and loud.spec.solver.start == "cold"
     assert sch.spec.solver.print_level == 0 and sch.spec.solver.start == "coarse"
     assert loud.model is sch.model and loud.path == sch.path
-    coarse = coarse_schedule(sch, 6)
-    assert max(p.knots for p in coarse.spec.phases) == 6
+    coarse = coarse_schedule(sch, 6)  # the schedule's problem, coarsened
+    assert max(p.knots for p in coarse.phases) == 6
     assert [p.knots for p in sch.spec.phases] == [12] * len(sch.spec.phases)

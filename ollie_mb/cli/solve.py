@@ -1,23 +1,6 @@
 """``ollie-mb solve``: transcribe a schedule, run IPOPT, verify, write the files, print the summary.
 
-Exit codes: 0 success; 1 the solver (or a check) did not succeed — files are
-still written, marked as failed; 2 bad input (the message names the file, the
-field and the value; no traceback; nothing written); 3 (``solve``) IPOPT solved
-but the verification (re-simulation) rejects the result — files written with
-``success: false``, ``solver_success: true`` and the reason in ``failure``;
-130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
-
-An interrupted ``solve`` never leaves a folder that looks complete: before
-solving, ``solve`` removes the result files an earlier run left in ``--out``
-(``solution.json`` first) — only after everything that can be checked (the
-schedule, the model, IPOPT's options, the NLP's construction) passed — and
-:meth:`Trajectory.write` writes ``solution.json`` last; a signal during the
-writing waits until the files are complete.  So a folder holding ``solution.json`` holds one run's complete result,
-and a folder without it is incomplete.  (Chosen over writing a temporary folder
-and renaming it at the end, which would replace a folder the user may keep
-other files in.)  While the solver runs (inside IPOPT, where CasADi would
-swallow the exception a signal raises), SIGINT and SIGTERM end the process at
-once: nothing is being written then.
+Exit codes and what an interrupted solve leaves behind: :mod:`ollie_mb.cli` (the package's docstring).
 """
 
 from __future__ import annotations

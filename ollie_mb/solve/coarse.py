@@ -2,7 +2,7 @@
 
 ``solver.start: coarse`` in a schedule makes :class:`~ollie_mb.solve.solver.Solver` do this:
 
-1. :func:`coarse_schedule` — the same schedule with fewer knots per phase
+1. :func:`coarse_schedule` — the same problem with fewer knots per phase
    (``solver.coarse_knots``, in proportion to each phase's knots; step bounds
    widened by the ratio of the intervals, so the phase durations allowed are
    the same);
@@ -35,30 +35,17 @@ _AT_KNOT = re.compile(r" at knot \d+$")
 
 
 def coarse_schedule(schedule, knots: int = COARSE_KNOTS):
-    """A copy of ``schedule`` (or of a :class:`~ollie_mb.problem.HybridProblem`: its ``coarsened``) with at most
-    ``knots`` knots in its longest phase (others in proportion).
+    """The problem of ``schedule`` (a Schedule, converted, or a :class:`~ollie_mb.problem.HybridProblem`) with
+    at most ``knots`` knots in its longest phase (others in proportion): :meth:`HybridProblem.coarsened`.
 
-    Returns None when the schedule is already that coarse.  Knot constraints that
+    Returns None when the problem is already that coarse.  Knot constraints that
     name an absolute knot index (not ``start``/``middle``/``end`` or a phase
-    reference) keep their index, so such a schedule may not coarsen: the caller
+    reference) keep their index, so such a problem may not coarsen: the caller
     falls back to a cold start when building the coarse NLP fails.
     """
-    if hasattr(schedule, "coarsened"):  # a HybridProblem
-        return schedule.coarsened(knots)
-    spec = schedule.spec
-    longest = max(ph.knots for ph in spec.phases)
-    if longest <= knots:
-        return None
-    ratio = knots / longest
-    phases = []
-    for ph in spec.phases:
-        n = max(3, int(round(ph.knots * ratio)))
-        upd = {"knots": n}
-        if ph.step is not None:
-            widen = (ph.knots - 1) / (n - 1)
-            upd["step"] = (ph.step[0] * widen, ph.step[1] * widen)
-        phases.append(ph.model_copy(update=upd))
-    return schedule.replace(spec=spec.model_copy(update={"phases": phases}))
+    from ..problem import as_problem
+
+    return as_problem(schedule).coarsened(knots)
 
 
 def _nearest(local: int, n_fine: int, n_coarse: int) -> int:
