@@ -98,7 +98,8 @@ def test_verify_without_the_schedule_package(tmp_path):
         "rep = om.verify(traj)\n"
         "print(traj.success, rep.ok, any(m.startswith('ollie_mb.schedule.') for m in sys.modules))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    # cwd: not the checkout, so the installed package (with its compiled bridge) is the one imported
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["True", "True", "False"]
 
