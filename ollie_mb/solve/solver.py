@@ -83,7 +83,6 @@ class Solver:
     progress: object = None  # callable(dict) for a line every few iterations, or None
     coarse: "Solver | None" = None
     _key: str = ""
-    _problem: "HybridProblem | None" = None  # for the second coarse grid, built when first needed
 
     @classmethod
     def create(cls, problem, rule: str | None = None, nlp: HybridNLP | None = None,
@@ -96,7 +95,6 @@ class Solver:
         self._key = fingerprint(nlp)
         if problem.solver.start == "coarse":
             self.coarse = _coarse_solver(problem, nlp.rule, progress)
-            self._problem = problem
         if self.coarse is None:
             self.function(None)  # the solver a cold run uses, compiled now (so build_time_s holds it)
         # with a coarse grid the fine solver is compiled when first needed (``function``; its time is
@@ -251,11 +249,11 @@ class Solver:
         info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
                 "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                 "ipopt_time_s": stc["t_wall_call"]}
-        retry = self._problem.solver.coarse_retry_knots if self._problem is not None else 0
-        if bool(stc.get("success", False)) or retry <= self._problem.solver.coarse_knots:
+        so = self.nlp.problem.solver
+        if bool(stc.get("success", False)) or so.coarse_retry_knots <= so.coarse_knots:
             return C, rc, stc, info, None
         t1 = time.perf_counter()
-        C2 = _coarse_solver(self._problem, self.nlp.rule, self.progress, knots=retry)
+        C2 = _coarse_solver(self.nlp.problem, self.nlp.rule, self.progress, knots=so.coarse_retry_knots)
         self.build_time_s += time.perf_counter() - t1
         if C2 is None or C2.nlp.total_knots <= C.nlp.total_knots:
             return C, rc, stc, info, None

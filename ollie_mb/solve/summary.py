@@ -57,10 +57,8 @@ def optimal_design_schedule(sch, traj):
     values = (traj.info.get("design") or {}).get("values")
     if not values:
         return sch
-    from ..schedule import Schedule
-
     model = sch.model.at_design(values)
-    return Schedule(sch.spec, sch.path, sch.sha256, sch.parameters, model.args, model)
+    return sch.replace(model_args=model.args, model=model)
 
 
 def physics_summary_lines(i: dict) -> list[str]:
