@@ -724,3 +724,25 @@ def test_sweep_values_bounded(tmp_path, capsys, values, words):
 def test_library_overrides_refuse_huge_integers():
     with pytest.raises(ScheduleError, match="override knots: an integer of about 31 digits"):
         load_schedule(None, {"knots": 10**30})
+
+
+# ----------------------------------------------------------------------------- an internal error: one line, exit 70
+def test_internal_error_is_one_line_with_its_own_exit_code(capsys, monkeypatch):
+    """An exception no check anticipated (a bug) is not bad input: exit 70, one line naming it and where, no
+    traceback; OLLIE_MB_TRACEBACK=1 re-raises it."""
+    from ollie_mb.cli import common
+
+    def broken(args):
+        raise RuntimeError("the Riccati equation of phase p failed")
+
+    monkeypatch.delenv("OLLIE_MB_TRACEBACK", raising=False)
+    rc = common.run(broken, None)
+    err = capsys.readouterr().err
+    assert rc == common.EXIT_INTERNAL == 70
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "internal error" in err and "RuntimeError: the Riccati equation of phase p failed" in err
+    assert "test_bad_input.py" not in err  # where: the last ollie_mb frame, not the test's
+    assert "(in common.py:" in err  # the innermost frame of the package
+    monkeypatch.setenv("OLLIE_MB_TRACEBACK", "1")
+    with pytest.raises(RuntimeError):
+        common.run(broken, None)

@@ -11,7 +11,9 @@ still written, marked as failed; 2 bad input (the message names the file, the
 field and the value; no traceback; nothing written); 3 (``solve``) IPOPT solved
 but the verification (re-simulation) rejects the result — files written with
 ``success: false``, ``solver_success: true`` and the reason in ``failure``;
-130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
+130 interrupted (Ctrl-C); 143 terminated (SIGTERM); 70 an internal error — an
+exception no check anticipated, a bug: one line naming the exception and where it
+was raised, no traceback (``OLLIE_MB_TRACEBACK=1`` re-raises it).
 
 An interrupted ``solve`` never leaves a folder that looks complete: before
 solving, ``solve`` removes the result files an earlier run left in ``--out``

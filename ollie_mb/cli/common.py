@@ -136,7 +136,10 @@ EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed,
               "request the schedule refuses (its requires: list, e.g. a jump height below the kick-off height); "
               "3 (solve) IPOPT solved but the verification by simulation rejects the result, files written with "
               "success: false and the reason in 'failure' (--no-verify skips the check); 130 interrupted (Ctrl-C); "
-              "143 terminated (SIGTERM)")
+              "143 terminated (SIGTERM); 70 an internal error (a bug: one line naming it, OLLIE_MB_TRACEBACK=1 shows the "
+              "traceback)")
+
+EXIT_INTERNAL = 70  # sysexits.h EX_SOFTWARE: an exception no check anticipated
 
 # units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help
 # (the units in --help come from the files: the schedule's figures: section and the xacro's <ollie:range unit>)
@@ -187,3 +190,16 @@ def run(func, args) -> int:
         except (OSError, ValueError):
             pass
         return 141
+    except Exception as exc:  # noqa: BLE001 - a bug, not bad input: one line, its own exit code
+        if os.environ.get("OLLIE_MB_TRACEBACK"):
+            raise
+        where = ""
+        tb = exc.__traceback__
+        while tb is not None:
+            if "ollie_mb" in Path(tb.tb_frame.f_code.co_filename).parts:
+                where = f" (in {Path(tb.tb_frame.f_code.co_filename).name}:{tb.tb_lineno}, {tb.tb_frame.f_code.co_name})"
+            tb = tb.tb_next
+        print(f"ollie-mb: internal error{where}: {type(exc).__name__}: {exc}. This is a bug in ollie-mb, not in the "
+              f"input; please report it with the command line (OLLIE_MB_TRACEBACK=1 shows the traceback).",
+              file=sys.stderr)
+        return EXIT_INTERNAL
