@@ -30,17 +30,30 @@ import casadi as ca
 import numpy as np
 
 
+def probe_values(nlp) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The NLP's ``(x, f, g)`` at two fixed pseudo-random points (computed once per NLP object): what
+    :func:`fingerprint` hashes, and what a compiled library must reproduce (:mod:`ollie_mb.solve.compiled`)."""
+    vals = getattr(nlp, "_probe_values", None)
+    if vals is None:
+        n = int(nlp.x.shape[0])
+        F = ca.Function("fingerprint", [nlp.x], [nlp.f, nlp.g])
+        rng = np.random.default_rng(20260101)
+        vals = []
+        for _ in range(2):
+            x = rng.uniform(0.1, 1.0, n)
+            f, g = F(x)
+            vals.append((x, np.asarray(f, float).ravel(), np.asarray(g, float).ravel()))
+        nlp._probe_values = vals
+    return vals
+
+
 def fingerprint(nlp) -> str:
     """A hash of the NLP's function ``x -> (f, g)`` (not of its bounds) and of the CasADi version."""
     n = int(nlp.x.shape[0])
-    F = ca.Function("fingerprint", [nlp.x], [nlp.f, nlp.g])
-    rng = np.random.default_rng(20260101)
     h = hashlib.sha256(f"casadi {ca.__version__}; nx {n}; ng {int(nlp.g.shape[0])}; rule {nlp.rule}".encode())
-    for _ in range(2):
-        x = rng.uniform(0.1, 1.0, n)
-        f, g = F(x)
-        h.update(np.asarray(f, float).tobytes())
-        h.update(np.round(np.asarray(g, float).ravel(), 12).tobytes())
+    for _, f, g in probe_values(nlp):
+        h.update(f.tobytes())
+        h.update(np.round(g, 12).tobytes())
     return h.hexdigest()
 
 

@@ -108,22 +108,35 @@ class Solver:
         return self.function(None)
 
     def function(self, extra: dict | None) -> ca.Function:
-        """The compiled IPOPT function with ``extra`` options on top of the schedule's (cached)."""
+        """The compiled IPOPT function with ``extra`` options on top of the schedule's (cached).
+
+        With ``solver.cache: compiled`` (the default) it is loaded from the on-disk cache's library
+        for this NLP when there is one (:mod:`ollie_mb.solve.compiled`); else created from the SX
+        graph, and a background build of that library is started.  ``memory``: the SX graph, kept
+        for the process (:mod:`ollie_mb.solve.nlpcache`); ``off``: created at every call."""
+        from . import compiled
+
         opts = dict(self.ipopt, **(extra or {}))
         # the iteration callback only where progress is shown: it costs CasADi's copies every iteration
         progress = self.progress is not None
+        mode = getattr(self.nlp.problem.solver, "cache", "memory")
         key = (self._key, repr(sorted(opts.items())), progress)
-        fn = _NLPSOL_CACHE.get(key)
+        fn = _NLPSOL_CACHE.get(key) if mode != "off" else None
         if fn is None:
             t0 = time.perf_counter()
             nlp = self.nlp
-            problem = {"x": nlp.x, "f": nlp.f, "g": nlp.g}
             cas = {"ipopt": opts, "print_time": False, "error_on_fail": False}
             if progress:
                 cas.update(iteration_callback=_PROGRESS.callback(int(nlp.x.shape[0]), int(nlp.g.shape[0])),
                            iteration_callback_step=1)
-            fn = ca.nlpsol("hybrid", "ipopt", problem, cas)
-            _NLPSOL_CACHE.put(key, fn)
+            fn = compiled.load(self._key, nlp, cas) if mode == "compiled" else None
+            if fn is None:
+                fn = ca.nlpsol("hybrid", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g}, cas)
+                compiled.NLP_SOURCE[fn] = "symbolic"
+                if mode == "compiled":
+                    compiled.build_later(fn, self._key)  # detached; the next run loads it
+            if mode != "off":
+                _NLPSOL_CACHE.put(key, fn)
             if self.build_time_s:  # compiled after create (a lazy fine solver): part of the build
                 self.build_time_s += time.perf_counter() - t0
         return fn
@@ -206,6 +219,7 @@ class Solver:
             _PROGRESS.end()
         stats = dict(fn.stats())
         stats["t_wall_call"] = time.perf_counter() - t0  # IPOPT's run, evaluations included
+        stats["nlp_source"] = _nlp_source(fn)
         return {k: np.asarray(v).ravel() for k, v in res.items()}, stats
 
     def _run_coarse_to_fine(self):
@@ -248,7 +262,7 @@ class Solver:
         rc, stc = C._call(C.solver, x0=initial_guess(C.nlp), stage="coarse")
         info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
                 "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
-                "ipopt_time_s": stc["t_wall_call"]}
+                "ipopt_time_s": stc["t_wall_call"], "nlp_source": stc.get("nlp_source", "symbolic")}
         so = self.nlp.problem.solver
         if bool(stc.get("success", False)) or so.coarse_retry_knots <= so.coarse_knots:
             return C, rc, stc, info, None
@@ -297,12 +311,19 @@ class Solver:
             "max_violation": max_viol,
             "worst_constraint": worst,
             "rule": nlp.rule,
+            "nlp_source": stats.get("nlp_source", "symbolic"),  # IPOPT's functions: a compiled library or the SX graph
         }
         info.update(extra)
         start = info.get("start")
         if isinstance(start, dict) and "coarse" in start and "fine" not in start:
             info["ipopt_time_s"] += start["coarse"]["ipopt_time_s"]  # coarse and fine together
         return make_trajectory(nlp, x, info)
+
+
+def _nlp_source(fn) -> str:
+    from .compiled import NLP_SOURCE
+
+    return NLP_SOURCE.get(fn, "symbolic")
 
 
 # IPOPT's verdict that the problem has no feasible point (near where it ended): after a coarse solve

@@ -1,0 +1,393 @@
+"""Compiled NLP functions on disk: IPOPT's ``nlpsol`` loaded from a shared library instead of created from SX.
+
+Creating CasADi's ``nlpsol`` from the SX graph (the Jacobian and Hessian of the
+Lagrangian, their sparsity, the evaluation machine) costs 1.5-2 s for the default
+500-knot schedule at every run.  Its functions, generated as C and compiled, load
+in milliseconds (``ca.nlpsol(name, "ipopt", "lib.so", opts)``; the IPOPT options are
+given at load time and are not part of the library).
+
+- **Key** (:func:`library_key`): the NLP's :func:`~ollie_mb.solve.nlpcache.fingerprint`
+  (its function ``x -> (f, g)``, with CasADi's version and the rule), the compiler,
+  its flags and this module's format; the bounds and IPOPT's options are not in it.
+- **Build** (:func:`build`): each function IPOPT's interface needs (``nlp``, ``nlp_f``,
+  ``nlp_g``, ``nlp_grad``, ``nlp_grad_f``, ``nlp_jac_g``, ``nlp_hess_l``) generated into
+  its own ``.c`` (``ca.CodeGenerator``), compiled with ``-O0`` on up to two cores, the
+  largest first, linked into one library, written under a temporary name and renamed;
+  a manifest (size, sha256) is renamed last.  ``-O0``: measured on the 100-knot coarse
+  grid (experiments/README.md, "Speed, round 4"), the split compiles in 15 s of CPU at
+  -O0 against 51 s at -O1 and 38 s at -Og, and evaluates as fast as CasADi's SX machine
+  (Hessian 0.42 vs 0.44 ms, Jacobian 0.27 vs 0.26 ms); -O1 halves those evaluations, which
+  are ~0.1 s of a 33-iteration solve, so the 3.4x longer compile does not pay.
+- **In the background** (:func:`build_later`): after an ``nlpsol`` is created from SX
+  and the cache has no library for its key, a detached process (forked: it has the
+  functions already built; ``nice``) generates and compiles them; the user's run does
+  not wait.  A lock per key (``flock``: released if the builder dies) keeps two runs from
+  building the same key; one more lock makes builders run one after another (the coarse
+  grid, smaller, first).  A failure is written to ``KEY.log`` and ``KEY.failed`` in
+  the cache (retried after a day or ``ollie-mb cache clear``), never raised.
+- **Load** (:func:`load`): the manifest's size and sha256 checked, the library's
+  ``nlp`` compared with the SX graph at the fingerprint's probe points; a library that
+  fails any check is moved aside with a warning and the SX ``nlpsol`` is used.
+
+Location: ``$OLLIE_MB_CACHE`` (a directory; ``off``: no on-disk cache), else
+``$XDG_CACHE_HOME/ollie-mb``, else ``~/.cache/ollie-mb``; the libraries under ``nlp/``.
+Without a C compiler (``$CC``, else ``cc``/``gcc`` on PATH) or ``os.fork`` nothing is
+built and every run uses the SX graph.  Which one a solve used is in its
+``info["nlp_source"]`` (``compiled`` or ``symbolic``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import traceback
+import warnings
+import weakref
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+FORMAT = 1  # of the library and its manifest; bump when the generation changes
+CFLAGS = ("-O0", "-fPIC")
+FUNCTIONS = ("nlp", "nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")  # what IPOPT's interface loads
+RETRY_AFTER_S = 86400.0  # a failed build is tried again after a day
+SUFFIX = {"darwin": ".dylib", "win32": ".dll"}.get(sys.platform, ".so")
+
+# how each nlpsol was made ("compiled" or "symbolic"), for the result's info
+NLP_SOURCE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def cache_root() -> Path | None:
+    """The cache directory (``$OLLIE_MB_CACHE``, ``$XDG_CACHE_HOME/ollie-mb``, ``~/.cache/ollie-mb``); None when ``off``."""
+    env = os.environ.get("OLLIE_MB_CACHE", "").strip()
+    if env:
+        return None if env.lower() == "off" else Path(env).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME", "").strip()
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "ollie-mb"
+
+
+def nlp_dir() -> Path | None:
+    root = cache_root()
+    return None if root is None else root / "nlp"
+
+
+def compiler() -> str | None:
+    """The C compiler's path (``$CC``, else ``cc`` or ``gcc`` on PATH), or None."""
+    for name in ([os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc"]):
+        path = shutil.which(name.split()[0])
+        if path:
+            return path
+    return None
+
+
+def library_key(fp: str) -> str:
+    """The cache key of an NLP of fingerprint ``fp``: with the compiler's name, flags and the format."""
+    cc = compiler() or "none"
+    text = f"format {FORMAT}; {fp}; casadi {ca.__version__}; {Path(cc).name} {' '.join(CFLAGS)}; {sys.platform} {platform.machine()}"
+    return hashlib.sha256(text.encode()).hexdigest()[:40]
+
+
+class Entry:
+    """The files of one key in the cache directory."""
+
+    def __init__(self, key: str, folder: Path):
+        self.key, self.folder = key, Path(folder)
+        self.lib = self.folder / f"{key}{SUFFIX}"
+        self.manifest = self.folder / f"{key}.json"
+        self.lock = self.folder / f"{key}.lock"
+        self.log = self.folder / f"{key}.log"
+        self.failed = self.folder / f"{key}.failed"
+
+    def ready(self) -> bool:
+        return self.lib.is_file() and self.manifest.is_file()
+
+    def recently_failed(self) -> bool:
+        try:
+            return time.time() - self.failed.stat().st_mtime < RETRY_AFTER_S
+        except OSError:
+            return False
+
+
+def entry(fp: str, folder: Path | None = None) -> Entry | None:
+    folder = folder if folder is not None else nlp_dir()
+    return None if folder is None else Entry(library_key(fp), folder)
+
+
+# ------------------------------------------------------------------ load
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 22), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _quarantine(e: Entry, why: str) -> None:
+    """Move a bad library aside (``KEY.bad``) with a warning; the next build replaces it."""
+    warnings.warn(f"ollie-mb: the compiled NLP in the cache {e.lib} is not usable ({why}); "
+                  f"using the symbolic one (the cache will be rebuilt)", RuntimeWarning, stacklevel=3)
+    for p in (e.manifest, e.lib):
+        try:
+            os.replace(p, p.with_name(p.name + ".bad"))
+        except OSError:
+            pass
+
+
+def load(fp: str, nlp, options: dict) -> ca.Function | None:
+    """IPOPT for ``nlp`` from its compiled library in the cache, with ``options`` (CasADi's nlpsol
+    options, IPOPT's under ``ipopt``); None when there is none, or it fails a check (warned, moved aside)."""
+    from .nlpcache import probe_values
+
+    e = entry(fp)
+    if e is None or not e.ready():
+        return None
+    try:
+        man = json.loads(e.manifest.read_text())
+        size = e.lib.stat().st_size
+        if man.get("format") != FORMAT or man.get("size") != size:
+            raise ValueError(f"size {size} bytes, the manifest says {man.get('size')}")
+        if man.get("sha256") != _sha256(e.lib):
+            raise ValueError("its sha256 differs from the manifest's")
+        ext = ca.external("nlp", str(e.lib))
+        for x, f, g in probe_values(nlp):
+            fl, gl = ext(x, [])
+            if not (np.allclose(np.asarray(fl, float).ravel(), f, rtol=1e-9, atol=1e-12)
+                    and np.allclose(np.asarray(gl, float).ravel(), g, rtol=1e-9, atol=1e-12)):
+                raise ValueError("its NLP differs from this one at the probe points")
+        fn = ca.nlpsol("hybrid", "ipopt", str(e.lib), options)
+    except Exception as exc:  # a truncated, corrupt or foreign file: never fatal
+        _quarantine(e, " ".join(str(exc).split())[:300])
+        return None
+    NLP_SOURCE[fn] = "compiled"
+    return fn
+
+
+# ------------------------------------------------------------------ build
+def _functions(fn: ca.Function) -> list[ca.Function]:
+    have = set(fn.get_function())
+    missing = [n for n in FUNCTIONS[1:] if n not in have]
+    if missing:
+        raise ValueError(f"the nlpsol has no {', '.join(missing)} (not an exact-Hessian IPOPT?)")
+    return [fn.oracle()] + [fn.get_function(n) for n in FUNCTIONS[1:]]
+
+
+def _compile(cc: str, work: Path, names: list[str], jobs: int, log) -> None:
+    """``cc CFLAGS -c`` each ``NAME.c`` in ``work``, at most ``jobs`` at a time, the largest first."""
+    todo = sorted(names, key=lambda n: -(work / f"{n}.c").stat().st_size)
+    running: list[tuple[str, subprocess.Popen]] = []
+    failed = []
+    while todo or running:
+        while todo and len(running) < jobs:
+            n = todo.pop(0)
+            cmd = [cc, *CFLAGS, "-c", f"{n}.c", "-o", f"{n}.o"]
+            running.append((n, subprocess.Popen(cmd, cwd=work, stdout=log, stderr=log)))
+        time.sleep(0.05)
+        for item in list(running):
+            if item[1].poll() is not None:
+                running.remove(item)
+                if item[1].returncode != 0:
+                    failed.append(item[0])
+                    todo.clear()
+    if failed:
+        raise RuntimeError(f"{Path(cc).name} failed on {', '.join(failed)} (see the log)")
+
+
+def build(fn: ca.Function, e: Entry, jobs: int | None = None, log=None) -> Path:
+    """Generate ``fn``'s functions as C, compile, link and install them as ``e.lib`` (temp names, renamed).
+
+    Raises on failure (:func:`build_later` catches and records it).  ``log``: a file for the compiler's output."""
+    cc = compiler()
+    if cc is None:
+        raise RuntimeError("no C compiler (set $CC or put cc/gcc on PATH)")
+    jobs = jobs or max(1, min(2, os.cpu_count() or 1))
+    e.folder.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix=f"build-{e.key[:12]}-", dir=e.folder) as tmp:
+        work = Path(tmp)
+        funcs = _functions(fn)
+        for f in funcs:
+            cg = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
+            cg.add(f)
+            cg.generate(str(work) + os.sep)
+        t_gen = time.perf_counter() - t0
+        names = [f.name() for f in funcs]
+        _compile(cc, work, names, jobs, log)
+        lib = work / f"lib{SUFFIX}"
+        r = subprocess.run([cc, "-shared", *[f"{n}.o" for n in names], "-o", lib.name], cwd=work,
+                           stdout=log, stderr=log)
+        if r.returncode != 0:
+            raise RuntimeError(f"{Path(cc).name} could not link the library (see the log)")
+        c_bytes = sum((work / f"{n}.c").stat().st_size for n in names)
+        man = {"format": FORMAT, "key": e.key, "size": lib.stat().st_size, "sha256": _sha256(lib),
+               "casadi": ca.__version__, "compiler": cc, "flags": list(CFLAGS), "c_bytes": c_bytes,
+               "generate_s": round(t_gen, 3), "build_s": round(time.perf_counter() - t0, 3),
+               "nx": int(fn.size1_in("x0")), "ng": int(fn.size1_in("lbg")), "built": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        tmp_man = work / "manifest.json"
+        tmp_man.write_text(json.dumps(man, indent=1))
+        os.replace(lib, e.lib)          # the library first, its manifest last: a reader needs both
+        os.replace(tmp_man, e.manifest)
+    try:
+        e.failed.unlink()
+    except OSError:
+        pass
+    return e.lib
+
+
+def _flock(fd: int, blocking: bool) -> bool:
+    import fcntl
+
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        return True
+    except OSError:
+        return False
+
+
+def build_now(fn: ca.Function, fp: str, folder: Path | None = None, jobs: int | None = None) -> Path:
+    """Build the library of ``fn`` (of fingerprint ``fp``) in the foreground, unless it is there; waits for
+    a background build of the same key.  Returns its path; raises on failure."""
+    e = entry(fp, folder)
+    if e is None:
+        raise RuntimeError("the on-disk cache is off (OLLIE_MB_CACHE=off)")
+    e.folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(e.lock, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        _flock(fd, True)
+        if not e.ready():
+            with open(e.log, "ab") as log:
+                build(fn, e, jobs, log)
+        return e.lib
+    finally:
+        os.close(fd)
+
+
+def _background(fn: ca.Function, e: Entry, lock_fd: int) -> None:
+    """In the detached process: wait for the builders' lock, build, record a failure; never returns."""
+    code = 1
+    try:
+        log_fd = os.open(e.log, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        null = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(null, 0)
+        os.dup2(log_fd, 1)
+        os.dup2(log_fd, 2)
+        keep = {0, 1, 2, lock_fd}
+        for fd in range(3, 1024):  # nothing of the parent's (its pipes, its output files) stays open here
+            if fd not in keep:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        try:
+            os.nice(10)
+        except OSError:
+            pass
+        with open(1, "w", closefd=False) as log:
+            log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} pid {os.getpid()}: building {e.lib.name}\n")
+            log.flush()
+            try:
+                all_fd = os.open(e.folder / "builders.lock", os.O_RDWR | os.O_CREAT, 0o644)
+                _flock(all_fd, True)  # one builder at a time
+                if not e.ready():
+                    t0 = time.perf_counter()
+                    build(fn, e, None, log)
+                    log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} built in {time.perf_counter() - t0:.1f} s\n")
+                code = 0
+            except BaseException as exc:
+                log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} failed: {exc}\n{traceback.format_exc()}\n")
+                log.flush()
+                try:
+                    e.failed.write_text(f"{exc}\n(log: {e.log})\n")
+                except OSError:
+                    pass
+    finally:
+        os._exit(code)
+
+
+def build_later(fn: ca.Function, fp: str) -> bool:
+    """Start a detached background build of ``fn``'s library unless it exists, failed lately, is being built,
+    or this process cannot fork safely (threads running, no ``fork``, no compiler).  True when started."""
+    e = entry(fp)
+    if e is None or e.ready() or e.recently_failed() or compiler() is None:
+        return False
+    if not hasattr(os, "fork") or threading.active_count() > 1:
+        return False  # forking a threaded process is unsafe; a later single-threaded run builds it
+    try:
+        e.folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(e.lock, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:
+        return False
+    try:
+        if not _flock(fd, False):
+            return False  # another run is building it
+        sys.stdout.flush()
+        sys.stderr.flush()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # Python 3.12's note on forking
+            pid = os.fork()
+        if pid == 0:  # the middle process: a session of its own, then the builder as its child; exits at once
+            try:
+                os.setsid()
+                if os.fork() == 0:
+                    _background(fn, e, fd)
+            finally:
+                os._exit(0)
+        os.waitpid(pid, 0)
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)  # the builder holds the lock now (the same open file)
+
+
+# ------------------------------------------------------------------ the cache as a whole
+def status(folder: Path | None = None) -> dict:
+    """What the cache holds: its folder, and one record per library (key, size, when, build time) and failure."""
+    folder = folder if folder is not None else nlp_dir()
+    out = {"folder": str(folder) if folder else None, "compiler": compiler(), "libraries": [], "failed": [],
+           "building": []}
+    if folder is None or not folder.is_dir():
+        return out
+    for man in sorted(folder.glob("*.json")):
+        try:
+            m = json.loads(man.read_text())
+        except (OSError, ValueError):
+            continue
+        out["libraries"].append({k: m.get(k) for k in ("key", "size", "built", "build_s", "nx", "ng", "c_bytes")})
+    for f in sorted(folder.glob("*.failed")):
+        out["failed"].append({"key": f.stem, "why": f.read_text(errors="replace").splitlines()[0] if f.stat().st_size else ""})
+    for lk in sorted(folder.glob("*.lock")):
+        if lk.name == "builders.lock":
+            continue
+        fd = os.open(lk, os.O_RDWR)
+        try:
+            if not _flock(fd, False):
+                out["building"].append(lk.stem)
+        finally:
+            os.close(fd)
+    return out
+
+
+def clear(folder: Path | None = None) -> int:
+    """Remove every library, manifest, log and failure record (not a build in progress's lock); returns the count."""
+    folder = folder if folder is not None else nlp_dir()
+    if folder is None or not folder.is_dir():
+        return 0
+    n = 0
+    for p in folder.iterdir():
+        if p.suffix == ".lock":
+            continue
+        try:
+            shutil.rmtree(p) if p.is_dir() else p.unlink()
+            n += 1
+        except OSError:
+            pass
+    return n
