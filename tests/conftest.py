@@ -3,9 +3,14 @@ repository root; the compiled bridge lives in the installed package)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+
+# no on-disk cache of compiled NLPs for the suite (no background compiles, nothing in ~/.cache); the
+# cache's own tests (test_compiled_cache.py) point OLLIE_MB_CACHE at a temporary folder
+os.environ["OLLIE_MB_CACHE"] = "off"
 
 REPO = Path(__file__).resolve().parents[1]
 

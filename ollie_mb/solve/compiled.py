@@ -158,6 +158,10 @@ def load(fp: str, nlp, options: dict) -> ca.Function | None:
         if man.get("sha256") != _sha256(e.lib):
             raise ValueError("its sha256 differs from the manifest's")
         ext = ca.external("nlp", str(e.lib))
+        nx, ng = int(nlp.x.shape[0]), int(nlp.g.shape[0])
+        if ext.size1_in(0) != nx or ext.size1_out(1) != ng:
+            raise ValueError(f"its NLP differs from this one ({ext.size1_in(0)} variables and {ext.size1_out(1)} "
+                             f"rows, not {nx} and {ng})")
         for x, f, g in probe_values(nlp):
             fl, gl = ext(x, [])
             if not (np.allclose(np.asarray(fl, float).ravel(), f, rtol=1e-9, atol=1e-12)
@@ -180,25 +184,31 @@ def _functions(fn: ca.Function) -> list[ca.Function]:
     return [fn.oracle()] + [fn.get_function(n) for n in FUNCTIONS[1:]]
 
 
-def _compile(cc: str, work: Path, names: list[str], jobs: int, log) -> None:
-    """``cc CFLAGS -c`` each ``NAME.c`` in ``work``, at most ``jobs`` at a time, the largest first."""
+def _compile(cc: str, work: Path, names: list[str], jobs: int, log) -> dict[str, float]:
+    """``cc CFLAGS -c`` each ``NAME.c`` in ``work``, at most ``jobs`` at a time, the largest first.
+    Returns each file's compile time (CPU s, user + system)."""
     todo = sorted(names, key=lambda n: -(work / f"{n}.c").stat().st_size)
-    running: list[tuple[str, subprocess.Popen]] = []
-    failed = []
+    running: dict[int, tuple[str, subprocess.Popen]] = {}
+    failed, cpu = [], {}
     while todo or running:
         while todo and len(running) < jobs:
             n = todo.pop(0)
-            cmd = [cc, *CFLAGS, "-c", f"{n}.c", "-o", f"{n}.o"]
-            running.append((n, subprocess.Popen(cmd, cwd=work, stdout=log, stderr=log)))
+            p = subprocess.Popen([cc, *CFLAGS, "-c", f"{n}.c", "-o", f"{n}.o"], cwd=work, stdout=log, stderr=log)
+            running[p.pid] = (n, p)
         time.sleep(0.05)
-        for item in list(running):
-            if item[1].poll() is not None:
-                running.remove(item)
-                if item[1].returncode != 0:
-                    failed.append(item[0])
-                    todo.clear()
+        for pid in list(running):  # its own compiles only (never another child of this process)
+            done, status, usage = os.wait4(pid, os.WNOHANG)
+            if done == 0:
+                continue
+            n, p = running.pop(pid)
+            p.returncode = os.waitstatus_to_exitcode(status)
+            cpu[n] = round(usage.ru_utime + usage.ru_stime, 2)
+            if p.returncode != 0:
+                failed.append(n)
+                todo.clear()
     if failed:
         raise RuntimeError(f"{Path(cc).name} failed on {', '.join(failed)} (see the log)")
+    return cpu
 
 
 def build(fn: ca.Function, e: Entry, jobs: int | None = None, log=None) -> Path:
@@ -220,7 +230,9 @@ def build(fn: ca.Function, e: Entry, jobs: int | None = None, log=None) -> Path:
             cg.generate(str(work) + os.sep)
         t_gen = time.perf_counter() - t0
         names = [f.name() for f in funcs]
-        _compile(cc, work, names, jobs, log)
+        t1 = time.perf_counter()
+        cpu = _compile(cc, work, names, jobs, log)
+        t_cc = time.perf_counter() - t1
         lib = work / f"lib{SUFFIX}"
         r = subprocess.run([cc, "-shared", *[f"{n}.o" for n in names], "-o", lib.name], cwd=work,
                            stdout=log, stderr=log)
@@ -229,7 +241,8 @@ def build(fn: ca.Function, e: Entry, jobs: int | None = None, log=None) -> Path:
         c_bytes = sum((work / f"{n}.c").stat().st_size for n in names)
         man = {"format": FORMAT, "key": e.key, "size": lib.stat().st_size, "sha256": _sha256(lib),
                "casadi": ca.__version__, "compiler": cc, "flags": list(CFLAGS), "c_bytes": c_bytes,
-               "generate_s": round(t_gen, 3), "build_s": round(time.perf_counter() - t0, 3),
+               "generate_s": round(t_gen, 3), "compile_wall_s": round(t_cc, 3), "compile_cpu_s": cpu,
+               "jobs": jobs, "build_s": round(time.perf_counter() - t0, 3),
                "nx": int(fn.size1_in("x0")), "ng": int(fn.size1_in("lbg")), "built": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
         tmp_man = work / "manifest.json"
         tmp_man.write_text(json.dumps(man, indent=1))
