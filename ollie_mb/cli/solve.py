@@ -47,6 +47,8 @@ def cmd_solve(args) -> int:
     _check_writable(out)
     if args.verbose:
         sch = sch.with_solver(print_level=max(5, sch.spec.solver.print_level))
+    if args.no_cache:
+        sch = sch.with_solver(cache="memory")
     opts = sch.spec.solver
     check_ipopt_options(opts, str(sch.path))  # IPOPT's own verdict on the options, before anything is touched
     print(f"solving '{sch.spec.name}' ({sch.total_knots} knots) on {sch.model.path.name} ...", flush=True)
@@ -226,6 +228,11 @@ def _output_args(s) -> None:
     s.add_argument("--verbose", action="store_true", help="print IPOPT's iteration log (print_level 5: one line per "
                                                           "iteration with the objective and the violation); "
                                                           "default: progress lines only")
+    s.add_argument("--no-cache", action="store_true",
+                   help="build IPOPT's functions from the symbolic graph, neither loading nor building a compiled "
+                        "library in the on-disk cache (default: the schedule's solver.cache, compiled for the "
+                        "shipped ollie; the cache folder is $OLLIE_MB_CACHE, else ~/.cache/ollie-mb; see "
+                        "'ollie-mb cache')")
     s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="one line on standard error every 10 IPOPT iterations (iteration, objective, largest "
                         "violation); default: on when standard error is a terminal, off in a pipe or file")
