@@ -199,3 +199,28 @@ def test_background_build_then_the_next_run_loads_it(tmp_path):
     assert info2["nlp_source"] == "compiled"
     assert info2["iterations"] == info["iterations"]
     assert info2["objective"] == pytest.approx(info["objective"], rel=1e-10)
+
+
+def test_no_background_build_when_the_queue_is_full_or_the_key_is_being_built(hopper, cache):
+    """At most compiled.QUEUE builders wait at once, and one per key: a run finding them busy starts none."""
+    import fcntl
+
+    from ollie_mb.solve import compiled
+    from ollie_mb.solve.solver import Solver
+
+    S = Solver.create(_problem(hopper, cache="memory"))
+    fn, e = S.solver, compiled.entry(S._key)
+    cache.mkdir(parents=True)
+    held = []
+    for name in [f"queue-{i}.lock" for i in range(compiled.QUEUE)] + [e.lock.name]:
+        fd = os.open(cache / name, os.O_RDWR | os.O_CREAT)
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        held.append(fd)
+    try:
+        assert compiled.build_later(fn, S._key) is False  # the key is being built
+        os.close(held.pop())  # the key free, the queue full
+        assert compiled.build_later(fn, S._key) is False
+        assert not e.log.exists()  # no builder started
+    finally:
+        for fd in held:
+            os.close(fd)

@@ -23,8 +23,11 @@ given at load time and are not part of the library).
   functions already built; ``nice``) generates and compiles them; the user's run does
   not wait.  A lock per key (``flock``: released if the builder dies) keeps two runs from
   building the same key; one more lock makes builders run one after another (the coarse
-  grid, smaller, first).  A failure is written to ``KEY.log`` and ``KEY.failed`` in
-  the cache (retried after a day or ``ollie-mb cache clear``), never raised.
+  grid, smaller, first), and at most :data:`QUEUE` of them exist (a sweep over structures
+  does not pile up builders: the rest are left to later runs).  Compiles run two at a time
+  only when the memory available holds both (gcc -O0 needs ~300-400 bytes per byte of C:
+  3.6 GB for the 500-knot Lagrangian gradient).  A failure is written to ``KEY.log`` and
+  ``KEY.failed`` in the cache (retried after a day or ``ollie-mb cache clear``), never raised.
 - **Load** (:func:`load`): the manifest's size and sha256 checked, the library's
   ``nlp`` compared with the SX graph at the fingerprint's probe points; a library that
   fails any check is moved aside with a warning and the SX ``nlpsol`` is used.
@@ -60,6 +63,8 @@ FORMAT = 1  # of the library and its manifest; bump when the generation changes
 CFLAGS = ("-O0", "-fPIC")
 FUNCTIONS = ("nlp", "nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")  # what IPOPT's interface loads
 RETRY_AFTER_S = 86400.0  # a failed build is tried again after a day
+QUEUE = 3  # background builders at most (one compiling, the others waiting): a sweep over structures queues no more
+RSS_PER_C_BYTE = 450.0  # gcc -O0's peak memory per byte of generated C (measured: 280-370 on these NLPs)
 SUFFIX = {"darwin": ".dylib", "win32": ".dll"}.get(sys.platform, ".so")
 
 # how each nlpsol was made ("compiled" or "symbolic"), for the result's info
@@ -211,6 +216,34 @@ def _compile(cc: str, work: Path, names: list[str], jobs: int, log) -> dict[str,
     return cpu
 
 
+def _available_memory() -> float | None:
+    """Bytes of memory available now (Linux's MemAvailable; else None: unknown)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def _jobs(sizes: list[int], jobs: int | None) -> int:
+    """How many compiles run at once: ``jobs`` or up to two cores, as many of the largest files as fit in
+    the available memory; raises when even the largest alone does not fit."""
+    jobs = jobs or max(1, min(2, os.cpu_count() or 1))
+    avail = _available_memory()
+    if avail is None:
+        return jobs
+    need = sorted((RSS_PER_C_BYTE * b for b in sizes), reverse=True)
+    if need and need[0] > 0.8 * avail:
+        raise MemoryError(f"compiling needs ~{need[0] / 1e9:.1f} GB for the largest function, "
+                          f"{avail / 1e9:.1f} GB available")
+    while jobs > 1 and sum(need[:jobs]) > 0.8 * avail:
+        jobs -= 1
+    return jobs
+
+
 def build(fn: ca.Function, e: Entry, jobs: int | None = None, log=None) -> Path:
     """Generate ``fn``'s functions as C, compile, link and install them as ``e.lib`` (temp names, renamed).
 
@@ -218,7 +251,6 @@ def build(fn: ca.Function, e: Entry, jobs: int | None = None, log=None) -> Path:
     cc = compiler()
     if cc is None:
         raise RuntimeError("no C compiler (set $CC or put cc/gcc on PATH)")
-    jobs = jobs or max(1, min(2, os.cpu_count() or 1))
     e.folder.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix=f"build-{e.key[:12]}-", dir=e.folder) as tmp:
@@ -230,6 +262,7 @@ def build(fn: ca.Function, e: Entry, jobs: int | None = None, log=None) -> Path:
             cg.generate(str(work) + os.sep)
         t_gen = time.perf_counter() - t0
         names = [f.name() for f in funcs]
+        jobs = _jobs([(work / f"{n}.c").stat().st_size for n in names], jobs)
         t1 = time.perf_counter()
         cpu = _compile(cc, work, names, jobs, log)
         t_cc = time.perf_counter() - t1
@@ -283,7 +316,7 @@ def build_now(fn: ca.Function, fp: str, folder: Path | None = None, jobs: int | 
         os.close(fd)
 
 
-def _background(fn: ca.Function, e: Entry, lock_fd: int) -> None:
+def _background(fn: ca.Function, e: Entry, lock_fds: tuple[int, ...]) -> None:
     """In the detached process: wait for the builders' lock, build, record a failure; never returns."""
     code = 1
     try:
@@ -292,7 +325,7 @@ def _background(fn: ca.Function, e: Entry, lock_fd: int) -> None:
         os.dup2(null, 0)
         os.dup2(log_fd, 1)
         os.dup2(log_fd, 2)
-        keep = {0, 1, 2, lock_fd}
+        keep = {0, 1, 2, *lock_fds}
         for fd in range(3, 1024):  # nothing of the parent's (its pipes, its output files) stays open here
             if fd not in keep:
                 try:
@@ -308,7 +341,7 @@ def _background(fn: ca.Function, e: Entry, lock_fd: int) -> None:
             log.flush()
             try:
                 all_fd = os.open(e.folder / "builders.lock", os.O_RDWR | os.O_CREAT, 0o644)
-                _flock(all_fd, True)  # one builder at a time
+                _flock(all_fd, True)  # one builder at a time (a place in the queue is held: see build_later)
                 if not e.ready():
                     t0 = time.perf_counter()
                     build(fn, e, None, log)
@@ -341,6 +374,9 @@ def build_later(fn: ca.Function, fp: str) -> bool:
     try:
         if not _flock(fd, False):
             return False  # another run is building it
+        slot = _queue_slot(e.folder)
+        if slot is None:
+            return False  # QUEUE builders already: this one is left to a later run
         sys.stdout.flush()
         sys.stderr.flush()
         with warnings.catch_warnings():
@@ -350,15 +386,26 @@ def build_later(fn: ca.Function, fp: str) -> bool:
             try:
                 os.setsid()
                 if os.fork() == 0:
-                    _background(fn, e, fd)
+                    _background(fn, e, (fd, slot))
             finally:
                 os._exit(0)
+        os.close(slot)
         os.waitpid(pid, 0)
         return True
     except OSError:
         return False
     finally:
-        os.close(fd)  # the builder holds the lock now (the same open file)
+        os.close(fd)  # the builder holds the locks now (the same open files)
+
+
+def _queue_slot(folder: Path) -> int | None:
+    """An open, locked file of one of the :data:`QUEUE` places of the builders' queue, or None when all are taken."""
+    for i in range(QUEUE):
+        fd = os.open(folder / f"queue-{i}.lock", os.O_RDWR | os.O_CREAT, 0o644)
+        if _flock(fd, False):
+            return fd
+        os.close(fd)
+    return None
 
 
 # ------------------------------------------------------------------ the cache as a whole
@@ -378,7 +425,7 @@ def status(folder: Path | None = None) -> dict:
     for f in sorted(folder.glob("*.failed")):
         out["failed"].append({"key": f.stem, "why": f.read_text(errors="replace").splitlines()[0] if f.stat().st_size else ""})
     for lk in sorted(folder.glob("*.lock")):
-        if lk.name == "builders.lock":
+        if lk.name == "builders.lock" or lk.name.startswith("queue-"):
             continue
         fd = os.open(lk, os.O_RDWR)
         try:
@@ -396,7 +443,7 @@ def clear(folder: Path | None = None) -> int:
         return 0
     n = 0
     for p in folder.iterdir():
-        if p.suffix == ".lock":
+        if p.suffix == ".lock" or p.name.startswith("build-"):  # a build in progress keeps its files
             continue
         try:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
