@@ -23,9 +23,11 @@ This checkout's runs set ``time_weight=0`` (:data:`SAME_PROBLEM`): the previous
 release had no time term, so that is the same problem (the same optimum).
 
 Then the whole ``ollie-mb solve`` process (start-up, build, solve, verify,
-files, plot) for both, the first run and the median of the others.  There is no
-on-disk cache (measured not to pay: ``ollie_mb/nlpcache.py``), so "cold" and
-"warm" differ only by the operating system's file caches.  A lazily compiled
+files, plot) for both, the first run and the median of the others.  The on-disk
+cache of compiled NLP functions (``ollie_mb/solve/compiled.py``) is off here
+(``OLLIE_MB_CACHE=off`` unless set: no background builds load the runs), so "cold"
+and "warm" differ only by the operating system's file caches; the cache's own
+figures: ``experiments/benchmark_cache.py``.  A lazily compiled
 fine solver (coarse-to-fine start: compiled after the coarse solve) counts in
 ``build``, not in ``first``.
 
@@ -92,6 +94,7 @@ print("RESULT " + json.dumps(out))
 
 def _env(old: bool) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", MPLBACKEND="Agg")
+    env.setdefault("OLLIE_MB_CACHE", "off")  # the SX path, no background builds; the cache: benchmark_cache.py
     if old:
         env.pop("PYTHONPATH", None)
     else:

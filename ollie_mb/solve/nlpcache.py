@@ -11,14 +11,13 @@ Two NLPs that agree there are, with probability one, the same function of ``x``
 constant inside a row such as a restitution or a nominal step) changes the
 values.  The bounds are passed at each call and are not part of it.
 
-An on-disk cache was measured and not kept: the serialized expanded Jacobian
-and Hessian functions of the 500-knot NLP are 80 MB and load in 2.2 s against
-2.9 s to build them (and the whole ``nlpsol`` 2.3-2.9 s against 1.6 s to
-create it), so loading does not pay; see experiments/README.md, "Speed".
-Nor generated C (measured in "Speed, round 2"): the 500-knot ``nlpsol``'s
-dependencies are 39.7 MB of C, which gcc -O0 had not compiled after 4.5 min
-at 6.8 GB; the 100-knot coarse grid's 7.4 MB took 34.6 s (-O0) and 103.7 s
-(-O1), then loads in 5-7 ms and solves no faster than CasADi's SX machine.
+Across processes, :mod:`ollie_mb.solve.compiled` keeps the NLP's functions on disk as a
+compiled library under the key built from :func:`fingerprint` (with the compiler and its
+flags): a run that finds it loads IPOPT in milliseconds instead of creating the ``nlpsol``
+from SX (1.5-2 s); a run that does not starts a detached build for the next.  (Serializing
+the built ``nlpsol`` was measured not to pay: 80-121 MB, 2.2-2.9 s to load against 1.6 s
+to create; experiments/README.md, "Speed".)  Generated C pays once split per function and
+compiled at -O0 in the background: see experiments/README.md, "Speed, round 4".
 """
 
 from __future__ import annotations

@@ -44,7 +44,9 @@ def reusable(folder: Path, sch, solver: dict | None = None) -> dict | None:
     stored = (info.get("sweep") or {}).get("solver")
     if stored is None and solver:
         return None
-    if stored is not None and not _same(stored, sch.spec.solver.model_dump()):
+    # solver.cache says where IPOPT's functions come from, not what they compute (nor do folders written before it)
+    if stored is not None and not _same({k: v for k, v in stored.items() if k != "cache"},
+                                        sch.spec.solver.model_dump(exclude={"cache"})):
         return None
     return info
 
