@@ -66,30 +66,31 @@ def main() -> None:
     solve = [sys.executable, "-m", "ollie_mb.cli", "solve", "--out", "out", *shlex.split(a.args)]
     tmp = Path(tempfile.mkdtemp(prefix="bench-cache-"))
     warm_cache = tmp / "warm-cache"
-    results = {}
-    for mode in a.modes.split(","):
-        if mode == "warm":
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "ollie_mb.cli", "cache", "build", *shlex.split(a.build_args)],
-                           env={**base, "OLLIE_MB_CACHE": str(warm_cache)}, cwd=tmp, check=True, stdout=subprocess.DEVNULL)
-            print(f"warm cache built in the foreground: {time.perf_counter() - t0:.1f} s", flush=True)
-        walls, infos = [], []
-        for i in range(a.runs):
+    modes = a.modes.split(",")
+    if "warm" in modes:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "ollie_mb.cli", "cache", "build", *shlex.split(a.build_args)],
+                       env={**base, "OLLIE_MB_CACHE": str(warm_cache)}, cwd=tmp, check=True, stdout=subprocess.DEVNULL)
+        print(f"warm cache built in the foreground: {time.perf_counter() - t0:.1f} s", flush=True)
+    results = {m: ([], []) for m in modes}
+    for i in range(a.runs):  # the modes interleaved: a shared machine's load falls on each alike
+        for mode in modes:
             cwd = tmp / f"{mode}-{i}"
             cwd.mkdir()
             cache = {"off": "off", "cold": str(cwd / "cache"), "warm": str(warm_cache)}[mode]
             wall, info = run(solve, {**base, "OLLIE_MB_CACHE": cache}, cwd)
             killed = _kill_builders(cwd / "cache") if mode == "cold" else 0
-            walls.append(wall)
-            infos.append(info)
+            results[mode][0].append(wall)
+            results[mode][1].append(info)
             start = info.get("start") if isinstance(info.get("start"), dict) else {}
             print(f"{mode} run {i + 1}: {wall:.2f} s, nlp_source {info.get('nlp_source')} (coarse "
                   f"{(start.get('coarse') or {}).get('nlp_source')}), build {info['build_time_s']:.2f} s, "
                   f"IPOPT {info['ipopt_time_s']:.2f} s, iterations {info['iterations']}, objective {info['objective']!r}"
                   + (f", builders ended {killed}" if mode == "cold" else ""), flush=True)
-        results[mode] = (walls, infos)
+    for mode, (walls, infos) in results.items():
         print(f"{mode}: median {statistics.median(walls):.2f} s (min {min(walls):.2f}, max {max(walls):.2f}); "
-              f"median build {statistics.median(i['build_time_s'] for i in infos):.2f} s", flush=True)
+              f"median build {statistics.median(i['build_time_s'] for i in infos):.2f} s, "
+              f"IPOPT {statistics.median(i['ipopt_time_s'] for i in infos):.2f} s", flush=True)
     if "warm" in results:
         cwd = tmp / "warm-profile"
         cwd.mkdir()

@@ -20,14 +20,17 @@ given at load time and are not part of the library).
   are ~0.1 s of a 33-iteration solve, so the 3.4x longer compile does not pay.
 - **In the background** (:func:`build_later`): after an ``nlpsol`` is created from SX
   and the cache has no library for its key, a detached process (forked: it has the
-  functions already built; ``nice``) generates and compiles them; the user's run does
-  not wait.  A lock per key (``flock``: released if the builder dies) keeps two runs from
+  functions already built; ``nice``) generates and compiles them once the run has ended
+  (or after :data:`PARENT_WAIT_S` in a long-lived process: a sweep, a Python session), so
+  the run neither waits nor shares its cores with gcc (measured: a builder compiling beside
+  the run made the first run 25% slower).  A lock per key (``flock``: released if the builder dies) keeps two runs from
   building the same key; one more lock makes builders run one after another (the coarse
   grid, smaller, first), and at most :data:`QUEUE` of them exist (a sweep over structures
   does not pile up builders: the rest are left to later runs).  Compiles run two at a time
-  only when the memory available holds both (gcc -O0 needs ~300-400 bytes per byte of C:
-  3.6 GB for the 500-knot Lagrangian gradient).  A failure is written to ``KEY.log`` and
-  ``KEY.failed`` in the cache (retried after a day or ``ollie-mb cache clear``), never raised.
+  only when the memory available holds both (gcc -O0 needs up to ~500 bytes per byte of C:
+  5.9 GB for the largest function of the 500-knot ollie, 8.4 GB for all of it in one file).
+  A failure is written to ``KEY.log`` and ``KEY.failed`` in the cache (retried after a day
+  or ``ollie-mb cache clear``), never raised.
 - **Load** (:func:`load`): the manifest's size and sha256 checked, the library's
   ``nlp`` compared with the SX graph at the fingerprint's probe points; a library that
   fails any check is moved aside with a warning and the SX ``nlpsol`` is used.
@@ -63,10 +66,12 @@ FORMAT = 1  # of the library and its manifest; bump when the generation changes
 CFLAGS = ("-O0", "-fPIC")
 FUNCTIONS = ("nlp", "nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")  # what IPOPT's interface loads
 RETRY_AFTER_S = 86400.0  # a failed build is tried again after a day
+PARENT_WAIT_S = 120.0  # a builder starts once the run that started it has ended, or after this long
 QUEUE = 3  # background builders at most (one compiling, the others waiting): a sweep over structures queues no more
-RSS_PER_C_BYTE = 450.0  # gcc -O0's peak memory per byte of generated C (measured: 280-370 on these NLPs)
+RSS_PER_C_BYTE = 500.0  # gcc -O0's peak memory per byte of generated C (measured: 280-490 on these NLPs)
 SUFFIX = {"darwin": ".dylib", "win32": ".dll"}.get(sys.platform, ".so")
 
+_CHECKED: dict[str, tuple] = {}  # libraries this process has checked: path -> (inode, size, mtime)
 # how each nlpsol was made ("compiled" or "symbolic"), for the result's info
 NLP_SOURCE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
@@ -156,6 +161,11 @@ def load(fp: str, nlp, options: dict) -> ca.Function | None:
     if e is None or not e.ready():
         return None
     try:
+        st = e.lib.stat()
+        if _CHECKED.get(str(e.lib)) == (st.st_ino, st.st_size, st.st_mtime_ns):  # checked in this process
+            fn = ca.nlpsol("hybrid", "ipopt", str(e.lib), options)
+            NLP_SOURCE[fn] = "compiled"
+            return fn
         man = json.loads(e.manifest.read_text())
         size = e.lib.stat().st_size
         if man.get("format") != FORMAT or man.get("size") != size:
@@ -176,6 +186,7 @@ def load(fp: str, nlp, options: dict) -> ca.Function | None:
     except Exception as exc:  # a truncated, corrupt or foreign file: never fatal
         _quarantine(e, " ".join(str(exc).split())[:300])
         return None
+    _CHECKED[str(e.lib)] = (st.st_ino, st.st_size, st.st_mtime_ns)
     NLP_SOURCE[fn] = "compiled"
     return fn
 
@@ -316,8 +327,22 @@ def build_now(fn: ca.Function, fp: str, folder: Path | None = None, jobs: int | 
         os.close(fd)
 
 
-def _background(fn: ca.Function, e: Entry, lock_fds: tuple[int, ...]) -> None:
-    """In the detached process: wait for the builders' lock, build, record a failure; never returns."""
+def _wait_for_exit(pid: int, limit: float) -> None:
+    """Until process ``pid`` has ended (it is not this one's parent: polled), or ``limit`` s."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < limit:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return
+        except OSError:
+            return
+        time.sleep(0.2)
+
+
+def _background(fn: ca.Function, e: Entry, lock_fds: tuple[int, ...], run_pid: int) -> None:
+    """In the detached process: wait for the run that started it to end (its CPU is the user's), then for
+    the builders' lock; build; record a failure; never returns."""
     code = 1
     try:
         log_fd = os.open(e.log, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
@@ -340,6 +365,7 @@ def _background(fn: ca.Function, e: Entry, lock_fds: tuple[int, ...]) -> None:
             log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} pid {os.getpid()}: building {e.lib.name}\n")
             log.flush()
             try:
+                _wait_for_exit(run_pid, PARENT_WAIT_S)
                 all_fd = os.open(e.folder / "builders.lock", os.O_RDWR | os.O_CREAT, 0o644)
                 _flock(all_fd, True)  # one builder at a time (a place in the queue is held: see build_later)
                 if not e.ready():
@@ -379,6 +405,7 @@ def build_later(fn: ca.Function, fp: str) -> bool:
             return False  # QUEUE builders already: this one is left to a later run
         sys.stdout.flush()
         sys.stderr.flush()
+        run_pid = os.getpid()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)  # Python 3.12's note on forking
             pid = os.fork()
@@ -386,7 +413,7 @@ def build_later(fn: ca.Function, fp: str) -> bool:
             try:
                 os.setsid()
                 if os.fork() == 0:
-                    _background(fn, e, (fd, slot))
+                    _background(fn, e, (fd, slot), run_pid)
             finally:
                 os._exit(0)
         os.close(slot)
