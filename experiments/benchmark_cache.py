@@ -61,13 +61,15 @@ def main() -> None:
     ap.add_argument("--build-args", default="", help="options of ollie-mb cache build (--set, --schedule) "
                                                     "naming the same NLP as --args")
     ap.add_argument("--modes", default="off,cold,warm")
+    ap.add_argument("--warm-cache", default=None, help="a cache folder already holding the libraries (default: "
+                                                       "built here first, in the foreground)")
     a = ap.parse_args()
     base = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     solve = [sys.executable, "-m", "ollie_mb.cli", "solve", "--out", "out", *shlex.split(a.args)]
     tmp = Path(tempfile.mkdtemp(prefix="bench-cache-"))
-    warm_cache = tmp / "warm-cache"
+    warm_cache = Path(a.warm_cache) if a.warm_cache else tmp / "warm-cache"
     modes = a.modes.split(",")
-    if "warm" in modes:
+    if "warm" in modes and not a.warm_cache:
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "ollie_mb.cli", "cache", "build", *shlex.split(a.build_args)],
                        env={**base, "OLLIE_MB_CACHE": str(warm_cache)}, cwd=tmp, check=True, stdout=subprocess.DEVNULL)
