@@ -67,6 +67,7 @@ CFLAGS = ("-O0", "-fPIC")
 FUNCTIONS = ("nlp", "nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")  # what IPOPT's interface loads
 RETRY_AFTER_S = 86400.0  # a failed build is tried again after a day
 PARENT_WAIT_S = 120.0  # a builder starts once the run that started it has ended, or after this long
+STALE_BUILD_S = 6 * 3600.0  # a build folder this old belongs to a builder that was killed
 QUEUE = 3  # background builders at most (one compiling, the others waiting): a sweep over structures queues no more
 RSS_PER_C_BYTE = 500.0  # gcc -O0's peak memory per byte of generated C (measured: 280-490 on these NLPs)
 SUFFIX = {"darwin": ".dylib", "win32": ".dll"}.get(sys.platform, ".so")
@@ -263,6 +264,12 @@ def build(fn: ca.Function, e: Entry, jobs: int | None = None, log=None) -> Path:
     if cc is None:
         raise RuntimeError("no C compiler (set $CC or put cc/gcc on PATH)")
     e.folder.mkdir(parents=True, exist_ok=True)
+    for old in e.folder.glob("build-*"):  # left by a builder that was killed
+        try:
+            if time.time() - old.stat().st_mtime > STALE_BUILD_S:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            pass
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix=f"build-{e.key[:12]}-", dir=e.folder) as tmp:
         work = Path(tmp)
@@ -343,8 +350,12 @@ def _wait_for_exit(pid: int, limit: float) -> None:
 def _background(fn: ca.Function, e: Entry, lock_fds: tuple[int, ...], run_pid: int) -> None:
     """In the detached process: wait for the run that started it to end (its CPU is the user's), then for
     the builders' lock; build; record a failure; never returns."""
+    import signal
+
     code = 1
     try:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # not the run's handlers: a kill ends it, no
+            signal.signal(sig, signal.SIG_DFL)                        # failure recorded (the lock goes with it)
         log_fd = os.open(e.log, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
         null = os.open(os.devnull, os.O_RDONLY)
         os.dup2(null, 0)
