@@ -224,3 +224,50 @@ def test_no_background_build_when_the_queue_is_full_or_the_key_is_being_built(ho
     finally:
         for fd in held:
             os.close(fd)
+
+
+def test_a_failed_background_build_is_recorded_not_raised(hopper, cache, monkeypatch):
+    """A compiler that fails: the builder writes KEY.failed and KEY.log; the run goes on (symbolic), and
+    no builder is started again for that key (until a day passes or the cache is cleared)."""
+    from ollie_mb.solve import compiled
+    from ollie_mb.solve.solver import Solver
+
+    if not Path("/bin/false").exists() and not Path("/usr/bin/false").exists():
+        pytest.skip("no 'false' program")
+    monkeypatch.setenv("CC", "false")
+    monkeypatch.setattr(compiled, "PARENT_WAIT_S", 0.0)  # the builder does not wait for pytest to end
+    S = Solver.create(_problem(hopper, cache="memory"))
+    e = compiled.entry(S._key)
+    assert compiled.build_later(S.solver, S._key) is True
+    deadline = time.time() + 60
+    while time.time() < deadline and not e.failed.exists():
+        time.sleep(0.1)
+    assert e.failed.exists() and "false failed" in e.failed.read_text()
+    assert "failed" in e.log.read_text() and not e.ready()
+    assert compiled.build_later(S.solver, S._key) is False  # not retried at once
+    got = Solver.create(_problem(hopper)).run()
+    assert got.success and got.info["nlp_source"] == "symbolic"
+
+
+def test_cache_command_status_build_clear(tmp_path, hopper, cache, capsys):
+    from conftest import run_cli
+
+    from ollie_mb.transcription.formulation import build_nlp
+
+    nlp = build_nlp(_problem(hopper))  # the same problem as the file's
+    size = f"{nlp.x.shape[0]} variables, {nlp.g.shape[0]} rows"
+
+    hopper_model(tmp_path)
+    (tmp_path / "hop.yaml").write_text(HOP_YAML.format(knots=4, rule="trapezoidal"))
+    rc, out, _ = run_cli(capsys, "cache", "status")
+    assert rc == 0 and "empty" in out and str(cache) in out
+    rc, out, _ = run_cli(capsys, "cache", "build", "--schedule", str(tmp_path / "hop.yaml"))
+    assert rc == 0 and "12 knots: compiling ... done" in out
+    rc, out, _ = run_cli(capsys, "cache", "build", "--schedule", str(tmp_path / "hop.yaml"))
+    assert rc == 0 and "12 knots: in the cache" in out  # built once
+    rc, out, _ = run_cli(capsys, "cache", "status")
+    assert rc == 0 and out.count("library ") == 1 and size in out
+    rc, out, _ = run_cli(capsys, "cache", "clear")
+    assert rc == 0 and not list(cache.glob("*.so"))
+    rc, out, _ = run_cli(capsys, "cache", "status")
+    assert "empty" in out
