@@ -307,8 +307,10 @@ def build(fn: ca.Function, e: Entry, jobs: int | None = None, log=None) -> Path:
 
 
 def _flock(fd: int, blocking: bool) -> bool:
-    import fcntl
-
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): nothing is built in the background there; a foreground build goes on
+        return True
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
         return True
