@@ -11,14 +11,13 @@ Two NLPs that agree there are, with probability one, the same function of ``x``
 constant inside a row such as a restitution or a nominal step) changes the
 values.  The bounds are passed at each call and are not part of it.
 
-An on-disk cache was measured and not kept: the serialized expanded Jacobian
-and Hessian functions of the 500-knot NLP are 80 MB and load in 2.2 s against
-2.9 s to build them (and the whole ``nlpsol`` 2.3-2.9 s against 1.6 s to
-create it), so loading does not pay; see experiments/README.md, "Speed".
-Nor generated C (measured in "Speed, round 2"): the 500-knot ``nlpsol``'s
-dependencies are 39.7 MB of C, which gcc -O0 had not compiled after 4.5 min
-at 6.8 GB; the 100-knot coarse grid's 7.4 MB took 34.6 s (-O0) and 103.7 s
-(-O1), then loads in 5-7 ms and solves no faster than CasADi's SX machine.
+Across processes, :mod:`ollie_mb.solve.compiled` keeps the NLP's functions on disk as a
+compiled library under the key built from :func:`fingerprint` (with the compiler and its
+flags): a run that finds it loads IPOPT in milliseconds instead of creating the ``nlpsol``
+from SX (1.5-2 s); a run that does not starts a detached build for the next.  (Serializing
+the built ``nlpsol`` was measured not to pay: 80-121 MB, 2.2-2.9 s to load against 1.6 s
+to create; experiments/README.md, "Speed".)  Generated C pays once split per function and
+compiled at -O0 in the background: see experiments/README.md, "Speed, round 4".
 """
 
 from __future__ import annotations
@@ -30,17 +29,30 @@ import casadi as ca
 import numpy as np
 
 
+def probe_values(nlp) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The NLP's ``(x, f, g)`` at two fixed pseudo-random points (computed once per NLP object): what
+    :func:`fingerprint` hashes, and what a compiled library must reproduce (:mod:`ollie_mb.solve.compiled`)."""
+    vals = getattr(nlp, "_probe_values", None)
+    if vals is None:
+        n = int(nlp.x.shape[0])
+        F = ca.Function("fingerprint", [nlp.x], [nlp.f, nlp.g])
+        rng = np.random.default_rng(20260101)
+        vals = []
+        for _ in range(2):
+            x = rng.uniform(0.1, 1.0, n)
+            f, g = F(x)
+            vals.append((x, np.asarray(f, float).ravel(), np.asarray(g, float).ravel()))
+        nlp._probe_values = vals
+    return vals
+
+
 def fingerprint(nlp) -> str:
     """A hash of the NLP's function ``x -> (f, g)`` (not of its bounds) and of the CasADi version."""
     n = int(nlp.x.shape[0])
-    F = ca.Function("fingerprint", [nlp.x], [nlp.f, nlp.g])
-    rng = np.random.default_rng(20260101)
     h = hashlib.sha256(f"casadi {ca.__version__}; nx {n}; ng {int(nlp.g.shape[0])}; rule {nlp.rule}".encode())
-    for _ in range(2):
-        x = rng.uniform(0.1, 1.0, n)
-        f, g = F(x)
-        h.update(np.asarray(f, float).tobytes())
-        h.update(np.round(np.asarray(g, float).ravel(), 12).tobytes())
+    for _, f, g in probe_values(nlp):
+        h.update(f.tobytes())
+        h.update(np.round(g, 12).tobytes())
     return h.hexdigest()
 
 
