@@ -356,3 +356,78 @@ def test_consistent_reference_is_a_motion_of_the_model_near_the_knots(coarse_oll
     assert rc == 0, err
     g = Gains.read(folder)
     assert g.info["reference"]["kind"] == "knots" and np.array_equal(g.x_ref, g.x_plan)
+
+
+def test_riccati_after_a_huge_terminal_cost_keeps_its_accuracy(tmp_path):
+    """The rail of the test above with a terminal cost 1e8 times the running one (pf = 1e10; a grazing touchdown's
+    mapped cost-to-go reached 7.65e15 on the Hermite-Simpson ollie): P falls to the running cost's level within
+    microseconds, and the gains must still follow the closed form over the rest of the phase.  An absolute tolerance
+    scaled by the terminal cost (1e-8 x pf = 100, where p is about 1) left them no accuracy."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.track import lqr
+    from ollie_mb.track.plan import Plan
+    from ollie_mb.track.simulate import Controller
+    from ollie_mb.trajectory import Trajectory
+
+    (tmp_path / "slider.urdf").write_text(SLIDER_URDF)
+    (tmp_path / "slider.yaml").write_text("""
+name: slider
+model: {path: slider.urdf}
+joints: {x: {control: acceleration, acceleration: [-10, 10]}}
+points: {top: {frame: top, height: 0}}
+phases:
+  - {name: glide, knots: 20}
+tracking: {terminal: 1.0e+8}
+""")
+    sch = load_schedule(tmp_path / "slider.yaml")
+    T = 1.0
+    t = np.linspace(0, T, 20)
+    z = np.zeros((20, 2))
+    plan = Plan(Trajectory(joints=["x", "y"], controlled=["x"], t=t, phase=["glide"] * 20, q=z, v=z, a=z, forces={}),
+                sch)
+    q, r = 1 / 0.1 ** 2, 1 / 10.0 ** 2
+    pf = 1e8 * q
+    a = math.sqrt(q * r)
+
+    def k_exact(tt):
+        th = math.tanh(a * (T - tt) / r)
+        return a * (pf + a * th) / (a + pf * th) / r
+
+    g = lqr.tvlqr(plan)
+    assert g.info["riccati_method"] == {"glide": "RK45"}
+    ctrl = Controller(plan, g)
+    vx = plan.state_names.index("x_dot")
+    for tt in np.linspace(0, T - 0.06, 30):
+        assert ctrl.gain(0, tt)[0, vx] == pytest.approx(k_exact(tt), rel=1e-4), tt
+    assert lqr.riccati_atol(np.diag([q, 0.0]), 1e-8) == pytest.approx(1e-8 * q)  # the running weight's, not pf's
+
+
+def test_a_riccati_equation_that_cannot_be_integrated_is_a_reported_failure(coarse_ollie, tmp_path, capsys, monkeypatch):
+    """p' = -p^2 backwards from p(1) = 1 is p = 1 / t, which blows up at t = 0, inside [-1, 1]: every method stops, and the error names
+    the phase, where it stopped and why (exit code 1, a result); the command prints it without a traceback and writes
+    no gains."""
+    from types import SimpleNamespace
+
+    from conftest import run_cli
+    from ollie_mb.track import lqr
+
+    st = SimpleNamespace(name="balance", t0=-1.0, t1=1.0)
+    with pytest.raises(lqr.RiccatiError) as exc:
+        lqr.integrate_riccati(lambda t, p: -p ** 2, st, np.ones((1, 1)), 1e-8, 1e-8)
+    msg = str(exc.value)
+    assert exc.value.exit_code == 1
+    assert "phase 'balance'" in msg and "RK45 stopped at t = " in msg and "Radau stopped at t = " in msg
+
+    sch, traj = coarse_ollie
+    folder = traj.write(tmp_path / "run")
+
+    real = lqr.integrate_riccati
+
+    def fail(rhs, st, PT, rtol, atol, methods=lqr.RICCATI_METHODS):  # the last phase's equation replaced by one that blows up
+        return real(lambda t, p: -p ** 2 * 1e6, SimpleNamespace(name=st.name, t0=-1.0, t1=1.0),
+                                     np.ones((1, 1)), rtol, atol, methods)
+
+    monkeypatch.setattr(lqr, "integrate_riccati", fail)
+    rc, out, err = run_cli(capsys, "track", str(folder))
+    assert rc == 1 and "Traceback" not in err and "the Riccati equation of phase 'both_down_end'" in err, err
+    assert not (folder / lqr.GAINS_NAME).exists()

@@ -39,7 +39,8 @@ position (13 mrad of pole error left at the lift-off from 18 mrad offsets).
     -P' = A^T P + P A - P B R^-1 B^T P + Q
 
 is integrated backwards over each phase with ``scipy.integrate.solve_ivp``
-(RK45, rtol 1e-8), ``A(t), B(t)`` linear between knots.  A phase's terminal cost
+(RK45, rtol 1e-8, atol rtol x the running weight's largest entry: :func:`riccati_atol`; Radau if RK45
+stops; :class:`RiccatiError`, exit code 1, if both do), ``A(t), B(t)`` linear between knots.  A phase's terminal cost
 (``chain``):
 
 - ``"event"`` (default): a phase that ends on a *touchdown* gets the next phase's
@@ -116,7 +117,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, OllieError
 from .dynamics import PlantDynamics
 
 GAINS_NAME = "gains.npz"
@@ -356,13 +357,50 @@ def minimal_coordinates(dyn: PlantDynamics, plan, st, eps: float = FD_STEP, cont
     return ind, dep, N
 
 
+class RiccatiError(OllieError):
+    """The Riccati equation of a phase could not be integrated (a result, not bad input: exit code 1)."""
+
+    exit_code = 1
+
+
+RICCATI_METHODS = ("RK45", "Radau")  # tried in turn: the explicit one (fast), then a stiff one
+
+
+def riccati_atol(Qs, rtol: float) -> float:
+    """The Riccati integration's absolute tolerance: ``rtol`` times the running weight's largest entry (at least 1).
+
+    Not the terminal cost's: a mapped terminal cost can be 1e15 (a grazing touchdown, whose time is that sensitive
+    to the state) and falls to the running cost's level within microseconds; a tolerance scaled by it (1e-8 x
+    7.65e15) left the rest of the phase without accuracy, the solution went indefinite and blew up
+    (``front_only`` of the Hermite-Simpson default ollie: "Required step size is less than spacing between numbers").
+    """
+    return rtol * max(1.0, float(np.max(np.abs(Qs))))
+
+
+def integrate_riccati(rhs, st, PT, rtol: float, atol: float, methods=RICCATI_METHODS):
+    """``solve_ivp`` of ``rhs`` backwards over stage ``st`` from ``PT`` (dense output): each method of ``methods`` in
+    turn until one reaches the stage's start; :class:`RiccatiError` naming the phase, the time reached, the size of
+    ``P`` there and every method's reason if none does."""
+    from scipy.integrate import solve_ivp
+
+    why = []
+    for method in methods:
+        sol = solve_ivp(rhs, (st.t1, st.t0), PT.ravel(), method=method, rtol=rtol, atol=atol, dense_output=True)
+        if sol.success:
+            sol.riccati_method = method
+            return sol
+        why.append(f"{method} stopped at t = {sol.t[-1]:.6g} s with max |P| {np.max(np.abs(sol.y[:, -1])):.3g}: "
+                   f"{sol.message}")
+    raise RiccatiError(f"tracking: the Riccati equation of phase '{st.name}' ({st.t0:.6g} .. {st.t1:.6g} s, "
+                       f"integrated backwards from a terminal cost of max |P| {np.max(np.abs(PT)):.3g}) could not be "
+                       f"integrated: " + "; ".join(why) + "; no gains written")
+
+
 def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None, hold="hold", rtol: float = 1e-8,
           chain="event", cap: float | None = None, rest_free: bool = True, liftoff_chain: bool = True,
           fine: bool = True) -> Gains:
     """Time-varying LQR gains along ``plan`` (a :class:`~ollie_mb.track.plan.Plan`), on each phase's minimal
     coordinates (see :func:`minimal_coordinates` and the module docstring)."""
-    from scipy.integrate import solve_ivp
-
     chain = {True: "saltation", False: "none", None: "none"}.get(chain, chain)
     if chain not in CHAINS:
         raise InputError(f"tracking chain: expected one of {', '.join(CHAINS)}, got {chain!r}")
@@ -381,6 +419,7 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
     K = np.zeros((T, len(plan.controlled), mfull))
     P = np.zeros((T, mfull, mfull))
     coords = {}
+    riccati = {}  # phase -> the solve_ivp method that integrated its Riccati equation
     parts = {}
     Pnext = None  # cost-to-go at the start of the next stage, in its minimal coordinates
     ind_next = None
@@ -415,10 +454,8 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
                 dP = -(A.T @ Pm + Pm @ A - Pm @ B @ Rinv @ B.T @ Pm + Qt)
                 return dP.ravel()
 
-            sol = solve_ivp(rhs, (st.t1, st.t0), PT.ravel(), method="RK45", rtol=rtol,
-                            atol=1e-8 * max(1.0, float(np.max(np.abs(PT)))), dense_output=True)
-            if not sol.success:
-                raise RuntimeError(f"the Riccati equation of phase {st.name} failed: {sol.message}")
+            sol = integrate_riccati(rhs, st, PT, rtol, riccati_atol(Qs, rtol))
+            riccati[st.name] = sol.riccati_method
             Ps = np.array([sol.sol(t) for t in st.t]).reshape(-1, m, m)
             # the controller's gain schedule: the knots and the integrator's own steps, each in quarters (they crowd
             # where P changes fast, as at a phase's end after a large terminal cost; a gain linear between knots is
@@ -449,9 +486,9 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
     for st in plan.stages:
         stage[st.knots] = st.index
     info = {"scales": scales, "rule": plan.rule, "hold": hold, "coordinates": coords, "chain": chain, "cap": cap, "rest_free": rest_free,
-            "liftoff_chain": liftoff_chain, "fine": fine,
+            "liftoff_chain": liftoff_chain, "fine": fine, "riccati_method": riccati,
             "symmetries": [plan.state_names[j] for j in sym], "reference": plan.reference_summary,
-            "method": "continuous differential Riccati equation backwards per phase (solve_ivp RK45) on minimal "
+            "method": "continuous differential Riccati equation backwards per phase (solve_ivp RK45, Radau if it stops) on minimal "
                       "coordinates; saltation matrices at impacts; terminal weight terminal x Q",
             "linearization": f"central differences of the constrained dynamics, step {FD_STEP:g}"}
     return Gains(t=plan.traj.t.copy(), stage=stage, phase=list(plan.traj.phase), K=K, P=P, x_ref=plan.X.copy(),
