@@ -288,6 +288,9 @@ class HybridProblem:
     variables).  ``joints``: limits by joint name (a joint not listed is free and unbounded).
     ``contacts``: by name.  ``phases``: in order.  ``events``: what starts a phase (by its name).
     ``rule``: the integration rule (``euler``, ``trapezoidal``, ``hermite_simpson``).
+    ``contact_projection``: for a rule that holds active contacts at acceleration level (``trapezoidal``), hold
+    them at position and velocity level at every knot too, each interval's update projected back onto the
+    contacts (:mod:`ollie_mb.transcription.contacts`); no drift off the contacts in the written knots.
     ``parameters``: the values the problem was made with (reported); ``origin``: the
     :class:`~ollie_mb.schedule.Schedule` it came from, or None (never read by the transcription).
     """
@@ -304,6 +307,7 @@ class HybridProblem:
     terms: tuple[Term, ...] = (Term("effort"),)
     report: Mapping[str, ReportItem] = field(default_factory=dict)
     rule: str = "trapezoidal"
+    contact_projection: bool = False
     solver: SolverOptions = SolverOptions()
     name: str = "problem"
     parameters: Mapping[str, object] = field(default_factory=dict)

@@ -363,9 +363,23 @@ class ReportItem(_Strict):
 
 class Transcription(_Strict):
     """The integration rule between knots: ``euler`` (semi-implicit, first order), ``trapezoidal`` (second order)
-    or ``hermite_simpson`` (separated form with a midpoint per interval, fourth order)."""
+    or ``hermite_simpson`` (separated form with a midpoint per interval, fourth order).
+
+    ``contact_projection`` (``trapezoidal`` only, default false): the active contacts held at position and velocity
+    level at every knot as well as at acceleration level, each interval's position and velocity update given a
+    slack along the contacts' normal Jacobian (Posa, Kuindersma & Tedrake 2016), so that the knots do not drift
+    off the contacts (:mod:`ollie_mb.transcription.contacts`)."""
 
     rule: Literal["euler", "trapezoidal", "hermite_simpson"] = "trapezoidal"
+    contact_projection: bool = False
+
+    @model_validator(mode="after")
+    def _projection_needs_acceleration_level(self):
+        if self.contact_projection and self.rule != "trapezoidal":
+            raise ValueError(f"contact_projection: true is for the trapezoidal rule (it holds contacts at "
+                             f"acceleration level); the rule {self.rule} holds them at position level already. "
+                             f"Expected contact_projection: false or rule: trapezoidal")
+        return self
 
 
 class Solver(_Strict):

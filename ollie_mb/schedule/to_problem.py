@@ -63,5 +63,5 @@ def to_problem(schedule):
         initial=P.Boundary(spec.initial.position, spec.initial.velocity),
         final=P.Boundary(spec.final.position, spec.final.velocity),
         constraints=constraints, design_constraints=design, terms=terms, report=report,
-        rule=spec.transcription.rule, solver=solver, name=spec.name, parameters=dict(schedule.parameters),
+        rule=spec.transcription.rule, contact_projection=spec.transcription.contact_projection, solver=solver, name=spec.name, parameters=dict(schedule.parameters),
         source=(str(schedule.path), schedule.sha256), origin=schedule)

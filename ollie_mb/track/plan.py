@@ -15,7 +15,14 @@ stay on the ground with zero force for the phase's first knots (the phase before
 on its duration bound; its clearance bound is active): the plan's real lift-off is
 later.  Such a phase becomes two stages: ``NAME (P resting)`` with P held as a contact
 (the constrained dynamics the plan actually follows there), then ``NAME`` from the
-knot where P leaves its height by more than ``GRAZE``.
+knot where P leaves its height by more than ``GRAZE``.  The same at a phase's end: a
+contact P that the next phase lifts smoothly may carry no force (within ``REST_FORCE``
+of the weight) over the phase's last knots (the force's bound active: the plan's real
+lift-off is earlier, where the force reached zero; on the default ollie with
+``transcription.contact_projection`` and with Hermite-Simpson, 22 ms and 15 ms before
+``both_down`` ends).  Such a phase becomes ``NAME`` up to the first knot of no force,
+then ``NAME (P resting)`` to its end, P held and resting (its early lift-off a graze,
+as at a phase's start).
 
 *The reference* (``reference``): ``"consistent"`` (default) tracks the model's own motion near the knots
 (:class:`~ollie_mb.track.reference.ModelMotion`, verify's re-simulation, shadowed where verify shadows):
@@ -35,6 +42,7 @@ from ..trajectory import Trajectory
 
 REFERENCE = "dynamics"  # between knots: "dynamics" (velocities from the knot accelerations) or "rule" (see reference)
 GRAZE = 1e-6  # m: a declared lift-off point within this of its height still rests on the ground
+REST_FORCE = 1e-6  # x the weight: a contact force within this of zero is none (IPOPT's bound relaxation: 1e-8)
 
 
 @dataclass
@@ -106,7 +114,29 @@ class Plan:
             self.stages.append(Stage(name, len(self.stages), ks, traj.t[ks].copy(), self.X[ks], self.U[ks], list(contacts),
                                      td, list(lifts), sub, phase, list(resting)))
 
-        for ph in spec.phases:
+        from ..model import total_weight
+
+        weight = total_weight(model)
+
+        def unloaded_from(ks, i_ph):
+            """``(j, points)``: the contacts the next phase lifts smoothly that carry no force from local knot ``j`` to
+            the phase's end (``j`` < the last knot), or ``(None, [])``."""
+            if i_ph + 1 >= len(spec.phases):
+                return None, []
+            nxt = spec.phases[i_ph + 1]
+            if any(isinstance(ev, Touchdown) for ev in nxt.enter):
+                return None, []
+            lifts = [ev.liftoff for ev in nxt.enter if not isinstance(ev, Touchdown)]
+            pts = [p for p in lifts if p in traj.forces and len(ks) > 2
+                   and abs(traj.forces[p][ks[-2]]) <= REST_FORCE * weight]
+            if not pts:
+                return None, []
+            j = len(ks) - 2
+            while j > 1 and all(abs(traj.forces[p][ks[j - 1]]) <= REST_FORCE * weight for p in pts):
+                j -= 1
+            return j, pts
+
+        for i_ph, ph in enumerate(spec.phases):
             sl = traj.phase_slice(ph.name)
             ks = np.arange(sl.start, sl.stop)
             td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
@@ -122,7 +152,12 @@ class Plan:
                     ph.name, resting)
                 add(ph.name, ks[last:], ph.contacts, None, lifts, ph.name)
             else:
-                add(ph.name, ks, ph.contacts, td, lifts, ph.name)
+                j, unloaded = unloaded_from(ks, i_ph)
+                if j is None:
+                    add(ph.name, ks, ph.contacts, td, lifts, ph.name)
+                else:  # the phase's last knots carry no force at a point the next phase lifts: it rests there
+                    add(ph.name, ks[: j + 1], ph.contacts, td, lifts, ph.name)
+                    add(f"{ph.name} ({', '.join(unloaded)} resting)", ks[j:], ph.contacts, None, [], ph.name, unloaded)
         # restitution of each point that the schedule lets touch down (the first declaration), for the simulation
         self.restitution: dict[str, float] = {}
         for st in self.stages:

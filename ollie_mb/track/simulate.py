@@ -397,6 +397,14 @@ def _event(t, kind, point, ctrl, scheduled, **extra):
             "plan_clock": float(ctrl.clock(t)), **extra}
 
 
+def _after_resting(plan, s: int, point: str):
+    """The first stage from ``s`` on in which ``point`` does not rest (a phase's resting end and the next phase's
+    resting start are two stages in a row), or None."""
+    while s < len(plan.stages) and point in plan.stages[s].resting:
+        s += 1
+    return plan.stages[s] if s < len(plan.stages) else None
+
+
 def _advance(plan, ctrl, ev, contacts, t, x=None):
     """Switch the controller to the next stage when ``ev`` is the event that enters it (or label the lift-off that
     completes a phase the controller entered at its planned time)."""
@@ -405,7 +413,7 @@ def _advance(plan, ctrl, ev, contacts, t, x=None):
         # the plan keeps it on the ground until this stage's end: no change of stage; it is the lift-off the plan
         # has coming (early) when it leaves the next stage's contacts
         ev["graze"] = True
-        nxt = plan.stages[ctrl.stage + 1] if ctrl.stage + 1 < len(plan.stages) else None
+        nxt = _after_resting(plan, ctrl.stage + 1, ev["point"])
         if nxt is not None and ev["point"] in nxt.liftoffs and set(contacts) == set(nxt.contacts):
             ev["scheduled"] = True
             ev["planned_t"] = nxt.t0
@@ -425,8 +433,9 @@ def _advance(plan, ctrl, ev, contacts, t, x=None):
         ok = True
     elif ev["kind"] == "liftoff" and st.touchdown is None and ev["point"] in st.liftoffs and set(contacts) == set(st.contacts):
         ok = True
-    elif (ev["kind"] == "liftoff" and st.touchdown is None and ev["point"] in st.resting and s + 1 < len(plan.stages)
-          and set(contacts) == set(plan.stages[s + 1].contacts)):
+    elif (ev["kind"] == "liftoff" and st.touchdown is None and ev["point"] in st.resting
+          and _after_resting(plan, s + 1, ev["point"]) is not None
+          and set(contacts) == set(_after_resting(plan, s + 1, ev["point"]).contacts)):
         ok = True  # the lift-off the plan has coming after a resting stage, early: into the resting stage
         ev["graze"] = GRAZE_INTO_RESTING  # as one within the resting stage: the plan keeps the point down till its end
     else:

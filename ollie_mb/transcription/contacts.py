@@ -7,6 +7,26 @@ zero normal acceleration at every knot from a first knot on the ground at rest a
 the normal (``acceleration``), or the point's height at every knot (``position``, with
 zero normal acceleration at the phase's last knot).  Every other point of the phase
 stays at or above its ground (clearance).
+
+*Projection* (the problem's ``contact_projection``, for a rule at acceleration level).
+Zero normal acceleration at the knots does not keep the discrete motion on the
+ground: the rule's updates drift off it by their truncation error (the trapezoidal
+rule: O(h^2) over a phase).  With the projection every knot after a phase's first
+also holds the point's height and its normal velocity (:func:`projection_rows`), and
+the interval ``k -> k+1`` gets two slacks per active contact ``c``, ``gamma_c`` and
+``mu_c`` (variables of the layout), along the normal Jacobian ``J_c = d z_c / d q`` at
+the interval's end (rows of :mod:`.rules`, in the defects' scale, the phase's nominal
+step ``h_n``):
+
+    q[k+1] = (the rule's update of q) + h_n sum_c J_c(q[k+1])^T gamma_c
+    v[k+1] = (the rule's update of v) + h_n sum_c J_c(q[k+1])^T mu_c
+
+as in Posa, Kuindersma & Tedrake, "Optimization and stabilization of trajectories for
+constrained dynamical systems" (ICRA 2016), whose slack projects the collocated
+velocity; here both updates get one, since the rule has no interval force of its own
+to absorb the velocity-level rows.  Two new rows and two new variables per contact
+and knot: the rows stay consistent, and the slacks come out at the size of the
+rule's truncation error.
 """
 
 from __future__ import annotations
@@ -40,6 +60,40 @@ def contact_rows(lay, G, L, k: int) -> None:
             continue
         if level == "position":
             G.add(lay.point_z(c, q), f"phase {L.name}, knot {local}: contact {c} on the ground")
+    if lay.projections and not shared and k > 0 and L.contacts and lay.projections[k - 1] is not None:
+        projection_rows(lay, G, L, k)
+
+
+def projection_rows(lay, G, L, k: int) -> None:
+    """Phase ``L``'s active contacts on the ground and at rest along the normal at knot ``k`` (the projection, see
+    the module docstring): the rows a knot's projected update must meet; where the bounds fix a row's variables
+    (the trajectory's last knot), a check instead of a row."""
+    sym, q, v, local = lay.sym, lay.Q[k], lay.Vv[k], k - L.start
+    for c in L.contacts:
+        rows = [("position", "on the ground", lay.point_z(c, q), "m"),
+                ("velocity", "at rest along the normal", (sym.jacobian(lay.points[c])(q) @ v)[2], "m/s")]
+        for kind, what, expr, unit in rows:
+            val = (fixed_value(expr, [(q, lay.q_idx[k]), (v, lay.v_idx[k])] + lay.design_block, lay.lbx, lay.ubx)
+                   if k == lay.T - 1 else None)
+            if val is None:
+                G.add(expr, f"phase {L.name}, knot {local}: contact {c} {what} (projection)")
+            elif abs(val) > 1e-9:
+                source = lay.problem.source[0] if lay.problem.source else f"problem '{lay.problem.name}'"
+                raise ScheduleError(
+                    f"{source}: final.{kind} gives point '{c}' {val:+.4g} {unit} where phase '{L.name}' holds it "
+                    f"{what}; expected final conditions consistent with the contacts")
+
+
+def projection_terms(lay, L, k: int) -> tuple | None:
+    """``(dq, dv)``: what the projection adds to the interval ``k -> k+1``'s updates of ``q`` and ``v``, in the
+    defects' scale (divided by the phase's nominal step): ``J(q[k+1])^T gamma`` and ``J(q[k+1])^T mu`` (``J`` the
+    active contacts' normal Jacobian, one row per contact); None without a projection on that interval."""
+    proj = lay.projections[k] if lay.projections else None
+    if proj is None:
+        return None
+    gamma, mu = proj
+    J = ca.vertcat(*[lay.sym.jacobian(lay.points[c])(lay.Q[k + 1])[2, :] for c in L.contacts])
+    return J.T @ gamma, J.T @ mu
 
 
 def _first_knot_rows(lay, G, L, c: str) -> None:

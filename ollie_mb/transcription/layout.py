@@ -5,7 +5,9 @@ holds ``q, v, a`` (all joints) and the normal force of each active contact
 (scaled by the total weight ``W``, N); every interval of a phase holds a time
 step (s), all equal along the phase.  The last knot of a phase and the first of
 the next share ``q`` (a transition takes no time).  A rule with midpoints adds
-their variables per interval.  Design variables, when the model has a design,
+their variables per interval; with the problem's ``contact_projection`` every
+interval of a phase with contacts holds two slacks per active contact (the
+projections of its position and velocity updates, :mod:`.contacts`).  Design variables, when the model has a design,
 come first; the ``peak_torque`` epigraph variable, when a term asks for it, last
 (then the impulses of the impacts, added with their rows).
 
@@ -95,6 +97,9 @@ class Layout:
     F: list = field(default_factory=list)
     H: list = field(default_factory=list)
     mids: list = field(default_factory=list)
+    # per knot k: the projection slacks of the interval k -> k+1 (``(gamma, mu)``, one entry per active contact of
+    # the phase, scaled as the defects), or None (no projection, a phase's last knot, a phase without contacts)
+    projections: list = field(default_factory=list)
     q_idx: np.ndarray = None
     v_idx: np.ndarray = None
     a_idx: np.ndarray = None
@@ -165,6 +170,15 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
     (qlb, qub), (vlb, vub), (alb, aub) = joint_bounds(problem, jidx, nv)
 
     lay.Q, lay.Vv, lay.A, lay.H, lay.mids = [None] * T, [None] * T, [None] * T, [None] * T, [None] * T
+    lay.projections = [None] * T
+    projected = bool(getattr(problem, "contact_projection", False))
+    if projected and rule.contact_level != "acceleration":
+        from ..errors import ScheduleError
+
+        source = problem.source[0] if problem.source else f"problem '{problem.name}'"
+        raise ScheduleError(f"{source}: transcription.contact_projection: true is for a rule that holds contacts at "
+                            f"acceleration level (trapezoidal); the rule {rule.name} holds them at position level "
+                            f"already. Expected contact_projection: false or rule: trapezoidal")
     lay.q_idx, lay.v_idx, lay.a_idx = (np.zeros((T, nv), int) for _ in range(3))
     lay.F, lay.f_idx = [dict() for _ in range(T)], [dict() for _ in range(T)]
     # One time step per interval, held equal along the phase by rows h[i+1] = h[i]:
@@ -187,6 +201,10 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
                 lay.F[k][c], lay.f_idx[k][c] = s, int(i[0])
             if rule.midpoint and k < L.end:
                 lay.mids[k] = hermite_simpson.add_variables(V, f"{k}+1/2", nv, (qlb, qub), (vlb, vub), (alb, aub), L.contacts)
+            if projected and L.contacts and k < L.end:
+                gamma, _ = V.add(f"projection of q[{L.name}][{k - L.start}]", len(L.contacts))
+                mu, _ = V.add(f"projection of v[{L.name}][{k - L.start}]", len(L.contacts))
+                lay.projections[k] = (gamma, mu)
     # Integration defects are divided by a nominal step (a constant): in units of
     # velocity and acceleration their gradients are O(1) in q, v and a alike,
     # instead of O(h) in v and a, which conditions the KKT system.

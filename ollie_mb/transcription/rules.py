@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import hermite_simpson
+from .contacts import projection_terms
 
 
 class Rule:
@@ -69,9 +70,11 @@ class Trapezoidal(Rule):
     """``v1 = v0 + h (a0 + a1) / 2``, ``q1 = q0 + h (v0 + v1) / 2`` (second order).
 
     Active contacts: zero normal acceleration at every knot (index 1, like an ODE);
-    position- or velocity-level rows at every knot would fix only the sum of
-    neighbouring forces and leave an alternating force pattern nearly free.
-    Interpolant: velocities linear, positions their integral."""
+    position- or velocity-level rows at every knot in place of it would fix only the sum of
+    neighbouring forces and leave an alternating force pattern nearly free (beside it, with
+    the updates projected: the problem's ``contact_projection``, :mod:`.contacts`).
+    Interpolant: velocities linear, positions their integral, plus the share ``s`` of what
+    the interval's update of ``q`` leaves (zero without a projection), so that it meets both knots."""
 
     name, order = "trapezoidal", 2
 
@@ -82,7 +85,8 @@ class Trapezoidal(Rule):
         return 0.5, 0.0
 
     def interpolate(self, s, h, q0, v0, q1, v1):
-        return q0 + h * (s * v0 + 0.5 * s * s * (v1 - v0)), v0 + s * (v1 - v0)
+        rest = q1 - q0 - 0.5 * h * (v0 + v1)  # a projection's share of the update (zero without one)
+        return q0 + h * (s * v0 + 0.5 * s * s * (v1 - v0)) + s * rest, v0 + s * (v1 - v0)
 
 
 class HermiteSimpson(Rule):
@@ -134,5 +138,10 @@ def integration_rows(lay, G, L, k: int) -> None:
         hermite_simpson.add_rows(G, lay.sym, mid, f"{where}, midpoint", names, lay.free, L.contacts,
                                  lay.points, lay.W, lay.problem.joints, lay.jidx, L.clearance, lay.point_z)
     defects = lay.rule.defects(lay.H[k], lay.Q[k], lay.Vv[k], lay.A[k], lay.Q[k + 1], lay.Vv[k + 1], lay.A[k + 1], mid)
-    for what, d in defects:
-        G.add(d / hn, [f"{where}: {what}[{n}]" for n in names])
+    proj = projection_terms(lay, L, k)  # the contacts' projection of the updates (None without)
+    for i, (what, d) in enumerate(defects):
+        d = d / hn
+        if proj is not None:
+            assert what == ("integration of q", "integration of v")[i], what
+            d = d - proj[i]
+        G.add(d, [f"{where}: {what}[{n}]" for n in names])
