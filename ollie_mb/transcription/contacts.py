@@ -15,18 +15,21 @@ rule: O(h^2) over a phase).  With the projection every knot after a phase's firs
 also holds the point's height and its normal velocity (:func:`projection_rows`), and
 the interval ``k -> k+1`` gets two slacks per active contact ``c``, ``gamma_c`` and
 ``mu_c`` (variables of the layout), along the normal Jacobian ``J_c = d z_c / d q`` at
-the interval's end (rows of :mod:`.rules`, in the defects' scale, the phase's nominal
-step ``h_n``):
+the interval's end, restricted to the free joints (``S``: the free joints' selection;
+rows of :mod:`.rules`, in the defects' scale, the phase's nominal step ``h_n``):
 
-    q[k+1] = (the rule's update of q) + h_n sum_c J_c(q[k+1])^T gamma_c
-    v[k+1] = (the rule's update of v) + h_n sum_c J_c(q[k+1])^T mu_c
+    q[k+1] = (the rule's update of q) + h_n S^T S sum_c J_c(q[k+1])^T gamma_c
+    v[k+1] = (the rule's update of v) + h_n S^T S sum_c J_c(q[k+1])^T mu_c
 
 as in Posa, Kuindersma & Tedrake, "Optimization and stabilization of trajectories for
 constrained dynamical systems" (ICRA 2016), whose slack projects the collocated
 velocity; here both updates get one, since the rule has no interval force of its own
-to absorb the velocity-level rows.  Two new rows and two new variables per contact
-and knot: the rows stay consistent, and the slacks come out at the size of the
-rule's truncation error.
+to absorb the velocity-level rows; and only the free joints move, so that the
+motion-controlled joints remain the rule's integral of their accelerations (what
+:mod:`ollie_mb.verify` re-simulates; the free joints must move every active contact
+along its normal, as they must for the forces to be determined at all).  Two new rows
+and two new variables per contact and knot: the rows stay consistent, and the slacks
+come out at the size of the rule's truncation error.
 """
 
 from __future__ import annotations
@@ -84,16 +87,26 @@ def projection_rows(lay, G, L, k: int) -> None:
                     f"{what}; expected final conditions consistent with the contacts")
 
 
-def projection_terms(lay, L, k: int) -> tuple | None:
-    """``(dq, dv)``: what the projection adds to the interval ``k -> k+1``'s updates of ``q`` and ``v``, in the
-    defects' scale (divided by the phase's nominal step): ``J(q[k+1])^T gamma`` and ``J(q[k+1])^T mu`` (``J`` the
-    active contacts' normal Jacobian, one row per contact); None without a projection on that interval."""
+def project_defects(lay, L, k: int, dq, dv) -> tuple:
+    """The interval ``k -> k+1``'s defects ``dq, dv`` (in the defects' scale, divided by the phase's nominal step)
+    less the projection's slacks, ``S^T S J(q[k+1])^T gamma`` and ``S^T S J(q[k+1])^T mu`` (``J`` the active
+    contacts' normal Jacobian, one row per contact; ``S^T S`` keeps the free joints' entries; see the module
+    docstring); unchanged without a projection on that interval.
+
+    (Along ``M_ff^-1 J_f^T`` instead, a normal impulse, for either slack or both: the same optimum within 1e-3 of
+    the objective and the same re-simulation error on the default ollie, 18-24 iterations against 18.)"""
     proj = lay.projections[k] if lay.projections else None
     if proj is None:
-        return None
-    gamma, mu = proj
+        return dq, dv
     J = ca.vertcat(*[lay.sym.jacobian(lay.points[c])(lay.Q[k + 1])[2, :] for c in L.contacts])
-    return J.T @ gamma, J.T @ mu
+    free = lay.free
+
+    def less(d, slack):
+        corr = ca.SX.zeros(d.shape[0], 1)
+        corr[free] = J[:, free].T @ slack
+        return d - corr
+
+    return less(dq, proj[0]), less(dv, proj[1])
 
 
 def _first_knot_rows(lay, G, L, c: str) -> None:

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import hermite_simpson
-from .contacts import projection_terms
+from .contacts import project_defects
 
 
 class Rule:
@@ -138,10 +138,11 @@ def integration_rows(lay, G, L, k: int) -> None:
         hermite_simpson.add_rows(G, lay.sym, mid, f"{where}, midpoint", names, lay.free, L.contacts,
                                  lay.points, lay.W, lay.problem.joints, lay.jidx, L.clearance, lay.point_z)
     defects = lay.rule.defects(lay.H[k], lay.Q[k], lay.Vv[k], lay.A[k], lay.Q[k + 1], lay.Vv[k + 1], lay.A[k + 1], mid)
-    proj = projection_terms(lay, L, k)  # the contacts' projection of the updates (None without)
-    for i, (what, d) in enumerate(defects):
-        d = d / hn
-        if proj is not None:
-            assert what == ("integration of q", "integration of v")[i], what
-            d = d - proj[i]
+    if lay.projections and lay.projections[k] is not None:  # the contacts' projection of the updates
+        (wq, dq), (wv, dv) = defects
+        assert (wq, wv) == ("integration of q", "integration of v"), (wq, wv)
+        defects = list(zip((wq, wv), project_defects(lay, L, k, dq / hn, dv / hn)))
+    else:
+        defects = [(what, d / hn) for what, d in defects]
+    for what, d in defects:
         G.add(d, [f"{where}: {what}[{n}]" for n in names])
