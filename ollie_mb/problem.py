@@ -288,7 +288,7 @@ class HybridProblem:
     variables).  ``joints``: limits by joint name (a joint not listed is free and unbounded).
     ``contacts``: by name.  ``phases``: in order.  ``events``: what starts a phase (by its name).
     ``rule``: the integration rule (``euler``, ``trapezoidal``, ``hermite_simpson``).
-    ``contact_projection``: for a rule that holds active contacts at acceleration level (``trapezoidal``), hold
+    ``contact_projection``: for the ``trapezoidal`` rule (which holds active contacts at acceleration level), hold
     them at position and velocity level at every knot too, each interval's update projected back onto the
     contacts (:mod:`ollie_mb.transcription.contacts`); no drift off the contacts in the written knots.
     ``parameters``: the values the problem was made with (reported); ``origin``: the

@@ -376,9 +376,10 @@ class Transcription(_Strict):
     @model_validator(mode="after")
     def _projection_needs_acceleration_level(self):
         if self.contact_projection and self.rule != "trapezoidal":
-            raise ValueError(f"contact_projection: true is for the trapezoidal rule (it holds contacts at "
-                             f"acceleration level); the rule {self.rule} holds them at position level already. "
-                             f"Expected contact_projection: false or rule: trapezoidal")
+            raise ValueError(f"contact_projection: true is for the trapezoidal rule, not {self.rule}: the projection "
+                             f"is made for the trapezoidal rule's two defects (euler holds contacts at position level "
+                             f"already; hermite_simpson's midpoints drift at fourth order). Expected "
+                             f"contact_projection: false or rule: trapezoidal")
         return self
 
 

@@ -8,7 +8,7 @@ the normal (``acceleration``), or the point's height at every knot (``position``
 zero normal acceleration at the phase's last knot).  Every other point of the phase
 stays at or above its ground (clearance).
 
-*Projection* (the problem's ``contact_projection``, for a rule at acceleration level).
+*Projection* (the problem's ``contact_projection``, for the trapezoidal rule).
 Zero normal acceleration at the knots does not keep the discrete motion on the
 ground: the rule's updates drift off it by their truncation error (the trapezoidal
 rule: O(h^2) over a phase).  With the projection every knot after a phase's first

@@ -172,13 +172,14 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
     lay.Q, lay.Vv, lay.A, lay.H, lay.mids = [None] * T, [None] * T, [None] * T, [None] * T, [None] * T
     lay.projections = [None] * T
     projected = bool(getattr(problem, "contact_projection", False))
-    if projected and rule.contact_level != "acceleration":
+    if projected and rule.name != "trapezoidal":
         from ..errors import ScheduleError
 
         source = problem.source[0] if problem.source else f"problem '{problem.name}'"
-        raise ScheduleError(f"{source}: transcription.contact_projection: true is for a rule that holds contacts at "
-                            f"acceleration level (trapezoidal); the rule {rule.name} holds them at position level "
-                            f"already. Expected contact_projection: false or rule: trapezoidal")
+        raise ScheduleError(f"{source}: transcription.contact_projection: true is for the trapezoidal rule, not "
+                            f"{rule.name}: the projection is made for the trapezoidal rule's two defects (euler holds "
+                            f"contacts at position level already; hermite_simpson's midpoints drift at fourth order). "
+                            f"Expected contact_projection: false or rule: trapezoidal")
     lay.q_idx, lay.v_idx, lay.a_idx = (np.zeros((T, nv), int) for _ in range(3))
     lay.F, lay.f_idx = [dict() for _ in range(T)], [dict() for _ in range(T)]
     # One time step per interval, held equal along the phase by rows h[i+1] = h[i]:
