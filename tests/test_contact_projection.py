@@ -18,6 +18,14 @@ from ollie_mb.transcription.rules import RULES, get_rule
 N = 4  # knots per phase of the hopper
 
 
+def projected_schedule(overrides):
+    """The shipped ollie_projected.yaml (ollie.yaml with ``contact_projection: true``) with ``overrides``."""
+    from ollie_mb.resources import folder
+    from ollie_mb.schedule import load_schedule
+
+    return load_schedule(folder("schedules") / "ollie_projected.yaml", overrides)
+
+
 @pytest.fixture(scope="module")
 def model(tmp_path_factory):
     return hopper_model(tmp_path_factory.mktemp("hopper"))
@@ -110,12 +118,11 @@ def test_projection_keeps_the_coarse_ollie_on_its_wheels(coarse_ollie):
     """The default ollie on 10 knots per phase: holding the wheels at acceleration level only, the knots drift off
     the ground by the rule's truncation error (O(h^2), far above IPOPT's tolerance); with the projection they stay on
     it within the solver's tolerance."""
-    from ollie_mb.schedule import load_schedule
     from ollie_mb.solve.solver import solve
 
     sch, traj = coarse_ollie
-    psch = load_schedule(None, {"knots": 10, "contact_projection": True})
-    assert psch.to_problem().contact_projection
+    psch = projected_schedule({"knots": 10})
+    assert psch.to_problem().contact_projection and not sch.to_problem().contact_projection
     ptraj = solve(psch)
     assert ptraj.success, ptraj.info
     gap, pgap = contact_gap(sch, traj), contact_gap(psch, ptraj)
@@ -124,19 +131,19 @@ def test_projection_keeps_the_coarse_ollie_on_its_wheels(coarse_ollie):
 
 def test_bad_contact_projection_is_a_schedule_error(tmp_path, capsys):
     from conftest import run_cli
-    from ollie_mb.schedule import load_schedule
+    from ollie_mb.resources import folder
 
     with pytest.raises(ScheduleError) as exc:
-        load_schedule(None, {"contact_projection": "maybe"})
+        projected_schedule({"contact_projection": "maybe"})
     msg = str(exc.value)
-    assert "ollie.yaml" in msg and "transcription.contact_projection" in msg and "'maybe'" in msg
+    assert "ollie_projected.yaml" in msg and "transcription.contact_projection" in msg and "'maybe'" in msg
     with pytest.raises(ScheduleError, match="contact_projection: true is for the trapezoidal rule, not euler"):
-        load_schedule(None, {"contact_projection": True, "rule": "euler"})
-    out = tmp_path / "out"
-    rc, _, err = run_cli(capsys, "solve", "--set", "contact_projection=maybe", "--out", str(out))
+        projected_schedule({"rule": "euler"})
+    out, path = tmp_path / "out", str(folder("schedules") / "ollie_projected.yaml")
+    rc, _, err = run_cli(capsys, "solve", "--schedule", path, "--set", "contact_projection=maybe", "--out", str(out))
     assert rc == 2 and "transcription.contact_projection" in err and "Traceback" not in err and not out.exists()
-    rc, _, err = run_cli(capsys, "solve", "--set", "contact_projection=true", "--rule", "hermite_simpson",
-                         "--set", "knots=5", "--out", str(out))
+    rc, _, err = run_cli(capsys, "solve", "--schedule", path, "--rule", "hermite_simpson", "--set", "knots=5",
+                         "--out", str(out))
     assert rc == 2 and "contact_projection" in err and "hermite_simpson" in err and not out.exists(), err
 
 

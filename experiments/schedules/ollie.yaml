@@ -28,8 +28,6 @@ parameters:
                          # about 1 s from the front wheel's lift-off to the landing, as in a real ollie
                          # (Heinen, Kooijman & Moore 2024: landing 1.10 s after the pre-pop).  0: the paper's objective
   rule: trapezoidal      # integration rule: euler or trapezoidal
-  contact_projection: false  # trapezoidal: hold the contacts at position and velocity level too, the updates
-                         # projected onto them (no drift off the wheels' contacts in the knots; README, transcription)
   landing_gap: 0.02      # nose first: the back axle's clearance when the front wheel lands (m)
 
 joints:
@@ -151,13 +149,11 @@ figures:                 # how the summary, the plots and the sweep figures name
   t_min: {unit: s}
   t_max: {unit: s}
   rule: {unit: euler|trapezoidal|hermite_simpson}
-  contact_projection: {unit: "true|false"}
 aliases:                 # options of ollie-mb solve that set a parameter
   height: {parameter: jump_height, unit: m, metavar: METRES, help: requested board CoM height at the middle knot}
 
 transcription:
   rule: "${rule}"
-  contact_projection: "${contact_projection}"
 
 solver:
   max_iter: 1000
