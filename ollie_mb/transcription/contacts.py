@@ -29,7 +29,9 @@ motion-controlled joints remain the rule's integral of their accelerations (what
 :mod:`ollie_mb.verify` re-simulates; the free joints must move every active contact
 along its normal, as they must for the forces to be determined at all).  Two new rows
 and two new variables per contact and knot: the rows stay consistent, and the slacks
-come out at the size of the rule's truncation error.
+come out at the size of the rule's truncation error (the default ollie: the position
+slack at most 0.57 µm per interval in ``back_only``, where the drift it removes was
+0.018 mm over the phase).
 """
 
 from __future__ import annotations
