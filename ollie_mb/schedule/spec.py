@@ -363,9 +363,24 @@ class ReportItem(_Strict):
 
 class Transcription(_Strict):
     """The integration rule between knots: ``euler`` (semi-implicit, first order), ``trapezoidal`` (second order)
-    or ``hermite_simpson`` (separated form with a midpoint per interval, fourth order)."""
+    or ``hermite_simpson`` (separated form with a midpoint per interval, fourth order).
+
+    ``contact_projection`` (``trapezoidal`` only, default false): the active contacts held at position and velocity
+    level at every knot as well as at acceleration level, each interval's position and velocity update given a
+    slack along the contacts' normal Jacobian (Posa, Kuindersma & Tedrake 2016), so that the knots do not drift
+    off the contacts (:mod:`ollie_mb.transcription.contacts`)."""
 
     rule: Literal["euler", "trapezoidal", "hermite_simpson"] = "trapezoidal"
+    contact_projection: bool = False
+
+    @model_validator(mode="after")
+    def _projection_needs_acceleration_level(self):
+        if self.contact_projection and self.rule != "trapezoidal":
+            raise ValueError(f"contact_projection: true is for the trapezoidal rule, not {self.rule}: the projection "
+                             f"is made for the trapezoidal rule's two defects (euler holds contacts at position level "
+                             f"already; hermite_simpson's midpoints drift at fourth order). Expected "
+                             f"contact_projection: false or rule: trapezoidal")
+        return self
 
 
 class Solver(_Strict):
