@@ -28,10 +28,18 @@ FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted as "meets the sc
 
 
 # IPOPT options of a start from a good point with its multipliers (the coarse-to-fine start):
-# take the point as given and start the barrier parameter small, near where it ended.
+# take the point as given and start the barrier parameter small, near where it ended.  ``mu_min``
+# 1e-9 (IPOPT's default 1e-11): from such a start the adaptive barrier rule drops to 1e-10 at once,
+# and a variable approaching its bound from a slack of 1e-3 then cuts every step to a fraction of
+# it (the fraction-to-the-boundary rule; steps of 1e-4..1e-2 for 10-25 iterations).  With the floor
+# at 1e-9 the fine grid of the default ollie (paper's objective) takes 17/18/17/21/19/46 iterations
+# at 0.25-0.5 m instead of 18/22/19/22/20/47, the maximum height 20 instead of 24; the same optimum
+# within 2e-8 relative (8e-7 for the maximum height), tol and constr_viol_tol unchanged
+# (experiments/README.md, "Speed, round 4").
 WARM_START_OPTIONS = {
     "warm_start_init_point": "yes",
     "mu_init": 1e-6,
+    "mu_min": 1e-9,
     "warm_start_bound_push": 1e-9,
     "warm_start_bound_frac": 1e-9,
     "warm_start_slack_bound_push": 1e-9,
