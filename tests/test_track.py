@@ -431,3 +431,19 @@ def test_a_riccati_equation_that_cannot_be_integrated_is_a_reported_failure(coar
     rc, out, err = run_cli(capsys, "track", str(folder))
     assert rc == 1 and "Traceback" not in err and "the Riccati equation of phase 'both_down_end'" in err, err
     assert not (folder / lqr.GAINS_NAME).exists()
+
+
+def test_a_point_that_starts_below_the_touch_tolerance_still_touches_down(tmp_path):
+    """The block's bottom starts 0.2 µm below the ground (deeper than the touch tolerance, as a held contact that
+    drifted there and is then released), falling at 0.1 m/s: it touches down at once (within the time to fall the
+    margin) and rests there (a plastic landing), instead of falling through the ground unseen."""
+    from ollie_mb.track.simulate import TOUCH_MARGIN, TOUCH_TOL, simulate
+
+    plan = block_plan(tmp_path, "rest", 0.0, 0.5, duration=0.6)
+    depth = 2 * TOUCH_TOL
+    run = simulate(plan, None, settle=0.0, rtol=1e-10, atol=1e-12, x0=np.array([0.05 - depth, -0.1]))
+    hits = [ev for ev in run.events if ev["kind"] == "touchdown"]
+    assert hits and hits[0]["t"] == pytest.approx(TOUCH_MARGIN / 0.1, rel=0.05), hits[:1]
+    assert hits[0]["approach"] == pytest.approx(-0.1, rel=1e-3)
+    assert run.contacts_end == ("bottom",)
+    assert run.x_end[0] - 0.05 == pytest.approx(-depth - TOUCH_MARGIN, abs=1e-11) and abs(run.x_end[1]) < 1e-9

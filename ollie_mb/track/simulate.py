@@ -64,7 +64,11 @@ MAX_EVENTS = 200
 METHOD = "LSODA"  # stiff-aware: the closed loop on one wheel is stiff (gains of 1e5 rad/s^2 per rad)
 FALLBACK = "Radau"  # the integrator of a segment whose event location failed with METHOD
 MAX_EVALUATIONS = 2_000_000
-TOUCH_TOL = 1e-7  # m: a point touches down when it is this far below its height (a lifted contact starts at 0)
+TOUCH_TOL = 1e-7  # m: a point touches down when it is this far below its height (a lifted contact starts at 0),
+TOUCH_MARGIN = 1e-9  # m: or, one that starts a segment deeper (a held contact drifted below its height, then
+# released), when it is this far below where it started: before, such a point never touched down and fell through
+# the ground (the Hermite-Simpson ollie's front wheel, held at -1.135e-7 m, released by the back wheel's grazing
+# landing and sinking, at rtol 1e-7).  A bounce leaves from -TOUCH_TOL: its next touchdown 1e-9 m deeper.
 GRAZE_INTO_RESTING = True  # an early lift-off into a resting stage is a graze, as one within it (robustness._hop)
 KEEP_PRESSED = True  # a lift-off that switches the controller: the point stays if the new command presses it again
 BLEND = 0.0  # s: bumpless transfer at a switch on a lift-off event (0: none)
@@ -300,8 +304,10 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
                 return ctrl.clock(tt) - end
             handover.terminal, handover.direction = True, 1
         for p in others:
-            def touch(tt, y, p=p):
-                return plant.heights(y[:n], [p])[0] - heights[p] + TOUCH_TOL
+            floor = min(-TOUCH_TOL, plant.heights(x[:n], [p])[0] - heights[p] - TOUCH_MARGIN)
+
+            def touch(tt, y, p=p, floor=floor):
+                return plant.heights(y[:n], [p])[0] - heights[p] - floor
             touch.terminal, touch.direction = True, -1
             evs.append(touch)
         n_phys = len(evs)
