@@ -37,6 +37,7 @@ def cache(tmp_path, monkeypatch):
     NLPSOL_CACHE.clear()
     yield folder / "nlp"
     NLPSOL_CACHE.clear()
+    compiled._PENDING.clear()  # nothing left for pytest's exit to build
 
 
 @pytest.fixture(scope="module")
@@ -202,7 +203,7 @@ def test_background_build_then_the_next_run_loads_it(tmp_path):
 
 
 def test_no_background_build_when_the_queue_is_full_or_the_key_is_being_built(hopper, cache):
-    """At most compiled.QUEUE builders wait at once, and one per key: a run finding them busy starts none."""
+    """At most compiled.QUEUE builders wait at once, and one per key: a run ending with them busy starts none."""
     import fcntl
 
     from ollie_mb.solve import compiled
@@ -217,9 +218,11 @@ def test_no_background_build_when_the_queue_is_full_or_the_key_is_being_built(ho
         fcntl.flock(fd, fcntl.LOCK_EX)
         held.append(fd)
     try:
-        assert compiled.build_later(fn, S._key) is False  # the key is being built
+        assert compiled.build_later(fn, S._key) is True  # queued for this process's end
+        assert compiled.start_pending() == 0  # the key is being built
         os.close(held.pop())  # the key free, the queue full
-        assert compiled.build_later(fn, S._key) is False
+        assert compiled.build_later(fn, S._key) is True
+        assert compiled.start_pending() == 0
         assert not e.log.exists()  # no builder started
     finally:
         for fd in held:
@@ -239,6 +242,7 @@ def test_a_failed_background_build_is_recorded_not_raised(hopper, cache, monkeyp
     S = Solver.create(_problem(hopper, cache="memory"))
     e = compiled.entry(S._key)
     assert compiled.build_later(S.solver, S._key) is True
+    assert compiled.start_pending() == 1  # at the process's end, normally
     deadline = time.time() + 60
     while time.time() < deadline and not e.failed.exists():
         time.sleep(0.1)

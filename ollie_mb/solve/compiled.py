@@ -18,12 +18,14 @@ given at load time and are not part of the library).
   -O0 against 51 s at -O1 and 38 s at -Og, and evaluates as fast as CasADi's SX machine
   (Hessian 0.42 vs 0.44 ms, Jacobian 0.27 vs 0.26 ms); -O1 halves those evaluations, which
   are ~0.1 s of a 33-iteration solve, so the 3.4x longer compile does not pay.
-- **In the background** (:func:`build_later`): after an ``nlpsol`` is created from SX
-  and the cache has no library for its key, a detached process (forked: it has the
-  functions already built; ``nice``) generates and compiles them once the run has ended
-  (or after :data:`PARENT_WAIT_S` in a long-lived process: a sweep, a Python session), so
-  the run neither waits nor shares its cores with gcc (measured: a builder compiling beside
-  the run made the first run 25% slower).  A lock per key (``flock``: released if the builder dies) keeps two runs from
+- **In the background** (:func:`build_later`, :func:`start_pending`): after an ``nlpsol``
+  is created from SX and the cache has no library for its key, the build is queued; when
+  the process ends (``atexit``; a pool worker's exit) one detached process is forked (it has
+  the functions already built; ``nice``) and, once the run has ended (or after
+  :data:`PARENT_WAIT_S`), generates and compiles them, so the run neither waits nor shares
+  its cores with gcc nor pays the copy-on-write of a fork during its work (measured: a
+  builder compiling beside the run made the first run 25% slower; forked at once but
+  waiting, 1.0 s slower at the median).  A lock per key (``flock``: released if the builder dies) keeps two runs from
   building the same key; one more lock makes builders run one after another (the coarse
   grid, smaller, first), and at most :data:`QUEUE` of them exist (a sweep over structures
   does not pile up builders: the rest are left to later runs).  Compiles run two at a time
@@ -349,22 +351,20 @@ def _wait_for_exit(pid: int, limit: float) -> None:
         time.sleep(0.2)
 
 
-def _background(fn: ca.Function, e: Entry, lock_fds: tuple[int, ...], run_pid: int) -> None:
+def _background(jobs: list[tuple[ca.Function, Entry, int]], slot: int, run_pid: int) -> None:
     """In the detached process: wait for the run that started it to end (its CPU is the user's), then for
-    the builders' lock; build; record a failure; never returns."""
+    the builders' lock; build each ``(fn, entry, key lock)`` in turn; record failures; never returns."""
     import signal
 
-    code = 1
+    code = 0
     try:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # not the run's handlers: a kill ends it, no
-            signal.signal(sig, signal.SIG_DFL)                        # failure recorded (the lock goes with it)
-        log_fd = os.open(e.log, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
-        null = os.open(os.devnull, os.O_RDONLY)
-        os.dup2(null, 0)
-        os.dup2(log_fd, 1)
-        os.dup2(log_fd, 2)
-        keep = {0, 1, 2, *lock_fds}
-        for fd in range(3, 1024):  # nothing of the parent's (its pipes, its output files) stays open here
+            signal.signal(sig, signal.SIG_DFL)                        # failure recorded (the locks go with it)
+        null = os.open(os.devnull, os.O_RDWR)
+        for fd in (0, 1, 2):  # nothing of the parent's (its terminal, its pipes) stays open here
+            os.dup2(null, fd)
+        keep = {0, 1, 2, slot, *(k for _, _, k in jobs)}
+        for fd in range(3, 1024):
             if fd not in keep:
                 try:
                     os.close(fd)
@@ -374,48 +374,86 @@ def _background(fn: ca.Function, e: Entry, lock_fds: tuple[int, ...], run_pid: i
             os.nice(10)
         except OSError:
             pass
-        with open(1, "w", closefd=False) as log:
-            log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} pid {os.getpid()}: building {e.lib.name}\n")
-            log.flush()
-            try:
-                _wait_for_exit(run_pid, PARENT_WAIT_S)
-                all_fd = os.open(e.folder / "builders.lock", os.O_RDWR | os.O_CREAT, 0o644)
-                _flock(all_fd, True)  # one builder at a time (a place in the queue is held: see build_later)
-                if not e.ready():
-                    t0 = time.perf_counter()
-                    build(fn, e, None, log)
-                    log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} built in {time.perf_counter() - t0:.1f} s\n")
-                code = 0
-            except BaseException as exc:
-                log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} failed: {exc}\n{traceback.format_exc()}\n")
+        _wait_for_exit(run_pid, PARENT_WAIT_S)
+        all_fd = os.open(jobs[0][1].folder / "builders.lock", os.O_RDWR | os.O_CREAT, 0o644)
+        _flock(all_fd, True)  # one builder at a time (this one holds a place in the queue: start_pending)
+        for fn, e, key_fd in jobs:
+            with open(e.log, "a") as log:
+                log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} pid {os.getpid()}: building {e.lib.name}\n")
                 log.flush()
                 try:
-                    e.failed.write_text(f"{exc}\n(log: {e.log})\n")
-                except OSError:
-                    pass
+                    if not e.ready():
+                        t0 = time.perf_counter()
+                        build(fn, e, None, log)
+                        log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} built in {time.perf_counter() - t0:.1f} s\n")
+                except Exception as exc:
+                    code = 1
+                    log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} failed: {exc}\n{traceback.format_exc()}\n")
+                    try:
+                        e.failed.write_text(f"{exc}\n(log: {e.log})\n")
+                    except OSError:
+                        pass
+            os.close(key_fd)  # this key is done: free for others
+    except BaseException:
+        code = 1
     finally:
         os._exit(code)
 
 
+# builds asked for in this process, started together by one builder when it ends (start_pending)
+_PENDING: list[tuple[ca.Function, str]] = []
+_HOOKED = False
+
+
 def build_later(fn: ca.Function, fp: str) -> bool:
-    """Start a detached background build of ``fn``'s library unless it exists, failed lately, is being built,
-    or this process cannot fork safely (threads running, no ``fork``, no compiler).  True when started."""
+    """Ask for a background build of ``fn``'s library (of fingerprint ``fp``) unless it exists, failed lately,
+    or there is no compiler or ``fork``.  The builder is forked once, when this process ends
+    (:func:`start_pending`; a fork now would make the run pay the copy-on-write of its memory), and
+    compiles after the process has ended.  True when queued."""
+    global _HOOKED
     e = entry(fp)
-    if e is None or e.ready() or e.recently_failed() or compiler() is None:
+    if e is None or e.ready() or e.recently_failed() or compiler() is None or not hasattr(os, "fork"):
         return False
-    if not hasattr(os, "fork") or threading.active_count() > 1:
-        return False  # forking a threaded process is unsafe; a later single-threaded run builds it
+    if any(k == fp for _, k in _PENDING):
+        return True
+    _PENDING.append((fn, fp))
+    if not _HOOKED:
+        import atexit
+
+        atexit.register(start_pending)
+        mp = sys.modules.get("multiprocessing")  # a pool's worker ends through multiprocessing, not atexit
+        if mp is not None and mp.current_process().name != "MainProcess":
+            from multiprocessing.util import Finalize
+
+            Finalize(None, start_pending, exitpriority=1)
+        _HOOKED = True
+    return True
+
+
+def start_pending() -> int:
+    """Fork one detached builder for the builds :func:`build_later` queued (the ones no other run is
+    building, while the builders' queue has room); returns how many it was given.  Nothing when threads
+    are running (forking a threaded process is unsafe: a later run builds them)."""
+    items = _PENDING[:]
+    _PENDING.clear()
+    if not items or not hasattr(os, "fork") or threading.active_count() > 1:
+        return 0
+    jobs, slot = [], None
     try:
-        e.folder.mkdir(parents=True, exist_ok=True)
-        fd = os.open(e.lock, os.O_RDWR | os.O_CREAT, 0o644)
-    except OSError:
-        return False
-    try:
-        if not _flock(fd, False):
-            return False  # another run is building it
-        slot = _queue_slot(e.folder)
+        for fn, fp in items:
+            e = entry(fp)
+            if e is None or e.ready():
+                continue
+            e.folder.mkdir(parents=True, exist_ok=True)
+            fd = os.open(e.lock, os.O_RDWR | os.O_CREAT, 0o644)
+            if _flock(fd, False):
+                jobs.append((fn, e, fd))
+            else:
+                os.close(fd)  # another run is building it
+        if jobs:
+            slot = _queue_slot(jobs[0][1].folder)
         if slot is None:
-            return False  # QUEUE builders already: this one is left to a later run
+            return 0  # QUEUE builders already (or nothing to do): left to a later run
         sys.stdout.flush()
         sys.stderr.flush()
         run_pid = os.getpid()
@@ -426,16 +464,18 @@ def build_later(fn: ca.Function, fp: str) -> bool:
             try:
                 os.setsid()
                 if os.fork() == 0:
-                    _background(fn, e, (fd, slot), run_pid)
+                    _background(jobs, slot, run_pid)
             finally:
                 os._exit(0)
-        os.close(slot)
         os.waitpid(pid, 0)
-        return True
+        return len(jobs)
     except OSError:
-        return False
+        return 0
     finally:
-        os.close(fd)  # the builder holds the locks now (the same open files)
+        for _, _, fd in jobs:  # the builder holds the locks now (the same open files)
+            os.close(fd)
+        if slot is not None:
+            os.close(slot)
 
 
 def _queue_slot(folder: Path) -> int | None:
