@@ -130,6 +130,9 @@ def solve_point(task: dict) -> dict:
     png = None
     if task.get("plot", True):
         png = _figure_bytes(traj, ", ".join(f"{k} = {format_value(v)}" for k, v in point.items()))
+    from ..solve.compiled import start_pending
+
+    start_pending()  # compiled libraries this point asked for: a pool's workers are ended, not exited, so now
     return {"trajectory": traj, "png": png, "worker": worker, "reused_solver": reused}
 
 
