@@ -34,11 +34,12 @@ def _kill_builders(folder: Path) -> int:
     n = 0
     for log in folder.glob("nlp/*.log"):
         for line in log.read_text(errors="replace").splitlines():
-            if ": building " in line and " pid " in line:
+            if (": building " in line or ": queued by " in line) and " pid " in line:
                 pid = int(line.split(" pid ")[1].split(":")[0])
                 try:
                     os.killpg(os.getpgid(pid), signal.SIGTERM)
                     n += 1
+                    break
                 except (ProcessLookupError, PermissionError):
                     pass
     return n
@@ -81,6 +82,8 @@ def main() -> None:
             cwd.mkdir()
             cache = {"off": "off", "cold": str(cwd / "cache"), "warm": str(warm_cache)}[mode]
             wall, info = run(solve, {**base, "OLLIE_MB_CACHE": cache}, cwd)
+            if mode == "cold":
+                time.sleep(0.5)  # the builder (forked as the run ended) writes its pid
             killed = _kill_builders(cwd / "cache") if mode == "cold" else 0
             results[mode][0].append(wall)
             results[mode][1].append(info)

@@ -374,6 +374,10 @@ def _background(jobs: list[tuple[ca.Function, Entry, int]], slot: int, run_pid: 
             os.nice(10)
         except OSError:
             pass
+        for _, e, _ in jobs:
+            with open(e.log, "a") as log:
+                log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} pid {os.getpid()}: queued by pid {run_pid}, "
+                          f"waiting for it to end\n")
         _wait_for_exit(run_pid, PARENT_WAIT_S)
         all_fd = os.open(jobs[0][1].folder / "builders.lock", os.O_RDWR | os.O_CREAT, 0o644)
         _flock(all_fd, True)  # one builder at a time (this one holds a place in the queue: start_pending)
