@@ -405,7 +405,7 @@ def _background(jobs: list[tuple[ca.Function, Entry, int]], slot: int, run_pid: 
 
 
 # builds asked for in this process, started together by one builder when it ends (start_pending)
-_PENDING: list[tuple[ca.Function, str]] = []
+_PENDING: list[tuple[ca.Function, str, int]] = []  # (nlpsol, fingerprint, the pid that asked)
 _HOOKED = False
 
 
@@ -418,9 +418,9 @@ def build_later(fn: ca.Function, fp: str) -> bool:
     e = entry(fp)
     if e is None or e.ready() or e.recently_failed() or compiler() is None or not hasattr(os, "fork"):
         return False
-    if any(k == fp for _, k in _PENDING):
+    if any(k == fp and pid == os.getpid() for _, k, pid in _PENDING):
         return True
-    _PENDING.append((fn, fp))
+    _PENDING.append((fn, fp, os.getpid()))
     if not _HOOKED:
         import atexit
 
@@ -438,7 +438,7 @@ def start_pending() -> int:
     """Fork one detached builder for the builds :func:`build_later` queued (the ones no other run is
     building, while the builders' queue has room); returns how many it was given.  Nothing when threads
     are running (forking a threaded process is unsafe: a later run builds them)."""
-    items = _PENDING[:]
+    items = [(fn, fp) for fn, fp, pid in _PENDING if pid == os.getpid()]  # not a forked child's inheritance
     _PENDING.clear()
     if not items or not hasattr(os, "fork") or threading.active_count() > 1:
         return 0
