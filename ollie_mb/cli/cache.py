@@ -62,6 +62,7 @@ def cmd_cache(args) -> int:
         print(f"removed {compiled.clear(folder)} files from {folder}")
         return 0
     from ..schedule import load_schedule
+    from ..solve import nlprecord
     from ..solve.solver import Solver
     from .common import _overrides
 
@@ -70,6 +71,7 @@ def cmd_cache(args) -> int:
     grids = [g for g in (solver.coarse, solver) if g is not None]
     code = 0
     for g in grids:
+        nlprecord.save(g.nlp)  # the NLP's numeric part: a solve that finds the library skips the SX build
         t0 = time.perf_counter()
         e = compiled.entry(g._key, folder)
         if e.ready():

@@ -176,7 +176,7 @@ def load(fp: str, nlp, options: dict) -> ca.Function | None:
         if man.get("sha256") != _sha256(e.lib):
             raise ValueError("its sha256 differs from the manifest's")
         ext = ca.external("nlp", str(e.lib))
-        nx, ng = int(nlp.x.shape[0]), int(nlp.g.shape[0])
+        nx, ng = nlp.n_x, nlp.n_g
         if ext.size1_in(0) != nx or ext.size1_out(1) != ng:
             raise ValueError(f"its NLP differs from this one ({ext.size1_in(0)} variables and {ext.size1_out(1)} "
                              f"rows, not {nx} and {ng})")

@@ -34,7 +34,7 @@ def probe_values(nlp) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     :func:`fingerprint` hashes, and what a compiled library must reproduce (:mod:`ollie_mb.solve.compiled`)."""
     vals = getattr(nlp, "_probe_values", None)
     if vals is None:
-        n = int(nlp.x.shape[0])
+        n = nlp.n_x
         F = ca.Function("fingerprint", [nlp.x], [nlp.f, nlp.g])
         rng = np.random.default_rng(20260101)
         vals = []
@@ -48,8 +48,7 @@ def probe_values(nlp) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
 
 def fingerprint(nlp) -> str:
     """A hash of the NLP's function ``x -> (f, g)`` (not of its bounds) and of the CasADi version."""
-    n = int(nlp.x.shape[0])
-    h = hashlib.sha256(f"casadi {ca.__version__}; nx {n}; ng {int(nlp.g.shape[0])}; rule {nlp.rule}".encode())
+    h = hashlib.sha256(f"casadi {ca.__version__}; nx {nlp.n_x}; ng {nlp.n_g}; rule {nlp.rule}".encode())
     for _, f, g in probe_values(nlp):
         h.update(f.tobytes())
         h.update(np.round(g, 12).tobytes())

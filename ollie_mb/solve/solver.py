@@ -97,10 +97,17 @@ class Solver:
                progress=None) -> "Solver":
         """The solver of ``problem`` (a :class:`~ollie_mb.problem.HybridProblem`, or a Schedule: converted)."""
         t0 = time.perf_counter()
+        from . import nlprecord
+
         problem = as_problem(problem)
+        on_disk = nlp is None and getattr(problem.solver, "cache", "memory") == "compiled"
+        if on_disk:  # the numeric part from the cache, when it has it and the library (x, f, g built if read)
+            nlp = nlprecord.load(problem, rule)
         nlp = nlp or build_nlp(problem, rule=rule)
         self = cls(nlp, 0.0, ipopt_options(problem.solver), progress)
         self._key = fingerprint(nlp)
+        if on_disk and not getattr(nlp, "lazy", False):
+            nlprecord.save(nlp)  # for the next run (once the library is built)
         if problem.solver.start == "coarse":
             self.coarse = _coarse_solver(problem, nlp.rule, progress)
         if self.coarse is None:
@@ -135,9 +142,12 @@ class Solver:
             nlp = self.nlp
             cas = {"ipopt": opts, "print_time": False, "error_on_fail": False}
             if progress:
-                cas.update(iteration_callback=_PROGRESS.callback(int(nlp.x.shape[0]), int(nlp.g.shape[0])),
-                           iteration_callback_step=1)
+                cas.update(iteration_callback=_PROGRESS.callback(nlp.n_x, nlp.n_g), iteration_callback_step=1)
             fn = compiled.load(self._key, nlp, cas) if mode == "compiled" else None
+            if fn is None and getattr(nlp, "lazy", False):  # no usable library after all: the full build, in place
+                nlp.materialize()
+                self._key = fingerprint(nlp)
+                key = (self._key, key[1], progress)
             if fn is None:
                 fn = ca.nlpsol("hybrid", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g}, cas)
                 compiled.NLP_SOURCE[fn] = "symbolic"

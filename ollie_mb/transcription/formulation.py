@@ -103,11 +103,21 @@ class HybridNLP:
     def total_knots(self) -> int:
         return len(self.q_idx)
 
+    @property
+    def n_x(self) -> int:
+        """Number of decision variables (the size of ``x``, read from its bounds: no SX needed)."""
+        return len(self.lbx)
+
+    @property
+    def n_g(self) -> int:
+        """Number of constraint rows (the size of ``g``, read from its bounds)."""
+        return len(self.lbg)
+
     # --- packing and unpacking -------------------------------------------
     def pack(self, q, v, a, forces: dict[str, np.ndarray], h: list[float], impulses=None, design=None) -> np.ndarray:
         """A vector ``x`` from knot arrays (``q, v, a``: T x n; ``forces[point]``: T, N; ``h``: per phase;
         ``design``: name -> value, default the start design)."""
-        x = np.zeros(self.x.shape[0])
+        x = np.zeros(self.n_x)
         for k in range(self.total_knots):
             x[self.q_idx[k]] = q[k]
             x[self.v_idx[k]] = v[k]
@@ -163,6 +173,46 @@ class HybridNLP:
         """Contacts that are active in at least one phase, in the problem's order."""
         used = {c for ph in self.phases for c in ph.contacts}
         return [p for p in self.points if p in used]
+
+
+class LazyNLP(HybridNLP):
+    """A :class:`HybridNLP` made from its numeric part (bounds, labels, index maps; see
+    :mod:`ollie_mb.solve.nlprecord`) whose ``x, f, g`` are built on first access.
+
+    Reading ``x``, ``f`` or ``g`` (or calling :meth:`materialize`) runs :func:`transcribe` and adopts
+    every field of that build, so from then on it is the full NLP (the stored numbers are replaced by
+    the build's, which the record's key makes the same)."""
+
+    lazy = True  # x, f, g not built yet
+
+    def _get(self, name):
+        if self.__dict__.get("_" + name) is None and self.lazy:
+            self.materialize()
+        return self.__dict__.get("_" + name)
+
+    def _set(self, name, value):
+        self.__dict__["_" + name] = value
+
+    x = property(lambda s: s._get("x"), lambda s, v: s._set("x", v))
+    f = property(lambda s: s._get("f"), lambda s, v: s._set("f", v))
+    g = property(lambda s: s._get("g"), lambda s, v: s._set("g", v))
+
+    def materialize(self) -> "LazyNLP":
+        """Build the SX graph (:func:`transcribe`) and take every field from it; the probe values are
+        forgotten (the fingerprint is then computed from the graph)."""
+        from dataclasses import fields
+
+        full = transcribe(self.problem, rule=self.rule)
+        self.lazy = False
+        for f in fields(HybridNLP):
+            if f.name != "problem":
+                setattr(self, f.name, getattr(full, f.name))
+        self.__dict__.pop("_probe_values", None)
+        return self
+
+    def __repr__(self) -> str:  # the dataclass's would build x, f, g
+        state = "x, f, g not built" if self.lazy else "built"
+        return f"LazyNLP({self.problem.name!r}, {self.n_x} variables, {self.n_g} rows, {state})"
 
 
 def _step_bounds(ph) -> tuple[float, float]:
