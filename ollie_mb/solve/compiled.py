@@ -34,8 +34,10 @@ given at load time and are not part of the library).
   A failure is written to ``KEY.log`` and ``KEY.failed`` in the cache (retried after a day
   or ``ollie-mb cache clear``), never raised.
 - **Load** (:func:`load`): the manifest's size and sha256 checked, the library's
-  ``nlp`` compared with the SX graph at the fingerprint's probe points; a library that
-  fails any check is moved aside with a warning and the SX ``nlpsol`` is used.
+  ``nlp`` compared with the SX graph at the fingerprint's probe points (with an NLP from
+  its on-disk record, :mod:`ollie_mb.solve.nlprecord`, with the probe values stored
+  there); a library that fails any check is moved aside with a warning and the SX
+  ``nlpsol`` is used.
 
 Location: ``$OLLIE_MB_CACHE`` (a directory; ``off``: no on-disk cache), else
 ``$XDG_CACHE_HOME/ollie-mb``, else ``~/.cache/ollie-mb``; the libraries under ``nlp/``.
