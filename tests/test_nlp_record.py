@@ -10,6 +10,7 @@ library); a corrupt record, or a library that fails its checks, falls back to th
 from __future__ import annotations
 
 import dataclasses
+import os
 import sys
 from pathlib import Path
 from unittest import mock
@@ -194,3 +195,17 @@ def test_a_library_failing_its_check_builds_the_lazy_nlp_in_place(hopper, cache)
     assert S2._key == S._key
     assert got.info["iterations"] == ref.info["iterations"]
     assert got.info["objective"] == pytest.approx(ref.info["objective"], rel=1e-10)
+
+
+def test_records_beyond_the_limit_are_pruned_least_recently_used_first(hopper, cache, monkeypatch):
+    from ollie_mb.solve import nlprecord
+    from ollie_mb.transcription.formulation import build_nlp
+
+    monkeypatch.setattr(nlprecord, "MAX_RECORDS", 2)
+    paths = []
+    for knots in (3, 4, 5):
+        paths.append(nlprecord.save(build_nlp(_problem(hopper, knots=knots))))
+        assert paths[-1].is_file()
+        os.utime(paths[-1], (1e9 + knots, 1e9 + knots))  # distinct ages whatever the clock's resolution
+    assert [p.is_file() for p in paths] == [False, True, True]
+    assert nlprecord.save(build_nlp(_problem(hopper, knots=4))) is None  # there already: not rewritten

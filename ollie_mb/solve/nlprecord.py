@@ -41,6 +41,9 @@ SUFFIX = ".nlprec"
 SOURCES = ("transcription", "schedule", "problem.py", "model.py", "symbolic.py", "design.py",
            "solve/nlpcache.py", "solve/nlprecord.py")
 _SKIP = ("problem", "sym", "x", "f", "g")  # HybridNLP fields not stored
+# records kept at most (the least recently used removed beyond): each point of a sweep over a value that
+# enters only bounds has its own record (~1 MB for the shipped 500-knot ollie) but shares one library
+MAX_RECORDS = 32
 
 
 @functools.lru_cache(maxsize=1)
@@ -96,12 +99,16 @@ def _path(key: str) -> Path | None:
 def save(nlp) -> Path | None:
     """Write ``nlp``'s record (a full build) unless there is one or it gets none; returns its path or None.
     Never raises (a record is an optimisation)."""
+    from . import compiled
     from .nlpcache import fingerprint, probe_values
 
     try:
         key = transcription_key(nlp.problem, nlp.rule)
         path = None if key is None else _path(key)
         if path is None or path.is_file() or getattr(nlp, "lazy", False):
+            return None
+        e = compiled.entry(fingerprint(nlp))
+        if e is None or not (e.ready() or compiled.compiler()):  # no library now nor later: no use
             return None
         fields = {f.name: getattr(nlp, f.name) for f in dataclasses.fields(nlp) if f.name not in _SKIP}
         # a transition's impact and actuators are the problem's objects: taken from the problem at load
@@ -117,10 +124,26 @@ def save(nlp) -> Path | None:
         except BaseException:
             os.unlink(tmp)
             raise
+        _prune(path.parent)
         return path
     except Exception as exc:
         warnings.warn(f"ollie-mb: could not write the NLP record to the cache ({exc})", RuntimeWarning, stacklevel=2)
         return None
+
+
+def _prune(folder: Path) -> None:
+    """Remove the least recently used records beyond :data:`MAX_RECORDS` (a load touches its record)."""
+    recs = []
+    for p in folder.glob(f"*{SUFFIX}"):
+        try:
+            recs.append((p.stat().st_mtime, p))
+        except OSError:
+            pass
+    for _, p in sorted(recs, reverse=True)[MAX_RECORDS:]:
+        try:
+            p.unlink()
+        except OSError:
+            pass
 
 
 def _with_impact(tr, problem):
@@ -164,6 +187,10 @@ def load(problem, rule: str | None = None):
         nlp._probe_values = rec["probe"]
         if fingerprint(nlp) != rec["fingerprint"]:
             raise ValueError("its fingerprint does not match its probe values")
+        try:
+            os.utime(path)  # recently used (see _prune)
+        except OSError:
+            pass
         return nlp
     except Exception as exc:  # truncated, corrupt, foreign: never fatal
         warnings.warn(f"ollie-mb: the NLP record in the cache {path} is not usable "
