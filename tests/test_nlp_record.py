@@ -93,7 +93,8 @@ def test_lazy_nlp_holds_the_full_builds_numbers_and_solves_the_same(hopper, cach
     from ollie_mb.solve.solver import Solver
 
     S, ref, record = _full_and_library(hopper)
-    S2 = Solver.create(_problem(hopper))
+    seen = []
+    S2 = Solver.create(_problem(hopper), progress=seen.append)
     nlp = S2.nlp
     assert nlp.lazy
     assert S2._key == S._key
@@ -101,6 +102,7 @@ def test_lazy_nlp_holds_the_full_builds_numbers_and_solves_the_same(hopper, cach
     assert (nlp.n_x, nlp.n_g) == (S.nlp.x.shape[0], S.nlp.g.shape[0])
     got = S2.run()
     assert nlp.lazy  # nothing in a solve read x, f or g
+    assert seen and seen[-1]["iteration"] >= 1  # the progress callback sized from the bounds
     assert got.info["nlp_source"] == "compiled" and got.success
     assert got.info["iterations"] == ref.info["iterations"]
     assert got.info["objective"] == pytest.approx(ref.info["objective"], rel=1e-10)
