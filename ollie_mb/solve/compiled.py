@@ -34,8 +34,10 @@ given at load time and are not part of the library).
   A failure is written to ``KEY.log`` and ``KEY.failed`` in the cache (retried after a day
   or ``ollie-mb cache clear``), never raised.
 - **Load** (:func:`load`): the manifest's size and sha256 checked, the library's
-  ``nlp`` compared with the SX graph at the fingerprint's probe points; a library that
-  fails any check is moved aside with a warning and the SX ``nlpsol`` is used.
+  ``nlp`` compared with the SX graph at the fingerprint's probe points (with an NLP from
+  its on-disk record, :mod:`ollie_mb.solve.nlprecord`, with the probe values stored
+  there); a library that fails any check is moved aside with a warning and the SX
+  ``nlpsol`` is used.
 
 Location: ``$OLLIE_MB_CACHE`` (a directory; ``off``: no on-disk cache), else
 ``$XDG_CACHE_HOME/ollie-mb``, else ``~/.cache/ollie-mb``; the libraries under ``nlp/``.
@@ -176,7 +178,7 @@ def load(fp: str, nlp, options: dict) -> ca.Function | None:
         if man.get("sha256") != _sha256(e.lib):
             raise ValueError("its sha256 differs from the manifest's")
         ext = ca.external("nlp", str(e.lib))
-        nx, ng = int(nlp.x.shape[0]), int(nlp.g.shape[0])
+        nx, ng = nlp.n_x, nlp.n_g
         if ext.size1_in(0) != nx or ext.size1_out(1) != ng:
             raise ValueError(f"its NLP differs from this one ({ext.size1_in(0)} variables and {ext.size1_out(1)} "
                              f"rows, not {nx} and {ng})")
