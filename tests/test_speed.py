@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pathlib import Path
 
 from conftest import run_cli
 
@@ -214,6 +215,36 @@ def test_side_job_returns_its_value_and_reports_its_failure(tmp_path, monkeypatc
     with pytest.raises((BackgroundError, ValueError), match="no figure today"):
         bad.wait()
 
+
+
+def test_prepared_side_job_imports_first_then_runs_the_job_it_is_sent(tmp_path):
+    """``prepare`` forks a child that imports its module before the job exists; ``submit`` sends the job
+    pickled and its value comes back; a job that does not pickle runs through ``start``; an unused
+    child is released without waiting for it."""
+    import os
+    import time
+
+    from ollie_mb.cli.background import BackgroundError, prepare
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no fork here: side jobs run inline")
+    drawer = prepare("json")
+    assert drawer is not None and drawer.pid
+    job = drawer.submit(_write_and_say, tmp_path / "a.txt", "drawn")
+    assert job.wait() == str(tmp_path / "a.txt") and (tmp_path / "a.txt").read_text() == "drawn"
+    bad = prepare("json").submit(_fail, "no figure today")
+    with pytest.raises(BackgroundError, match="no figure today"):
+        bad.wait()
+    unpicklable = prepare("json").submit(lambda path: Path(path).write_text("inline"), tmp_path / "b.txt")
+    unpicklable.wait()
+    assert (tmp_path / "b.txt").read_text() == "inline"
+    missing = prepare("no_such_module_here").submit(_write_and_say, tmp_path / "c.txt", "x")
+    with pytest.raises(BackgroundError, match="no_such_module_here"):
+        missing.wait()  # the child could not import: its message, not a hang
+    t0 = time.monotonic()
+    unused = prepare("json", None)
+    unused.close()
+    assert time.monotonic() - t0 < 5 and unused.pid is None
 
 def _sleep_then_write(path):
     import time

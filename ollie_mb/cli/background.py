@@ -10,6 +10,12 @@ with the child's message when it failed.  The job writes its own output (a
 figure goes through a temporary file and a rename: nothing half-written
 survives a failure or an interrupt).
 
+:func:`prepare` forks the child *before* the long work (the solve) instead: it imports what
+the job needs (matplotlib: 0.6 s) on the second core while this process solves, then
+waits for the job, which :meth:`Prepared.submit` sends it pickled; so after the solve only
+the drawing itself is left beside the verification.  A job that does not pickle, or a
+child that is gone, falls back to :func:`start`.
+
 Measured and not used for the sweep's figures: five small figures drawn in
 forked children of the sweep's client took 1.9-2.5 s against 0.8 s one after
 the other (load average 7.8): a fork of a large process and a figure of
@@ -124,3 +130,93 @@ def _plain(value):
     """The job's value as JSON carries it (a path becomes its text)."""
     return str(value) if isinstance(value, os.PathLike) else value
 
+
+
+class Prepared:
+    """A forked child that imported a job's modules and waits for one job on a pipe (:func:`prepare`)."""
+
+    def __init__(self, pid: int, w_job: int, r_result: int):
+        self.pid, self.w_job, self.r_result = pid, w_job, r_result
+
+    def submit(self, fn, *args, **kwargs) -> Job:
+        """Hand ``fn(*args, **kwargs)`` (picklable: a module-level function and plain data) to the waiting
+        child; :func:`start` instead when that cannot be done."""
+        import pickle
+
+        if self.pid is None:
+            return start(fn, *args, **kwargs)
+        try:
+            payload = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+            with os.fdopen(self.w_job, "wb", closefd=True) as f:  # the child reads it all, then runs it
+                self.w_job = None
+                f.write(payload)
+        except (pickle.PicklingError, TypeError, AttributeError, OSError):
+            self.close()
+            return start(fn, *args, **kwargs)
+        job = Job(self.pid, self.r_result)
+        self.pid = self.r_result = None
+        return job
+
+    def close(self) -> None:
+        """Release an unused child: its job pipe closes, so it leaves once its imports are done (reaped
+        here if it already has; else by init when this process ends: no wait, no signal race)."""
+        for fd in (self.w_job, self.r_result):
+            if fd is not None:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        self.w_job = self.r_result = None
+        if self.pid is not None:
+            try:
+                os.waitpid(self.pid, os.WNOHANG)
+            except OSError:
+                pass
+            self.pid = None
+
+
+def prepare(module: str, warm: str | None = None) -> "Prepared | None":
+    """Fork a child now that imports ``module`` (and calls its function ``warm``, e.g. matplotlib's
+    import) and then waits for one job (:meth:`Prepared.submit`); None where there is no ``os.fork``."""
+    if not hasattr(os, "fork") or os.environ.get("OLLIE_MB_NO_FORK"):
+        return None
+    sys.stdout.flush()
+    sys.stderr.flush()
+    r_job, w_job = os.pipe()
+    r_res, w_res = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: import, wait for the job (none: leave quietly), run it like start()'s child
+        code = 0
+        try:
+            import importlib
+            import pickle
+            import signal
+
+            signal.signal(signal.SIGTERM, _leave)
+            os.close(w_job)
+            os.close(r_res)
+            failed = None
+            try:
+                mod = importlib.import_module(module)
+                if warm:
+                    getattr(mod, warm)()
+            except Exception as exc:  # noqa: BLE001 - reported once the job came (the pipe stays open till then)
+                failed = exc
+            with os.fdopen(r_job, "rb") as f:
+                data = f.read()
+            if data and failed is not None:
+                raise failed
+            if data:
+                fn, args, kwargs = pickle.loads(data)
+                os.write(w_res, json.dumps(_plain(fn(*args, **kwargs))).encode("utf-8"))
+        except BaseException as exc:  # noqa: BLE001 - everything ends the child, with its message
+            code = 130 if isinstance(exc, KeyboardInterrupt) else 1
+            try:
+                os.write(w_res, f"{type(exc).__name__}: {exc}".encode("utf-8", "replace"))
+            except OSError:
+                pass
+        finally:
+            os._exit(code)
+    os.close(r_job)
+    os.close(w_res)
+    return Prepared(pid, w_job, r_res)

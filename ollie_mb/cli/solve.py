@@ -36,7 +36,7 @@ EXIT_VERIFY_FAILED = 3  # solved, but the independent re-simulation rejects the 
 
 
 def cmd_solve(args) -> int:
-    from ..solve.solver import Solver, check_ipopt_options
+    from ..solve.solver import check_ipopt_options
     from ..trajectory import Trajectory
 
     sch, rule = _load(args)
@@ -52,6 +52,22 @@ def cmd_solve(args) -> int:
     opts = sch.spec.solver
     check_ipopt_options(opts, str(sch.path))  # IPOPT's own verdict on the options, before anything is touched
     print(f"solving '{sch.spec.name}' ({sch.total_knots} knots) on {sch.model.path.name} ...", flush=True)
+    from .background import prepare
+
+    # the figure's process, forked now: it imports matplotlib on the other core while this one solves
+    drawer = None if args.no_plot else prepare("ollie_mb.plots", "_mpl")
+    try:
+        return _solve_verify_write(args, sch, rule, out, warm, opts, drawer)
+    finally:
+        if drawer is not None:
+            drawer.close()  # not used (a failure before the figure): it leaves
+
+
+def _solve_verify_write(args, sch, rule, out, warm, opts, drawer) -> int:
+    """``cmd_solve`` after the checks: build, solve, then verify and write (the figure drawn by ``drawer``)."""
+    from ..solve.solver import Solver
+    from .background import cancel, start
+
     with _exit_at_once_on_signals():
         print("  building the NLP ...", end="", flush=True)
         t0 = time.perf_counter()
@@ -68,13 +84,18 @@ def cmd_solve(args) -> int:
               + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
         traj = solver.run(warm=warm)
     optimal = optimal_design_schedule(sch, traj)
-    from .background import cancel, start
-
     plot = None
     if not args.no_plot:  # drawn in a forked process while this one verifies (ollie_mb/cli/background.py)
         from ..plots import plot_trajectory
 
-        plot = start(plot_trajectory, traj, out / "trajectory.png", model=sch.model)
+        if drawer is not None:
+            import copy
+
+            shown = copy.copy(traj)
+            shown.problem = None  # the figure needs the knots and info, not the problem (nor its pickling)
+            plot = drawer.submit(plot_trajectory, shown, out / "trajectory.png", model=sch.model)
+        else:
+            plot = start(plot_trajectory, traj, out / "trajectory.png", model=sch.model)
     try:
         return _verify_and_write(args, sch, optimal, traj, out, opts, plot)
     finally:
