@@ -20,6 +20,32 @@ def repo() -> Path:
     return REPO
 
 
+@pytest.fixture()
+def compiled_cache(tmp_path, monkeypatch):
+    """An empty on-disk cache of compiled NLPs in ``tmp_path`` (``OLLIE_MB_CACHE``; skips without a C compiler);
+    the folder of its libraries.  The in-process solver cache is cleared around the test, and nothing queued is
+    left for pytest's exit to build."""
+    from ollie_mb.solve import compiled
+    from ollie_mb.solve.nlpcache import NLPSOL_CACHE
+
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler")
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("OLLIE_MB_CACHE", str(folder))
+    NLPSOL_CACHE.clear()
+    yield folder / "nlp"
+    NLPSOL_CACHE.clear()
+    compiled._PENDING.clear()
+
+
+@pytest.fixture(scope="session")
+def hopper(tmp_path_factory):
+    """The tiny hopper model of tests/tiny_problem.py (a temporary URDF)."""
+    from tiny_problem import hopper_model
+
+    return hopper_model(tmp_path_factory.mktemp("hopper"))
+
+
 @pytest.fixture(scope="session")
 def coarse_ollie():
     """The default ollie solved on a coarse grid (10 knots per phase), shared by tests."""

@@ -26,23 +26,8 @@ pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="the background 
 
 
 @pytest.fixture()
-def cache(tmp_path, monkeypatch):
-    from ollie_mb.solve import compiled
-    from ollie_mb.solve.nlpcache import NLPSOL_CACHE
-
-    if compiled.compiler() is None:
-        pytest.skip("no C compiler")
-    folder = tmp_path / "cache"
-    monkeypatch.setenv("OLLIE_MB_CACHE", str(folder))
-    NLPSOL_CACHE.clear()
-    yield folder / "nlp"
-    NLPSOL_CACHE.clear()
-    compiled._PENDING.clear()  # nothing left for pytest's exit to build
-
-
-@pytest.fixture(scope="module")
-def hopper(tmp_path_factory):
-    return hopper_model(tmp_path_factory.mktemp("hopper"))
+def cache(compiled_cache):
+    return compiled_cache  # the folder of the libraries (tests/conftest.py)
 
 
 def _problem(model, cache="compiled", **kw):

@@ -103,23 +103,52 @@ def start(fn, *args, **kwargs) -> Job:
     r, w = os.pipe()
     pid = os.fork()
     if pid == 0:  # the child: do the job, report a failure on the pipe, never return into the caller
-        code = 0
-        try:
-            import signal
-
-            signal.signal(signal.SIGTERM, _leave)  # cancel(): raise here, so a file being written is cleaned up
-            os.close(r)
-            os.write(w, json.dumps(_plain(fn(*args, **kwargs))).encode("utf-8"))
-        except BaseException as exc:  # noqa: BLE001 - everything ends the child, with its message
-            code = 130 if isinstance(exc, KeyboardInterrupt) else 1
-            try:
-                os.write(w, f"{type(exc).__name__}: {exc}".encode("utf-8", "replace"))
-            except OSError:
-                pass
-        finally:
-            os._exit(code)
+        os.close(r)
+        _child(w, lambda: fn(*args, **kwargs))
     os.close(w)
     return Job(pid, r)
+
+
+def _child(w: int, job) -> None:
+    """A forked child's life: ``job()``'s value as JSON on ``w``, or its exception's message (exit 1, 130 for
+    an interruption); SIGTERM (:func:`cancel`) raises, so a file being written is cleaned up.  Never returns."""
+    code = 0
+    try:
+        import signal
+
+        signal.signal(signal.SIGTERM, _leave)
+        os.write(w, json.dumps(_plain(job())).encode("utf-8"))
+    except BaseException as exc:  # noqa: BLE001 - everything ends the child, with its message
+        code = 130 if isinstance(exc, KeyboardInterrupt) else 1
+        try:
+            os.write(w, f"{type(exc).__name__}: {exc}".encode("utf-8", "replace"))
+        except OSError:
+            pass
+    finally:
+        os._exit(code)
+
+
+def _prepared_job(r_job: int, module: str, warm: str | None):
+    """In a :func:`prepare` child: import ``module`` (and call ``warm``), then run the job read from ``r_job``
+    (None when the pipe closes without one); an import failure is raised once the job came."""
+    import importlib
+    import pickle
+
+    failed = None
+    try:
+        mod = importlib.import_module(module)
+        if warm:
+            getattr(mod, warm)()
+    except Exception as exc:  # noqa: BLE001 - reported once the job came (the pipe stays open till then)
+        failed = exc
+    with os.fdopen(r_job, "rb") as f:
+        data = f.read()
+    if not data:
+        return None
+    if failed is not None:
+        raise failed
+    fn, args, kwargs = pickle.loads(data)
+    return fn(*args, **kwargs)
 
 
 def _leave(signum, frame):
@@ -186,37 +215,9 @@ def prepare(module: str, warm: str | None = None) -> "Prepared | None":
     r_res, w_res = os.pipe()
     pid = os.fork()
     if pid == 0:  # the child: import, wait for the job (none: leave quietly), run it like start()'s child
-        code = 0
-        try:
-            import importlib
-            import pickle
-            import signal
-
-            signal.signal(signal.SIGTERM, _leave)
-            os.close(w_job)
-            os.close(r_res)
-            failed = None
-            try:
-                mod = importlib.import_module(module)
-                if warm:
-                    getattr(mod, warm)()
-            except Exception as exc:  # noqa: BLE001 - reported once the job came (the pipe stays open till then)
-                failed = exc
-            with os.fdopen(r_job, "rb") as f:
-                data = f.read()
-            if data and failed is not None:
-                raise failed
-            if data:
-                fn, args, kwargs = pickle.loads(data)
-                os.write(w_res, json.dumps(_plain(fn(*args, **kwargs))).encode("utf-8"))
-        except BaseException as exc:  # noqa: BLE001 - everything ends the child, with its message
-            code = 130 if isinstance(exc, KeyboardInterrupt) else 1
-            try:
-                os.write(w_res, f"{type(exc).__name__}: {exc}".encode("utf-8", "replace"))
-            except OSError:
-                pass
-        finally:
-            os._exit(code)
+        os.close(w_job)
+        os.close(r_res)
+        _child(w_res, lambda: _prepared_job(r_job, module, warm))
     os.close(r_job)
     os.close(w_res)
     return Prepared(pid, w_job, r_res)

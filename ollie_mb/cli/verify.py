@@ -21,6 +21,23 @@ def _nonneg(text: str) -> float:
     return v
 
 
+# option, key of DEFAULT_TOLERANCES, metavar, what it bounds (units in the metavar)
+TOLERANCE_OPTIONS = (
+    ("--tol-position", "position_mm", "MM", "re-simulated length error and position jumps, mm"),
+    ("--tol-angle", "angle_mrad", "MRAD", "re-simulated angle error, mrad"),
+    ("--tol-velocity", "velocity_mm_s", "MM/S", "re-simulated linear-velocity error, mm/s"),
+    ("--tol-angular-velocity", "angular_mrad_s", "MRAD/S", "re-simulated angular-velocity error, mrad/s"),
+    ("--tol-force-rel", "force_rel", "X", "contact-force error as a fraction of the total weight"),
+    ("--tol-penetration", "penetration_mm", "MM", "depth of a point below its height, and an active contact's gap, mm"),
+    ("--tol-bounds", "bounds", "X", "bound and constraint violation, SI units (forces x weight)"),
+    ("--tol-impact", "impact_mm_s", "MM/S", "post-impact velocity against the declared law, mm/s or mrad/s"),
+)
+
+
+def _dest(key: str) -> str:
+    return "tol_" + key
+
+
 def add_command(subparsers, argv: list[str] | None = None) -> None:
     """Register ``ollie-mb verify DIR [--tol-* ...]``."""
     d = DEFAULT_TOLERANCES
@@ -32,22 +49,9 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
     p.add_argument("folder", metavar="DIR", help="a folder with trajectory.csv and solution.json")
     p.add_argument("--schedule", metavar="FILE", help="the schedule file to use instead of the one recorded in solution.json "
                                                       "(its sha256 must still match the recorded one)")
-    p.add_argument("--tol-position", type=_nonneg, metavar="MM", default=d["position_mm"],
-                   help=f"re-simulated length error and position jumps, mm (default {d['position_mm']:g})")
-    p.add_argument("--tol-angle", type=_nonneg, metavar="MRAD", default=d["angle_mrad"],
-                   help=f"re-simulated angle error, mrad (default {d['angle_mrad']:g})")
-    p.add_argument("--tol-velocity", type=_nonneg, metavar="MM/S", default=d["velocity_mm_s"],
-                   help=f"re-simulated linear-velocity error, mm/s (default {d['velocity_mm_s']:g})")
-    p.add_argument("--tol-angular-velocity", type=_nonneg, metavar="MRAD/S", default=d["angular_mrad_s"],
-                   help=f"re-simulated angular-velocity error, mrad/s (default {d['angular_mrad_s']:g})")
-    p.add_argument("--tol-force-rel", type=_nonneg, metavar="X", default=d["force_rel"],
-                   help=f"contact-force error as a fraction of the total weight (default {d['force_rel']:g})")
-    p.add_argument("--tol-penetration", type=_nonneg, metavar="MM", default=d["penetration_mm"],
-                   help=f"depth of a point below its height, and an active contact's gap, mm (default {d['penetration_mm']:g})")
-    p.add_argument("--tol-bounds", type=_nonneg, metavar="X", default=d["bounds"],
-                   help=f"bound and constraint violation, SI units (forces x weight) (default {d['bounds']:g})")
-    p.add_argument("--tol-impact", type=_nonneg, metavar="MM/S", default=d["impact_mm_s"],
-                   help=f"post-impact velocity against the declared law, mm/s or mrad/s (default {d['impact_mm_s']:g})")
+    for flag, key, metavar, what in TOLERANCE_OPTIONS:
+        p.add_argument(flag, type=_nonneg, metavar=metavar, default=d[key], dest=_dest(key),
+                       help=f"{what} (default {d[key]:g})")
     p.add_argument("--no-shadow", action="store_true",
                    help="judge every phase by its open-loop re-simulation from the first knot only (no shadowing correction "
                         "of the first knot for open-loop unstable phases)")
@@ -62,9 +66,7 @@ def cmd_verify(args) -> int:
 
     traj = Trajectory.read(args.folder)
     prob = problem_of(traj, args.schedule)  # a folder: the recorded schedule, as a problem
-    tol = {"position_mm": args.tol_position, "angle_mrad": args.tol_angle, "velocity_mm_s": args.tol_velocity,
-           "angular_mrad_s": args.tol_angular_velocity, "force_rel": args.tol_force_rel,
-           "penetration_mm": args.tol_penetration, "bounds": args.tol_bounds, "impact_mm_s": args.tol_impact}
+    tol = {key: getattr(args, _dest(key)) for _, key, _, _ in TOLERANCE_OPTIONS}
     rep = verify_trajectory(traj, prob, tol, shadow=not args.no_shadow)
     i = traj.info
     title = (f"verify {args.folder}: '{prob.name}', {len(traj.t)} knots, {traj.rule} rule, "

@@ -29,9 +29,8 @@ motion-controlled joints remain the rule's integral of their accelerations (what
 :mod:`ollie_mb.verify` re-simulates; the free joints must move every active contact
 along its normal, as they must for the forces to be determined at all).  Two new rows
 and two new variables per contact and knot: the rows stay consistent, and the slacks
-come out at the size of the rule's truncation error (the default ollie: the position
-slack at most 0.57 µm per interval in ``back_only``, where the drift it removes was
-0.018 mm over the phase).
+come out at the size of the rule's truncation error (measured on the shipped schedule:
+experiments/README.md, tracking, "Round five").
 """
 
 from __future__ import annotations
@@ -73,21 +72,10 @@ def projection_rows(lay, G, L, k: int) -> None:
     """Phase ``L``'s active contacts on the ground and at rest along the normal at knot ``k`` (the projection, see
     the module docstring): the rows a knot's projected update must meet; where the bounds fix a row's variables
     (the trajectory's last knot), a check instead of a row."""
-    sym, q, v, local = lay.sym, lay.Q[k], lay.Vv[k], k - L.start
+    q, v, local = lay.Q[k], lay.Vv[k], k - L.start
     for c in L.contacts:
-        rows = [("position", "on the ground", lay.point_z(c, q), "m"),
-                ("velocity", "at rest along the normal", (sym.jacobian(lay.points[c])(q) @ v)[2], "m/s")]
-        for kind, what, expr, unit in rows:
-            val = (fixed_value(expr, [(q, lay.q_idx[k]), (v, lay.v_idx[k])] + lay.design_block, lay.lbx, lay.ubx)
-                   if k == lay.T - 1 else None)
-            if val is None:
-                G.add(expr, f"phase {L.name}, knot {local}: contact {c} {what} (projection)")
-            elif abs(val) > 1e-9:
-                source = lay.problem.source[0] if lay.problem.source else f"problem '{lay.problem.name}'"
-                raise ScheduleError(
-                    f"{source}: final.{kind} gives point '{c}' {val:+.4g} {unit} where phase '{L.name}' holds it "
-                    f"{what}; expected final conditions consistent with the contacts")
-
+        for row in _ground_rows(lay, c, q, v, velocity=True):
+            _row_or_check(lay, G, L, c, k, row, f"knot {local}", "final", fixed=k == lay.T - 1, suffix=" (projection)")
 
 def project_defects(lay, L, k: int, dq, dv) -> tuple:
     """The interval ``k -> k+1``'s defects ``dq, dv`` (in the defects' scale, divided by the phase's nominal step)
@@ -95,8 +83,8 @@ def project_defects(lay, L, k: int, dq, dv) -> tuple:
     contacts' normal Jacobian, one row per contact; ``S^T S`` keeps the free joints' entries; see the module
     docstring); unchanged without a projection on that interval.
 
-    (Along ``M_ff^-1 J_f^T`` instead, a normal impulse, for either slack or both: the same optimum within 1e-3 of
-    the objective and the same re-simulation error on the default ollie, 18-24 iterations against 18.)"""
+    (Along ``M_ff^-1 J_f^T`` instead, a normal impulse, for either slack or both: measured and not kept,
+    experiments/README.md, tracking, "Round five".)"""
     proj = lay.projections[k] if lay.projections else None
     if proj is None:
         return dq, dv
@@ -114,20 +102,32 @@ def project_defects(lay, L, k: int, dq, dv) -> tuple:
 def _first_knot_rows(lay, G, L, c: str) -> None:
     """The trajectory starts on the ground (and, at acceleration level, at rest along the normal):
     rows where the initial conditions leave freedom, a check where they fix everything."""
-    sym, q, v = lay.sym, lay.Q[0], lay.Vv[0]
-    rows = [("position", "on the ground", lay.point_z(c, q), "m")]
-    if lay.rule.contact_level == "acceleration":
-        rows.append(("velocity", "at rest along the normal", (sym.jacobian(lay.points[c])(q) @ v)[2], "m/s"))
-    for kind, what, expr, unit in rows:
-        val = fixed_value(expr, [(q, lay.q_idx[0]), (v, lay.v_idx[0])] + lay.design_block, lay.lbx, lay.ubx)
-        if val is None:
-            G.add(expr, f"phase {L.name}, knot 0: contact {c} {what}")
-        elif abs(val) > 1e-9:
-            source = lay.problem.source[0] if lay.problem.source else f"problem '{lay.problem.name}'"
-            raise ScheduleError(
-                f"{source}: initial.{kind} gives point '{c}' {val:+.4g} {unit} where phase "
-                f"'{L.name}' holds it {what}; expected initial conditions consistent with the contacts")
+    velocity = lay.rule.contact_level == "acceleration"
+    for row in _ground_rows(lay, c, lay.Q[0], lay.Vv[0], velocity):
+        _row_or_check(lay, G, L, c, 0, row, "knot 0", "initial", fixed=True)
 
+
+def _ground_rows(lay, c: str, q, v, velocity: bool) -> list:
+    """``(kind, what, expression, unit)`` of point ``c`` on its ground, and at rest along the normal if ``velocity``."""
+    rows = [("position", "on the ground", lay.point_z(c, q), "m")]
+    if velocity:
+        rows.append(("velocity", "at rest along the normal", (lay.sym.jacobian(lay.points[c])(q) @ v)[2], "m/s"))
+    return rows
+
+
+def _row_or_check(lay, G, L, c: str, k: int, row, where: str, end: str, fixed: bool, suffix: str = "") -> None:
+    """Add ``row`` (knot ``k``'s) as a constraint, or, when ``fixed`` may hold and the bounds fix every variable it
+    depends on, check it instead: a value off zero is a :class:`ScheduleError` naming the ``end`` conditions."""
+    kind, what, expr, unit = row
+    val = (fixed_value(expr, [(lay.Q[k], lay.q_idx[k]), (lay.Vv[k], lay.v_idx[k])] + lay.design_block, lay.lbx, lay.ubx)
+           if fixed else None)
+    if val is None:
+        G.add(expr, f"phase {L.name}, {where}: contact {c} {what}{suffix}")
+    elif abs(val) > 1e-9:
+        source = lay.problem.source[0] if lay.problem.source else f"problem '{lay.problem.name}'"
+        raise ScheduleError(
+            f"{source}: {end}.{kind} gives point '{c}' {val:+.4g} {unit} where phase '{L.name}' holds it {what}; "
+            f"expected {end} conditions consistent with the contacts")
 
 def clearance_rows(lay, G, L, k: int) -> None:
     """Every clearance point of phase ``L`` at or above its ground at knot ``k`` (none at a shared first knot,
