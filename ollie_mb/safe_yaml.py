@@ -15,6 +15,8 @@ The module knows YAML only; what the values mean is the schema's business.
 
 from __future__ import annotations
 
+import functools
+
 import yaml
 from yaml.composer import Composer
 from yaml.nodes import MappingNode, ScalarNode, SequenceNode
@@ -116,8 +118,17 @@ StrictLoader.add_constructor("tag:yaml.org,2002:int", StrictLoader.construct_yam
 def load(text: str, source: str = "<text>"):
     """``yaml.safe_load(text)`` with the guards of this module; ``source`` names the file in messages.
 
-    Raises :class:`YAMLInputError` for the guards and ``yaml.YAMLError`` for malformed YAML.
+    Raises :class:`YAMLInputError` for the guards and ``yaml.YAMLError`` for malformed YAML.  A text
+    parsed before in this process (the CLI reads the default schedule for its help texts, then
+    loads it: 45 ms a parse) is not parsed again: a deep copy of the first result is returned.
     """
+    import copy
+
+    return copy.deepcopy(_parsed(text, source))
+
+
+@functools.lru_cache(maxsize=16)
+def _parsed(text: str, source: str):
     loader = StrictLoader(text)
     loader.source = source
     try:

@@ -240,6 +240,16 @@ class _Bound:
         return f"{self.fn.name()} with p bound"
 
 
+def mapped(fn, n: int):
+    """``fn`` (a traced function, or one with its design vector bound) evaluated on ``n`` columns in one call
+    (CasADi's ``map``; an input given as one column is the same for all): per-knot numeric work without a
+    Python call per knot."""
+    if isinstance(fn, _Bound):  # map the function, keep its design vector (one column, broadcast)
+        m = fn.fn.map(n)
+        return lambda *args: m(*args, fn.p)
+    return fn.map(n)
+
+
 # --- the model ---------------------------------------------------------------
 
 

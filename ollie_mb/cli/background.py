@@ -29,6 +29,36 @@ import os
 import sys
 
 
+_NO_CONTEXT = object()  # prepare() without a context
+# this process's ends of the pipes to its prepared children: a child forked later closes them, or a
+# sibling would hold a job pipe open and its child would wait for the end of the job until that sibling
+# ends (measured: the figure's job read only after the verifier's exit)
+_OPEN_ENDS: set[int] = set()
+
+
+def _fork() -> int:
+    """``os.fork()``; in the child, the parent's ends of other prepared children's pipes closed."""
+    pid = os.fork()
+    if pid == 0:
+        for fd in list(_OPEN_ENDS):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        _OPEN_ENDS.clear()
+    return pid
+
+
+def _close_end(fd) -> None:
+    if fd is None:
+        return
+    _OPEN_ENDS.discard(fd)
+    try:
+        os.close(fd)
+    except OSError:
+        pass
+
+
 class BackgroundError(RuntimeError):
     """The side job failed; the message is the child's exception."""
 
@@ -52,7 +82,7 @@ class Job:
             if not data:
                 break
             chunks.append(data)
-        os.close(self.fd)
+        _close_end(self.fd)
         _, status = os.waitpid(self.pid, 0)
         self.pid = None
         code = os.waitstatus_to_exitcode(status)
@@ -83,10 +113,7 @@ def cancel(job: "Job | None") -> None:
             time.sleep(0.01)
     except OSError:
         pass
-    try:
-        os.close(job.fd)
-    except OSError:
-        pass
+    _close_end(job.fd)
     job.pid = None
 
 
@@ -101,7 +128,7 @@ def start(fn, *args, **kwargs) -> Job:
     sys.stdout.flush()
     sys.stderr.flush()
     r, w = os.pipe()
-    pid = os.fork()
+    pid = _fork()
     if pid == 0:  # the child: do the job, report a failure on the pipe, never return into the caller
         os.close(r)
         _child(w, lambda: fn(*args, **kwargs))
@@ -128,17 +155,19 @@ def _child(w: int, job) -> None:
         os._exit(code)
 
 
-def _prepared_job(r_job: int, module: str, warm: str | None):
-    """In a :func:`prepare` child: import ``module`` (and call ``warm``), then run the job read from ``r_job``
-    (None when the pipe closes without one); an import failure is raised once the job came."""
+def _prepared_job(r_job: int, module: str, warm: str | None, context=_NO_CONTEXT):
+    """In a :func:`prepare` child: import ``module`` (and call ``warm``: with ``context`` when one was given,
+    its value then handed to the job as ``prepared=``), then run the job read from ``r_job`` (None when the
+    pipe closes without one); an import failure is raised once the job came."""
     import importlib
     import pickle
 
     failed = None
+    state = None
     try:
         mod = importlib.import_module(module)
         if warm:
-            getattr(mod, warm)()
+            state = getattr(mod, warm)() if context is _NO_CONTEXT else getattr(mod, warm)(context)
     except Exception as exc:  # noqa: BLE001 - reported once the job came (the pipe stays open till then)
         failed = exc
     with os.fdopen(r_job, "rb") as f:
@@ -148,6 +177,8 @@ def _prepared_job(r_job: int, module: str, warm: str | None):
     if failed is not None:
         raise failed
     fn, args, kwargs = pickle.loads(data)
+    if context is not _NO_CONTEXT:
+        kwargs["prepared"] = state
     return fn(*args, **kwargs)
 
 
@@ -164,24 +195,32 @@ def _plain(value):
 class Prepared:
     """A forked child that imported a job's modules and waits for one job on a pipe (:func:`prepare`)."""
 
-    def __init__(self, pid: int, w_job: int, r_result: int):
+    def __init__(self, pid: int, w_job: int, r_result: int, module: str = "", warm: str | None = None,
+                 context=_NO_CONTEXT):
         self.pid, self.w_job, self.r_result = pid, w_job, r_result
+        self.module, self.warm, self.context = module, warm, context
+
+    def _fallback(self, fn, args, kwargs) -> Job:
+        if self.context is _NO_CONTEXT:
+            return start(fn, *args, **kwargs)
+        return start(_with_prepared, self.module, self.warm, self.context, fn, args, kwargs)
 
     def submit(self, fn, *args, **kwargs) -> Job:
         """Hand ``fn(*args, **kwargs)`` (picklable: a module-level function and plain data) to the waiting
-        child; :func:`start` instead when that cannot be done."""
+        child; :func:`start` instead when that cannot be done (with a context: ``warm(context)`` first, there)."""
         import pickle
 
         if self.pid is None:
-            return start(fn, *args, **kwargs)
+            return self._fallback(fn, args, kwargs)
         try:
             payload = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+            _OPEN_ENDS.discard(self.w_job)
             with os.fdopen(self.w_job, "wb", closefd=True) as f:  # the child reads it all, then runs it
                 self.w_job = None
                 f.write(payload)
         except (pickle.PicklingError, TypeError, AttributeError, OSError):
             self.close()
-            return start(fn, *args, **kwargs)
+            return self._fallback(fn, args, kwargs)
         job = Job(self.pid, self.r_result)
         self.pid = self.r_result = None
         return job
@@ -190,11 +229,7 @@ class Prepared:
         """Release an unused child: its job pipe closes, so it leaves once its imports are done (reaped
         here if it already has; else by init when this process ends: no wait, no signal race)."""
         for fd in (self.w_job, self.r_result):
-            if fd is not None:
-                try:
-                    os.close(fd)
-                except OSError:
-                    pass
+            _close_end(fd)
         self.w_job = self.r_result = None
         if self.pid is not None:
             try:
@@ -204,20 +239,33 @@ class Prepared:
             self.pid = None
 
 
-def prepare(module: str, warm: str | None = None) -> "Prepared | None":
+def prepare(module: str, warm: str | None = None, context=_NO_CONTEXT) -> "Prepared | None":
     """Fork a child now that imports ``module`` (and calls its function ``warm``, e.g. matplotlib's
-    import) and then waits for one job (:meth:`Prepared.submit`); None where there is no ``os.fork``."""
+    import) and then waits for one job (:meth:`Prepared.submit`); None where there is no ``os.fork``.
+
+    With ``context`` (an object of this process, inherited by the fork: nothing is pickled) the child
+    calls ``warm(context)`` and hands what it returns to the job as the keyword ``prepared`` (the
+    verifier: the schedule in, its problem and SciPy's integrators ready, while this process solves)."""
     if not hasattr(os, "fork") or os.environ.get("OLLIE_MB_NO_FORK"):
         return None
     sys.stdout.flush()
     sys.stderr.flush()
     r_job, w_job = os.pipe()
     r_res, w_res = os.pipe()
-    pid = os.fork()
+    pid = _fork()
     if pid == 0:  # the child: import, wait for the job (none: leave quietly), run it like start()'s child
         os.close(w_job)
         os.close(r_res)
-        _child(w_res, lambda: _prepared_job(r_job, module, warm))
+        _child(w_res, lambda: _prepared_job(r_job, module, warm, context))
     os.close(r_job)
     os.close(w_res)
-    return Prepared(pid, w_job, r_res)
+    _OPEN_ENDS.update((w_job, r_res))
+    return Prepared(pid, w_job, r_res, module, warm, context)
+
+
+def _with_prepared(module: str, warm: str, context, fn, args, kwargs):
+    """A prepared job run without its prepared child: ``warm(context)`` here, then the job with it."""
+    import importlib
+
+    kwargs = dict(kwargs, prepared=getattr(importlib.import_module(module), warm)(context))
+    return fn(*args, **kwargs)

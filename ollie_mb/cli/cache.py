@@ -1,4 +1,5 @@
-"""``ollie-mb cache``: the on-disk cache of compiled NLP functions (:mod:`ollie_mb.solve.compiled`).
+"""``ollie-mb cache``: the on-disk cache of compiled NLP functions (:mod:`ollie_mb.solve.compiled`) and of
+recorded verdicts (:mod:`ollie_mb.cachedir`).
 
 ``status`` lists the libraries, failed builds and builds in progress; ``clear`` removes them; ``build``
 compiles the libraries of a schedule (its grid and its coarse grid) in the foreground, which a solve
@@ -59,7 +60,12 @@ def cmd_cache(args) -> int:
     if folder is None:
         raise InputError("OLLIE_MB_CACHE=off: the on-disk cache is off; expected a folder (or unset for ~/.cache/ollie-mb)")
     if args.action == "clear":
+        from ..cachedir import clear_verdicts
+
         print(f"removed {compiled.clear(folder)} files from {folder}")
+        n = clear_verdicts()
+        if n:
+            print(f"removed {n} recorded verdicts (URDF validations) from {folder.parent / 'verdicts'}")
         return 0
     from ..schedule import load_schedule
     from ..solve import nlprecord

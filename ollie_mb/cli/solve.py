@@ -54,16 +54,60 @@ def cmd_solve(args) -> int:
     print(f"solving '{sch.spec.name}' ({sch.total_knots} knots) on {sch.model.path.name} ...", flush=True)
     from .background import prepare
 
-    # the figure's process, forked now: it imports matplotlib on the other core while this one solves
+    # the figure's and the verification's processes, forked now: they import matplotlib, SciPy and the
+    # checks on the other core while this one solves (this one then never imports SciPy on a warm run)
     drawer = None if args.no_plot else prepare("ollie_mb.plots", "_mpl")
+    verifier = None if args.no_verify else prepare("ollie_mb.cli.solve", "_verifier_ready", context=sch)
     try:
-        return _solve_verify_write(args, sch, rule, out, warm, opts, drawer)
+        return _solve_verify_write(args, sch, rule, out, warm, opts, drawer, verifier)
     finally:
-        if drawer is not None:
-            drawer.close()  # not used (a failure before the figure): it leaves
+        for child in (drawer, verifier):
+            if child is not None:
+                child.close()  # not used (a failure before the figure, an unsolved point): it leaves
 
 
-def _solve_verify_write(args, sch, rule, out, warm, opts, drawer) -> int:
+def _verifier_ready(schedule):
+    """In the verifier's forked child, while the solve runs: the schedule's problem, SciPy's integrator and
+    the checks imported (the job, :func:`_verify_json`, gets the problem as ``prepared``)."""
+    import scipy.integrate  # noqa: F401 - the re-simulation's integrator
+    import scipy.linalg.lapack  # noqa: F401 - its KKT solves
+
+    from ..problem import as_problem
+    from ..verify import verify_trajectory  # noqa: F401
+
+    return as_problem(schedule)
+
+
+def _verify_json(traj, prepared):
+    """The verification of ``traj`` (sent without its problem) against ``prepared`` (the schedule's problem,
+    with the rule ``traj`` was solved with), as the JSON record ``solution.json`` holds."""
+    from ..trajectory import _jsonable
+    from ..verify import verify_trajectory
+
+    traj.problem = prepared if prepared.rule == traj.rule else prepared.replace(rule=traj.rule)
+    return _jsonable(verify_trajectory(traj).to_json())
+
+
+def _verify(traj, verifier) -> dict:
+    """``verify_trajectory(traj)``'s JSON record: from the prepared child when there is one (the same
+    function on the same problem), else, or when that child fails, in this process."""
+    from .background import BackgroundError
+
+    if verifier is not None:
+        import copy
+
+        sent = copy.copy(traj)
+        sent.problem = None  # the child has the problem (forked with the schedule): only the knots go
+        try:
+            return verifier.submit(_verify_json, sent).wait()
+        except BackgroundError:
+            pass
+    from ..verify import verify_trajectory
+
+    return verify_trajectory(traj).to_json()  # the problem the solver attached, at the solution's design
+
+
+def _solve_verify_write(args, sch, rule, out, warm, opts, drawer, verifier=None) -> int:
     """``cmd_solve`` after the checks: build, solve, then verify and write (the figure drawn by ``drawer``)."""
     from ..solve.solver import Solver
     from .background import cancel, start
@@ -97,24 +141,23 @@ def _solve_verify_write(args, sch, rule, out, warm, opts, drawer) -> int:
         else:
             plot = start(plot_trajectory, traj, out / "trajectory.png", model=sch.model)
     try:
-        return _verify_and_write(args, sch, optimal, traj, out, opts, plot)
+        return _verify_and_write(args, sch, optimal, traj, out, opts, plot, verifier)
     finally:
         cancel(plot)  # an interruption (or an error) before the figure was waited for ends its process
 
 
-def _verify_and_write(args, sch, optimal, traj, out, opts, plot) -> int:
-    """The second half of ``cmd_solve``: verify, write the files (the figure from ``plot``), print the summary."""
+def _verify_and_write(args, sch, optimal, traj, out, opts, plot, verifier=None) -> int:
+    """The second half of ``cmd_solve``: verify (in ``verifier``'s child when there is one), write the files
+    (the figure from ``plot``), print the summary."""
     rejected = None
     if not args.no_verify and not traj.success:
         print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
     elif not args.no_verify:
-        from ..verify import verify_trajectory
-
         print("  verifying by re-simulation ...", flush=True)
-        rep = verify_trajectory(traj)  # the problem the solver attached, at the solution's design
-        traj.info["verify"] = rep.to_json()
-        if traj.success and not rep.ok:
-            rejected = rep.verdict
+        rep = _verify(traj, verifier)
+        traj.info["verify"] = rep
+        if traj.success and not rep["ok"]:
+            rejected = rep["verdict"]
             mark_rejected(traj.info, rejected)
     with _signals_after_writing():
         traj.write(out)

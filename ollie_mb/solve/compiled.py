@@ -66,6 +66,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..cachedir import cache_root  # noqa: F401 - the root of the cache, also read from here
+
 FORMAT = 1  # of the library and its manifest; bump when the generation changes
 CFLAGS = ("-O0", "-fPIC")
 FUNCTIONS = ("nlp", "nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")  # what IPOPT's interface loads
@@ -79,15 +81,6 @@ SUFFIX = {"darwin": ".dylib", "win32": ".dll"}.get(sys.platform, ".so")
 _CHECKED: dict[str, tuple] = {}  # libraries this process has checked: path -> (inode, size, mtime)
 # how each nlpsol was made ("compiled" or "symbolic"), for the result's info
 NLP_SOURCE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-
-
-def cache_root() -> Path | None:
-    """The cache directory (``$OLLIE_MB_CACHE``, ``$XDG_CACHE_HOME/ollie-mb``, ``~/.cache/ollie-mb``); None when ``off``."""
-    env = os.environ.get("OLLIE_MB_CACHE", "").strip()
-    if env:
-        return None if env.lower() == "off" else Path(env).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME", "").strip()
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "ollie-mb"
 
 
 def nlp_dir() -> Path | None:

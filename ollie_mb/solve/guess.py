@@ -22,11 +22,25 @@ lines, so that the accelerations the differences give are finite and smooth.
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from ..errors import ModelError
 from ..model import solve_configuration
+from ..symbolic import mapped
 from ..transcription.layout import nominal_step
+
+
+def default_guess(nlp) -> np.ndarray:
+    """:func:`initial_guess` of ``nlp``, kept in the on-disk cache beside the NLP's record
+    (:mod:`ollie_mb.solve.nlprecord`) when its solver uses that cache: the guess is a function of the
+    problem, the rule and this module's code, all in the key, so a later run of the same problem reads
+    it (and does not import SciPy for it)."""
+    from . import nlprecord
+
+    x0 = nlprecord.load_guess(nlp)
+    if x0 is None:
+        x0 = initial_guess(nlp)
+        nlprecord.save_guess(nlp, x0)
+    return x0
 
 
 def initial_guess(nlp) -> np.ndarray:
@@ -105,9 +119,10 @@ def initial_guess(nlp) -> np.ndarray:
     for L in nlp.phases:
         lo, hi = nlp.lbx[L.h_idx], nlp.ubx[L.h_idx]
         sl = slice(L.start, L.start + L.knots)
+        terms = _PhaseTerms(nlp, sym, L, Q[sl])
         best = None
         for hv in _step_candidates(lo, hi):
-            vel, acc, frc, res = _phase_motion(nlp, sym, L, Q[sl], hv)
+            vel, acc, frc, res = terms.motion(hv)
             if best is None or res < best[0] - 1e-12:
                 best = (res, hv, vel, acc, frc)
         _, hv, Vel[sl], Acc[sl], frc = best
@@ -122,6 +137,8 @@ def _smooth(x, xp, fp) -> np.ndarray:
     xp, fp = np.asarray(xp, float), np.asarray(fp, float)
     if len(xp) < 3:
         return np.interp(x, xp, fp)
+    from scipy.interpolate import PchipInterpolator  # here: SciPy's import (0.4 s) only when a guess is built
+
     return PchipInterpolator(xp, fp)(x)
 
 
@@ -132,20 +149,36 @@ def _step_candidates(lo: float, hi: float, n: int = 13) -> list[float]:
     return [float(v) for v in np.geomspace(lo, hi, n)]
 
 
-def _phase_motion(nlp, sym, L, Qp: np.ndarray, hv: float):
-    """Velocities, accelerations and contact forces of one phase's knots for step ``hv`` (s),
-    and the RMS residual (N, over the free joints) of the dynamics they leave."""
-    vel = np.gradient(Qp, hv, axis=0)
-    acc = np.gradient(vel, hv, axis=0)
-    frc = {c: np.zeros(len(Qp)) for c in L.contacts}
-    res = 0.0
-    for i, (qk, vk, ak) in enumerate(zip(Qp, vel, acc)):
-        rhs = (np.asarray(sym.M(qk)) @ ak + np.asarray(sym.b(qk, vk)).ravel())[nlp.free]
-        if L.contacts:
-            J = np.column_stack([np.asarray(sym.jacobian(nlp.points[c])(qk))[2, :] for c in L.contacts])[nlp.free]
-            lam = np.maximum(np.linalg.lstsq(J, rhs, rcond=None)[0], 0.0)
-            for c, val in zip(L.contacts, lam):
-                frc[c][i] = val
-            rhs = rhs - J @ lam
-        res += float(rhs @ rhs)
-    return vel, acc, frc, np.sqrt(res / len(Qp))
+class _PhaseTerms:
+    """One phase's knots ``Qp`` (K x nv, rad / m) with the terms of their dynamics that do not depend on the
+    time step: the mass matrices and the active contacts' vertical Jacobian rows (free joints' part),
+    each evaluated once for all knots (one mapped call, not one call per knot and candidate step)."""
+
+    def __init__(self, nlp, sym, L, Qp: np.ndarray):
+        self.nlp, self.L, self.Qp = nlp, L, Qp
+        K, nv = Qp.shape
+        self.b = mapped(sym.b, K)
+        cols = Qp.T  # nv x K
+        self.M = np.asarray(mapped(sym.M, K)(cols)).reshape(nv, K, nv).transpose(1, 0, 2)  # K x nv x nv
+        self.J = [np.asarray(mapped(sym.jacobian(nlp.points[c]), K)(cols))[2].reshape(K, nv) for c in L.contacts]
+
+    def motion(self, hv: float):
+        """Velocities, accelerations and contact forces of the phase's knots for step ``hv`` (s),
+        and the RMS residual (N, over the free joints) of the dynamics they leave."""
+        nlp, L, Qp = self.nlp, self.L, self.Qp
+        K = len(Qp)
+        vel = np.gradient(Qp, hv, axis=0)
+        acc = np.gradient(vel, hv, axis=0)
+        B = np.asarray(self.b(Qp.T, vel.T)).T  # K x nv
+        frc = {c: np.zeros(K) for c in L.contacts}
+        res = 0.0
+        for i in range(K):
+            rhs = (self.M[i] @ acc[i] + B[i])[nlp.free]
+            if L.contacts:
+                J = np.column_stack([Jc[i] for Jc in self.J])[nlp.free]
+                lam = np.maximum(np.linalg.lstsq(J, rhs, rcond=None)[0], 0.0)
+                for c, val in zip(L.contacts, lam):
+                    frc[c][i] = val
+                rhs = rhs - J @ lam
+            res += float(rhs @ rhs)
+        return vel, acc, frc, np.sqrt(res / K)

@@ -131,10 +131,10 @@ def save(nlp) -> Path | None:
         return None
 
 
-def _prune(folder: Path) -> None:
+def _prune(folder: Path, suffix: str = SUFFIX) -> None:
     """Remove the least recently used records beyond :data:`MAX_RECORDS` (a load touches its record)."""
     recs = []
-    for p in folder.glob(f"*{SUFFIX}"):
+    for p in folder.glob(f"*{suffix}"):
         try:
             recs.append((p.stat().st_mtime, p))
         except OSError:
@@ -201,3 +201,66 @@ def load(problem, rule: str | None = None):
         except OSError:
             pass
         return None
+
+
+# --- the default initial guess of an NLP with a record -------------------------------------------
+GUESS_SUFFIX = ".guess.npy"
+
+
+def _guess_path(nlp) -> Path | None:
+    """Where the default initial guess of ``nlp`` is kept: only for an NLP whose solver uses the on-disk
+    cache and whose problem gets a record; the key adds the guess's own code (``solve/guess.py``)."""
+    if getattr(nlp.problem.solver, "cache", "memory") != "compiled":
+        return None
+    key = transcription_key(nlp.problem, nlp.rule)
+    if key is None:
+        return None
+    h = hashlib.sha256(key.encode())
+    h.update((Path(__file__).resolve().parent / "guess.py").read_bytes())
+    folder = _path(key)
+    return None if folder is None else folder.parent / f"{h.hexdigest()[:40]}{GUESS_SUFFIX}"
+
+
+def load_guess(nlp):
+    """The stored default initial guess of ``nlp`` (an array of ``nlp.n_x``), or None."""
+    import numpy as np
+
+    try:
+        path = _guess_path(nlp)
+        if path is None or not path.is_file():
+            return None
+        x0 = np.load(path, allow_pickle=False)
+        if x0.shape != (nlp.n_x,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"it holds {x0.shape} values, expected ({nlp.n_x},) finite ones")
+        os.utime(path)
+        return x0
+    except Exception as exc:  # noqa: BLE001 - a cache is never fatal: the guess is built again
+        warnings.warn(f"ollie-mb: the stored initial guess is not usable ({' '.join(str(exc).split())[:200]}); "
+                      "building it", RuntimeWarning, stacklevel=2)
+        try:
+            path.unlink()
+        except (OSError, AttributeError, UnboundLocalError):
+            pass
+        return None
+
+
+def save_guess(nlp, x0) -> None:
+    """Keep ``x0``, the default initial guess of ``nlp`` (temporary name, renamed); never raises."""
+    import numpy as np
+
+    try:
+        path = _guess_path(nlp)
+        if path is None:
+            return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.save(f, np.asarray(x0, float), allow_pickle=False)
+            os.replace(tmp, path)
+        except BaseException:
+            os.unlink(tmp)
+            raise
+        _prune(path.parent, GUESS_SUFFIX)
+    except Exception:  # noqa: BLE001 - an optimisation
+        pass

@@ -16,11 +16,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .guess import initial_guess
+from .guess import default_guess, initial_guess  # noqa: F401 - initial_guess: the uncached one, also read from here
 from ..errors import ScheduleError
 from .nlpcache import NLPSOL_CACHE as _NLPSOL_CACHE, fingerprint
 from .progress import PROGRESS as _PROGRESS
 from ..problem import HybridProblem, as_problem
+from ..symbolic import mapped
 from ..trajectory import Trajectory
 from ..transcription.formulation import HybridNLP, build_nlp
 
@@ -171,7 +172,7 @@ class Solver:
                 return traj
         staged = None
         if x0 is None:
-            x0 = warm_start_point(nlp, warm) if warm is not None else initial_guess(nlp)
+            x0 = warm_start_point(nlp, warm) if warm is not None else default_guess(nlp)
             if warm is None and codesign:
                 res, stats, staged = self._codesign_starts(x0)
         if staged is None:
@@ -277,7 +278,7 @@ class Solver:
         grid, that one too (built now; its build time counts in ``build_time_s``).  Returns (the coarse solver
         used, its result, its stats, its report, the first grid's report when a second was solved)."""
         t0 = time.perf_counter()
-        rc, stc = C._call(C.solver, x0=initial_guess(C.nlp), stage="coarse")
+        rc, stc = C._call(C.solver, x0=default_guess(C.nlp), stage="coarse")
         info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
                 "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                 "ipopt_time_s": stc["t_wall_call"], "nlp_source": stc.get("nlp_source", "symbolic")}
@@ -290,7 +291,7 @@ class Solver:
         if C2 is None or C2.nlp.total_knots <= C.nlp.total_knots:
             return C, rc, stc, info, None
         t0 = time.perf_counter()
-        rc2, stc2 = C2._call(C2.solver, x0=initial_guess(C2.nlp), stage="coarse")
+        rc2, stc2 = C2._call(C2.solver, x0=default_guess(C2.nlp), stage="coarse")
         info2 = {"knots": C2.nlp.total_knots, "status": str(stc2.get("return_status")),
                  "iterations": int(stc2.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                  "ipopt_time_s": stc2["t_wall_call"] + info["ipopt_time_s"]}  # both coarse grids' IPOPT time
@@ -477,14 +478,17 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     sym = nlp.numeric_sym(x)  # bound to the solution's design, if any
     controlled = [names[j] for j in nlp.controlled]
     efforts = {n: np.zeros(len(d["t"])) for n in controlled}
-    for L in nlp.phases:
-        for k in range(L.start, L.start + L.knots):
-            qk, vk, ak = d["q"][k], d["v"][k], d["a"][k]
-            tau = np.asarray(sym.M(qk)) @ ak + np.asarray(sym.b(qk, vk)).ravel()
-            for c in L.contacts:
-                tau -= np.asarray(sym.jacobian(nlp.points[c])(qk))[2, :] * d["forces"][c][k]
-            for j, n in zip(nlp.controlled, controlled):
-                efforts[n][k] = tau[j]
+    for L in nlp.phases:  # M a + b - sum J_z^T f at each knot, the knots of a phase in one mapped call each
+        sl = slice(L.start, L.start + L.knots)
+        K, nv = L.knots, len(names)
+        Q, V, A = d["q"][sl], d["v"][sl], d["a"][sl]
+        M = np.asarray(mapped(sym.M, K)(Q.T)).reshape(nv, K, nv).transpose(1, 0, 2)
+        tau = np.einsum("kij,kj->ki", M, A) + np.asarray(mapped(sym.b, K)(Q.T, V.T)).T
+        for c in L.contacts:
+            Jz = np.asarray(mapped(sym.jacobian(nlp.points[c]), K)(Q.T))[2].reshape(K, nv)
+            tau -= Jz * np.asarray(d["forces"][c][sl])[:, None]
+        for j, n in zip(nlp.controlled, controlled):
+            efforts[n][sl] = tau[:, j]
     transitions = []
     for tr, imp in zip(nlp.transitions, d["impulses"]):
         k = tr.knot
@@ -569,7 +573,7 @@ def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
     h = []
     for L in nlp.phases:
         if L.name not in warm.phase:
-            return initial_guess(nlp)
+            return default_guess(nlp)
         sl = warm.phase_slice(L.name)
         tw = warm.t[sl]
         dur = tw[-1] - tw[0]

@@ -35,11 +35,10 @@ class _Dynamics:
         self.zero = np.zeros(model.nv)
         # index arrays for the KKT assembly, computed once (numpy's per-call overhead, not
         # Pinocchio's microseconds, is the cost of one right-hand side for small models)
-        self._ff = np.ix_(self.f, self.f)
-        self._fc = np.ix_(self.f, self.c)
         self._fa = np.asarray(self.f, int)
         self._ca = np.asarray(self.c, int)
         self._lower = np.tril_indices(model.nv, -1)
+        self._layouts: dict = {}
         from scipy.linalg import lapack
 
         self._dgesv = lapack.dgesv
@@ -75,49 +74,108 @@ class _Dynamics:
         pin.framesForwardKinematics(self.m, self.d, q)
         return np.array([self.d.oMf[self.fid[p]].translation[2] for p in points])
 
+    def _layout(self, contacts):
+        """Index arrays and a KKT buffer for one set of active contacts (computed once per set)."""
+        key = tuple(contacts)
+        lay = self._layouts.get(key)
+        if lay is None:
+            nv, f, c = self.nv, self._fa, self._ca
+            up = lambda i, j: min(i, j) * nv + max(i, j)  # flat index into Pinocchio's upper triangle
+            lay = {"fids": [self.fid[p] for p in contacts],
+                   "ff": np.array([[up(i, j) for j in f] for i in f], dtype=int).reshape(len(f), len(f)),
+                   "fc": np.array([[up(i, j) for j in c] for i in f], dtype=int).reshape(len(f), len(c)),
+                   "all": np.array([[up(i, j) for j in range(nv)] for i in range(nv)], dtype=int),
+                   "K": np.zeros((len(f) + len(key), len(f) + len(key)))}
+            self._layouts[key] = lay
+        return lay
+
     def solve(self, q, v, a_c, contacts):
         """``(a, lambda, tau)``: full accelerations, contact forces (N), joint efforts.
 
         One ``pin.computeAllTerms`` (mass matrix, nonlinear effects, joint Jacobians and
         the joints' accelerations at zero joint acceleration), then the contact frames'
-        vertical Jacobian rows and classical accelerations ``gamma``.
+        vertical Jacobian rows and classical accelerations ``gamma``; the KKT system of the
+        free joints' rows and the contacts' rows solved by LAPACK (index arrays and the
+        system's buffer are prepared once per set of contacts: NumPy's per-call overhead, not
+        Pinocchio's microseconds, is the cost of one right-hand side for small models).
         """
         pin, m, d = self.pin, self.m, self.d
         q = np.asarray(q, float)
         v = np.asarray(v, float)
         if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise SimulationFailure("the state is not finite")
+        lay = self._layout(contacts)
         pin.computeAllTerms(m, d, q, v)
-        M = self._symmetric(d.M)
-        b = np.array(d.nle)
-        nc = len(contacts)
-        J = np.zeros((nc, self.nv))
-        gamma = np.zeros(nc)
+        Mu, b = d.M, d.nle
+        f, c = self._fa, self._ca
+        nf, nc = len(f), len(contacts)
+        a_c = np.asarray(a_c, float)
+        K = lay["K"]  # dgesv copies it (overwrite_a is off)
+        K[:nf, :nf] = Mu.take(lay["ff"])
+        rhs = np.empty(nf + nc)
+        rhs[:nf] = -(Mu.take(lay["fc"]) @ a_c + b[f])
         if nc:
             pin.updateFramePlacements(m, d)
-            for i, p in enumerate(contacts):
-                fid = self.fid[p]
-                J[i] = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)[2]
-                gamma[i] = pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED).linear[2]
-        f, c = self._fa, self._ca
-        nf = len(f)
-        a_c = np.asarray(a_c, float)
-        K = np.zeros((nf + nc, nf + nc))
-        K[:nf, :nf] = M[self._ff]
-        Jf = J[:, f]
-        K[:nf, nf:] = -Jf.T
-        K[nf:, :nf] = Jf
-        rhs = np.empty(nf + nc)
-        rhs[:nf] = -(M[self._fc] @ a_c + b[f])
-        rhs[nf:] = -(J[:, c] @ a_c + gamma)
+            frame = pin.LOCAL_WORLD_ALIGNED
+            J = np.array([pin.getFrameJacobian(m, d, fid, frame)[2] for fid in lay["fids"]]).reshape(nc, self.nv)  # (nv = 1: a vector)
+            gamma = np.array([pin.getFrameClassicalAcceleration(m, d, fid, frame).linear[2] for fid in lay["fids"]])
+            Jf = J[:, f]
+            K[:nf, nf:] = -Jf.T
+            K[nf:, :nf] = Jf
+            rhs[nf:] = -(J[:, c] @ a_c + gamma)
+        else:
+            J = np.zeros((0, self.nv))
         sol, info = self._gesv(K, rhs)
         if info != 0:
             raise SimulationFailure(f"the constrained dynamics are singular (contacts {', '.join(contacts)})")
         a = np.empty(self.nv)
         a[f], a[c] = sol[:nf], a_c
         lam = sol[nf:]
-        tau = M @ a + b - J.T @ lam
+        tau = Mu.take(lay["all"]) @ a + b - J.T @ lam
         return a, lam, tau
+
+    def accelerations(self, Q, V, Ac, contacts):
+        """Full accelerations (N x nv) of ``N`` states at once: positions ``Q`` and velocities ``V``
+        (N x nv, SI), the controlled joints' accelerations ``Ac`` (N x len(controlled)), the active
+        ``contacts`` held (vertical rows).  The same KKT system as :meth:`solve`, assembled and solved
+        for all states in a few NumPy calls (Pinocchio once per state), for the one-step pass."""
+        pin, m, d = self.pin, self.m, self.d
+        Q, V, Ac = np.asarray(Q, float), np.asarray(V, float), np.asarray(Ac, float)
+        if not (np.isfinite(Q).all() and np.isfinite(V).all()):
+            raise SimulationFailure("the state is not finite")
+        N, nv, nc = len(Q), self.nv, len(contacts)
+        f, c = self._fa, self._ca
+        nf = len(f)
+        M = np.empty((N, nv, nv))
+        b = np.empty((N, nv))
+        J = np.zeros((N, nc, nv))
+        gamma = np.zeros((N, nc))
+        fids = [self.fid[p] for p in contacts]
+        frame = pin.LOCAL_WORLD_ALIGNED
+        for k in range(N):
+            pin.computeAllTerms(m, d, Q[k], V[k])
+            M[k] = d.M
+            b[k] = d.nle
+            if nc:
+                pin.updateFramePlacements(m, d)
+                for i, fid in enumerate(fids):
+                    J[k, i] = pin.getFrameJacobian(m, d, fid, frame)[2]
+                    gamma[k, i] = pin.getFrameClassicalAcceleration(m, d, fid, frame).linear[2]
+        M = np.triu(M) + np.swapaxes(np.triu(M, 1), 1, 2)  # Pinocchio fills the upper triangle
+        K = np.zeros((N, nf + nc, nf + nc))
+        K[:, :nf, :nf] = M[:, f][:, :, f]
+        Jf = J[:, :, f]
+        K[:, :nf, nf:] = -np.swapaxes(Jf, 1, 2)
+        K[:, nf:, :nf] = Jf
+        rhs = np.concatenate([-np.einsum("kij,kj->ki", M[:, f][:, :, c], Ac) - b[:, f],
+                              -np.einsum("kij,kj->ki", J[:, :, c], Ac) - gamma], axis=1)
+        try:
+            sol = np.linalg.solve(K, rhs[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            raise SimulationFailure(f"the constrained dynamics are singular (contacts {', '.join(contacts)})") from None
+        A = np.empty((N, nv))
+        A[:, f], A[:, c] = sol[:, :nf], Ac
+        return A
 
     def newton(self, q, v_minus, strike, stay, e, held=None):
         """``(v+, impulses)`` by Newton's law: the ``held`` motion-controlled joints (default: all) keep
@@ -294,11 +352,55 @@ class _PhaseSim:
         return S, np.array(z, dtype=float).reshape(len(z), len(self.points))  # (also with no points)
 
     def one_step(self, Sw):
-        """Ends of each interval integrated from the written knot state (K-1 x 2n)."""
-        out = np.full((len(self.t) - 1, 2 * self.n), np.nan)
-        for i in range(len(self.t) - 1):
+        """Ends of each interval integrated from the written knot state (K-1 x 2n; NaN where that fails).
+
+        All intervals at once: each interval's time is mapped onto ``[0, 1]`` and the phase's intervals
+        are integrated as one stacked system (one DOP853 run, the dynamics of every interval evaluated
+        together by :meth:`_Dynamics.accelerations`).  The integrator's error norm is the RMS over all
+        components, so both tolerances are divided by the square root of the number of intervals: the
+        accepted error of the stack bounds every interval's own RMS error by the tolerances a single
+        interval's integration uses (``RTOL``, ``ATOL``).  When the stacked run fails (blow-up,
+        stiffness, singular contacts in some interval) the intervals are integrated one by one."""
+        from scipy.integrate import solve_ivp
+
+        K, dim = len(self.t), 2 * self.n
+        out = np.full((K - 1, dim), np.nan)
+        t = self.t
+        idx = np.array([i for i in range(K - 1) if t[i + 1] > t[i]], dtype=int)
+        for i in range(K - 1):
+            if t[i + 1] <= t[i]:
+                out[i] = Sw[i]
+        if len(idx) == 0:
+            return out
+        t0, h = t[idx], t[idx + 1] - t[idx]
+        accs = [self._accel(int(i)) for i in idx]
+        n, dyn, contacts, m = self.n, self.dyn, self.contacts, len(idx)
+        count = [0]
+
+        def rhs(tau, x):
+            count[0] += 1
+            if count[0] > MAX_EVALUATIONS:
+                raise SimulationFailure(f"more than {MAX_EVALUATIONS} evaluations (blow-up or stiffness)")
+            X = x.reshape(m, dim)
+            Ac = np.array([acc(tt) for acc, tt in zip(accs, t0 + tau * h)]).reshape(m, -1)
+            A = dyn.accelerations(X[:, :n], X[:, n:], Ac, contacts)
+            return (np.hstack([X[:, n:], A]) * h[:, None]).ravel()
+
+        scale = 1.0 / np.sqrt(m)
+        try:
+            sol = solve_ivp(rhs, (0.0, 1.0), np.asarray(Sw[idx], float).ravel(), method="DOP853",
+                            rtol=RTOL * scale, atol=ATOL * scale, first_step=1.0)
+            ok = sol.success and np.all(np.isfinite(sol.y[:, -1]))
+        except SimulationFailure:
+            ok = False
+        finally:
+            self.evaluations += count[0] * m
+        if ok:
+            out[idx] = sol.y[:, -1].reshape(m, dim)
+            return out
+        for i in idx:  # one by one: a failing interval leaves NaN, the others their ends
             try:
-                out[i] = self.interval(i, Sw[i])[0]
+                out[i] = self.interval(int(i), Sw[i])[0]
             except SimulationFailure:
                 pass
         return out
