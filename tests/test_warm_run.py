@@ -167,3 +167,27 @@ def test_verification_in_the_prepared_child_is_the_in_process_one(coarse_ollie):
     os.kill(gone.pid, 9)
     os.waitpid(gone.pid, 0)
     assert _jsonable(_verify(traj, gone)) == here  # a dead child: verified here instead
+
+
+@pytest.mark.parametrize("argv", [["--set", "knots=10"], ["--set", "knots=10", "--rule", "euler"],
+                                  ["--schedule", "experiments/schedules/ollie_codesign.yaml", "--set", "knots=8"]])
+def test_solve_writes_the_same_verification_with_and_without_the_verifier_child(tmp_path, monkeypatch, capsys, argv):
+    """``ollie-mb solve`` verifies in a prepared child; with ``OLLIE_MB_NO_FORK`` (no children) in this process:
+    the same record in ``solution.json`` (another rule, a design schedule: the child rebuilds the same problem)."""
+    import json
+    from pathlib import Path
+
+    from conftest import run_cli
+
+    root = Path(__file__).resolve().parents[1]
+    argv = [str(root / a) if a.endswith(".yaml") else a for a in argv]
+    got = {}
+    for fork in (True, False):
+        if not fork:
+            monkeypatch.setenv("OLLIE_MB_NO_FORK", "1")
+        out = tmp_path / ("fork" if fork else "inline")
+        code, _, err = run_cli(capsys, "solve", *argv, "--out", str(out), "--no-plot")
+        assert code in (0, 1, 3), err
+        got[fork] = json.loads((out / "solution.json").read_text())
+    assert "verify" in got[True] and got[True]["verify"] == got[False]["verify"]
+    assert got[True]["success"] == got[False]["success"]
