@@ -101,3 +101,30 @@ def test_a_failing_stacked_pass_falls_back_to_single_intervals(coarse_ollie, mon
 
     monkeypatch.setattr(dyn, "accelerations", broken)
     assert np.array_equal(sim.one_step(Sw), expected)
+
+
+def test_the_batched_transition_matrices_are_the_step_by_step_finite_differences(coarse_ollie):
+    from ollie_mb.verify.simulate import _PhaseSim
+
+    prob, traj, dyn, controlled = _dyn_and_phase(coarse_ollie)
+    names = list(prob.model.joint_names)
+    order = [names.index(j) for j in traj.joints]
+    q = np.zeros((len(traj.t), dyn.nv))
+    v = np.zeros_like(q)
+    a = np.zeros_like(q)
+    q[:, order], v[:, order], a[:, order] = traj.q, traj.v, traj.a
+    ph = next(p for p in prob.phases if p.contacts)
+    sl = traj.phase_slice(ph.name)
+    ks = np.arange(sl.start, sl.stop)
+    sim = _PhaseSim(dyn, traj.t[ks], a[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(prob.contacts),
+                    vc=v[np.ix_(ks, controlled)])
+    Sw = np.hstack([q[ks], v[ks]])
+    A = sim.jacobians(Sw)
+    m = Sw.shape[1]
+    for i in range(len(ks) - 1):
+        end = sim.rk4(i, Sw[i])
+        for j in range(m):
+            x = Sw[i].copy()
+            x[j] += 1e-6
+            assert np.allclose(A[i, :, j], (sim.rk4(i, x) - end) / 1e-6, rtol=1e-6, atol=1e-6)
+    assert np.abs(A).max() > 0.5  # not a zero matrix passing by accident

@@ -409,18 +409,38 @@ class _PhaseSim:
         """One-step state-transition matrices ``A_i`` about the written knots: finite differences of
         one classical Runge-Kutta step per interval (the intervals are short against the motion's
         time scales, so these agree with the adaptive integrator's to ~1e-7; they only steer the
-        shadowing search, whose result is judged on the adaptive re-simulation)."""
-        K, m = len(self.t), 2 * self.n
+        shadowing search, whose result is judged on the adaptive re-simulation).  Every interval's
+        step and its ``2n`` perturbed steps are taken together, their dynamics evaluated at once
+        (:meth:`_Dynamics.accelerations`)."""
+        K, m, n = len(self.t), 2 * self.n, self.n
         A = np.zeros((K - 1, m, m))
-        for i in range(K - 1):
-            if self.t[i + 1] <= self.t[i]:
-                A[i] = np.eye(m)
-                continue
-            end = self.rk4(i, Sw[i])
-            for j in range(m):
-                s = Sw[i].copy()
-                s[j] += eps
-                A[i, :, j] = (self.rk4(i, s) - end) / eps
+        t = self.t
+        idx = np.array([i for i in range(K - 1) if t[i + 1] > t[i]], dtype=int)
+        A[[i for i in range(K - 1) if t[i + 1] <= t[i]]] = np.eye(m)
+        if len(idx) == 0:
+            return A
+        M = len(idx)
+        t0, h = t[idx], t[idx + 1] - t[idx]
+        accs = [self._accel(int(i)) for i in idx]
+        X = np.repeat(np.asarray(Sw[idx], float)[:, None, :], m + 1, axis=1)  # M x (1 + m) x m
+        X[:, 1:, :] += eps * np.eye(m)[None]
+        X = X.reshape(M * (m + 1), m)
+        hh = np.repeat(h, m + 1)[:, None]
+
+        def ac(frac):
+            return np.repeat(np.array([acc(tt) for acc, tt in zip(accs, t0 + frac * h)]).reshape(M, -1), m + 1, axis=0)
+
+        def f(x, a_c):
+            return np.hstack([x[:, n:], self.dyn.accelerations(x[:, :n], x[:, n:], a_c, self.contacts)])
+
+        a0, am, a1 = ac(0.0), ac(0.5), ac(1.0)
+        k1 = f(X, a0)
+        k2 = f(X + hh / 2 * k1, am)
+        k3 = f(X + hh / 2 * k2, am)
+        k4 = f(X + hh * k3, a1)
+        self.evaluations += 4 * len(X)
+        Y = (X + hh / 6 * (k1 + 2 * k2 + 2 * k3 + k4)).reshape(M, m + 1, m)
+        A[idx] = np.swapaxes((Y[:, 1:, :] - Y[:, :1, :]) / eps, 1, 2)  # column j: the step from s + eps e_j
         return A
 
     def tangent(self, s, free, heights, eps=1e-7):
