@@ -25,7 +25,6 @@ import numpy as np
 
 from ..errors import ModelError
 from ..model import solve_configuration
-from ..symbolic import mapped
 from ..transcription.layout import nominal_step
 
 
@@ -155,6 +154,8 @@ class _PhaseTerms:
     each evaluated once for all knots (one mapped call, not one call per knot and candidate step)."""
 
     def __init__(self, nlp, sym, L, Qp: np.ndarray):
+        from ..symbolic import mapped  # here: the symbolic module loads the compiled bridge
+
         self.nlp, self.L, self.Qp = nlp, L, Qp
         K, nv = Qp.shape
         self.b = mapped(sym.b, K)

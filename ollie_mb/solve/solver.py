@@ -21,7 +21,6 @@ from ..errors import ScheduleError
 from .nlpcache import NLPSOL_CACHE as _NLPSOL_CACHE, fingerprint
 from .progress import PROGRESS as _PROGRESS
 from ..problem import HybridProblem, as_problem
-from ..symbolic import mapped
 from ..trajectory import Trajectory
 from ..transcription.formulation import HybridNLP, build_nlp
 
@@ -468,6 +467,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     """A :class:`Trajectory` from a solution vector, with efforts, impulses and the report figures; it carries
     the problem solved (``Trajectory.problem``, not written to the files)."""
     from ..physics_report import impact_record, kinetic_energy, phase_timing, report_peaks
+    from ..symbolic import mapped
     from ..transcription.constraints import quantity
 
     problem = nlp.problem
