@@ -42,6 +42,7 @@ def record_verdict(kind: str, key: str, note: dict) -> None:
     path = _verdict_path(kind, key)
     if path is None:
         return
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{key[:16]}.", suffix=".tmp")
@@ -49,10 +50,11 @@ def record_verdict(kind: str, key: str, note: dict) -> None:
             json.dump(note, f)
         os.replace(tmp, path)
     except OSError:
-        try:
-            os.unlink(tmp)  # noqa: F821 - bound when mkstemp succeeded
-        except (OSError, NameError, UnboundLocalError):
-            pass
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
 
 
 def clear_verdicts() -> int:

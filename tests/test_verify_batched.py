@@ -19,6 +19,23 @@ def _dyn_and_phase(coarse_ollie):
     return prob, traj, dyn, controlled
 
 
+def _phase(prob, traj, dyn, controlled, ph):
+    """The re-simulation of phase ``ph`` and its written knot states (K x 2n), in the model's joint order."""
+    from ollie_mb.verify.simulate import _PhaseSim
+
+    names = list(prob.model.joint_names)
+    order = [names.index(j) for j in traj.joints]
+    q = np.zeros((len(traj.t), dyn.nv))
+    v = np.zeros_like(q)
+    a = np.zeros_like(q)
+    q[:, order], v[:, order], a[:, order] = traj.q, traj.v, traj.a
+    sl = traj.phase_slice(ph.name)
+    ks = np.arange(sl.start, sl.stop)
+    sim = _PhaseSim(dyn, traj.t[ks], a[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(prob.contacts),
+                    vc=v[np.ix_(ks, controlled)])
+    return sim, np.hstack([q[ks], v[ks]])
+
+
 @pytest.mark.parametrize("contacts", [[], ["back"], ["back", "front"], ["tail"], ["nose", "front"]])
 def test_constrained_accelerations_meet_the_equations_of_motion(coarse_ollie, contacts):
     """``solve`` and ``accelerations``: M a + b = S^T tau + J^T lambda with no effort on the free joints,
@@ -52,26 +69,14 @@ def test_constrained_accelerations_meet_the_equations_of_motion(coarse_ollie, co
 
 
 def test_the_stacked_one_step_pass_is_the_interval_by_interval_one(coarse_ollie):
-    from ollie_mb.verify.simulate import _PhaseSim
-
     prob, traj, dyn, controlled = _dyn_and_phase(coarse_ollie)
-    names = list(prob.model.joint_names)
-    order = [names.index(j) for j in traj.joints]
-    q = np.zeros((len(traj.t), dyn.nv))
-    v = np.zeros_like(q)
-    a = np.zeros_like(q)
-    q[:, order], v[:, order], a[:, order] = traj.q, traj.v, traj.a
     checked = 0
     for ph in prob.phases:
-        sl = traj.phase_slice(ph.name)
-        ks = np.arange(sl.start, sl.stop)
-        if len(ks) < 3:
+        sim, Sw = _phase(prob, traj, dyn, controlled, ph)
+        if len(Sw) < 3:
             continue
-        sim = _PhaseSim(dyn, traj.t[ks], a[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(prob.contacts),
-                        vc=v[np.ix_(ks, controlled)])
-        Sw = np.hstack([q[ks], v[ks]])
         stacked = sim.one_step(Sw)
-        single = np.array([sim.interval(i, Sw[i])[0] for i in range(len(ks) - 1)])
+        single = np.array([sim.interval(i, Sw[i])[0] for i in range(len(Sw) - 1)])
         scale = 1.0 + np.abs(single)
         assert np.max(np.abs(stacked - single) / scale) < 1e-9, ph.name
         checked += 1
@@ -82,19 +87,8 @@ def test_a_failing_stacked_pass_falls_back_to_single_intervals(coarse_ollie, mon
     from ollie_mb.verify import simulate as S
 
     prob, traj, dyn, controlled = _dyn_and_phase(coarse_ollie)
-    ph = prob.phases[0]
-    sl = traj.phase_slice(ph.name)
-    ks = np.arange(sl.start, sl.stop)
-    names = list(prob.model.joint_names)
-    order = [names.index(j) for j in traj.joints]
-    q = np.zeros((len(traj.t), dyn.nv))
-    v = np.zeros_like(q)
-    a = np.zeros_like(q)
-    q[:, order], v[:, order], a[:, order] = traj.q, traj.v, traj.a
-    sim = S._PhaseSim(dyn, traj.t[ks], a[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(prob.contacts),
-                      vc=v[np.ix_(ks, controlled)])
-    Sw = np.hstack([q[ks], v[ks]])
-    expected = np.array([sim.interval(i, Sw[i])[0] for i in range(len(ks) - 1)])
+    sim, Sw = _phase(prob, traj, dyn, controlled, prob.phases[0])
+    expected = np.array([sim.interval(i, Sw[i])[0] for i in range(len(Sw) - 1)])
 
     def broken(*args, **kwargs):
         raise S.SimulationFailure("singular somewhere")
@@ -104,24 +98,11 @@ def test_a_failing_stacked_pass_falls_back_to_single_intervals(coarse_ollie, mon
 
 
 def test_the_batched_transition_matrices_are_the_step_by_step_finite_differences(coarse_ollie):
-    from ollie_mb.verify.simulate import _PhaseSim
-
     prob, traj, dyn, controlled = _dyn_and_phase(coarse_ollie)
-    names = list(prob.model.joint_names)
-    order = [names.index(j) for j in traj.joints]
-    q = np.zeros((len(traj.t), dyn.nv))
-    v = np.zeros_like(q)
-    a = np.zeros_like(q)
-    q[:, order], v[:, order], a[:, order] = traj.q, traj.v, traj.a
-    ph = next(p for p in prob.phases if p.contacts)
-    sl = traj.phase_slice(ph.name)
-    ks = np.arange(sl.start, sl.stop)
-    sim = _PhaseSim(dyn, traj.t[ks], a[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(prob.contacts),
-                    vc=v[np.ix_(ks, controlled)])
-    Sw = np.hstack([q[ks], v[ks]])
+    sim, Sw = _phase(prob, traj, dyn, controlled, next(p for p in prob.phases if p.contacts))
     A = sim.jacobians(Sw)
     m = Sw.shape[1]
-    for i in range(len(ks) - 1):
+    for i in range(len(Sw) - 1):
         end = sim.rk4(i, Sw[i])
         for j in range(m):
             x = Sw[i].copy()
