@@ -131,6 +131,8 @@ def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
     assert i["iterations"] == i["start"]["coarse"]["iterations"] == 15
     assert i["max_violation"] > 1e-3 and i["worst_constraint"]
     assert len(NLPSOL_CACHE._items) == 1  # still not compiled
+    assert solver._nlp is None  # nor transcribed: the fine grid's NLP is made when first needed
+    assert solver.nlp.total_knots == 60 and solver._key  # ... and then it is there, with its fingerprint
 
     # a second coarse grid, tried when the first fails, built only then; its verdict is the answer
     sch = sch.with_solver(**{"coarse_retry_knots": 9})
@@ -147,9 +149,11 @@ def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
 
     # with a budget the fine grid is tried, within it
     sch = sch.with_solver(**{"coarse_fail_iter": 4})
-    tried = Solver.create(sch).run()
+    solver = Solver.create(sch)
+    tried = solver.run()
     assert not tried.success and "fine" not in tried.info["start"]
     assert tried.info["knots"] == 60 and tried.info["iterations"] <= 4
+    assert solver._nlp is not None and tried.info["build_time_s"] > solver.coarse.build_time_s  # its build counted
 
 
 def test_coarse_infeasibility_verdict_skips_the_fine_try():

@@ -85,37 +85,77 @@ class Solver:
     first solves the schedule on a coarse grid (:mod:`ollie_mb.solve.coarse`).
     """
 
-    nlp: HybridNLP
+    _nlp: "HybridNLP | None"
     build_time_s: float
     ipopt: dict
     progress: object = None  # callable(dict) for a line every few iterations, or None
     coarse: "Solver | None" = None
-    _key: str = ""
+    _fp: str = ""
+    problem: "HybridProblem | None" = None
+    rule: str = ""  # the integration rule's name (the NLP's, also before it is built)
+    _on_disk: bool = False
 
     @classmethod
     def create(cls, problem, rule: str | None = None, nlp: HybridNLP | None = None,
                progress=None) -> "Solver":
-        """The solver of ``problem`` (a :class:`~ollie_mb.problem.HybridProblem`, or a Schedule: converted)."""
+        """The solver of ``problem`` (a :class:`~ollie_mb.problem.HybridProblem`, or a Schedule: converted).
+
+        With ``solver.start: coarse`` (and no design variables) the fine grid's NLP is transcribed when
+        first needed (:attr:`nlp`): after a coarse solve that leads to it, never for a request the coarse
+        grid rules out (its transcription is ~1 s of the shipped ollie's 500 knots); from the on-disk
+        record it is read at once (a few ms)."""
         t0 = time.perf_counter()
         from . import nlprecord
+        from ..transcription.rules import get_rule
 
         problem = as_problem(problem)
         on_disk = nlp is None and getattr(problem.solver, "cache", "memory") == "compiled"
         if on_disk:  # the numeric part from the cache, when it has it and the library (x, f, g built if read)
             nlp = nlprecord.load(problem, rule)
-        nlp = nlp or build_nlp(problem, rule=rule)
-        self = cls(nlp, 0.0, ipopt_options(problem.solver), progress)
-        self._key = fingerprint(nlp)
-        if on_disk and not getattr(nlp, "lazy", False):
-            nlprecord.save(nlp)  # for the next run (once the library is built)
+        self = cls(nlp, 0.0, ipopt_options(problem.solver), progress, problem=problem,
+                   rule=nlp.rule if nlp is not None else get_rule(rule or problem.rule).name, _on_disk=on_disk)
+        coarse_first = problem.solver.start == "coarse" and getattr(problem.model, "design", None) is None
+        if nlp is not None or not coarse_first:
+            self.nlp  # built (or taken) now, fingerprinted, recorded
         if problem.solver.start == "coarse":
-            self.coarse = _coarse_solver(problem, nlp.rule, progress)
+            self.coarse = _coarse_solver(problem, self.rule, progress)
+            if self.coarse is None:
+                self.nlp
         if self.coarse is None:
             self.function(None)  # the solver a cold run uses, compiled now (so build_time_s holds it)
-        # with a coarse grid the fine solver is compiled when first needed (``function``; its time is
-        # added to build_time_s): a request the coarse grid rules out never pays for it
+        # with a coarse grid the fine NLP and its solver are made when first needed (``nlp``, ``function``;
+        # their time is added to build_time_s): a request the coarse grid rules out never pays for them
         self.build_time_s = time.perf_counter() - t0
         return self
+
+    @property
+    def nlp(self) -> HybridNLP:
+        """The NLP (:class:`~ollie_mb.transcription.formulation.HybridNLP`), transcribed on first use."""
+        if self._nlp is None:
+            from . import nlprecord
+
+            t0 = time.perf_counter()
+            self._nlp = build_nlp(self.problem, rule=self.rule)
+            self._fp = ""
+            if self.build_time_s:  # after create: part of the build
+                self.build_time_s += time.perf_counter() - t0
+        if not self._fp:
+            self._fp = fingerprint(self._nlp)
+            if self._on_disk and not getattr(self._nlp, "lazy", False):
+                from . import nlprecord
+
+                nlprecord.save(self._nlp)  # for the next run (once the library is built)
+        return self._nlp
+
+    @property
+    def _key(self) -> str:
+        """The NLP's fingerprint (:func:`~ollie_mb.solve.nlpcache.fingerprint`)."""
+        self.nlp
+        return self._fp
+
+    @_key.setter
+    def _key(self, value: str) -> None:
+        self._fp = value
 
     @property
     def solver(self) -> ca.Function:
@@ -160,15 +200,16 @@ class Solver:
         return fn
 
     def run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
-        nlp = self.nlp
         t0 = time.perf_counter()
         start = None
-        codesign = len(nlp.design_idx) > 0
+        codesign = self._nlp is not None and len(self._nlp.design_idx) > 0  # (a design's NLP is built at create)
         if x0 is None and warm is None and self.coarse is not None and not codesign:
             traj, start = self._run_coarse_to_fine()
             if traj is not None:
                 traj.info["solve_time_s"] = time.perf_counter() - t0
                 return traj
+        nlp = self.nlp
+        codesign = len(nlp.design_idx) > 0
         staged = None
         if x0 is None:
             x0 = warm_start_point(nlp, warm) if warm is not None else default_guess(nlp)
@@ -249,8 +290,7 @@ class Solver:
         to a point of least infeasibility that violates the rows)."""
         from .coarse import map_point
 
-        nlp, C = self.nlp, self.coarse
-        C, rc, stc, coarse_info, tried = self._solve_coarse(C)
+        C, rc, stc, coarse_info, tried = self._solve_coarse(self.coarse)
         coarse_ok = bool(stc.get("success", False))
         start = {"mode": "coarse", "coarse": coarse_info}
         if tried:
@@ -258,12 +298,13 @@ class Solver:
         extra = dict(WARM_START_OPTIONS)
         if not coarse_ok:
             # the coarse grid could not meet the request: a bounded try on the fine grid, or none, then the verdict
-            budget = min(self.ipopt["max_iter"], self.nlp.problem.solver.coarse_fail_iter)
+            budget = min(self.ipopt["max_iter"], self.problem.solver.coarse_fail_iter)
             why = fine_skip_reason(coarse_info["status"], budget)
             if why:
                 return self._coarse_verdict(C, rc, stc, {**start, "fine": "not tried", "fine_not_tried": why}), None
             extra["max_iter"] = budget
         ctraj = make_trajectory(C.nlp, rc["x"], {"success": coarse_ok, "rule": C.nlp.rule})
+        nlp = self.nlp  # the fine grid's NLP: transcribed now when it was not at create
         x0 = warm_start_point(nlp, ctraj)
         lam_x, lam_g = map_point(nlp, C.nlp, rc["x"], rc["lam_x"], rc["lam_g"], x0)
         res, st = self._call(self.function(extra), x0=x0, lam_x0=lam_x, lam_g0=lam_g, stage="fine")
@@ -281,11 +322,11 @@ class Solver:
         info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
                 "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                 "ipopt_time_s": stc["t_wall_call"], "nlp_source": stc.get("nlp_source", "symbolic")}
-        so = self.nlp.problem.solver
+        so = self.problem.solver
         if bool(stc.get("success", False)) or so.coarse_retry_knots <= so.coarse_knots:
             return C, rc, stc, info, None
         t1 = time.perf_counter()
-        C2 = _coarse_solver(self.nlp.problem, self.nlp.rule, self.progress, knots=so.coarse_retry_knots)
+        C2 = _coarse_solver(self.problem, self.rule, self.progress, knots=so.coarse_retry_knots)
         self.build_time_s += time.perf_counter() - t1
         if C2 is None or C2.nlp.total_knots <= C.nlp.total_knots:
             return C, rc, stc, info, None
@@ -299,7 +340,7 @@ class Solver:
     def _coarse_verdict(self, C: "Solver", rc: dict, stc: dict, start: dict) -> Trajectory:
         """The coarse grid's failed result as the answer (its knots, its worst constraint), the fine grid not tried."""
         traj = C._result(rc, stc, 0.0, {"warm_start": False, "start": start, "grid": "coarse"})
-        traj.info.update(build_time_s=self.build_time_s, requested_knots=self.nlp.total_knots)
+        traj.info.update(build_time_s=self.build_time_s, requested_knots=self.problem.total_knots)
         traj.info["ipopt_time_s"] = start["coarse"]["ipopt_time_s"]
         return traj
 
