@@ -56,7 +56,7 @@ def _nearest(local: int, n_fine: int, n_coarse: int) -> int:
 def _interval(local: int, n_fine: int, n_coarse: int, span: int) -> int:
     """The coarse interval (first knot of ``span`` knots) covering fine interval ``local``."""
     s = (local + 0.5 * span) * (n_coarse - 1) / max(n_fine - 1, 1) - 0.5 * span
-    return int(min(max(round(s), 0), n_coarse - 1 - span))  # (np.clip on a scalar: 10x the time, 15,000 rows)
+    return int(min(max(round(s), 0), n_coarse - 1 - span))  # (np.clip on a scalar: 10x the time, once per fine row)
 
 
 def map_point(fine, coarse, x_c: np.ndarray, lam_x_c: np.ndarray, lam_g_c: np.ndarray, x_f: np.ndarray):

@@ -66,7 +66,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..cachedir import cache_root  # noqa: F401 - the root of the cache, also read from here
+from ..cachedir import cache_root
 
 FORMAT = 1  # of the library and its manifest; bump when the generation changes
 CFLAGS = ("-O0", "-fPIC")

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .guess import default_guess, initial_guess  # noqa: F401 - initial_guess: the uncached one, also read from here
+from .guess import default_guess
 from ..errors import ScheduleError
 from .nlpcache import NLPSOL_CACHE as _NLPSOL_CACHE, fingerprint
 from .progress import PROGRESS as _PROGRESS
@@ -102,8 +102,8 @@ class Solver:
 
         With ``solver.start: coarse`` (and no design variables) the fine grid's NLP is transcribed when
         first needed (:attr:`nlp`): after a coarse solve that leads to it, never for a request the coarse
-        grid rules out (its transcription is ~1 s of the shipped ollie's 500 knots); from the on-disk
-        record it is read at once (a few ms)."""
+        grid rules out (the transcription of a fine grid is the larger part of the build); from the on-disk
+        record it is read at once."""
         t0 = time.perf_counter()
         from . import nlprecord
         from ..transcription.rules import get_rule
@@ -132,8 +132,6 @@ class Solver:
     def nlp(self) -> HybridNLP:
         """The NLP (:class:`~ollie_mb.transcription.formulation.HybridNLP`), transcribed on first use."""
         if self._nlp is None:
-            from . import nlprecord
-
             t0 = time.perf_counter()
             self._nlp = build_nlp(self.problem, rule=self.rule)
             self._fp = ""

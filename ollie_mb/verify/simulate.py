@@ -50,9 +50,10 @@ class _Dynamics:
         return x, info
 
     def _symmetric(self, M):
-        """The full mass matrix from Pinocchio's upper triangle (a copy)."""
+        """The full mass matrix (or a stack of them, ... x nv x nv) from Pinocchio's upper triangle (a copy)."""
         M = np.array(M)
-        M[self._lower] = M.T[self._lower]
+        i, j = self._lower
+        M[..., i, j] = M[..., j, i]
         return M
 
     def mass(self, q):
@@ -161,7 +162,7 @@ class _Dynamics:
                 for i, fid in enumerate(fids):
                     J[k, i] = pin.getFrameJacobian(m, d, fid, frame)[2]
                     gamma[k, i] = pin.getFrameClassicalAcceleration(m, d, fid, frame).linear[2]
-        M = np.triu(M) + np.swapaxes(np.triu(M, 1), 1, 2)  # Pinocchio fills the upper triangle
+        M = self._symmetric(M)  # Pinocchio fills the upper triangle
         K = np.zeros((N, nf + nc, nf + nc))
         K[:, :nf, :nf] = M[:, f][:, :, f]
         Jf = J[:, :, f]
