@@ -191,3 +191,16 @@ def test_solve_writes_the_same_verification_with_and_without_the_verifier_child(
         got[fork] = json.loads((out / "solution.json").read_text())
     assert "verify" in got[True] and got[True]["verify"] == got[False]["verify"]
     assert got[True]["success"] == got[False]["success"]
+
+
+def test_solve_draws_its_figure_without_forked_children(tmp_path, monkeypatch, capsys):
+    """With ``OLLIE_MB_NO_FORK`` (no prepared children, as where there is no ``os.fork``) ``ollie-mb solve``
+    draws the figure in this process: ``trajectory.png`` is written beside the other files (the CLI once
+    called a local string where it meant ``background.start``: exit 70 on every such run)."""
+    from conftest import run_cli
+
+    monkeypatch.setenv("OLLIE_MB_NO_FORK", "1")
+    out = tmp_path / "inline"
+    code, _, err = run_cli(capsys, "solve", "--set", "knots=10", "--out", str(out))
+    assert code in (0, 1, 3), err
+    assert (out / "trajectory.png").stat().st_size > 0 and (out / "solution.json").is_file()

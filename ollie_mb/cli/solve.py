@@ -123,8 +123,8 @@ def _solve_verify_write(args, sch, rule, out, warm, opts, drawer, verifier=None)
         solver = Solver.create(sch, rule=rule, progress=progress)  # may still find the schedule bad: --out is untouched until here
         print(f" done ({time.perf_counter() - t0:.1f} s)", flush=True)
         _prepare_out(out)
-        start = f"; first on a coarse grid of {solver.coarse.nlp.total_knots} knots" if solver.coarse and not warm else ""
-        print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s{start}"
+        first = f"; first on a coarse grid of {solver.coarse.nlp.total_knots} knots" if solver.coarse and not warm else ""
+        print(f"  running IPOPT (at most {opts.max_iter} iterations, {opts.max_wall_time:g} s{first}"
               + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
         traj = solver.run(warm=warm)
     optimal = optimal_design_schedule(sch, traj)
