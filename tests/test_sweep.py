@@ -97,3 +97,39 @@ def test_other_schedule_values_are_not_reused(tmp_path, capsys):
     assert info["parameters"]["knots"] == 9 and info["knots"] == 45
     assert (out / "jump_height=0.3" / "solution.json").stat().st_mtime_ns != first
     assert os.path.isfile(out / "summary.csv")
+
+
+def test_workers_end_when_the_sweep_process_is_killed(tmp_path):
+    # SIGKILL (or the out-of-memory killer) gives the sweep no chance to end its pool: its workers must notice
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import psutil  # with dask.distributed, a dependency
+
+    env = dict(os.environ, OLLIE_MB_CACHE="off")
+    p = subprocess.Popen([sys.executable, "-m", "ollie_mb.cli", "sweep", "--param", "jump_height", "--values",
+                          "0.25:0.45:0.01", "--set", "knots=8", "--jobs", "2", "--out", str(tmp_path / "s"),
+                          "--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    workers = []
+    try:
+        deadline = time.monotonic() + 120
+        while len(workers) < 2:  # both pool processes started (they are spawned with the first jobs)
+            assert p.poll() is None and time.monotonic() < deadline, "the sweep ended before its pool was seen"
+            workers = [c for c in psutil.Process(p.pid).children()
+                       if any("multiprocessing.spawn" in a for a in c.cmdline())]
+            time.sleep(0.1)
+        time.sleep(1.0)  # the workers are solving points now
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait(timeout=10)
+        gone, alive = psutil.wait_procs(workers, timeout=30)  # a point of 8 knots per phase takes < 1 s
+        assert not alive, [w.pid for w in alive]
+    finally:
+        if p.poll() is None:
+            p.kill()
+        for w in workers:  # orphans belong to init now, not to this process
+            try:
+                w.kill()
+            except psutil.NoSuchProcess:
+                pass

@@ -36,6 +36,31 @@ WORKER_WAIT_S = 120.0  # for a first worker to join a scheduler that has none
 def _worker_init() -> None:
     # Ctrl-C goes to the whole process group: the main process handles it and ends the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _exit_with_the_sweep()
+
+
+def _exit_with_the_sweep() -> None:
+    """End this worker process when the sweep's process dies without ending it (SIGKILL, out of memory).
+
+    A pool worker holds both ends of its job queue's pipe, so it never sees the sweep go: it would wait
+    for jobs, holding its solvers' memory, until the machine restarts.  A daemon thread waits on the
+    parent's sentinel (a pipe only the parent writes to) and leaves at once when it closes; during a
+    solve that holds Python's lock that is when the solve returns.  Nothing is lost: only the sweep's
+    process writes results.
+    """
+    import multiprocessing as mp
+    import os
+    import threading
+
+    parent = mp.parent_process()
+    if parent is None:  # not a spawned child (called in-process): nothing to watch
+        return
+
+    def watch() -> None:
+        parent.join()
+        os._exit(1)
+
+    threading.Thread(target=watch, name="ollie-mb: exit with the sweep", daemon=True).start()
 
 
 def _one_line(exc: BaseException) -> str:
