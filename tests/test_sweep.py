@@ -109,14 +109,16 @@ def test_workers_end_when_the_sweep_process_is_killed(tmp_path):
     import psutil  # with dask.distributed, a dependency
 
     env = dict(os.environ, OLLIE_MB_CACHE="off")
+    err = open(tmp_path / "err", "w")
     p = subprocess.Popen([sys.executable, "-m", "ollie_mb.cli", "sweep", "--param", "jump_height", "--values",
                           "0.25:0.45:0.01", "--set", "knots=8", "--jobs", "2", "--out", str(tmp_path / "s"),
-                          "--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+                          "--no-progress"], stdout=subprocess.DEVNULL, stderr=err, env=env,
+                         cwd=tmp_path)  # the installed package, not the source tree (no compiled bridge there)
     workers = []
     try:
         deadline = time.monotonic() + 120
         while len(workers) < 2:  # both pool processes started (they are spawned with the first jobs)
-            assert p.poll() is None and time.monotonic() < deadline, "the sweep ended before its pool was seen"
+            assert p.poll() is None and time.monotonic() < deadline, (tmp_path / "err").read_text()
             workers = [c for c in psutil.Process(p.pid).children()
                        if any("multiprocessing.spawn" in a for a in c.cmdline())]
             time.sleep(0.1)
@@ -133,3 +135,4 @@ def test_workers_end_when_the_sweep_process_is_killed(tmp_path):
                 w.kill()
             except psutil.NoSuchProcess:
                 pass
+        err.close()
