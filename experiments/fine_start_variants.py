@@ -1,6 +1,6 @@
 """The fine grid's start after the coarse solve, measured: variants of the resampled point, per height.
 
-    OMP_NUM_THREADS=1 taskset -c 0 python experiments/fine_start_variants.py MODES HEIGHTS [TIME_WEIGHT]
+    OMP_NUM_THREADS=1 taskset -c 0 python experiments/fine_start_variants.py MODES HEIGHTS [--tw 10] [--rows]
 
 ``MODES``: comma-separated, each a combination of
 ``base`` (the shipped start, :func:`ollie_mb.solve.solver.warm_start_point`: ``q, v, a`` and the forces
@@ -10,14 +10,18 @@ interpolant of the coarse knots), ``acoarse`` (every joint's acceleration linear
 ``int`` (``v`` and ``q`` integrated by the rule from the first knot with those accelerations, so
 every integration row of the fine grid holds at the start).  ``HEIGHTS``: comma-separated jump
 heights (m) of the default schedule.  One line per case (``RES``): coarse and fine iterations, IPOPT's
-wall time (the lower of 2 runs), the objective.  With ``--rows`` after the arguments, also the
+wall time (the lower of 2 runs), the objective; ``--tw`` the schedule's ``time_weight`` (default 10,
+the shipped objective).  With ``--rows``, also the
 largest violation of each row family at the fine start (``ROWS`` lines; units of each row, the
 integration rows divided by the phase's nominal step).
 
 This patches :func:`ollie_mb.solve.coarse.map_point` (which receives the fine start before IPOPT does)
 to rewrite the point in place; nothing in the package changes.
 """
-import sys
+import argparse
+import re
+
+import casadi as ca
 import numpy as np
 import ollie_mb.solve.solver as S
 import ollie_mb.solve.coarse as C
@@ -28,6 +32,7 @@ from ollie_mb.transcription.rules import RULES
 
 orig_map = C.map_point
 MODE = {"v": "base"}
+START = {}  # the fine start of the last solve, as IPOPT receives it
 
 def phase_arrays(nlp, x, L):
     sl = slice(L.start, L.start + L.knots)
@@ -69,15 +74,9 @@ def patched(fine, coarse, x_c, lam_x_c, lam_g_c, x_f):
     return orig_map(fine, coarse, x_c, lam_x_c, lam_g_c, x_f)
 
 
-START = {}
-
-
-def worst_rows(nlp, x, top=8):
+def worst_rows(nlp, g_of, x, top=8):
     """The ``top`` row families (labels without their knots) with the largest violation at ``x``."""
-    import re
-    import casadi as ca
-
-    g = np.asarray(ca.Function("g", [nlp.x], [nlp.g])(x)).ravel()
+    g = np.asarray(g_of(x)).ravel()
     viol = np.maximum(nlp.lbg - g, 0) + np.maximum(g - nlp.ubg, 0)
     fam = {}
     for lab, vi in zip(nlp.g_labels, viol):
@@ -85,32 +84,36 @@ def worst_rows(nlp, x, top=8):
         fam[key] = max(fam.get(key, 0.0), vi)
     return sorted(fam.items(), key=lambda kv: -kv[1])[:top]
 
-C.map_point = patched
-ROWS = "--rows" in sys.argv
-sys.argv = [a for a in sys.argv if a != "--rows"]
-modes = sys.argv[1].split(",")
-heights = [float(h) for h in sys.argv[2].split(",")]
-tw = float(sys.argv[3]) if len(sys.argv) > 3 else 10
-sched = sys.argv[4] if len(sys.argv) > 4 else None
-S._NLPSOL_CACHE.size = 40
-for hgt in heights:
-    over = {"jump_height": hgt, "time_weight": tw} if sched is None else {}
-    p = as_problem(load_schedule(sched, over))
-    nlp = build_nlp(p)
-    for m in modes:
-        MODE["v"] = m
-        res = []
-        for rep in range(2):
-            solver = S.Solver.create(p, nlp=nlp)
-            i = solver.run().info
-            res.append(i)
-        i = res[-1]
-        st = i.get("start") if isinstance(i.get("start"), dict) else {}
-        c = st.get("coarse", {}) or {}
-        first = st.get("coarse_first")
-        cit = (f"{first['iterations']}+" if first else "") + str(c.get("iterations", 0))
-        print(f"RES {m:14s} h={hgt:.2f} coarse {cit:>7s} fine {i['iterations']:4d} IPOPT {min(r['ipopt_time_s'] for r in res):.3f}s "
-              f"f={i['objective']:.8f} ok={i['success']} {i['status']}" + (" then-cold" if st.get("then") else ""), flush=True)
-        if ROWS:
-            for what, v in worst_rows(nlp, START["x"]):
-                print(f"ROWS {m:14s} h={hgt:.2f} {v:10.3g}  {what}", flush=True)
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("modes", help="comma-separated start variants (base, imp, quad, acoarse, int, combined)")
+    ap.add_argument("heights", help="comma-separated jump heights (m)")
+    ap.add_argument("--tw", type=float, default=10.0, help="time_weight of the default schedule")
+    ap.add_argument("--rows", action="store_true", help="the worst row families at each fine start")
+    args = ap.parse_args()
+    C.map_point = patched
+    S._NLPSOL_CACHE.size = 40
+    for hgt in (float(h) for h in args.heights.split(",")):
+        p = as_problem(load_schedule(None, {"jump_height": hgt, "time_weight": args.tw}))
+        nlp = build_nlp(p)
+        g_of = ca.Function("g", [nlp.x], [nlp.g]) if args.rows else None
+        for m in args.modes.split(","):
+            MODE["v"] = m
+            res = [S.Solver.create(p, nlp=nlp).run().info for _ in range(2)]
+            i = res[-1]
+            st = i.get("start") if isinstance(i.get("start"), dict) else {}
+            c = st.get("coarse", {}) or {}
+            first = st.get("coarse_first")
+            cit = (f"{first['iterations']}+" if first else "") + str(c.get("iterations", 0))
+            print(f"RES {m:14s} h={hgt:.2f} coarse {cit:>7s} fine {i['iterations']:4d} "
+                  f"IPOPT {min(r['ipopt_time_s'] for r in res):.3f}s f={i['objective']:.8f} ok={i['success']} "
+                  f"{i['status']}" + (" then-cold" if st.get("then") else ""), flush=True)
+            if args.rows:
+                for what, v in worst_rows(nlp, g_of, START["x"]):
+                    print(f"ROWS {m:14s} h={hgt:.2f} {v:10.3g}  {what}", flush=True)
+    C.map_point = orig_map
+
+
+if __name__ == "__main__":
+    main()

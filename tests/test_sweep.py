@@ -7,7 +7,12 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import subprocess
+import sys
+import time
 
+import psutil  # with dask.distributed, a dependency
 import pytest
 
 from ollie_mb.cli import main
@@ -101,13 +106,6 @@ def test_other_schedule_values_are_not_reused(tmp_path, capsys):
 
 def test_workers_end_when_the_sweep_process_is_killed(tmp_path):
     # SIGKILL (or the out-of-memory killer) gives the sweep no chance to end its pool: its workers must notice
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    import psutil  # with dask.distributed, a dependency
-
     env = dict(os.environ, OLLIE_MB_CACHE="off")
     err = open(tmp_path / "err", "w")
     p = subprocess.Popen([sys.executable, "-m", "ollie_mb.cli", "sweep", "--param", "jump_height", "--values",
