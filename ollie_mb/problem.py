@@ -262,7 +262,8 @@ class SolverOptions:
     """IPOPT's options and how a cold solve starts (``cold``: the default guess; ``coarse``: first the same
     problem with ``coarse_knots`` knots in its longest phase, at most ``coarse_max_iter`` iterations; a fine
     solve after a failed coarse one gets at most ``coarse_fail_iter``, 0: none; ``coarse_retry_knots``: a
-    second coarse grid tried when the first fails; ``cache``: IPOPT's functions from a compiled library on disk,
+    second coarse grid tried when the first fails, started from the first grid's last iterate
+    (``coarse_retry_from`` ``first_grid``) or from the default guess (``guess``); ``cache``: IPOPT's functions from a compiled library on disk,
     :mod:`ollie_mb.solve.compiled`, or from the SX graph, kept in memory or not).  ``max_wall_time`` in s."""
 
     max_iter: int = 1000
@@ -277,6 +278,7 @@ class SolverOptions:
     coarse_fail_iter: int = 150
     coarse_retry_knots: int = 0  # a second coarse grid (knots in the longest phase), solved only when the first fails
     cache: Literal["compiled", "memory", "off"] = "compiled"  # IPOPT's functions: an on-disk library, or the SX graph
+    coarse_retry_from: Literal["first_grid", "guess"] = "first_grid"  # the retry grid's start
 
     def __post_init__(self):
         object.__setattr__(self, "options", _frozen_map(self.options))

@@ -156,6 +156,62 @@ def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
     assert solver._nlp is not None and tried.info["build_time_s"] > solver.coarse.build_time_s  # its build counted
 
 
+def test_the_retry_grid_starts_from_the_first_grids_last_iterate(monkeypatch):
+    """solver.coarse_retry_from: first_grid (the default) starts the retry grid from the failed first
+    grid's last iterate, resampled (its phases' end knots are that iterate's); guess from the default guess."""
+    import ollie_mb.solve.solver as S
+    from ollie_mb.solve.guess import default_guess
+
+    calls = []
+    call = S.Solver._call
+
+    def recording(self, fn, stage="", **kw):
+        res, st = call(self, fn, stage=stage, **kw)
+        calls.append((self, stage, np.array(kw["x0"], float).ravel(), np.array(res["x"], float).ravel(), st))
+        return res, st
+
+    monkeypatch.setattr(S.Solver, "_call", recording)
+    sch = _schedule().with_solver(start="coarse", coarse_max_iter=3, coarse_retry_knots=9)
+    one = S.Solver.create(sch).run()
+    (first, _, _, x_last, st1), (retry, stage, x0, _, _) = calls[:2]
+    assert not st1["success"] and stage == "coarse" and retry.nlp.total_knots > first.nlp.total_knots
+    assert one.info["start"]["coarse"]["start"] == "the first grid's last iterate"
+    q_last, q0 = x_last[first.nlp.q_idx], x0[retry.nlp.q_idx]
+    for a, b in zip(first.nlp.phases, retry.nlp.phases):  # each phase's first and last knot: the same positions
+        for ka, kb in ((a.start, b.start), (a.start + a.knots - 1, b.start + b.knots - 1)):
+            assert np.allclose(q0[kb], q_last[ka], atol=1e-12)
+    assert np.max(np.abs(x0 - default_guess(retry.nlp))) > 1e-3  # not the guess
+
+    calls.clear()
+    two = S.Solver.create(sch.with_solver(coarse_retry_from="guess")).run()
+    assert two.info["start"]["coarse"]["start"] == "the default guess"
+    retry, _, x0, _, _ = calls[1]
+    assert np.array_equal(x0, np.asarray(default_guess(retry.nlp), float).ravel())
+
+
+def test_the_fine_stage_orders_mumps_by_amd_unless_the_schedule_chooses(monkeypatch):
+    """The fine stage of a coarse-to-fine start gets MUMPS's AMD ordering (mumps_pivot_order 0); a
+    schedule's own solver.options.mumps_pivot_order is kept there, and the coarse grid keeps MUMPS's choice."""
+    import ollie_mb.solve.solver as S
+
+    seen = []
+    function = S.Solver.function
+
+    def recording(self, extra):
+        seen.append(dict(self.ipopt, **(extra or {})))
+        return function(self, extra)
+
+    monkeypatch.setattr(S.Solver, "function", recording)
+    traj = S.Solver.create(_schedule(start="coarse")).run()
+    assert traj.success
+    assert seen[-1]["warm_start_init_point"] == "yes" and seen[-1]["mumps_pivot_order"] == 0  # the fine stage
+    assert all("mumps_pivot_order" not in o for o in seen[:-1])  # the coarse grid: MUMPS's own choice
+    seen.clear()
+    sch = _schedule(start="coarse").with_solver(options={"mumps_pivot_order": 5})
+    assert S.Solver.create(sch).run().success
+    assert {o["mumps_pivot_order"] for o in seen} == {5}
+
+
 def test_coarse_infeasibility_verdict_skips_the_fine_try():
     from ollie_mb.solve.solver import fine_skip_reason
 

@@ -405,6 +405,9 @@ class Solver(_Strict):
     # a second, finer coarse grid (knots in the longest phase) solved cold when the first fails,
     # before the verdict or the fine try; 0: none
     coarse_retry_knots: Annotated[int, Field(ge=0)] = 0
+    # where that retry grid starts: "first_grid" (the first grid's last iterate, resampled; primal point
+    # only) or "guess" (the default guess, as the first grid)
+    coarse_retry_from: Literal["first_grid", "guess"] = "first_grid"
     # where IPOPT's functions come from: "compiled" (a library in the on-disk cache, built in the
     # background after the first run; ollie_mb.solve.compiled), "memory" (the SX graph, reused within
     # a process), "off" (the SX graph, created at every solve)

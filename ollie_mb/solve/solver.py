@@ -47,6 +47,14 @@ WARM_START_OPTIONS = {
     "warm_start_mult_bound_push": 1e-9,
 }
 
+# MUMPS's ordering in the fine stage of a coarse-to-fine start (when the schedule uses MUMPS and sets no
+# ``mumps_pivot_order`` itself): approximate minimum degree (0) instead of MUMPS's automatic choice (7).
+# Measured on the default 500-knot ollie in one run (experiments/README.md, "Speed, round 6"): the same
+# fine iterations and optima at 0.25-0.45 m and for the maximum height at both objectives, 10-15 % less
+# time per fine iteration at the shipped objective (0.3 m: 0.315 -> 0.276 s of IPOPT in all).  Only the
+# fine stage: on the coarse grids AMD made a failing 20-knot grid 3x slower (round 4).
+FINE_STAGE_MUMPS_OPTIONS = {"mumps_pivot_order": 0}
+
 
 def ipopt_options(opts) -> dict:
     """IPOPT options from a schedule's ``solver:`` (:class:`ollie_mb.schedule.Solver`)."""
@@ -294,6 +302,8 @@ class Solver:
         if tried:
             start["coarse_first"] = tried
         extra = dict(WARM_START_OPTIONS)
+        if self.ipopt.get("linear_solver") == "mumps" and "mumps_pivot_order" not in self.problem.solver.options:
+            extra.update(FINE_STAGE_MUMPS_OPTIONS)
         if not coarse_ok:
             # the coarse grid could not meet the request: a bounded try on the fine grid, or none, then the verdict
             budget = min(self.ipopt["max_iter"], self.problem.solver.coarse_fail_iter)
@@ -329,8 +339,9 @@ class Solver:
         if C2 is None or C2.nlp.total_knots <= C.nlp.total_knots:
             return C, rc, stc, info, None
         t0 = time.perf_counter()
-        rc2, stc2 = C2._call(C2.solver, x0=default_guess(C2.nlp), stage="coarse")
-        info2 = {"knots": C2.nlp.total_knots, "status": str(stc2.get("return_status")),
+        x0, start_from = retry_start(C2.nlp, C.nlp, rc["x"], so.coarse_retry_from)
+        rc2, stc2 = C2._call(C2.solver, x0=x0, stage="coarse")
+        info2 = {"knots": C2.nlp.total_knots, "status": str(stc2.get("return_status")), "start": start_from,
                  "iterations": int(stc2.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                  "ipopt_time_s": stc2["t_wall_call"] + info["ipopt_time_s"]}  # both coarse grids' IPOPT time
         return C2, rc2, stc2, info2, info
@@ -395,6 +406,19 @@ def fine_skip_reason(coarse_status: str, budget: int) -> str:
     if budget <= 0:
         return "solver.coarse_fail_iter = 0: no fine try after a failed coarse solve"
     return ""
+
+
+def retry_start(nlp: HybridNLP, first: HybridNLP, x_first: np.ndarray, mode: str) -> tuple[np.ndarray, str]:
+    """The start of the retry grid ``nlp`` after the first coarse grid ``first`` failed at ``x_first``.
+
+    ``mode`` ``"first_grid"`` (``solver.coarse_retry_from``): the first grid's last iterate resampled
+    onto the retry grid (primal point only; IPOPT's cold barrier), or the default guess where that
+    iterate is not finite; ``"guess"``: the default guess.  Returns (point, which of the two)."""
+    x = np.asarray(x_first, float).ravel()
+    if mode == "first_grid" and np.all(np.isfinite(x)):
+        failed = make_trajectory(first, x, {"success": False, "rule": first.rule})
+        return warm_start_point(nlp, failed), "the first grid's last iterate"
+    return default_guess(nlp), "the default guess"
 
 
 def _coarse_solver(problem: HybridProblem, rule: str, progress, knots: int | None = None) -> "Solver | None":
