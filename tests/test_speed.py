@@ -189,9 +189,10 @@ def test_the_retry_grid_starts_from_the_first_grids_last_iterate(monkeypatch):
     assert np.array_equal(x0, np.asarray(default_guess(retry.nlp), float).ravel())
 
 
-def test_the_fine_stage_orders_mumps_by_amd_unless_the_schedule_chooses(monkeypatch):
-    """The fine stage of a coarse-to-fine start gets MUMPS's AMD ordering (mumps_pivot_order 0); a
-    schedule's own solver.options.mumps_pivot_order is kept there, and the coarse grid keeps MUMPS's choice."""
+def test_the_fine_stage_options_unless_the_schedule_chooses(monkeypatch):
+    """The fine stage of a coarse-to-fine start gets IPOPT's fast step computation and MUMPS's AMD ordering
+    (mumps_pivot_order 0); a schedule's own solver.options of those names are kept there, and the coarse
+    grid keeps IPOPT's and MUMPS's defaults."""
     import ollie_mb.solve.solver as S
 
     seen = []
@@ -204,12 +205,14 @@ def test_the_fine_stage_orders_mumps_by_amd_unless_the_schedule_chooses(monkeypa
     monkeypatch.setattr(S.Solver, "function", recording)
     traj = S.Solver.create(_schedule(start="coarse")).run()
     assert traj.success
-    assert seen[-1]["warm_start_init_point"] == "yes" and seen[-1]["mumps_pivot_order"] == 0  # the fine stage
-    assert all("mumps_pivot_order" not in o for o in seen[:-1])  # the coarse grid: MUMPS's own choice
+    fine = seen[-1]
+    assert fine["warm_start_init_point"] == "yes"  # the fine stage
+    assert fine["mumps_pivot_order"] == 0 and fine["fast_step_computation"] == "yes"
+    assert all("mumps_pivot_order" not in o and "fast_step_computation" not in o for o in seen[:-1])  # coarse
     seen.clear()
-    sch = _schedule(start="coarse").with_solver(options={"mumps_pivot_order": 5})
+    sch = _schedule(start="coarse").with_solver(options={"mumps_pivot_order": 5, "fast_step_computation": "no"})
     assert S.Solver.create(sch).run().success
-    assert {o["mumps_pivot_order"] for o in seen} == {5}
+    assert {(o["mumps_pivot_order"], o["fast_step_computation"]) for o in seen} == {(5, "no")}
 
 
 def test_coarse_infeasibility_verdict_skips_the_fine_try():

@@ -172,7 +172,8 @@ solver:
   tol: 1.0e-8
   start: coarse          # solve a coarse grid first, then start the fine grid from it (ollie_mb/solve/coarse.py)
   coarse_knots: 20       # per phase, first: cold solves of feasible heights 0.25-0.45 m take 23-50 iterations
-  coarse_retry_knots: 40 # per phase, when 20 fail: 40 reach 0.5 m (38 iterations; 20 cannot)
+  coarse_retry_knots: 40 # per phase, when 20 fail: 40 reach 0.5 m (20 cannot); from the 20-knot grid's last
+                         # iterate (coarse_retry_from: first_grid, the default)
   coarse_max_iter: 100   # per coarse grid; cold solves of feasible heights 0.25-0.5 m take 23-53 iterations
   coarse_fail_iter: 0    # a failed coarse solve is the answer (no fine try): 40 knots per phase reach within
                          # ~2 mm of the fine grid's maximum height, and fine tries of 60-200 iterations from a

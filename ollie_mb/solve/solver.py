@@ -47,12 +47,16 @@ WARM_START_OPTIONS = {
     "warm_start_mult_bound_push": 1e-9,
 }
 
-# MUMPS's ordering in the fine stage of a coarse-to-fine start (when the schedule uses MUMPS and sets no
-# ``mumps_pivot_order`` itself): approximate minimum degree (0) instead of MUMPS's automatic choice (7).
-# Measured on the default 500-knot ollie in one run (experiments/README.md, "Speed, round 6"): the same
-# fine iterations and optima at 0.25-0.45 m and for the maximum height at both objectives, 10-15 % less
-# time per fine iteration at the shipped objective (0.3 m: 0.315 -> 0.276 s of IPOPT in all).  Only the
-# fine stage: on the coarse grids AMD made a failing 20-knot grid 3x slower (round 4).
+# On top of those, the fine stage of a coarse-to-fine start only (a schedule's own ``solver.options`` of the
+# same names are kept): IPOPT's ``fast_step_computation`` (no residual check and iterative refinement of
+# each step's linear solve: from a converged coarse solution the fine stage's KKT systems need no inertia
+# correction) and, with MUMPS, its approximate minimum degree ordering (``mumps_pivot_order`` 0 instead of
+# MUMPS's automatic choice 7).  Measured on the default 500-knot ollie at 0.25-0.5 m and for the maximum
+# height, at both objectives (experiments/README.md, "Speed, round 6"): the same optima (to 8 decimals; 0.5 m
+# among its nearby local ones) with 10-25 % less time per fine iteration (AMD 10-15 %, the fast step 10-15 %
+# more); AMD alone 5 % slower at 0.25 m.  Not on the coarse grids: there AMD made a failing 20-knot grid 3x
+# slower (round 4) and the fast step took 0.5 m to other optima.
+FINE_STAGE_OPTIONS = {"fast_step_computation": "yes"}
 FINE_STAGE_MUMPS_OPTIONS = {"mumps_pivot_order": 0}
 
 
@@ -301,9 +305,7 @@ class Solver:
         start = {"mode": "coarse", "coarse": coarse_info}
         if tried:
             start["coarse_first"] = tried
-        extra = dict(WARM_START_OPTIONS)
-        if self.ipopt.get("linear_solver") == "mumps" and "mumps_pivot_order" not in self.problem.solver.options:
-            extra.update(FINE_STAGE_MUMPS_OPTIONS)
+        extra = dict(WARM_START_OPTIONS, **self._fine_stage_options())
         if not coarse_ok:
             # the coarse grid could not meet the request: a bounded try on the fine grid, or none, then the verdict
             budget = min(self.ipopt["max_iter"], self.problem.solver.coarse_fail_iter)
@@ -320,6 +322,12 @@ class Solver:
             return self._result(res, st, 0.0, {"warm_start": False, "start": start}), None
         start["fine_from_coarse"] = str(st.get("return_status"))
         return None, {**start, "then": "cold"}  # a good coarse solution the fine grid did not follow: go cold
+
+    def _fine_stage_options(self) -> dict:
+        """:data:`FINE_STAGE_OPTIONS` (and with MUMPS :data:`FINE_STAGE_MUMPS_OPTIONS`) but those the schedule sets."""
+        own = self.problem.solver.options
+        opts = dict(FINE_STAGE_OPTIONS, **(FINE_STAGE_MUMPS_OPTIONS if self.ipopt.get("linear_solver") == "mumps" else {}))
+        return {k: v for k, v in opts.items() if k not in own}
 
     def _solve_coarse(self, C: "Solver"):
         """The coarse grid solved cold; when it fails and ``solver.coarse_retry_knots`` names a finer coarse
