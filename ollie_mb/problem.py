@@ -263,8 +263,9 @@ class SolverOptions:
     problem with ``coarse_knots`` knots in its longest phase, at most ``coarse_max_iter`` iterations; a fine
     solve after a failed coarse one gets at most ``coarse_fail_iter``, 0: none; ``coarse_retry_knots``: a
     second coarse grid tried when the first fails, started from the first grid's last iterate
-    (``coarse_retry_from`` ``first_grid``) or from the default guess (``guess``); ``cache``: IPOPT's functions from a compiled library on disk,
-    :mod:`ollie_mb.solve.compiled`, or from the SX graph, kept in memory or not).  ``max_wall_time`` in s."""
+    (``coarse_retry_from`` ``first_grid``) or from the default guess (``guess``); ``cache``: IPOPT's
+    functions from a compiled library on disk, :mod:`ollie_mb.solve.compiled`, or from the SX graph, kept
+    in memory or not).  ``max_wall_time`` in s."""
 
     max_iter: int = 1000
     tol: float = 1e-8

@@ -402,7 +402,7 @@ class Solver(_Strict):
     # the coarse grid cannot meet ends after this many fine iterations instead of max_iter;
     # 0: no fine try (the coarse grid's verdict is the answer)
     coarse_fail_iter: Annotated[int, Field(ge=0)] = 150
-    # a second, finer coarse grid (knots in the longest phase) solved cold when the first fails,
+    # a second, finer coarse grid (knots in the longest phase) solved when the first fails,
     # before the verdict or the fine try; 0: none
     coarse_retry_knots: Annotated[int, Field(ge=0)] = 0
     # where that retry grid starts: "first_grid" (the first grid's last iterate, resampled; primal point
