@@ -49,13 +49,12 @@ WARM_START_OPTIONS = {
 
 # On top of those, the fine stage of a coarse-to-fine start only (a schedule's own ``solver.options`` of the
 # same names are kept): IPOPT's ``fast_step_computation`` (no residual check and iterative refinement of
-# each step's linear solve: started from a converged coarse solution, the fine stage needed no inertia
-# correction at 0.3 m, round 4) and, with MUMPS, its approximate minimum degree ordering (``mumps_pivot_order``
-# 0 instead of MUMPS's automatic choice 7).  Measured on the default 500-knot ollie at 0.25-0.5 m and for the
-# maximum height, at both objectives (experiments/README.md, "Speed, round 6"): the same optima (to 8 decimals;
-# 0.5 m among its nearby local ones) with 15-29 % less time per fine iteration and up to 5 fine iterations
-# more; AMD alone was 5 % slower at 0.25 m.  Not on the coarse grids: there AMD made a failing 20-knot grid 3x
-# slower (round 4) and the fast step took 0.5 m to another optimum.
+# each step's linear solve; started from a converged coarse solution the fine stage's systems needed no
+# inertia correction) and, with MUMPS, its approximate minimum degree ordering (``mumps_pivot_order`` 0
+# instead of MUMPS's automatic choice 7).  Measured on the shipped schedules (experiments/README.md, "Speed,
+# round 6"): the same optima with 15-29 % less time per fine iteration and up to 5 fine iterations more.
+# Not on the coarse grids: there AMD made a failing grid's iterations 3x dearer (round 4) and the fast step
+# led a request near the feasibility boundary to another optimum.
 FINE_STAGE_OPTIONS = {"fast_step_computation": "yes"}
 FINE_STAGE_MUMPS_OPTIONS = {"mumps_pivot_order": 0}
 
@@ -325,14 +324,16 @@ class Solver:
 
     def _fine_stage_options(self) -> dict:
         """:data:`FINE_STAGE_OPTIONS` (and with MUMPS :data:`FINE_STAGE_MUMPS_OPTIONS`) but those the schedule sets."""
-        own = self.problem.solver.options
-        opts = dict(FINE_STAGE_OPTIONS, **(FINE_STAGE_MUMPS_OPTIONS if self.ipopt.get("linear_solver") == "mumps" else {}))
-        return {k: v for k, v in opts.items() if k not in own}
+        opts = dict(FINE_STAGE_OPTIONS)
+        if self.ipopt.get("linear_solver") == "mumps":
+            opts.update(FINE_STAGE_MUMPS_OPTIONS)
+        return {k: v for k, v in opts.items() if k not in self.problem.solver.options}
 
     def _solve_coarse(self, C: "Solver"):
         """The coarse grid solved cold; when it fails and ``solver.coarse_retry_knots`` names a finer coarse
-        grid, that one too, from :func:`retry_start` (built now; its build time counts in ``build_time_s``).  Returns (the coarse solver
-        used, its result, its stats, its report, the first grid's report when a second was solved)."""
+        grid, that one too, from :func:`retry_start` (built now; its build time counts in ``build_time_s``).
+        Returns (the coarse solver used, its result, its stats, its report, the first grid's report when a
+        second was solved)."""
         t0 = time.perf_counter()
         rc, stc = C._call(C.solver, x0=default_guess(C.nlp), stage="coarse")
         info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),

@@ -17,9 +17,8 @@ def _coarse_text(info: dict) -> str:
         first = f"; before it {f['iterations']} on {f['knots']} knots, {f['status']}" if f else ""
         if start.get("fine") == "not tried":
             return f"   (on the coarse grid of {c['knots']} knots, {c['status']}{first}; the full grid not tried)"
-        if f and c.get("start"):
-            first = f"; it started from {c['start']}" + first
-        text = f"   (after {c['iterations']} on a coarse grid of {c['knots']} knots, {c['status']}{first})"
+        origin = f"; it started from {c['start']}" if f and c.get("start") else ""  # a retry grid's start
+        text = f"   (after {c['iterations']} on a coarse grid of {c['knots']} knots, {c['status']}{origin}{first})"
         return text + ("; then cold" if start.get("then") == "cold" else "")
     return ""
 
