@@ -5,9 +5,9 @@
 ``VARIANTS`` is a JSON list (inline or a file) of candidates, each
 ``{"name": ..., "solver": {SolverOptions fields}, "opts": {IPOPT options, both stages},
 "coarse": {IPOPT options, coarse grids only}, "fine": {IPOPT options of the fine stage, on top of
-WARM_START_OPTIONS}, "fine_replace": true (the fine options replace WARM_START_OPTIONS)}``.
-Each case is the default schedule at a jump height with ``time_weight`` ``--tw`` (0: the paper's
-objective, as experiments/benchmark.py solves it), and with ``--max`` the max-height schedule
+WARM_START_OPTIONS and FINE_STAGE_OPTIONS}, "fine_replace": true (the fine options replace WARM_START_OPTIONS)}``.
+Each case is the default schedule (or ``--schedule FILE``) at a jump height with ``time_weight`` ``--tw``
+(0: the paper's objective, as experiments/benchmark.py solves it; negative: the schedule's own), and with ``--max`` the max-height schedule
 ``ollie_max.yaml``.  For each case the NLP is built once; each candidate runs the default cold
 ``Solver.run`` (coarse grid(s), then the fine grid) ``--repeat`` times.  One line per run
 (``RES ...``): the iterations of the coarse grid(s) (``first+retry``) and of the fine grid, IPOPT's
@@ -38,10 +38,11 @@ MAX_SCHEDULE = Path(__file__).resolve().parent / "schedules" / "ollie_max.yaml"
 
 def run(args) -> None:
     S._NLPSOL_CACHE.size = 40  # every candidate's compiled solvers kept (about 100 MB each)
-    base_warm = dict(S.WARM_START_OPTIONS)
+    base_warm, base_fine = dict(S.WARM_START_OPTIONS), dict(S.FINE_STAGE_OPTIONS)
     text = args.variants
     variants = json.loads(Path(text).read_text() if Path(text).is_file() else text)
-    cases = [(f"{h:.2f}", None, {"jump_height": h, "time_weight": args.tw}) for h in args.heights]
+    over = {} if args.tw is None else {"time_weight": args.tw}
+    cases = [(f"{h:.2f}", args.schedule, {"jump_height": h, **over}) for h in args.heights]
     if args.max:
         cases.append(("max", str(MAX_SCHEDULE), {}))
     cpu: dict = {}
@@ -66,6 +67,8 @@ def run(args) -> None:
             if not v.get("fine_replace"):
                 S.WARM_START_OPTIONS.update(base_warm)
             S.WARM_START_OPTIONS.update(v.get("fine", {}))
+            S.FINE_STAGE_OPTIONS.clear()
+            S.FINE_STAGE_OPTIONS.update(base_fine, **v.get("fine", {}))
             co = v.get("coarse", {})
 
             def with_coarse_options(*a, **kw):
@@ -92,6 +95,8 @@ def run(args) -> None:
             S._coarse_solver = coarse_solver
     S.WARM_START_OPTIONS.clear()
     S.WARM_START_OPTIONS.update(base_warm)
+    S.FINE_STAGE_OPTIONS.clear()
+    S.FINE_STAGE_OPTIONS.update(base_fine)
     S.Solver._call = call
 
 
@@ -122,10 +127,14 @@ def main() -> None:
     ap.add_argument("variants", nargs="?", help="JSON list of candidates, inline or a file")
     ap.add_argument("--heights", type=float, nargs="*", default=[0.25, 0.3, 0.35, 0.4, 0.45, 0.5])
     ap.add_argument("--max", action="store_true", help="also the max-height schedule ollie_max.yaml")
-    ap.add_argument("--tw", type=float, default=0.0, help="time_weight of the default schedule (default 0)")
+    ap.add_argument("--tw", type=float, default=0.0,
+                    help="time_weight of the schedule (default 0); a negative value: the schedule's own")
+    ap.add_argument("--schedule", default=None, help="the schedule solved at the heights (default: the default one)")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--summary", metavar="FILE", help="print the medians of a file of RES lines instead")
     args = ap.parse_args()
+    if args.tw is not None and args.tw < 0:
+        args.tw = None
     if args.summary:
         summary(args.summary)
     elif args.variants:

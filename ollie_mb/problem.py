@@ -263,7 +263,9 @@ class SolverOptions:
     problem with ``coarse_knots`` knots in its longest phase, at most ``coarse_max_iter`` iterations; a fine
     solve after a failed coarse one gets at most ``coarse_fail_iter``, 0: none; ``coarse_retry_knots``: a
     second coarse grid tried when the first fails, started from the first grid's last iterate
-    (``coarse_retry_from`` ``first_grid``) or from the default guess (``guess``); ``cache``: IPOPT's
+    (``coarse_retry_from`` ``first_grid``) or from the default guess (``guess``), and taking over from the first
+    grid at its iteration ``coarse_retry_after`` (0: never) when its largest violation is still above
+    ``coarse_retry_violation``; ``cache``: IPOPT's
     functions from a compiled library on disk, :mod:`ollie_mb.solve.compiled`, or from the SX graph, kept
     in memory or not).  ``max_wall_time`` in s."""
 
@@ -280,6 +282,8 @@ class SolverOptions:
     coarse_retry_knots: int = 0  # a second coarse grid (knots in the longest phase), solved only when the first fails
     cache: Literal["compiled", "memory", "off"] = "compiled"  # IPOPT's functions: an on-disk library, or the SX graph
     coarse_retry_from: Literal["first_grid", "guess"] = "first_grid"  # the retry grid's start
+    coarse_retry_after: int = 0  # the first grid gives way to the retry grid at this iteration (0: never) ...
+    coarse_retry_violation: float = 0.5  # ... when its largest violation (the NLP's units) is still above this
 
     def __post_init__(self):
         object.__setattr__(self, "options", _frozen_map(self.options))

@@ -189,10 +189,52 @@ def test_the_retry_grid_starts_from_the_first_grids_last_iterate(monkeypatch):
     assert np.array_equal(x0, np.asarray(default_guess(retry.nlp), float).ravel())
 
 
+def test_the_first_grid_gives_way_to_the_retry_grid_at_its_checkpoint(monkeypatch):
+    """solver.coarse_retry_after / coarse_retry_violation: the first coarse grid is stopped at that iteration
+    when its largest violation is above the limit, and the retry grid starts from that iterate; below the
+    limit, or without a retry grid, the first grid runs to its own verdict."""
+    import ollie_mb.solve.solver as S
+    from ollie_mb.solve.progress import PROGRESS
+
+    calls = []
+    call = S.Solver._call
+
+    def recording(self, fn, stage="", **kw):
+        res, st = call(self, fn, stage=stage, **kw)
+        calls.append((self, kw.get("checkpoint"), st, PROGRESS.stopped))
+        return res, st
+
+    monkeypatch.setattr(S.Solver, "_call", recording)
+    base = _schedule(knots=30, start="coarse", coarse_knots=6).with_solver(coarse_retry_knots=12, coarse_max_iter=200)
+    # a limit no iterate of iteration 2 meets: given up there, the retry grid solved instead
+    traj = S.Solver.create(base.with_solver(coarse_retry_after=2, coarse_retry_violation=1e-12)).run()
+    (first, check, st1, stopped), (retry, check2, _, _) = calls[:2]
+    assert check == (2, 1e-12) and check2 is None
+    assert st1["return_status"] == "User_Requested_Stop" and st1["iter_count"] == 2 and stopped > 1e-12
+    assert retry.nlp.total_knots > first.nlp.total_knots
+    f = traj.info["start"]["coarse_first"]
+    assert f["iterations"] == 2 and "at iteration 2 above solver.coarse_retry_violation = 1e-12" in f["given_up"]
+    assert traj.success and traj.info["start"]["coarse"]["knots"] == retry.nlp.total_knots
+    from ollie_mb.solve.summary import summary_lines
+
+    assert f"before it 2 on {first.nlp.total_knots} knots, given up: its largest violation" in summary_lines(traj)[1]
+    # a limit every iterate meets: the first grid runs on to its optimum, no retry
+    calls.clear()
+    traj = S.Solver.create(base.with_solver(coarse_retry_after=2, coarse_retry_violation=1e9)).run()
+    assert calls[0][2]["success"] and calls[0][3] is None and "coarse_first" not in traj.info["start"]
+    # no checkpoint without a retry grid finer than the first (nor with coarse_retry_after 0)
+    for over in ({"coarse_retry_knots": 0}, {"coarse_retry_knots": 40}, {"coarse_retry_after": 0}):
+        calls.clear()
+        sch = base.with_solver(**{"coarse_retry_after": 2, "coarse_retry_violation": 1e-12, **over})
+        assert S.retry_checkpoint(sch.to_problem()) is None
+        S.Solver.create(sch).run()
+        assert calls[0][1] is None and calls[0][2]["iter_count"] > 2
+
+
 def test_the_fine_stage_options_unless_the_schedule_chooses(monkeypatch):
-    """The fine stage of a coarse-to-fine start gets IPOPT's fast step computation and MUMPS's AMD ordering
-    (mumps_pivot_order 0); a schedule's own solver.options of those names are kept there, and the coarse
-    grid keeps IPOPT's and MUMPS's defaults."""
+    """The fine stage of a coarse-to-fine start gets IPOPT's fast step computation, MUMPS's AMD ordering
+    (mumps_pivot_order 0) and its start pushed 1e-4 inside the bounds; a schedule's own solver.options of
+    those names are kept there, and the coarse grid keeps IPOPT's and MUMPS's defaults."""
     import ollie_mb.solve.solver as S
 
     seen = []
@@ -208,11 +250,16 @@ def test_the_fine_stage_options_unless_the_schedule_chooses(monkeypatch):
     fine = seen[-1]
     assert fine["warm_start_init_point"] == "yes"  # the fine stage
     assert fine["mumps_pivot_order"] == 0 and fine["fast_step_computation"] == "yes"
+    pushes = ("warm_start_bound_push", "warm_start_bound_frac", "warm_start_slack_bound_push", "warm_start_slack_bound_frac")
+    assert all(fine[k] == 1e-4 for k in pushes) and fine["warm_start_mult_bound_push"] == 1e-9
     assert all("mumps_pivot_order" not in o and "fast_step_computation" not in o for o in seen[:-1])  # coarse
+    assert S.WARM_START_OPTIONS["warm_start_bound_push"] == 1e-9  # other warm starts (a co-design's) unchanged
     seen.clear()
-    sch = _schedule(start="coarse").with_solver(options={"mumps_pivot_order": 5, "fast_step_computation": "no"})
+    sch = _schedule(start="coarse").with_solver(options={"mumps_pivot_order": 5, "fast_step_computation": "no",
+                                                         "warm_start_bound_push": 1e-6})
     assert S.Solver.create(sch).run().success
     assert {(o["mumps_pivot_order"], o["fast_step_computation"]) for o in seen} == {(5, "no")}
+    assert {o["warm_start_bound_push"] for o in seen} == {1e-6} and seen[-1]["warm_start_bound_frac"] == 1e-4
 
 
 def test_coarse_infeasibility_verdict_skips_the_fine_try():

@@ -408,6 +408,11 @@ class Solver(_Strict):
     # where that retry grid starts: "first_grid" (the first grid's last iterate, resampled; primal point
     # only) or "guess" (the default guess, as the first grid)
     coarse_retry_from: Literal["first_grid", "guess"] = "first_grid"
+    # with a retry grid: the first grid gives way to it at this iteration when its largest violation
+    # (the NLP's units, as the progress lines) is still above coarse_retry_violation, instead of running
+    # to coarse_max_iter; 0: never (the first grid runs to its verdict)
+    coarse_retry_after: Annotated[int, Field(ge=0)] = 0
+    coarse_retry_violation: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.5
     # where IPOPT's functions come from: "compiled" (a library in the on-disk cache, built in the
     # background after the first run; ollie_mb.solve.compiled), "memory" (the SX graph, reused within
     # a process), "off" (the SX graph, created at every solve)

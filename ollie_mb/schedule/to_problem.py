@@ -57,7 +57,8 @@ def to_problem(schedule):
     so = spec.solver
     solver = P.SolverOptions(so.max_iter, so.tol, so.linear_solver, so.print_level, so.max_wall_time, dict(so.options),
                              so.start, so.coarse_knots, so.coarse_max_iter, so.coarse_fail_iter,
-                             so.coarse_retry_knots, so.cache, so.coarse_retry_from)
+                             so.coarse_retry_knots, so.cache, so.coarse_retry_from, so.coarse_retry_after,
+                             so.coarse_retry_violation)
     return P.HybridProblem(
         model=schedule.model, phases=tuple(phases), joints=joints, contacts=contacts, events=tuple(events),
         initial=P.Boundary(spec.initial.position, spec.initial.velocity),

@@ -9,6 +9,12 @@ nothing when there is none.  :func:`line_printer` makes the sink the CLI uses:
 one line every ``every`` iterations on a stream.  Measured overhead: see
 experiments/README.md, "Benchmark" (the figures are computed only for the
 iterations that print).
+
+A solve may also carry a checkpoint (``begin(..., checkpoint=(N, limit))``): at iteration ``N`` the
+violation is computed and, when it is above ``limit``, the callback asks IPOPT to stop (its status
+``User_Requested_Stop``; the iterate of that iteration is the result) and :attr:`Progress.stopped`
+holds the violation.  :class:`~ollie_mb.solve.solver.Solver` uses it to give up a coarse grid that
+cannot reach a request early (``solver.coarse_retry_after``).
 """
 
 from __future__ import annotations
@@ -45,8 +51,7 @@ class _Callback(ca.Callback):
         return ca.Sparsity.dense(n, 1)
 
     def eval(self, arg):
-        self.owner.step(arg)
-        return [0]
+        return [1 if self.owner.step(arg) else 0]
 
 
 class Progress:
@@ -58,6 +63,8 @@ class Progress:
         self.nlp = None
         self.stage = ""
         self.iteration = -1
+        self.checkpoint = None  # (iteration, violation limit) of the running solve, or None
+        self.stopped = None  # the violation at the checkpoint when it stopped the solve, else None
 
     def callback(self, nx: int, ng: int) -> ca.Callback:
         cb = self._callbacks.get((nx, ng))
@@ -65,16 +72,31 @@ class Progress:
             cb = self._callbacks[(nx, ng)] = _Callback(self, nx, ng)
         return cb
 
-    def begin(self, sink, nlp, stage: str = "") -> None:
+    def begin(self, sink, nlp, stage: str = "", checkpoint: tuple | None = None) -> None:
         self.sink, self.nlp, self.stage, self.iteration = sink, nlp, stage, -1
+        self.checkpoint, self.stopped = checkpoint, None
 
     def end(self) -> None:
-        self.sink, self.nlp = None, None
+        self.sink, self.nlp, self.checkpoint = None, None, None
 
-    def step(self, arg) -> None:
+    def step(self, arg) -> bool:
+        """Called by IPOPT after each iteration; True asks it to stop (the checkpoint's verdict)."""
         self.iteration += 1
-        if self.sink is None or self.nlp is None or self.iteration % getattr(self.sink, "every", 1):
-            return
+        check = self.checkpoint is not None and self.iteration == self.checkpoint[0]
+        show = self.sink is not None and not self.iteration % getattr(self.sink, "every", 1)
+        if self.nlp is None or not (check or show):
+            return False
+        viol = self.violation(arg)
+        if show:
+            self.sink({"stage": self.stage, "iteration": self.iteration, "objective": float(arg[1].full()[0, 0]),
+                       "violation": viol})
+        if check and viol > self.checkpoint[1]:
+            self.stopped = viol
+            return True
+        return False
+
+    def violation(self, arg) -> float:
+        """The iterate's largest distance of ``g`` and ``x`` from their bounds (the NLP's units), >= 0."""
         nlp = self.nlp
         x = arg[0].full().ravel()
         g = arg[2].full().ravel()
@@ -83,8 +105,7 @@ class Progress:
             viol = max(viol, float(np.max(np.maximum(nlp.lbg - g, g - nlp.ubg))))
         if x.size:
             viol = max(viol, float(np.max(np.maximum(nlp.lbx - x, x - nlp.ubx))))
-        self.sink({"stage": self.stage, "iteration": self.iteration, "objective": float(arg[1].full()[0, 0]),
-                   "violation": max(viol, 0.0)})
+        return max(viol, 0.0)
 
 
 PROGRESS = Progress()

@@ -55,7 +55,15 @@ WARM_START_OPTIONS = {
 # round 6"): the same optima with 15-29 % less time per fine iteration and up to 5 fine iterations more.
 # Not on the coarse grids: there AMD made a failing grid's iterations 3x dearer (round 4) and the fast step
 # led a request near the feasibility boundary to another optimum.
-FINE_STAGE_OPTIONS = {"fast_step_computation": "yes"}
+# The resampled start is pushed 1e-4 (relative, as IPOPT's bound_push) inside the bounds of its variables and
+# inequality slacks instead of 1e-9: the coarse solution's active bounds and the resampling's primal error
+# (the velocity updates, the impulses) otherwise let the fraction-to-the-boundary rule cut the first fine
+# steps to a few per cent.  The bound multipliers keep their push (1e-9).  Measured (experiments/README.md,
+# "Speed, round 7"): fewer fine iterations in total over the shipped coarse-started schedules and heights,
+# the same optima but one (another local optimum of the projected-contact schedule at 0.5 m).
+FINE_STAGE_OPTIONS = {"fast_step_computation": "yes",
+                      "warm_start_bound_push": 1e-4, "warm_start_bound_frac": 1e-4,
+                      "warm_start_slack_bound_push": 1e-4, "warm_start_slack_bound_frac": 1e-4}
 FINE_STAGE_MUMPS_OPTIONS = {"mumps_pivot_order": 0}
 
 
@@ -105,10 +113,11 @@ class Solver:
     problem: "HybridProblem | None" = None
     rule: str = ""  # the integration rule's name (the NLP's, also before it is built)
     _on_disk: bool = False
+    callback: bool = False  # the iteration callback also without progress (a checkpoint's: a first coarse grid's)
 
     @classmethod
     def create(cls, problem, rule: str | None = None, nlp: HybridNLP | None = None,
-               progress=None) -> "Solver":
+               progress=None, callback: bool = False) -> "Solver":
         """The solver of ``problem`` (a :class:`~ollie_mb.problem.HybridProblem`, or a Schedule: converted).
 
         With ``solver.start: coarse`` (and no design variables) the fine grid's NLP is transcribed when
@@ -124,12 +133,13 @@ class Solver:
         if on_disk:  # the numeric part from the cache, when it has it and the library (x, f, g built if read)
             nlp = nlprecord.load(problem, rule)
         self = cls(nlp, 0.0, ipopt_options(problem.solver), progress, problem=problem,
-                   rule=nlp.rule if nlp is not None else get_rule(rule or problem.rule).name, _on_disk=on_disk)
+                   rule=nlp.rule if nlp is not None else get_rule(rule or problem.rule).name, _on_disk=on_disk,
+                   callback=callback)
         coarse_first = problem.solver.start == "coarse" and getattr(problem.model, "design", None) is None
         if nlp is not None or not coarse_first:
             self.nlp  # built (or taken) now, fingerprinted, recorded
         if problem.solver.start == "coarse":
-            self.coarse = _coarse_solver(problem, self.rule, progress)
+            self.coarse = _coarse_solver(problem, self.rule, progress, callback=retry_checkpoint(problem) is not None)
             if self.coarse is None:
                 self.nlp
         if self.coarse is None:
@@ -172,7 +182,8 @@ class Solver:
         return self.function(None)
 
     def function(self, extra: dict | None) -> ca.Function:
-        """The compiled IPOPT function with ``extra`` options on top of the schedule's (cached).
+        """The compiled IPOPT function with ``extra`` options on top of the schedule's (cached); with the
+        iteration callback (:mod:`.progress`) when progress is shown or :attr:`callback` (a checkpoint) asks.
 
         With ``solver.cache: compiled`` (the default) it is loaded from the on-disk cache's library
         for this NLP when there is one (:mod:`ollie_mb.solve.compiled`); else created from the SX
@@ -181,8 +192,9 @@ class Solver:
         from . import compiled
 
         opts = dict(self.ipopt, **(extra or {}))
-        # the iteration callback only where progress is shown: it costs CasADi's copies every iteration
-        progress = self.progress is not None
+        # the iteration callback only where progress is shown or a checkpoint needs it: it costs CasADi's
+        # copies every iteration
+        progress = self.progress is not None or self.callback
         mode = getattr(self.nlp.problem.solver, "cache", "memory")
         key = (self._key, repr(sorted(opts.items())), progress)
         fn = _NLPSOL_CACHE.get(key) if mode != "off" else None
@@ -275,9 +287,9 @@ class Solver:
         return runs[best][0], runs[best][1], report
 
     # -- internals -------------------------------------------------------------
-    def _call(self, fn, stage: str = "", **kw):
+    def _call(self, fn, stage: str = "", checkpoint: tuple | None = None, **kw):
         nlp = self.nlp
-        _PROGRESS.begin(self.progress, nlp, stage)
+        _PROGRESS.begin(self.progress, nlp, stage, checkpoint)
         t0 = time.perf_counter()
         bounds = {"lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg}
         bounds.update({k: kw.pop(k) for k in list(kw) if k in bounds})
@@ -304,7 +316,7 @@ class Solver:
         start = {"mode": "coarse", "coarse": coarse_info}
         if tried:
             start["coarse_first"] = tried
-        extra = dict(WARM_START_OPTIONS, **self._fine_stage_options())
+        extra = self._fine_stage_options()
         if not coarse_ok:
             # the coarse grid could not meet the request: a bounded try on the fine grid, or none, then the verdict
             budget = min(self.ipopt["max_iter"], self.problem.solver.coarse_fail_iter)
@@ -323,8 +335,9 @@ class Solver:
         return None, {**start, "then": "cold"}  # a good coarse solution the fine grid did not follow: go cold
 
     def _fine_stage_options(self) -> dict:
-        """:data:`FINE_STAGE_OPTIONS` (and with MUMPS :data:`FINE_STAGE_MUMPS_OPTIONS`) but those the schedule sets."""
-        opts = dict(FINE_STAGE_OPTIONS)
+        """The fine stage's IPOPT options on top of the schedule's: :data:`WARM_START_OPTIONS`,
+        :data:`FINE_STAGE_OPTIONS` (and with MUMPS :data:`FINE_STAGE_MUMPS_OPTIONS`), but those the schedule sets."""
+        opts = dict(WARM_START_OPTIONS, **FINE_STAGE_OPTIONS)
         if self.ipopt.get("linear_solver") == "mumps":
             opts.update(FINE_STAGE_MUMPS_OPTIONS)
         return {k: v for k, v in opts.items() if k not in self.problem.solver.options}
@@ -334,12 +347,16 @@ class Solver:
         grid, that one too, from :func:`retry_start` (built now; its build time counts in ``build_time_s``).
         Returns (the coarse solver used, its result, its stats, its report, the first grid's report when a
         second was solved)."""
+        so = self.problem.solver
+        check = retry_checkpoint(self.problem)
         t0 = time.perf_counter()
-        rc, stc = C._call(C.solver, x0=default_guess(C.nlp), stage="coarse")
+        rc, stc = C._call(C.solver, x0=default_guess(C.nlp), stage="coarse", checkpoint=check)
         info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
                 "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                 "ipopt_time_s": stc["t_wall_call"], "nlp_source": stc.get("nlp_source", "symbolic")}
-        so = self.problem.solver
+        if check is not None and _PROGRESS.stopped is not None:
+            info["given_up"] = (f"its largest violation {_PROGRESS.stopped:.3g} at iteration {check[0]} above "
+                                f"solver.coarse_retry_violation = {check[1]:g}")
         if bool(stc.get("success", False)) or so.coarse_retry_knots <= so.coarse_knots:
             return C, rc, stc, info, None
         t1 = time.perf_counter()
@@ -430,9 +447,22 @@ def retry_start(nlp: HybridNLP, first: HybridNLP, x_first: np.ndarray, mode: str
     return default_guess(nlp), "the default guess"
 
 
-def _coarse_solver(problem: HybridProblem, rule: str, progress, knots: int | None = None) -> "Solver | None":
+def retry_checkpoint(problem: HybridProblem) -> "tuple[int, float] | None":
+    """``(solver.coarse_retry_after, solver.coarse_retry_violation)`` when the first coarse grid is to give way
+    to a retry grid at that iteration if its largest violation (the NLP's units) is still above that value: a
+    request the first grid cannot reach stalls with a violation of order one.  None when ``coarse_retry_after``
+    is 0 or there is no retry grid (``coarse_retry_knots`` not above ``coarse_knots``, or the problem not finer
+    than it)."""
+    so = problem.solver
+    finer = max(ph.knots for ph in problem.phases) > so.coarse_retry_knots > so.coarse_knots
+    return (so.coarse_retry_after, so.coarse_retry_violation) if finer and so.coarse_retry_after > 0 else None
+
+
+def _coarse_solver(problem: HybridProblem, rule: str, progress, knots: int | None = None,
+                   callback: bool = False) -> "Solver | None":
     """The solver of ``problem`` on its coarse grid (``knots`` in the longest phase; default
-    ``solver.coarse_knots``), or None when it has none (already coarse, or it does not coarsen)."""
+    ``solver.coarse_knots``), or None when it has none (already coarse, or it does not coarsen);
+    ``callback``: with the iteration callback also without progress (for a checkpoint)."""
     from dataclasses import replace
 
     cs = problem.coarsened(knots or problem.solver.coarse_knots)
@@ -441,7 +471,7 @@ def _coarse_solver(problem: HybridProblem, rule: str, progress, knots: int | Non
     so = cs.solver
     cs = replace(cs, solver=replace(so, start="cold", max_iter=min(so.max_iter, so.coarse_max_iter)))
     try:
-        return Solver.create(cs, rule=rule, progress=progress)
+        return Solver.create(cs, rule=rule, progress=progress, callback=callback)
     except (ScheduleError, ValueError):
         return None
 
