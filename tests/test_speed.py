@@ -213,7 +213,7 @@ def test_the_first_grid_gives_way_to_the_retry_grid_at_its_checkpoint(monkeypatc
     assert st1["return_status"] == "User_Requested_Stop" and st1["iter_count"] == 2 and stopped > 1e-12
     assert retry.nlp.total_knots > first.nlp.total_knots
     f = traj.info["start"]["coarse_first"]
-    assert f["iterations"] == 2 and "at iteration 2 above solver.coarse_retry_violation = 1e-12" in f["given_up"]
+    assert f["iterations"] == 2 and "after 2 iterations above solver.coarse_retry_violation = 1e-12" in f["given_up"]
     assert traj.success and traj.info["start"]["coarse"]["knots"] == retry.nlp.total_knots
     from ollie_mb.solve.summary import summary_lines
 

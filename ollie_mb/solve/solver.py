@@ -355,8 +355,9 @@ class Solver:
                 "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                 "ipopt_time_s": stc["t_wall_call"], "nlp_source": stc.get("nlp_source", "symbolic")}
         if check is not None and _PROGRESS.stopped is not None:
-            info["given_up"] = (f"its largest violation {_PROGRESS.stopped:.3g} at iteration {check[0]} above "
-                                f"solver.coarse_retry_violation = {check[1]:g}")
+            info["given_up"] = (f"its largest violation {_PROGRESS.stopped:.3g} after {info['iterations']} iterations "
+                                f"above solver.coarse_retry_violation = {check[1]:g} (solver.coarse_retry_after = "
+                                f"{check[0]})")
         if bool(stc.get("success", False)) or so.coarse_retry_knots <= so.coarse_knots:
             return C, rc, stc, info, None
         t1 = time.perf_counter()
