@@ -174,6 +174,8 @@ def main() -> None:
     ap.add_argument("--infeasible", type=float, nargs="*", default=[0.55, 2.0],
                     help="heights (m) the default schedule cannot meet, answered by a whole `ollie-mb solve` "
                          "process each (default 0.55 2; none: skip)")
+    ap.add_argument("--no-own-objective", dest="own_objective", action="store_false",
+                    help="skip this checkout's solves of the default schedule at its own objective")
     ap.add_argument("--sweep-runs", type=int, default=3,
                     help="runs of the Fig. 5 sweep on every CPU (default 3; 0: skip)")
     args = ap.parse_args()
@@ -236,6 +238,16 @@ def main() -> None:
             print(f"{rn['case']:>10} {ro['build'] / rn['build']:>7.2f} {ro['first'] / rn['first']:>7.2f} "
                   f"{ro['ipopt'] / rn['ipopt']:>7.2f} {(ro['build'] + ro['first']) / (rn['build'] + rn['first']):>12.2f} "
                   f"{ro['cached'] / rn['cached']:>7.2f} {ro['iters'] / max(rn['iters'] + rn['coarse'], 1):>11.2f}")
+
+    if args.own_objective and "new" in codes:
+        print("\nthis checkout on the default schedule as shipped (its own objective, time_weight 10; a093081 has no "
+              "such term), medians:")
+        for h in args.heights:
+            f = [run_worker(sys.executable, "", {"jump_height": h}, old=False)["first"] for _ in range(args.runs)]
+            each = ", ".join(f"{x['ipopt']:.3f}" for x in f)
+            print(f"  {h:.2f} m: IPOPT {med(x['ipopt'] for x in f):.3f} s (all: {each}), "
+                  f"{med(x['iters'] for x in f):.0f} + {med(x['coarse_iters'] for x in f):.0f} iterations (fine + coarse), "
+                  f"objective {med(x['objective'] for x in f):.4f}, solved {sum(x['ok'] for x in f)}/{len(f)}", flush=True)
 
     if not args.no_process:
         print("\nwhole `ollie-mb solve` process (default schedule, 0.3 m, verify and plot included), s:")

@@ -176,8 +176,9 @@ solver:
                          # iterate (coarse_retry_from: first_grid, the default)
   coarse_max_iter: 100   # per coarse grid; cold solves of feasible heights 0.25-0.5 m take 23-53 iterations
   coarse_retry_after: 40 # the 20-knot grid gives way to the 40-knot one at its iteration 40 when its largest
-  coarse_retry_violation: 0.5  # violation is still above 0.5: feasible heights 0.23-0.49 m are solved by then or
-                         # within 0.02 of it; at 0.5-0.51 m it stalls at 2.5-11 (experiments/README.md, "Speed, round 7")
+  coarse_retry_violation: 0.5  # violation is still above 0.5: feasible heights 0.23-0.50 m are solved by then or
+                         # within 0.18 of it (0.48 m, solved after 75); at 0.51 m it stalls near 2-18
+                         # (experiments/README.md, "Speed, round 7")
   coarse_fail_iter: 0    # a failed coarse solve is the answer (no fine try): 40 knots per phase reach within
                          # ~2 mm of the fine grid's maximum height, and fine tries of 60-200 iterations from a
                          # failed 40-knot solve found nothing at 0.502, 0.55 or 2 m (experiments/README.md,
