@@ -194,21 +194,21 @@ class Solver:
         opts = dict(self.ipopt, **(extra or {}))
         # the iteration callback only where progress is shown or a checkpoint needs it: it costs CasADi's
         # copies every iteration
-        progress = self.progress is not None or self.callback
+        with_callback = self.progress is not None or self.callback
         mode = getattr(self.nlp.problem.solver, "cache", "memory")
-        key = (self._key, repr(sorted(opts.items())), progress)
+        key = (self._key, repr(sorted(opts.items())), with_callback)
         fn = _NLPSOL_CACHE.get(key) if mode != "off" else None
         if fn is None:
             t0 = time.perf_counter()
             nlp = self.nlp
             cas = {"ipopt": opts, "print_time": False, "error_on_fail": False}
-            if progress:
+            if with_callback:
                 cas.update(iteration_callback=_PROGRESS.callback(nlp.n_x, nlp.n_g), iteration_callback_step=1)
             fn = compiled.load(self._key, nlp, cas) if mode == "compiled" else None
             if fn is None and getattr(nlp, "lazy", False):  # no usable library after all: the full build, in place
                 nlp.materialize()
                 self._key = fingerprint(nlp)
-                key = (self._key, key[1], progress)
+                key = (self._key, key[1], with_callback)
             if fn is None:
                 fn = ca.nlpsol("hybrid", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g}, cas)
                 compiled.NLP_SOURCE[fn] = "symbolic"
