@@ -96,11 +96,11 @@ class Solver:
 
     The problem (:class:`~ollie_mb.transcription.formulation.HybridNLP`: expressions,
     bounds, labels) and the solver are separate: ``run`` takes the bounds from
-    ``nlp`` at each call, so :meth:`for_schedule` can hand the compiled IPOPT of one
-    schedule to another whose NLP is the same function (a sweep over a value that
-    only enters bounds, such as the jump height).  The compiled ``nlpsol`` objects
-    live in an in-process cache (:mod:`ollie_mb.solve.nlpcache`) keyed by the NLP's
-    fingerprint and the IPOPT options.  With ``solver.start: coarse`` a cold ``run``
+    ``nlp`` at each call, so the compiled IPOPT of one schedule serves another whose
+    NLP is the same function (a sweep over a value that only enters bounds, such as
+    the jump height): the compiled ``nlpsol`` objects live in an in-process cache
+    (:mod:`ollie_mb.solve.nlpcache`) keyed by the NLP's fingerprint, the IPOPT
+    options and whether the iteration callback is installed.  With ``solver.start: coarse`` a cold ``run``
     first solves the schedule on a coarse grid (:mod:`ollie_mb.solve.coarse`).
     """
 
