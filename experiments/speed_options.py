@@ -133,7 +133,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--summary", metavar="FILE", help="print the medians of a file of RES lines instead")
     args = ap.parse_args()
-    if args.tw is not None and args.tw < 0:
+    if args.tw < 0:
         args.tw = None
     if args.summary:
         summary(args.summary)

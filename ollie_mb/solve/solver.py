@@ -300,6 +300,8 @@ class Solver:
         stats = dict(fn.stats())
         stats["t_wall_call"] = time.perf_counter() - t0  # IPOPT's run, evaluations included
         stats["nlp_source"] = _nlp_source(fn)
+        if checkpoint is not None:  # the violation that stopped IPOPT at the checkpoint, or None
+            stats["checkpoint_violation"] = _PROGRESS.stopped
         return {k: np.asarray(v).ravel() for k, v in res.items()}, stats
 
     def _run_coarse_to_fine(self):
@@ -354,10 +356,10 @@ class Solver:
         info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
                 "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                 "ipopt_time_s": stc["t_wall_call"], "nlp_source": stc.get("nlp_source", "symbolic")}
-        if check is not None and _PROGRESS.stopped is not None:
-            info["given_up"] = (f"its largest violation {_PROGRESS.stopped:.3g} after {info['iterations']} iterations "
-                                f"above solver.coarse_retry_violation = {check[1]:g} (solver.coarse_retry_after = "
-                                f"{check[0]})")
+        stopped = stc.get("checkpoint_violation")
+        if stopped is not None:
+            info["given_up"] = (f"its largest violation {stopped:.3g} after {info['iterations']} iterations above "
+                                f"solver.coarse_retry_violation = {check[1]:g} (solver.coarse_retry_after = {check[0]})")
         if bool(stc.get("success", False)) or so.coarse_retry_knots <= so.coarse_knots:
             return C, rc, stc, info, None
         t1 = time.perf_counter()

@@ -14,8 +14,10 @@ def _coarse_text(info: dict) -> str:
     if isinstance(start, dict) and start.get("coarse"):
         c = start["coarse"]
         f = start.get("coarse_first")
-        first = (f"; before it {f['iterations']} on {f['knots']} knots, "
-                 + (f"given up: {f['given_up']}" if f.get("given_up") else f["status"]) if f else "")
+        first = ""
+        if f:
+            verdict = f"given up: {f['given_up']}" if f.get("given_up") else f["status"]
+            first = f"; before it {f['iterations']} on {f['knots']} knots, {verdict}"
         if start.get("fine") == "not tried":
             return f"   (on the coarse grid of {c['knots']} knots, {c['status']}{first}; the full grid not tried)"
         origin = f"; it started from {c['start']}" if f and c.get("start") else ""  # a retry grid's start
