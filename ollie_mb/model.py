@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import io
 import math
-import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -176,37 +175,6 @@ def _check_robot_xml(text: str, source: str) -> None:
     tag = root.tag.split("}")[-1]
     if tag != "robot":
         raise ModelError(f"{source}: not a URDF: expected a <robot> root element, found <{tag}>")
-
-
-def _validation_key(text: str) -> str:
-    """What a URDF's validation depends on: its text, this module's checks and the installed yourdfpy
-    (its files' sizes and times: found without importing it, which costs ~0.3 s)."""
-    import importlib.util
-
-    h = hashlib.sha256(text.encode("utf-8"))
-    h.update(Path(__file__).read_bytes())
-    spec = importlib.util.find_spec("yourdfpy")
-    for loc in (spec.submodule_search_locations or []) if spec is not None else []:
-        for name in sorted(os.listdir(loc)):
-            if name.endswith(".py"):
-                st = os.stat(os.path.join(loc, name))
-                h.update(f"{name} {st.st_size} {st.st_mtime_ns};".encode())
-    return h.hexdigest()
-
-
-def _validate_urdf_once(text: str, source: str) -> None:
-    """:func:`_validate_urdf`, skipped for a text that passed it before with the same checks and yourdfpy
-    (a verdict on record in the on-disk cache, :mod:`ollie_mb.cachedir`; none with ``OLLIE_MB_CACHE=off``)."""
-    from . import cachedir
-
-    if cachedir.cache_root() is None:
-        _validate_urdf(text, source)
-        return
-    key = _validation_key(text)
-    if cachedir.has_verdict("urdf", key):
-        return
-    _validate_urdf(text, source)
-    cachedir.record_verdict("urdf", key, {"check": "ollie_mb.model._validate_urdf (yourdfpy)", "source": source})
 
 
 def _validate_urdf(text: str, source: str) -> None:
@@ -476,7 +444,7 @@ def load_model(path: str | Path, args: dict | None = None, relative_to: Path | N
             raise ModelError(f"{found}: cannot read the model: {exc.strerror or exc}") from None
         values = {}
     _check_robot_xml(text, str(found))
-    _validate_urdf_once(text, str(found))
+    _validate_urdf(text, str(found))
     model = Model(path=found, args=values, urdf=text)
     model.pinocchio  # parse now so errors surface at load time
     return model

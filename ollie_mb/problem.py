@@ -265,9 +265,7 @@ class SolverOptions:
     second coarse grid tried when the first fails, started from the first grid's last iterate
     (``coarse_retry_from`` ``first_grid``) or from the default guess (``guess``), and taking over from the first
     grid at its iteration ``coarse_retry_after`` (0: never) when its largest violation is still above
-    ``coarse_retry_violation``; ``cache``: IPOPT's
-    functions from a compiled library on disk, :mod:`ollie_mb.solve.compiled`, or from the SX graph, kept
-    in memory or not).  ``max_wall_time`` in s."""
+    ``coarse_retry_violation``).  ``max_wall_time`` in s."""
 
     max_iter: int = 1000
     tol: float = 1e-8
@@ -280,7 +278,6 @@ class SolverOptions:
     coarse_max_iter: int = 200
     coarse_fail_iter: int = 150
     coarse_retry_knots: int = 0  # a second coarse grid (knots in the longest phase), solved only when the first fails
-    cache: Literal["compiled", "memory", "off"] = "compiled"  # IPOPT's functions: an on-disk library, or the SX graph
     coarse_retry_from: Literal["first_grid", "guess"] = "first_grid"  # the retry grid's start
     coarse_retry_after: int = 0  # the first grid gives way to the retry grid at this iteration (0: never) ...
     coarse_retry_violation: float = 0.5  # ... when its largest violation (the NLP's units) is still above this

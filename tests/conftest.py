@@ -3,14 +3,9 @@ repository root; the compiled bridge lives in the installed package)."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
-
-# no on-disk cache of compiled NLPs for the suite (no background compiles, nothing in ~/.cache); the
-# cache's own tests (test_compiled_cache.py) point OLLIE_MB_CACHE at a temporary folder
-os.environ["OLLIE_MB_CACHE"] = "off"
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -18,24 +13,6 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO
-
-
-@pytest.fixture()
-def compiled_cache(tmp_path, monkeypatch):
-    """An empty on-disk cache of compiled NLPs in ``tmp_path`` (``OLLIE_MB_CACHE``; skips without a C compiler);
-    the folder of its libraries.  The in-process solver cache is cleared around the test, and nothing queued is
-    left for pytest's exit to build."""
-    from ollie_mb.solve import compiled
-    from ollie_mb.solve.nlpcache import NLPSOL_CACHE
-
-    if compiled.compiler() is None:
-        pytest.skip("no C compiler")
-    folder = tmp_path / "cache"
-    monkeypatch.setenv("OLLIE_MB_CACHE", str(folder))
-    NLPSOL_CACHE.clear()
-    yield folder / "nlp"
-    NLPSOL_CACHE.clear()
-    compiled._PENDING.clear()
 
 
 @pytest.fixture(scope="session")

@@ -60,4 +60,4 @@ def test_every_subcommand_is_registered():
     from ollie_mb.cli import build_parser
 
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
-    assert set(sub.choices) == {"model", "solve", "schedule", "sweep", "view", "verify", "track", "cache"}
+    assert set(sub.choices) == {"model", "solve", "schedule", "sweep", "view", "verify", "track"}

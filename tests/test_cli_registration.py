@@ -22,7 +22,7 @@ def _subparsers(parser):
 def test_each_module_registers_its_own_subcommand():
     """cli.COMMANDS lists one module per subcommand; each adds exactly its own parser, dispatching to its cmd_."""
     names = [m.__name__.rsplit(".", 1)[1] for m in cli.COMMANDS]
-    assert names == ["model", "solve", "schedule", "sweep", "view", "verify", "track", "cache"]
+    assert names == ["model", "solve", "schedule", "sweep", "view", "verify", "track"]
     for module, name in zip(cli.COMMANDS, names):
         p = argparse.ArgumentParser()
         sub = p.add_subparsers(dest="command")

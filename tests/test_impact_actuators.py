@@ -247,7 +247,8 @@ def test_torque_limited_joint_cannot_hold_without_a_bound(tmp_path):
 @pytest.mark.parametrize("law", ["hold", "free"])
 def test_no_shipped_schedule_gives_a_torque_limited_joint_an_unbounded_impulse(name, law):
     """Every impact of every shipped schedule: a torque-limited joint is free or its impulse has finite bounds in the NLP."""
-    from ollie_mb.transcription.formulation import build_nlp, impulse_bounds
+    from ollie_mb.transcription.formulation import build_nlp
+    from ollie_mb.transcription.impacts import impulse_bounds
 
     sch = load_schedule(SCHEDULES / name, {"knots": 4, "pole_at_impact": law})
     nlp = build_nlp(sch)

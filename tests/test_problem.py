@@ -19,7 +19,7 @@ from tiny_problem import HOP_YAML, STANCE, hop_problem, hopper_model
 
 from ollie_mb import problem as P
 from ollie_mb.errors import ScheduleError
-from ollie_mb.solve.nlpcache import fingerprint
+from nlp_compare import same_function
 from ollie_mb.schedule import load_schedule
 from ollie_mb.solve.solver import Solver, solve, warm_start_point
 from ollie_mb.trajectory import Trajectory
@@ -45,7 +45,7 @@ def test_python_and_yaml_give_the_same_nlp_and_optimum(hop):
     from_yaml = sch.to_problem()
     assert from_yaml.origin is sch and prob.origin is None
     a, b = transcribe(prob), build_nlp(sch)
-    assert fingerprint(a) == fingerprint(b)
+    assert same_function(a, b)
     for k in ("lbx", "ubx", "lbg", "ubg"):
         assert np.array_equal(getattr(a, k), getattr(b, k)), k
     assert a.g_labels == b.g_labels and a.x_labels == b.x_labels

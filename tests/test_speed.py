@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pathlib import Path
 
 from conftest import run_cli
 
@@ -52,32 +51,6 @@ def test_coarse_multipliers_map_by_label_and_time_step():
     assert np.all(lam_g != 0)  # every fine row found its coarse row
 
 
-def test_solver_cache_reuses_for_a_height_and_misses_for_structure():
-    from ollie_mb.solve.nlpcache import NLPSOL_CACHE, fingerprint
-    from ollie_mb.solve.solver import Solver
-    from ollie_mb.transcription.formulation import build_nlp
-
-    base = fingerprint(build_nlp(_schedule(knots=8)))
-    assert fingerprint(build_nlp(_schedule(knots=8, jump_height=0.4))) == base  # a bound only
-    assert fingerprint(build_nlp(_schedule(knots=9))) != base                    # more knots
-    assert fingerprint(build_nlp(_schedule(knots=8, e=0.7))) != base             # a constant inside a row
-    assert fingerprint(build_nlp(_schedule(knots=8, impact_law="guard"))) != base
-
-    NLPSOL_CACHE.clear()
-    first = Solver.create(_schedule(knots=8)).run()
-    misses = NLPSOL_CACHE.misses
-    reused = Solver.create(_schedule(knots=8, jump_height=0.4))
-    assert NLPSOL_CACHE.misses == misses and NLPSOL_CACHE.hits >= 1
-    assert reused.solver is Solver.create(_schedule(knots=8)).solver
-    high = reused.run()
-    NLPSOL_CACHE.clear()
-    fresh = Solver.create(_schedule(knots=8, jump_height=0.4)).run()
-    assert first.success and high.success and fresh.success
-    assert high.info["apex"] == pytest.approx(0.4, abs=1e-8)  # the reused solver took the new bound
-    assert high.info["objective"] == pytest.approx(fresh.info["objective"], rel=1e-8)
-    assert high.info["objective"] != pytest.approx(first.info["objective"], rel=1e-3)
-
-
 def test_kickoff_height_of_the_requirement_is_the_geometry():
     """The shipped requirement's minimum is the CoM height with back wheel and tail on the ground,
     found here numerically from the URDF's frames (not from the schedule's formula)."""
@@ -115,14 +88,12 @@ def test_progress_quiet_in_a_pipe_and_on_request(capsys, tmp_path):
 def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
     """coarse_fail_iter 0: a request the coarse grid cannot meet ends there (its result, marked failed,
     saying the fine grid was not tried), and the fine grid's IPOPT is never compiled."""
-    from ollie_mb.solve.nlpcache import NLPSOL_CACHE
     from ollie_mb.solve.solver import Solver
 
-    NLPSOL_CACHE.clear()
     sch = _schedule(jump_height=2.0)
     sch = sch.with_solver(**{"start": "coarse", "coarse_max_iter": 15, "coarse_fail_iter": 0})
     solver = Solver.create(sch)
-    assert len(NLPSOL_CACHE._items) == 1  # the coarse grid's only: the fine one waits until needed
+    assert solver._nlp is None  # the coarse grid's only: the fine one waits until needed
     traj = solver.run()
     i = traj.info
     assert not traj.success
@@ -130,21 +101,18 @@ def test_failed_coarse_solve_is_the_answer_without_a_fine_try():
     assert i["grid"] == "coarse" and i["knots"] == 30 and i["requested_knots"] == 60
     assert i["iterations"] == i["start"]["coarse"]["iterations"] == 15
     assert i["max_violation"] > 1e-3 and i["worst_constraint"]
-    assert len(NLPSOL_CACHE._items) == 1  # still not compiled
-    assert solver._nlp is None  # nor transcribed: the fine grid's NLP is made when first needed
-    assert solver.nlp.total_knots == 60 and solver._key  # ... and then it is there, with its fingerprint
+    assert solver._nlp is None  # not transcribed: the fine grid's NLP is made when first needed
+    assert solver.nlp.total_knots == 60  # ... and then it is there
 
     # a second coarse grid, tried when the first fails, built only then; its verdict is the answer
     sch = sch.with_solver(**{"coarse_retry_knots": 9})
-    NLPSOL_CACHE.clear()
     solver = Solver.create(sch)
-    assert len(NLPSOL_CACHE._items) == 1
     two = solver.run()
     j = two.info
     assert not two.success and j["start"]["fine"] == "not tried"
     assert j["start"]["coarse_first"]["knots"] == 30 and j["start"]["coarse"]["knots"] == j["knots"] == 45
     assert j["ipopt_time_s"] > j["start"]["coarse_first"]["ipopt_time_s"]  # both grids' IPOPT time
-    assert len(NLPSOL_CACHE._items) == 2  # the two coarse grids; the fine one still not compiled
+    assert solver._nlp is None  # the two coarse grids only; the fine one still not built
     sch = sch.with_solver(**{"coarse_retry_knots": 0})
 
     # with a budget the fine grid is tried, within it
@@ -298,85 +266,3 @@ def test_sweeps_of_a_coarse_start_go_cold_by_default():
     assert warm_by_default(_schedule(knots=12, start="cold"))
     assert not warm_by_default(_schedule(knots=12, start="coarse", coarse_knots=6))
     assert warm_by_default(_schedule(knots=6, start="coarse", coarse_knots=6))  # nothing to coarsen
-
-
-def _write_and_say(path, text):
-    from pathlib import Path
-
-    Path(path).write_text(text)
-    return path
-
-
-def _fail(message):
-    raise ValueError(message)
-
-
-@pytest.mark.parametrize("fork", [True, False])
-def test_side_job_returns_its_value_and_reports_its_failure(tmp_path, monkeypatch, fork):
-    """The solve's plot runs as a side job (a forked child, or inline without fork): its file is
-    written, its value comes back, and a failure is raised with the child's message."""
-    from ollie_mb.cli.background import BackgroundError, start
-
-    if not fork:
-        monkeypatch.setenv("OLLIE_MB_NO_FORK", "1")
-    job = start(_write_and_say, tmp_path / "a.txt", "drawn")
-    assert job.wait() == str(tmp_path / "a.txt") and (tmp_path / "a.txt").read_text() == "drawn"
-    bad = start(_fail, "no figure today")
-    with pytest.raises((BackgroundError, ValueError), match="no figure today"):
-        bad.wait()
-
-
-
-def test_prepared_side_job_imports_first_then_runs_the_job_it_is_sent(tmp_path):
-    """``prepare`` forks a child that imports its module before the job exists; ``submit`` sends the job
-    pickled and its value comes back; a job that does not pickle runs through ``start``; an unused
-    child is released without waiting for it."""
-    import os
-    import time
-
-    from ollie_mb.cli.background import BackgroundError, prepare
-
-    if not hasattr(os, "fork"):
-        pytest.skip("no fork here: side jobs run inline")
-    drawer = prepare("json")
-    assert drawer is not None and drawer.pid
-    job = drawer.submit(_write_and_say, tmp_path / "a.txt", "drawn")
-    assert job.wait() == str(tmp_path / "a.txt") and (tmp_path / "a.txt").read_text() == "drawn"
-    bad = prepare("json").submit(_fail, "no figure today")
-    with pytest.raises(BackgroundError, match="no figure today"):
-        bad.wait()
-    unpicklable = prepare("json").submit(lambda path: Path(path).write_text("inline"), tmp_path / "b.txt")
-    unpicklable.wait()
-    assert (tmp_path / "b.txt").read_text() == "inline"
-    missing = prepare("no_such_module_here").submit(_write_and_say, tmp_path / "c.txt", "x")
-    with pytest.raises(BackgroundError, match="no_such_module_here"):
-        missing.wait()  # the child could not import: its message, not a hang
-    t0 = time.monotonic()
-    unused = prepare("json", None)
-    unused.close()
-    assert time.monotonic() - t0 < 5 and unused.pid is None
-
-def _sleep_then_write(path):
-    import time
-    from pathlib import Path
-
-    time.sleep(30)
-    Path(path).write_text("late")
-
-
-def test_cancelled_side_job_ends_and_writes_nothing(tmp_path):
-    import os
-    import time
-
-    from ollie_mb.cli.background import cancel, start
-
-    if not hasattr(os, "fork"):
-        pytest.skip("no fork here: side jobs run inline")
-    t0 = time.monotonic()
-    job = start(_sleep_then_write, tmp_path / "late.txt")
-    pid = job.pid
-    cancel(job)
-    assert time.monotonic() - t0 < 10 and job.pid is None
-    with pytest.raises(ChildProcessError):
-        os.waitpid(pid, 0)  # reaped
-    assert not (tmp_path / "late.txt").exists()

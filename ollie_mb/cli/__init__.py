@@ -3,7 +3,7 @@
 One module per subcommand, each with ``add_command(subparsers)`` (its options) and
 its ``cmd_*`` function (parse, call the library, print), registered in
 :data:`COMMANDS`: ``model``, ``solve``, ``schedule``, ``sweep``, ``view``, ``verify``,
-``track``, ``cache``; what they share (``--set`` pairs, writable outputs, the signal
+``track``; what they share (``--set`` pairs, writable outputs, the signal
 handlers, the one-line error printing) is in :mod:`.common`.
 
 Exit codes: 0 success; 1 the solver (or a check) did not succeed — files are
@@ -34,13 +34,13 @@ import argparse
 import signal
 import sys
 
-from . import cache, model, schedule, solve, sweep, track, verify, view
+from . import model, schedule, solve, sweep, track, verify, view
 from ..errors import OllieError
 from .common import EXIT_CODES, print_error, run
 
 # Every subcommand, registered explicitly, in the order of --help: a module that fails to import is an error,
 # not a missing command.  Each module's add_command(subparsers) adds its parser and sets func.
-COMMANDS = (model, solve, schedule, sweep, view, verify, track, cache)
+COMMANDS = (model, solve, schedule, sweep, view, verify, track)
 
 
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:

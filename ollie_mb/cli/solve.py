@@ -47,70 +47,15 @@ def cmd_solve(args) -> int:
     _check_writable(out)
     if args.verbose:
         sch = sch.with_solver(print_level=max(5, sch.spec.solver.print_level))
-    if args.no_cache:
-        sch = sch.with_solver(cache="memory")
     opts = sch.spec.solver
     check_ipopt_options(opts, str(sch.path))  # IPOPT's own verdict on the options, before anything is touched
     print(f"solving '{sch.spec.name}' ({sch.total_knots} knots) on {sch.model.path.name} ...", flush=True)
-    from .background import prepare
-
-    # the figure's and the verification's processes, forked now: they import matplotlib, SciPy and the
-    # checks on the other core while this one solves (this one then never imports SciPy on a warm run)
-    drawer = None if args.no_plot else prepare("ollie_mb.plots", "_mpl")
-    verifier = None if args.no_verify else prepare("ollie_mb.cli.solve", "_verifier_ready", context=sch)
-    try:
-        return _solve_verify_write(args, sch, rule, out, warm, opts, drawer, verifier)
-    finally:
-        for child in (drawer, verifier):
-            if child is not None:
-                child.close()  # not used (a failure before the figure, an unsolved point): it leaves
+    return _solve_verify_write(args, sch, rule, out, warm, opts)
 
 
-def _verifier_ready(schedule):
-    """In the verifier's forked child, while the solve runs: the schedule's problem, SciPy's integrator and
-    the checks imported (the job, :func:`_verify_json`, gets the problem as ``prepared``)."""
-    import scipy.integrate  # noqa: F401 - the re-simulation's integrator
-    import scipy.linalg.lapack  # noqa: F401 - its KKT solves
-
-    from ..problem import as_problem
-    from ..verify import verify_trajectory  # noqa: F401
-
-    return as_problem(schedule)
-
-
-def _verify_json(traj, prepared):
-    """The verification of ``traj`` (sent without its problem) against ``prepared`` (the schedule's problem,
-    with the rule ``traj`` was solved with), as the JSON record ``solution.json`` holds."""
-    from ..trajectory import _jsonable
-    from ..verify import verify_trajectory
-
-    traj.problem = prepared if prepared.rule == traj.rule else prepared.replace(rule=traj.rule)
-    return _jsonable(verify_trajectory(traj).to_json())
-
-
-def _verify(traj, verifier) -> dict:
-    """``verify_trajectory(traj)``'s JSON record: from the prepared child when there is one (the same
-    function on the same problem), else, or when that child fails, in this process."""
-    from .background import BackgroundError
-
-    if verifier is not None:
-        import copy
-
-        sent = copy.copy(traj)
-        sent.problem = None  # the child has the problem (forked with the schedule): only the knots go
-        try:
-            return verifier.submit(_verify_json, sent).wait()
-        except BackgroundError:
-            pass
-    from ..verify import verify_trajectory
-
-    return verify_trajectory(traj).to_json()  # the problem the solver attached, at the solution's design
-
-
-def _solve_verify_write(args, sch, rule, out, warm, opts, drawer, verifier=None) -> int:
-    """``cmd_solve`` after the checks: build, solve, then verify and write (the figure drawn by ``drawer``)."""
+def _solve_verify_write(args, sch, rule, out, warm, opts) -> int:
+    """``cmd_solve`` after the checks: build, solve, verify, write the files and the figure, print the summary."""
     from ..solve.solver import Solver
-    from .background import cancel, start
 
     with _exit_at_once_on_signals():
         print("  building the NLP ...", end="", flush=True)
@@ -128,45 +73,28 @@ def _solve_verify_write(args, sch, rule, out, warm, opts, drawer, verifier=None)
               + ("" if args.verbose else "; --verbose shows each iteration") + ") ...", flush=True)
         traj = solver.run(warm=warm)
     optimal = optimal_design_schedule(sch, traj)
-    plot = None
-    if not args.no_plot:  # drawn in a forked process while this one verifies (ollie_mb/cli/background.py)
-        from ..plots import plot_trajectory
-
-        if drawer is not None:
-            import copy
-
-            shown = copy.copy(traj)
-            shown.problem = None  # the figure needs the knots and info, not the problem (nor its pickling)
-            plot = drawer.submit(plot_trajectory, shown, out / "trajectory.png", model=sch.model)
-        else:
-            plot = start(plot_trajectory, traj, out / "trajectory.png", model=sch.model)
-    try:
-        return _verify_and_write(args, sch, optimal, traj, out, opts, plot, verifier)
-    finally:
-        cancel(plot)  # an interruption (or an error) before the figure was waited for ends its process
-
-
-def _verify_and_write(args, sch, optimal, traj, out, opts, plot, verifier=None) -> int:
-    """The second half of ``cmd_solve``: verify (in ``verifier``'s child when there is one), write the files
-    (the figure from ``plot``), print the summary."""
     rejected = None
     if not args.no_verify and not traj.success:
         print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
     elif not args.no_verify:
+        from ..verify import verify_trajectory
+
         print("  verifying by re-simulation ...", flush=True)
-        rep = _verify(traj, verifier)
+        rep = verify_trajectory(traj).to_json()  # the problem the solver attached, at the solution's design
         traj.info["verify"] = rep
         if traj.success and not rep["ok"]:
             rejected = rep["verdict"]
             mark_rejected(traj.info, rejected)
     with _signals_after_writing():
-        traj.write(out)
+        if not args.no_plot:  # before the result files: solution.json is the last file written
+            from ..plots import plot_trajectory
+
+            plot_trajectory(traj, out / "trajectory.png", model=sch.model)
         if optimal is not sch:
             from ..trajectory import atomic_write
 
             atomic_write(out / "model.urdf", optimal.model.urdf)
-        if plot is not None:
-            plot.wait()
+        traj.write(out)
         if args.html:
             from ..view import write_html
 
@@ -292,11 +220,6 @@ def _output_args(s) -> None:
     s.add_argument("--verbose", action="store_true", help="print IPOPT's iteration log (print_level 5: one line per "
                                                           "iteration with the objective and the violation); "
                                                           "default: progress lines only")
-    s.add_argument("--no-cache", action="store_true",
-                   help="build IPOPT's functions from the symbolic graph, neither loading nor building a compiled "
-                        "library in the on-disk cache (default: the schedule's solver.cache, compiled for the "
-                        "shipped ollie; the cache folder is $OLLIE_MB_CACHE, else ~/.cache/ollie-mb; see "
-                        "'ollie-mb cache')")
     s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="one line on standard error every 10 IPOPT iterations (iteration, objective, largest "
                         "violation); default: on when standard error is a terminal, off in a pipe or file")

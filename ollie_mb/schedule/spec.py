@@ -413,10 +413,6 @@ class Solver(_Strict):
     # to coarse_max_iter; 0: never (the first grid runs to its verdict)
     coarse_retry_after: Annotated[int, Field(ge=0)] = 0
     coarse_retry_violation: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.5
-    # where IPOPT's functions come from: "compiled" (a library in the on-disk cache, built in the
-    # background after the first run; ollie_mb.solve.compiled), "memory" (the SX graph, reused within
-    # a process), "off" (the SX graph, created at every solve)
-    cache: Literal["compiled", "memory", "off"] = "compiled"
 
 
 class Requirement(_Strict):

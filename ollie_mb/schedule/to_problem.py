@@ -55,10 +55,7 @@ def to_problem(schedule):
     terms = tuple(P.Term(t.term, t.weight, _quantity_of(t), _knot_of(t.at), t.design) for t in spec.objective)
     report = {n: P.ReportItem(_quantity_of(r), _knot_of(r.at), r.phase_start) for n, r in spec.report.items()}
     so = spec.solver
-    solver = P.SolverOptions(so.max_iter, so.tol, so.linear_solver, so.print_level, so.max_wall_time, dict(so.options),
-                             so.start, so.coarse_knots, so.coarse_max_iter, so.coarse_fail_iter,
-                             so.coarse_retry_knots, so.cache, so.coarse_retry_from, so.coarse_retry_after,
-                             so.coarse_retry_violation)
+    solver = P.SolverOptions(**so.model_dump())
     return P.HybridProblem(
         model=schedule.model, phases=tuple(phases), joints=joints, contacts=contacts, events=tuple(events),
         initial=P.Boundary(spec.initial.position, spec.initial.velocity),

@@ -2,11 +2,9 @@
 
 | module | one job |
 |---|---|
-| ``solver.py`` | :class:`Solver` (build the NLP once, run IPOPT from many starts), :func:`solve`; a failed solve is a result |
+| ``solver.py`` | :class:`Solver` (build the NLP once, run IPOPT from many starts), :func:`solve`; a failed solve is a result; NLPs shared in a process between problems that differ in bounds |
 | ``guess.py`` | the default initial guess from the schedule alone |
 | ``coarse.py`` | the coarse grid of a schedule; its solution and multipliers mapped onto the fine grid |
-| ``nlpcache.py`` | compiled IPOPT solvers reused between NLPs that are the same function |
-| ``compiled.py`` | the on-disk cache: the NLP's functions as a compiled library, built in the background, loaded checked |
 | ``progress.py`` | IPOPT's iteration callback: a progress line every few iterations |
 | ``summary.py`` | a result in words: the summary lines of ``ollie-mb solve``, why a solve failed, the optimal design's schedule |
 

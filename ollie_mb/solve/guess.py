@@ -29,21 +29,8 @@ from ..transcription.layout import nominal_step
 
 
 def default_guess(nlp) -> np.ndarray:
-    """:func:`initial_guess` of ``nlp``, kept in the on-disk cache beside the NLP's record
-    (:mod:`ollie_mb.solve.nlprecord`) when its solver uses that cache: the guess is a function of the
-    problem, the rule and this module's code, all in the key, so a later run of the same problem reads
-    it (and does not import SciPy for it)."""
-    from . import nlprecord
-
-    x0 = nlprecord.load_guess(nlp)
-    if x0 is None:
-        x0 = initial_guess(nlp)
-        nlprecord.save_guess(nlp, x0)
-    return x0
-
-
-def initial_guess(nlp) -> np.ndarray:
-    """An initial point ``x0`` for ``nlp`` (a :class:`~ollie_mb.transcription.formulation.HybridNLP`)."""
+    """An initial point ``x0`` for ``nlp`` (a :class:`~ollie_mb.transcription.formulation.HybridNLP`), from its
+    problem alone (see the module docstring)."""
     problem = nlp.problem
     model = problem.model
     nv = model.nv
@@ -132,13 +119,37 @@ def initial_guess(nlp) -> np.ndarray:
 
 
 def _smooth(x, xp, fp) -> np.ndarray:
-    """Shape-preserving cubic through ``(xp, fp)`` evaluated at ``x`` (linear for two points)."""
+    """Shape-preserving cubic through ``(xp, fp)`` (``xp`` increasing) evaluated at ``x`` (linear for two points).
+
+    Fritsch and Carlson's monotone piecewise cubic Hermite interpolant with the end slopes of SciPy's
+    ``PchipInterpolator`` (the same values; tests/test_mapped.py compares them), in NumPy: importing
+    ``scipy.interpolate`` costs 0.4-0.6 s, a quarter of a whole ``ollie-mb solve --no-verify``."""
     xp, fp = np.asarray(xp, float), np.asarray(fp, float)
     if len(xp) < 3:
         return np.interp(x, xp, fp)
-    from scipy.interpolate import PchipInterpolator  # here: SciPy's import (0.4 s) only when a guess is built
+    h, delta = np.diff(xp), np.diff(fp) / np.diff(xp)
+    d = np.zeros_like(fp)
+    w1, w2 = 2 * h[1:] + h[:-1], h[1:] + 2 * h[:-1]
+    same = (delta[:-1] * delta[1:]) > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        harmonic = (w1 + w2) / (w1 / delta[:-1] + w2 / delta[1:])
+    d[1:-1] = np.where(same, harmonic, 0.0)
+    d[0], d[-1] = _pchip_end(h[0], h[1], delta[0], delta[1]), _pchip_end(h[-1], h[-2], delta[-1], delta[-2])
+    x = np.asarray(x, float)
+    i = np.clip(np.searchsorted(xp, x, side="right") - 1, 0, len(h) - 1)
+    s = (x - xp[i]) / h[i]
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    return h00 * fp[i] + h10 * h[i] * d[i] + h01 * fp[i + 1] + h11 * h[i] * d[i + 1]
 
-    return PchipInterpolator(xp, fp)(x)
+
+def _pchip_end(h0: float, h1: float, m0: float, m1: float) -> float:
+    """The end slope of a PCHIP: the three-point estimate, kept shape-preserving (SciPy's rule)."""
+    d = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    if np.sign(d) != np.sign(m0):
+        return 0.0
+    if np.sign(m0) != np.sign(m1) and abs(d) > abs(3 * m0):
+        return 3 * m0
+    return d
 
 
 def _step_candidates(lo: float, hi: float, n: int = 13) -> list[float]:

@@ -18,11 +18,10 @@ import numpy as np
 
 from .guess import default_guess
 from ..errors import ScheduleError
-from .nlpcache import NLPSOL_CACHE as _NLPSOL_CACHE, fingerprint
 from .progress import PROGRESS as _PROGRESS
 from ..problem import HybridProblem, as_problem
 from ..trajectory import Trajectory
-from ..transcription.formulation import HybridNLP, build_nlp
+from ..transcription.formulation import HybridNLP, bounds_only_key, build_nlp
 
 FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted as "meets the schedule"
 
@@ -90,18 +89,41 @@ def ipopt_options(opts) -> dict:
     return ipopt
 
 
+class _Shared:
+    """The NLPs built in this process, for problems that differ only in bounds (a few, most recent last).
+
+    A problem whose :func:`~ollie_mb.transcription.formulation.bounds_only_key` equals an earlier one's gets that
+    NLP retargeted (:meth:`~ollie_mb.transcription.formulation.HybridNLP.retarget`): the same functions, so
+    IPOPT's compiled ``nlpsol`` objects (kept on the NLP's assembly, :attr:`Solver.functions`) serve it too.
+    A sweep over a jump height in one process builds its NLP once."""
+
+    def __init__(self, size: int = 4):
+        self.size, self.items = size, []
+        self.hits = self.misses = 0  # NLPs shared, NLPs built
+
+    def nlp(self, problem: HybridProblem, rule: str) -> HybridNLP:
+        key = bounds_only_key(problem, rule)
+        for i, (k, nlp) in enumerate(self.items):
+            if k == key:
+                self.items.append(self.items.pop(i))
+                self.hits += 1
+                return nlp.retarget(problem)
+        self.misses += 1
+        nlp = build_nlp(problem, rule=rule)
+        self.items = (self.items + [(key, nlp)])[-self.size:]
+        return nlp
+
+
+SHARED = _Shared()
+
+
 @dataclass
 class Solver:
-    """IPOPT for one NLP, reusable for several initial points and for every schedule of the same structure.
+    """IPOPT for one NLP, reusable for several initial points.
 
-    The problem (:class:`~ollie_mb.transcription.formulation.HybridNLP`: expressions,
-    bounds, labels) and the solver are separate: ``run`` takes the bounds from
-    ``nlp`` at each call, so the compiled IPOPT of one schedule serves another whose
-    NLP is the same function (a sweep over a value that only enters bounds, such as
-    the jump height): the compiled ``nlpsol`` objects live in an in-process cache
-    (:mod:`ollie_mb.solve.nlpcache`) keyed by the NLP's fingerprint, the IPOPT
-    options and whether the iteration callback is installed.  With ``solver.start: coarse`` a cold ``run``
-    first solves the schedule on a coarse grid (:mod:`ollie_mb.solve.coarse`).
+    The problem (:class:`~ollie_mb.transcription.formulation.HybridNLP`: functions, bounds, labels) and the
+    solver are separate: ``run`` takes the bounds from ``nlp`` at each call.  With ``solver.start: coarse`` a
+    cold ``run`` first solves the problem on a coarse grid (:mod:`ollie_mb.solve.coarse`).
     """
 
     _nlp: "HybridNLP | None"
@@ -109,10 +131,8 @@ class Solver:
     ipopt: dict
     progress: object = None  # callable(dict) for a line every few iterations, or None
     coarse: "Solver | None" = None
-    _fp: str = ""
     problem: "HybridProblem | None" = None
     rule: str = ""  # the integration rule's name (the NLP's, also before it is built)
-    _on_disk: bool = False
     callback: bool = False  # the iteration callback also without progress (a checkpoint's: a first coarse grid's)
 
     @classmethod
@@ -122,59 +142,35 @@ class Solver:
 
         With ``solver.start: coarse`` (and no design variables) the fine grid's NLP is transcribed when
         first needed (:attr:`nlp`): after a coarse solve that leads to it, never for a request the coarse
-        grid rules out (the transcription of a fine grid is the larger part of the build); from the on-disk
-        record it is read at once."""
+        grid rules out."""
         t0 = time.perf_counter()
-        from . import nlprecord
         from ..transcription.rules import get_rule
 
         problem = as_problem(problem)
-        on_disk = nlp is None and getattr(problem.solver, "cache", "memory") == "compiled"
-        if on_disk:  # the numeric part from the cache, when it has it and the library (x, f, g built if read)
-            nlp = nlprecord.load(problem, rule)
         self = cls(nlp, 0.0, ipopt_options(problem.solver), progress, problem=problem,
-                   rule=nlp.rule if nlp is not None else get_rule(rule or problem.rule).name, _on_disk=on_disk,
-                   callback=callback)
+                   rule=nlp.rule if nlp is not None else get_rule(rule or problem.rule).name, callback=callback)
         coarse_first = problem.solver.start == "coarse" and getattr(problem.model, "design", None) is None
         if nlp is not None or not coarse_first:
-            self.nlp  # built (or taken) now, fingerprinted, recorded
+            self.nlp  # built (or taken) now
         if problem.solver.start == "coarse":
             self.coarse = _coarse_solver(problem, self.rule, progress, callback=retry_checkpoint(problem) is not None)
             if self.coarse is None:
                 self.nlp
         if self.coarse is None:
-            self.function(None)  # the solver a cold run uses, compiled now (so build_time_s holds it)
-        # with a coarse grid the fine NLP and its solver are made when first needed (``nlp``, ``function``;
-        # their time is added to build_time_s): a request the coarse grid rules out never pays for them
+            self.function(None)  # the solver a cold run uses, made now (so build_time_s holds it)
         self.build_time_s = time.perf_counter() - t0
         return self
 
     @property
     def nlp(self) -> HybridNLP:
-        """The NLP (:class:`~ollie_mb.transcription.formulation.HybridNLP`), transcribed on first use."""
+        """The NLP (:class:`~ollie_mb.transcription.formulation.HybridNLP`), transcribed on first use (its
+        time added to :attr:`build_time_s` after :meth:`create`)."""
         if self._nlp is None:
             t0 = time.perf_counter()
-            self._nlp = build_nlp(self.problem, rule=self.rule)
-            self._fp = ""
-            if self.build_time_s:  # after create: part of the build
+            self._nlp = SHARED.nlp(self.problem, self.rule)
+            if self.build_time_s:
                 self.build_time_s += time.perf_counter() - t0
-        if not self._fp:
-            self._fp = fingerprint(self._nlp)
-            if self._on_disk and not getattr(self._nlp, "lazy", False):
-                from . import nlprecord
-
-                nlprecord.save(self._nlp)  # for the next run (once the library is built)
         return self._nlp
-
-    @property
-    def _key(self) -> str:
-        """The NLP's fingerprint (:func:`~ollie_mb.solve.nlpcache.fingerprint`)."""
-        self.nlp
-        return self._fp
-
-    @_key.setter
-    def _key(self, value: str) -> None:
-        self._fp = value
 
     @property
     def solver(self) -> ca.Function:
@@ -182,41 +178,24 @@ class Solver:
         return self.function(None)
 
     def function(self, extra: dict | None) -> ca.Function:
-        """The compiled IPOPT function with ``extra`` options on top of the schedule's (cached); with the
-        iteration callback (:mod:`.progress`) when progress is shown or :attr:`callback` (a checkpoint) asks.
-
-        With ``solver.cache: compiled`` (the default) it is loaded from the on-disk cache's library
-        for this NLP when there is one (:mod:`ollie_mb.solve.compiled`); else created from the SX
-        graph, and a background build of that library is started.  ``memory``: the SX graph, kept
-        for the process (:mod:`ollie_mb.solve.nlpcache`); ``off``: created at every call."""
-        from . import compiled
-
+        """IPOPT's ``nlpsol`` with ``extra`` options on top of the schedule's; with the iteration callback
+        (:mod:`.progress`) when progress is shown or :attr:`callback` (a checkpoint) asks.  Made once per
+        NLP and options (kept with the NLP's functions, so a retargeted NLP shares them)."""
         opts = dict(self.ipopt, **(extra or {}))
         # the iteration callback only where progress is shown or a checkpoint needs it: it costs CasADi's
         # copies every iteration
         with_callback = self.progress is not None or self.callback
-        mode = getattr(self.nlp.problem.solver, "cache", "memory")
-        key = (self._key, repr(sorted(opts.items())), with_callback)
-        fn = _NLPSOL_CACHE.get(key) if mode != "off" else None
+        nlp = self.nlp
+        made = nlp.solvers
+        key = (repr(sorted(opts.items())), with_callback)
+        fn = made.get(key)
         if fn is None:
             t0 = time.perf_counter()
-            nlp = self.nlp
-            cas = {"ipopt": opts, "print_time": False, "error_on_fail": False}
+            cas = {"ipopt": opts, "print_time": False, "error_on_fail": False, **nlp.ipopt_functions()}
             if with_callback:
                 cas.update(iteration_callback=_PROGRESS.callback(nlp.n_x, nlp.n_g), iteration_callback_step=1)
-            fn = compiled.load(self._key, nlp, cas) if mode == "compiled" else None
-            if fn is None and getattr(nlp, "lazy", False):  # no usable library after all: the full build, in place
-                nlp.materialize()
-                self._key = fingerprint(nlp)
-                key = (self._key, key[1], with_callback)
-            if fn is None:
-                fn = ca.nlpsol("hybrid", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g}, cas)
-                compiled.NLP_SOURCE[fn] = "symbolic"
-                if mode == "compiled":
-                    compiled.build_later(fn, self._key)  # detached; the next run loads it
-            if mode != "off":
-                _NLPSOL_CACHE.put(key, fn)
-            if self.build_time_s:  # compiled after create (a lazy fine solver): part of the build
+            fn = made[key] = ca.nlpsol("hybrid", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g}, cas)
+            if self.build_time_s:  # made after create (a lazy fine solver): part of the build
                 self.build_time_s += time.perf_counter() - t0
         return fn
 
@@ -299,7 +278,6 @@ class Solver:
             _PROGRESS.end()
         stats = dict(fn.stats())
         stats["t_wall_call"] = time.perf_counter() - t0  # IPOPT's run, evaluations included
-        stats["nlp_source"] = _nlp_source(fn)
         if checkpoint is not None:  # the violation that stopped IPOPT at the checkpoint, or None
             stats["checkpoint_violation"] = _PROGRESS.stopped
         return {k: np.asarray(v).ravel() for k, v in res.items()}, stats
@@ -355,7 +333,7 @@ class Solver:
         rc, stc = C._call(C.solver, x0=default_guess(C.nlp), stage="coarse", checkpoint=check)
         info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
                 "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
-                "ipopt_time_s": stc["t_wall_call"], "nlp_source": stc.get("nlp_source", "symbolic")}
+                "ipopt_time_s": stc["t_wall_call"]}
         stopped = stc.get("checkpoint_violation")
         if stopped is not None:
             info["given_up"] = (f"its largest violation {stopped:.3g} after {info['iterations']} iterations above "
@@ -408,19 +386,12 @@ class Solver:
             "max_violation": max_viol,
             "worst_constraint": worst,
             "rule": nlp.rule,
-            "nlp_source": stats.get("nlp_source", "symbolic"),  # IPOPT's functions: a compiled library or the SX graph
         }
         info.update(extra)
         start = info.get("start")
         if isinstance(start, dict) and "coarse" in start and "fine" not in start:
             info["ipopt_time_s"] += start["coarse"]["ipopt_time_s"]  # coarse and fine together
         return make_trajectory(nlp, x, info)
-
-
-def _nlp_source(fn) -> str:
-    from .compiled import NLP_SOURCE
-
-    return NLP_SOURCE.get(fn, "symbolic")
 
 
 # IPOPT's verdict that the problem has no feasible point (near where it ended): after a coarse solve

@@ -53,17 +53,32 @@ def _running(lay, kind: str, q, v, a, fs, contacts):
     return ca.sumsqr(tau[controlled] / lay.W) if controlled else 0
 
 
+def _integrand(lay, kind: str, L, points) -> ca.SX:
+    """The running term ``kind`` at ``points`` of phase ``L`` (each a ``(q, v, a, forces)`` tuple), a row: one
+    function of a point's variables, mapped over the points (the graph grows by one call, not a copy per point)."""
+    nv, contacts = lay.sym.nv, L.contacts
+    q, v, a = (ca.SX.sym(n, nv) for n in "qva")
+    fs = {c: ca.SX.sym(f"f_{c}") for c in contacts}
+    fn = ca.Function(f"{kind}_integrand", [q, v, a, ca.vertcat(*fs.values()) if fs else ca.SX(0, 1)],
+                     [ca.SX(_running(lay, kind, q, v, a, fs, contacts))])
+    cols = [ca.horzcat(*[p[i] for p in points]) for i in range(3)]
+    forces = ca.vertcat(*[ca.horzcat(*[p[3][c] for p in points]) for c in contacts]) if contacts else ca.SX(0, len(points))
+    return fn.map(len(points))(*cols, forces)
+
+
 def _integral(lay, kind: str) -> ca.SX:
-    """The rule's quadrature of a running term over every phase."""
+    """The rule's quadrature of a running term over every phase: each knot weighs ``w_end`` times its adjacent
+    steps, each midpoint ``w_mid`` times its interval's step."""
     w_end, w_mid = lay.rule.weights()
-    H = lay.H
     acc = ca.SX(0)
     for L in lay.phases:
-        for k in range(L.start, L.start + L.knots):
-            # quadrature weight of knot k: its share of each adjacent step
-            wh = w_end * ((H[k - 1] if k > L.start else 0) + (H[k] if k < L.end else 0))
-            acc += wh * _running(lay, kind, lay.Q[k], lay.Vv[k], lay.A[k], lay.F[k], L.contacts)
-            m = lay.mids[k]
-            if m is not None:  # Simpson: 4/6 of the step at the midpoint
-                acc += w_mid * H[k] * _running(lay, kind, m.q, m.v, m.a, m.f, L.contacts)
+        knots = range(L.start, L.start + L.knots)
+        h = ca.vertcat(*[lay.H[k] for k in range(L.start, L.end)])
+        w = w_end * (ca.vertcat(ca.SX(0), h) + ca.vertcat(h, ca.SX(0)))
+        vals = _integrand(lay, kind, L, [(lay.Q[k], lay.Vv[k], lay.A[k], lay.F[k]) for k in knots])
+        acc += ca.mtimes(vals, w)
+        mids = [lay.mids[k] for k in range(L.start, L.end) if lay.mids[k] is not None]
+        if mids:  # Simpson: 4/6 of the step at the midpoint
+            vals = _integrand(lay, kind, L, [(m.q, m.v, m.a, m.f) for m in mids])
+            acc += w_mid * ca.mtimes(vals, h)
     return acc

@@ -31,15 +31,16 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..problem import DEFAULT_STEP, HybridProblem, as_problem  # noqa: F401  (DEFAULT_STEP: a public name before)
+from ..problem import HybridProblem, as_problem
 from . import hermite_simpson
 from .constraints import design_constraint_rows, knot_constraint_rows
 from .contacts import clearance_rows, contact_rows
 from .costs import objective
 from .dynamics import dynamics_rows
-from .impacts import IMPULSE_TIME, impact_actuators, impulse_bounds, transition_rows  # noqa: F401
-from .layout import Layout, PhaseLayout, Transition, lay_out, nominal_step  # noqa: F401
+from .impacts import IMPULSE_TIME, transition_rows
+from .layout import PhaseLayout, Transition, lay_out
 from .limits import limit_rows
+from .mapping import knot_block
 from .rules import get_rule, integration_rows
 from .variables import ConstraintSet
 
@@ -93,11 +94,38 @@ class HybridNLP:
         return self.sym.bind(ca.DM(p))
     # per knot k: the midpoint of the interval k -> k+1 (Hermite-Simpson), else None
     midpoints: list = field(default_factory=list)
+    assembly: object = None  # the mapped NLP's pieces (.assembly.Assembly), None for the flat SX graph
+    constraint_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # the row of each knot constraint
+
+    def retarget(self, problem: HybridProblem) -> "HybridNLP":
+        """This NLP for ``problem``, which differs from :attr:`problem` at most in its knot constraints' limits
+        (and its parameters, source and solver options): the same functions, the constraints' rows' bounds
+        ``problem``'s (:func:`bounds_only_key` says when two problems are so related)."""
+        import copy
+
+        out = copy.copy(self)
+        out.problem = problem
+        out.lbg, out.ubg = self.lbg.copy(), self.ubg.copy()
+        for row, c in zip(self.constraint_rows, problem.constraints):
+            out.lbg[row], out.ubg[row] = c.lower, c.upper
+        return out
 
     @property
-    def schedule(self):
-        """The :class:`~ollie_mb.schedule.Schedule` the problem came from (None for a problem built in Python)."""
-        return self.problem.origin
+    def solvers(self) -> dict:
+        """IPOPT functions made for this NLP's functions (by options), shared by its retargeted copies."""
+        holder = self.assembly if self.assembly is not None else self
+        if getattr(holder, "_solvers", None) is None:
+            holder._solvers = {}
+        return holder._solvers
+
+    def ipopt_functions(self) -> dict:
+        """IPOPT's derivative functions assembled from the pieces' own (``nlpsol`` options; empty for the flat
+        graph, whose derivatives CasADi makes itself); made once per NLP."""
+        if self.assembly is None:
+            return {}
+        if getattr(self, "_ipopt_functions", None) is None:
+            self._ipopt_functions = self.assembly.ipopt_functions()
+        return self._ipopt_functions
 
     @property
     def total_knots(self) -> int:
@@ -175,81 +203,69 @@ class HybridNLP:
         return [p for p in self.points if p in used]
 
 
-class LazyNLP(HybridNLP):
-    """A :class:`HybridNLP` made from its numeric part (bounds, labels, index maps; see
-    :mod:`ollie_mb.solve.nlprecord`) whose ``x, f, g`` are built on first access.
-
-    Reading ``x``, ``f`` or ``g`` (or calling :meth:`materialize`) runs :func:`transcribe` and adopts
-    every field of that build, so from then on it is the full NLP (the stored numbers are replaced by
-    the build's, which the record's key makes the same)."""
-
-    lazy = True  # x, f, g not built yet
-
-    def _get(self, name):
-        if self.__dict__.get("_" + name) is None and self.lazy:
-            self.materialize()
-        return self.__dict__.get("_" + name)
-
-    def _set(self, name, value):
-        self.__dict__["_" + name] = value
-
-    x = property(lambda s: s._get("x"), lambda s, v: s._set("x", v))
-    f = property(lambda s: s._get("f"), lambda s, v: s._set("f", v))
-    g = property(lambda s: s._get("g"), lambda s, v: s._set("g", v))
-
-    def materialize(self) -> "LazyNLP":
-        """Build the SX graph (:func:`transcribe`) and take every field from it; the probe values are
-        forgotten (the fingerprint is then computed from the graph)."""
-        from dataclasses import fields
-
-        full = transcribe(self.problem, rule=self.rule)
-        self.lazy = False
-        for f in fields(HybridNLP):
-            if f.name != "problem":
-                setattr(self, f.name, getattr(full, f.name))
-        self.__dict__.pop("_probe_values", None)
-        return self
-
-    def __repr__(self) -> str:  # the dataclass's would build x, f, g
-        state = "x, f, g not built" if self.lazy else "built"
-        return f"LazyNLP({self.problem.name!r}, {self.n_x} variables, {self.n_g} rows, {state})"
+def knot_rows(lay, G, L, k: int) -> None:
+    """Every row family of knot ``k`` of phase ``L`` (and of its interval to ``k + 1``), in the NLP's order."""
+    tau = dynamics_rows(lay, G, L, k)
+    contact_rows(lay, G, L, k)
+    clearance_rows(lay, G, L, k)
+    limit_rows(lay, G, L, k, tau)
+    integration_rows(lay, G, L, k)
 
 
-def _step_bounds(ph) -> tuple[float, float]:
-    """A phase's time-step bounds (s): :meth:`ollie_mb.problem.Phase.step_bounds`."""
-    return ph.step_bounds()
+def transcribe(problem: HybridProblem, sym=None, rule: str | None = None, mapped: bool = True) -> HybridNLP:
+    """Transcribe ``problem`` into one NLP (see the module docstring); ``rule`` overrides the problem's.
 
-
-def frames_used(problem) -> list[str]:
-    """Every model frame the problem (or schedule) refers to (contacts, constraints, objective)."""
-    return as_problem(problem).frames_used()
-
-
-def transcribe(problem: HybridProblem, sym=None, rule: str | None = None) -> HybridNLP:
-    """Transcribe ``problem`` into one NLP (see the module docstring); ``rule`` overrides the problem's."""
+    ``mapped`` (default): each phase's interior knots as one mapped function (:mod:`.mapping`), ``x, f, g``
+    MX; ``False``: every row an SX expression (the flat graph, ``x, f, g`` SX).  Both give the same rows."""
     model = problem.model
     if sym is None:
         sym = model.symbolic(problem.frames_used())
     lay = lay_out(problem, sym, get_rule(rule or problem.rule))
+    x = lay.V.x
     G = ConstraintSet()
     for L in lay.phases:
+        interior = range(L.start + 1, L.end - 1)  # the knots of one kind (see .mapping)
+        block = (knot_block(x, interior, lambda Gk, k, L=L: knot_rows(lay, Gk, L, k), f"knot_of_phase_{L.index}")
+                 if mapped else None)
         for k in range(L.start, L.start + L.knots):
-            tau = dynamics_rows(lay, G, L, k)
-            contact_rows(lay, G, L, k)
-            clearance_rows(lay, G, L, k)
-            limit_rows(lay, G, L, k, tau)
-            integration_rows(lay, G, L, k)
+            if block is not None and k in interior:
+                if k == interior.start:
+                    G.add_mapped(block)
+                continue
+            knot_rows(lay, G, L, k)
     transitions = transition_rows(lay, G)
+    first = len(G.labels)
     knot_constraint_rows(lay, G)
+    constraint_rows = np.arange(first, len(G.labels))  # one row per knot constraint, in the problem's order
     design_constraint_rows(lay, G)
     V = lay.V
+    x, f = V.x, objective(lay)  # (the impacts added their impulses to x)
+    assembly = G.assemble(x, f) if mapped else None
+    if assembly is not None:
+        x, f, g = assembly.x, assembly.f, assembly.g
+    else:
+        g = G.g
     return HybridNLP(
-        problem=problem, sym=lay.sym, rule=lay.rule.name, x=V.x, f=objective(lay), g=G.g,
+        problem=problem, sym=lay.sym, rule=lay.rule.name, x=x, f=f, g=g,
         lbx=V.lb, ubx=V.ub, lbg=G.lb, ubg=G.ub, x_labels=V.labels, g_labels=G.labels,
         phases=lay.phases, transitions=transitions, q_idx=lay.q_idx, v_idx=lay.v_idx, a_idx=lay.a_idx,
         f_idx=lay.f_idx, force_scale=lay.W, controlled=lay.controlled, free=lay.free, points=lay.points,
         design_idx=np.asarray(lay.design_idx, int), design_names=tuple(lay.design_syms), midpoints=lay.mids,
+        assembly=assembly, constraint_rows=constraint_rows,
     )
+
+
+def bounds_only_key(problem: HybridProblem, rule: str):
+    """What the NLP of ``problem`` under ``rule`` is a function of: the problem less what enters only the bounds
+    of its rows (the knot constraints' limits) and what the transcription does not read (parameters, source,
+    solver options).  Two problems with equal keys have one NLP up to :meth:`HybridNLP.retarget`."""
+    from dataclasses import replace
+
+    from ..problem import SolverOptions
+
+    constraints = tuple(replace(c, lower=0.0, upper=0.0) for c in problem.constraints)
+    return (rule, problem.replace(constraints=constraints, parameters={}, source=None, solver=SolverOptions(),
+                                  name=""))
 
 
 def build_nlp(problem, sym=None, rule: str | None = None) -> HybridNLP:

@@ -13,6 +13,14 @@ import casadi as ca
 import numpy as np
 
 
+def _column(value, n: int) -> np.ndarray:
+    """``value`` (a number, or ``n`` numbers) as a new float array of ``n``."""
+    if np.isscalar(value):
+        return np.full(n, float(value))
+    a = np.asarray(value, float)
+    return np.full(n, float(a.ravel()[0])) if a.size == 1 else a.reshape(n).copy()
+
+
 @dataclass
 class VariableSet:
     """Blocks of decision variables, stacked in the order they are added."""
@@ -28,9 +36,9 @@ class VariableSet:
         """A new column of ``n`` variables; returns the symbol and its indices in ``x``."""
         sym = ca.SX.sym(label, n)
         self._syms.append(sym)
-        self._lb.append(np.broadcast_to(np.asarray(lb, float), (n,)).copy())
-        self._ub.append(np.broadcast_to(np.asarray(ub, float), (n,)).copy())
-        self._x0.append(np.broadcast_to(np.asarray(x0, float), (n,)).copy())
+        self._lb.append(_column(lb, n))
+        self._ub.append(_column(ub, n))
+        self._x0.append(_column(x0, n))
         self._labels += [f"{label}[{i}]" for i in range(n)]
         idx = np.arange(self.size, self.size + n)
         self.size += n
@@ -91,9 +99,31 @@ class ConstraintSet:
             assert len(label) == n
             self.labels += list(label)
 
+    def add_mapped(self, block) -> None:
+        """Add the rows of a :class:`~ollie_mb.transcription.mapping.MappedRows` block (knots of one kind)."""
+        self._exprs.append(block)
+        self._lb.append(block.lb)
+        self._ub.append(block.ub)
+        self.labels += block.labels
+
+    @property
+    def mapped(self) -> bool:
+        """True when some rows are mapped blocks (then :meth:`assemble` gives ``g``, :attr:`g` does not)."""
+        return any(not isinstance(e, ca.SX) for e in self._exprs)
+
     @property
     def g(self) -> ca.SX:
+        """The rows as one SX column (no mapped blocks)."""
+        if self.mapped:
+            raise TypeError("the rows hold mapped blocks: ConstraintSet.assemble gives them")
         return ca.vertcat(*self._exprs) if self._exprs else ca.SX(0, 1)
+
+    def assemble(self, x: ca.SX, f: ca.SX):
+        """The NLP over an MX column of the variables (:class:`~ollie_mb.transcription.assembly.Assembly`): the SX
+        rows and the objective ``f`` as one SX function, each mapped block as one map call, in the rows' order."""
+        from .assembly import Assembly
+
+        return Assembly(x, f, self._exprs)
 
     @property
     def lb(self) -> np.ndarray:

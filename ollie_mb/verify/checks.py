@@ -425,7 +425,7 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
 def _check_actuator_impulses(problem, td, names, controlled, motor, vm, slack, item, flag, where) -> None:
     """Each motion-controlled joint's impulse at an impact against its declared law: zero when free,
     within effort limit x duration for a bounded hold (``motor``: the joint rows of M dv - J^T P)."""
-    from ..transcription.formulation import impulse_bounds
+    from ..transcription.impacts import impulse_bounds
 
     law = {}
     for j in controlled:
