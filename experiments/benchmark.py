@@ -14,22 +14,21 @@ installed in ``--old-venv``), ``--runs`` fresh processes each measure:
 - ``first``: the first solve in the process (``Solver.run`` from the default
   start), and ``IPOPT``: the time inside IPOPT's calls (coarse and fine grids
   together for a coarse-to-fine start);
-- ``cached``: a second ``Solver.create`` + ``run`` of the same schedule in the
-  same process (this checkout reuses the compiled ``nlpsol`` from its in-process
-  cache; the old release builds again);
+- ``second``: a second ``Solver.create`` + ``run`` in the same process at
+  another height (``jump_height`` + 0.02 m; this checkout shares the NLP and its
+  IPOPT function between problems that differ only in bounds, the old release
+  builds again);
 - iterations (fine grid; ``+N`` the coarse grid's) and ms per IPOPT iteration.
 
 This checkout's runs set ``time_weight=0`` (:data:`SAME_PROBLEM`): the previous
 release had no time term, so that is the same problem (the same optimum).
 
-Then the whole ``ollie-mb solve`` process (start-up, build, solve, verify,
-files, plot) for both, the first run and the median of the others.  The on-disk
-cache of compiled NLP functions (``ollie_mb/solve/compiled.py``) is off here
-(``OLLIE_MB_CACHE=off`` unless set: no background builds load the runs), so "cold"
-and "warm" differ only by the operating system's file caches; the cache's own
-figures: ``experiments/benchmark_cache.py``.  A lazily compiled
-fine solver (coarse-to-fine start: compiled after the coarse solve) counts in
-``build``, not in ``first``.
+Then the whole ``ollie-mb solve --no-verify --no-plot`` process (start-up,
+load, build, solve, files) for both, cold (nothing of the NLP kept anywhere
+between processes: this checkout has no cache of any kind), alternating
+between the codes, with each run's objective read from its ``solution.json``
+(the same problem: the paper's objective); ``--with-verify`` adds the
+default command with verification and figure.
 
 Then (this checkout only) the requests the default schedule cannot meet
 (``--infeasible``, default 0.55 and 2 m: whole ``ollie-mb solve --height H``
@@ -69,8 +68,10 @@ except ImportError:  # the previous release: ollie_mb/solve.py
     from ollie_mb.solve import Solver
 path, over = sys.argv[1] or None, json.loads(sys.argv[2])
 out = {}
-for name in ("first", "cached"):
+for name in ("first", "second"):
     t = time.perf_counter()
+    if name == "second" and "jump_height" in over:
+        over = dict(over, jump_height=over["jump_height"] + 0.02)
     sch = load_schedule(path, over)
     solver = Solver.create(sch)
     build = time.perf_counter() - t
@@ -94,7 +95,7 @@ print("RESULT " + json.dumps(out))
 
 def _env(old: bool) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", MPLBACKEND="Agg")
-    env.setdefault("OLLIE_MB_CACHE", "off")  # the SX path, no background builds; the cache: benchmark_cache.py
+    env.setdefault("OLLIE_MB_CACHE", "off")  # the old release's on-disk cache, if it has one (this checkout has none)
     if old:
         env.pop("PYTHONPATH", None)
     else:
@@ -118,12 +119,19 @@ def run_worker(python: str, schedule: str, over: dict, old: bool) -> dict:
     return json.loads(line[0][7:])
 
 
-def run_process(exe: str, old: bool, out: Path) -> float:
+def run_process(exe: str, old: bool, out: Path, quick: bool = True) -> tuple[float, float | None]:
+    """One whole ``ollie-mb solve`` process (``--no-verify --no-plot`` when ``quick``): (wall s, objective)."""
     same = [] if old else [a for k, v in SAME_PROBLEM.items() for a in ("--set", f"{k}={v}")]
+    flags = ["--no-verify", "--no-plot"] if quick else []
     t = time.perf_counter()
-    subprocess.run(_pin() + [exe, "solve", "--out", str(out), *same], capture_output=True, text=True, env=_env(old),
-                   cwd=tempfile.gettempdir())
-    return time.perf_counter() - t
+    subprocess.run(_pin() + [exe, "solve", "--out", str(out), *same, *flags], capture_output=True, text=True,
+                   env=_env(old), cwd=tempfile.gettempdir())
+    wall = time.perf_counter() - t
+    try:
+        objective = float(json.loads((out / "solution.json").read_text())["objective"])
+    except (OSError, ValueError, KeyError, TypeError):
+        objective = None
+    return wall, objective
 
 
 def run_request(exe: str, height: float, out: Path) -> tuple[float, int, str]:
@@ -168,6 +176,8 @@ def main() -> None:
     ap.add_argument("--old-commit", default="a093081", help="that release's commit (for its max-height schedule)")
     ap.add_argument("--no-old", action="store_true", help="measure this checkout only")
     ap.add_argument("--no-process", action="store_true", help="skip the whole-process `ollie-mb solve` timing")
+    ap.add_argument("--with-verify", action="store_true",
+                    help="also time the whole default `ollie-mb solve` (verification and figure included)")
     ap.add_argument("--codes", nargs="+", choices=["new", "old"], default=["new", "old"], help="which codes to measure")
     ap.add_argument("--no-max", action="store_true", help="skip the max-height schedule")
     ap.add_argument("--cpu", default="0", help="the CPU every process is pinned to (default 0)")
@@ -209,11 +219,11 @@ def main() -> None:
                 else:
                     runs.append(run_worker(old_python, old_path, over, old=True))
             f = [r["first"] for r in runs]
-            c = [r["cached"] for r in runs if "cached" in r]
+            c = [r["second"] for r in runs if "second" in r]
             row = dict(case=label, code=code, build=med(x["build"] for x in f), first=med(x["solve"] for x in f),
                        ipopt=med(x["ipopt"] for x in f), iters=med(x["iters"] for x in f),
                        coarse=med(x["coarse_iters"] for x in f),
-                       cached=med(x["build"] + x["solve"] for x in c) if c else med(x["build"] + x["solve"] for x in f),
+                       second=med(x["build"] + x["solve"] for x in c) if c else med(x["build"] + x["solve"] for x in f),
                        ok=sum(x["ok"] for x in f), n=len(f), objective=med(x["objective"] for x in f))
             row["ms_it"] = 1000 * row["ipopt"] / max(row["iters"] + row["coarse"], 1)
             rows.append(row)
@@ -221,23 +231,23 @@ def main() -> None:
                                                       f"{x['ipopt']:.2f} s f={x['objective']:.4f}" for x in f), flush=True)
 
     print("\nper case (medians): build = schedule + model + Solver.create (s); first = first solve (s); IPOPT = inside "
-          "IPOPT (s);\niterations = fine (+ coarse); cached = a second create + solve in the same process (s)")
-    hdr = f"{'case':>10} {'code':>4} {'build':>7} {'first':>7} {'IPOPT':>7} {'iterations':>11} {'ms/it':>7} {'cached':>7} {'objective':>10}  solved"
+          "IPOPT (s);\niterations = fine (+ coarse); second = create + solve at jump_height + 0.02 m in the same process (s)")
+    hdr = f"{'case':>10} {'code':>4} {'build':>7} {'first':>7} {'IPOPT':>7} {'iterations':>11} {'ms/it':>7} {'second':>7} {'objective':>10}  solved"
     print(hdr)
     for r in rows:
         its = f"{r['iters']:.0f}" + (f"+{r['coarse']:.0f}" if r["coarse"] else "")
         print(f"{r['case']:>10} {r['code']:>4} {r['build']:>7.2f} {r['first']:>7.2f} {r['ipopt']:>7.2f} {its:>11} "
-              f"{r['ms_it']:>7.1f} {r['cached']:>7.2f} {r['objective']:>10.4f}  {r['ok']}/{r['n']}")
+              f"{r['ms_it']:>7.1f} {r['second']:>7.2f} {r['objective']:>10.4f}  {r['ok']}/{r['n']}")
     if have_old and "new" in codes:
         print("\nratios old / new (medians):")
-        print(f"{'case':>10} {'build':>7} {'first':>7} {'IPOPT':>7} {'build+first':>12} {'cached':>7} {'iterations':>11}")
+        print(f"{'case':>10} {'build':>7} {'first':>7} {'IPOPT':>7} {'build+first':>12} {'second':>7} {'iterations':>11}")
         for rn in rows:
             if rn["code"] != "new":
                 continue
             ro = next(r for r in rows if r["case"] == rn["case"] and r["code"] == "old")
             print(f"{rn['case']:>10} {ro['build'] / rn['build']:>7.2f} {ro['first'] / rn['first']:>7.2f} "
                   f"{ro['ipopt'] / rn['ipopt']:>7.2f} {(ro['build'] + ro['first']) / (rn['build'] + rn['first']):>12.2f} "
-                  f"{ro['cached'] / rn['cached']:>7.2f} {ro['iters'] / max(rn['iters'] + rn['coarse'], 1):>11.2f}")
+                  f"{ro['second'] / rn['second']:>7.2f} {ro['iters'] / max(rn['iters'] + rn['coarse'], 1):>11.2f}")
 
     if args.own_objective and "new" in codes:
         print("\nthis checkout on the default schedule as shipped (its own objective, time_weight 10; a093081 has no "
@@ -250,14 +260,28 @@ def main() -> None:
                   f"objective {med(x['objective'] for x in f):.4f}, solved {sum(x['ok'] for x in f)}/{len(f)}", flush=True)
 
     if not args.no_process:
-        print("\nwhole `ollie-mb solve` process (default schedule, 0.3 m, verify and plot included), s:")
         exes = [("new", str(Path(sys.executable).parent / "ollie-mb"), False)] if "new" in codes else []
         if have_old:
             exes.append(("old", str(Path(args.old_venv) / "bin" / "ollie-mb"), True))
-        for code, exe, old in exes:
-            times = [run_process(exe, old, tmp / f"proc_{code}_{i}") for i in range(args.runs)]
-            print(f"  {code}: first run {times[0]:.2f}, median of the next {len(times) - 1}: {med(times[1:]):.2f}  "
-                  f"(all: {', '.join(f'{t:.1f}' for t in times)})", flush=True)
+        for quick in ([True, False] if args.with_verify else [True]):
+            what = "--no-verify --no-plot" if quick else "verify and plot included"
+            print(f"\nwhole `ollie-mb solve` process (default schedule, 0.3 m, paper's objective, {what}; cold, "
+                  f"alternating; load average {load_average()}), s:")
+            got: dict = {code: [] for code, _, _ in exes}
+            for i in range(args.runs):
+                for code, exe, old in exes:
+                    got[code].append(run_process(exe, old, tmp / f"proc_{code}_{int(quick)}_{i}", quick))
+            for code, _, _ in exes:
+                times = [t for t, _ in got[code]]
+                objs = sorted({f"{o:.10g}" for _, o in got[code] if o is not None})
+                print(f"  {code}: median {med(times):.2f} (all: {', '.join(f'{t:.2f}' for t in times)}); "
+                      f"objective {', '.join(objs) or 'none'}", flush=True)
+            if len(exes) == 2:
+                tn, to = med(t for t, _ in got["new"]), med(t for t, _ in got["old"])
+                on = [o for _, o in got["new"] if o is not None]
+                oo = [o for _, o in got["old"] if o is not None]
+                rel = abs(med(on) - med(oo)) / abs(med(oo)) if on and oo else float("nan")
+                print(f"  old / new: {to / tn:.2f}x; objectives differ by {rel:.1e} (relative)", flush=True)
     new_exe = str(Path(sys.executable).parent / "ollie-mb")
     if args.infeasible and "new" in codes:
         print(f"\nrequests the default schedule cannot meet: whole `ollie-mb solve --height H` processes "

@@ -37,7 +37,6 @@ MAX_SCHEDULE = Path(__file__).resolve().parent / "schedules" / "ollie_max.yaml"
 
 
 def run(args) -> None:
-    S._NLPSOL_CACHE.size = 40  # every candidate's compiled solvers kept (about 100 MB each)
     base_warm, base_fine = dict(S.WARM_START_OPTIONS), dict(S.FINE_STAGE_OPTIONS)
     text = args.variants
     variants = json.loads(Path(text).read_text() if Path(text).is_file() else text)

@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ModelError, did_you_mean
+from .urdf_checks import validate_urdf
 
 POSITION_UNIT = {"prismatic": "m", "revolute": "rad"}
 EFFORT_UNIT = {"prismatic": "N", "revolute": "N m"}
@@ -175,72 +176,6 @@ def _check_robot_xml(text: str, source: str) -> None:
     tag = root.tag.split("}")[-1]
     if tag != "robot":
         raise ModelError(f"{source}: not a URDF: expected a <robot> root element, found <{tag}>")
-
-
-def _validate_urdf(text: str, source: str) -> None:
-    """Check the URDF with yourdfpy (structure, links, joints) and its masses and inertias."""
-    import logging
-
-    import yourdfpy
-
-    logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
-    try:
-        urdf = yourdfpy.URDF.load(io.BytesIO(text.encode()), load_meshes=False, build_scene_graph=False)
-    except Exception as exc:
-        raise ModelError(f"{source}: not a valid URDF: {exc}") from None
-    if not urdf.validate():
-        raise ModelError(f"{source}: the URDF does not validate (yourdfpy)")
-    for link in urdf.robot.links:
-        inert = link.inertial
-        if inert is None:
-            continue
-        mass = inert.mass
-        if mass is not None and (not np.isfinite(mass) or mass < 0):
-            raise ModelError(f"{source}: link '{link.name}': expected a finite mass >= 0 kg; found {mass:g} kg")
-        if inert.inertia is not None and not np.all(np.isfinite(np.asarray(inert.inertia, float))):
-            raise ModelError(f"{source}: link '{link.name}': expected a finite inertia (kg m^2); found {np.asarray(inert.inertia).tolist()}")
-        if inert.origin is not None and not np.all(np.isfinite(np.asarray(inert.origin, float))):
-            raise ModelError(f"{source}: link '{link.name}': expected a finite centre of mass (m)")
-        if inert.inertia is not None:
-            _check_inertia(np.asarray(inert.inertia, float), f"{source}: link '{link.name}'")
-    for link in urdf.robot.links:
-        for kind, items in (("visual", link.visuals), ("collision", link.collisions)):
-            for g in items:
-                _check_geometry(g.geometry, f"{source}: link '{link.name}' {kind}")
-    for j in urdf.robot.joints:
-        lim = j.limit
-        if lim is not None and lim.lower is not None and lim.upper is not None and lim.lower > lim.upper:
-            raise ModelError(f"{source}: joint '{j.name}': limit lower {lim.lower:g} > upper {lim.upper:g}; "
-                             f"expected lower <= upper")
-
-
-def _check_inertia(inertia: np.ndarray, where: str) -> None:
-    """A rotational inertia (kg m^2) is positive semi-definite (a point mass has zero inertia).
-
-    The triangle inequality of the principal moments is not checked: published
-    URDFs (example-robot-data's PR2, Romeo, ...) break it slightly.
-    """
-    eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-    tol = 1e-9 * max(1e-12, float(np.max(np.abs(eig))))
-    if eig[0] < -tol:
-        raise ModelError(f"{where}: expected a positive (semi-)definite inertia (kg m^2); its principal moments are "
-                         f"{', '.join(f'{e:.4g}' for e in eig)}")
-
-
-def _check_geometry(geom, where: str) -> None:
-    """Sizes of URDF shapes are positive lengths (m)."""
-    if geom is None:
-        return
-    sizes = []
-    if geom.box is not None:
-        sizes = [("box size", float(x)) for x in np.asarray(geom.box.size, float).ravel()]
-    elif geom.cylinder is not None:
-        sizes = [("cylinder radius", geom.cylinder.radius), ("cylinder length", geom.cylinder.length)]
-    elif geom.sphere is not None:
-        sizes = [("sphere radius", geom.sphere.radius)]
-    for what, v in sizes:
-        if v is None or not np.isfinite(v) or v <= 0:
-            raise ModelError(f"{where}: expected a positive {what} (m); found {v}")
 
 
 @dataclass(frozen=True)
@@ -444,7 +379,7 @@ def load_model(path: str | Path, args: dict | None = None, relative_to: Path | N
             raise ModelError(f"{found}: cannot read the model: {exc.strerror or exc}") from None
         values = {}
     _check_robot_xml(text, str(found))
-    _validate_urdf(text, str(found))
+    validate_urdf(text, str(found))
     model = Model(path=found, args=values, urdf=text)
     model.pinocchio  # parse now so errors surface at load time
     return model

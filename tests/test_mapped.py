@@ -96,3 +96,14 @@ def test_the_guess_interpolant_is_scipys_pchip():
                 fp[1] = fp[0]  # a flat piece
             x = np.linspace(xp[0], xp[-1], 41)
             assert np.allclose(_smooth(x, xp, fp), PchipInterpolator(xp, fp)(x), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("term", ["torque", "effort", "force"])
+def test_a_codesign_of_a_plain_urdf_maps_every_running_term(tmp_path, term):
+    """A link mass of a plain URDF as a design variable: the running terms' mapped integrands take the design too
+    (the torque's inverse dynamics depends on it; before, the mapped integrand left it a free symbol)."""
+    from test_design import _pendulum_schedule
+
+    path = _pendulum_schedule(tmp_path, f"[{{term: {term}}}]",
+                              'design:\n  m2: {urdf: "link link2 mass", bounds: [0.2, 2.0]}\n')
+    _same_nlp(load_schedule(path, {}).to_problem())

@@ -9,7 +9,9 @@ the dynamics from the URDF.
 
 from __future__ import annotations
 
+import io
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -125,3 +127,89 @@ def test_unparsable_urdf_names_the_file(tmp_path):
 def test_undeclared_xacro_argument_is_named():
     with pytest.raises(ModelError, match="'mr'.*did you mean 'm_r'"):
         load_model(default_model(), {"mr": 50})
+
+
+def _robot(body: str) -> str:
+    return f'<robot name="r">{body}</robot>'
+
+
+_LINK = '<link name="{}"/>'
+_JOINT = '<joint name="{}" type="fixed"><parent link="{}"/><child link="{}"/></joint>'
+BROKEN_TREES = {
+    "a joint's missing child link": _robot(_LINK.format("a") + _JOINT.format("j", "a", "b")),
+    "two links of one name": _robot(_LINK.format("a") * 2),
+    "two roots": _robot(_LINK.format("a") + _LINK.format("b")),
+    "a loop": _robot(_LINK.format("a") + _LINK.format("b") + _LINK.format("c") + _JOINT.format("j1", "a", "b")
+                     + _JOINT.format("j2", "b", "c") + _JOINT.format("j3", "c", "b")),
+    "an unknown joint type": _robot(_LINK.format("a") + _LINK.format("b")
+                                    + '<joint name="j" type="hinge"><parent link="a"/><child link="b"/></joint>'),
+}
+
+
+@pytest.mark.parametrize("what", sorted(BROKEN_TREES))
+def test_a_urdf_that_is_no_tree_is_refused_in_words(what):
+    """The URDF checks (ollie_mb/urdf_checks.py) refuse, naming the file and the link or joint, what Pinocchio's
+    URDF parser (urdfdom) refuses with "does not contain a valid URDF model" (yourdfpy's validation lets these
+    through)."""
+    import pinocchio
+
+    from ollie_mb.urdf_checks import validate_urdf
+
+    text = BROKEN_TREES[what]
+    with pytest.raises(Exception):
+        pinocchio.buildModelFromXML(text)
+    with pytest.raises(ModelError, match=r"x\.urdf: .*(link|joint|tree|root)"):
+        validate_urdf(text, "x.urdf")
+
+
+def _not_positive_semidefinite(text: str, link: str) -> bool:
+    """Whether the named link's inertia has no Cholesky factor even with a 1e-9 relative shift (an independent
+    test of an indefinite matrix: the checks use eigenvalues)."""
+    import xml.etree.ElementTree as ET
+
+    el = next(x for x in ET.fromstring(text).findall("link") if x.get("name") == link).find("inertial/inertia")
+    v = {k: float(el.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+    inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
+    try:
+        np.linalg.cholesky(inertia + 1e-9 * np.abs(inertia).max() * np.eye(3))
+        return False
+    except np.linalg.LinAlgError:
+        return True
+
+
+def test_the_urdf_checks_accept_what_yourdfpy_accepts():
+    """Every URDF example-robot-data ships that yourdfpy validates passes the checks too (and the skateboard),
+    but for a physically impossible inertia (not positive semi-definite), which yourdfpy does not check:
+    each such refusal names the link, and its inertia indeed has no Cholesky factor."""
+    import glob
+    import logging
+    import re
+    from importlib.metadata import distribution
+
+    import yourdfpy
+
+    from ollie_mb.urdf_checks import validate_urdf
+
+    logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
+    root = Path(distribution("example-robot-data").locate_file("cmeel.prefix/share/example-robot-data/robots"))
+    files = sorted(glob.glob(str(root / "**" / "*.urdf"), recursive=True))
+    assert len(files) > 20
+    checked, impossible = 0, []
+    for f in files:
+        text = Path(f).read_text(errors="replace")
+        try:
+            ok = yourdfpy.URDF.load(io.BytesIO(text.encode()), load_meshes=False, build_scene_graph=False).validate()
+        except Exception:  # noqa: BLE001
+            ok = False
+        if not ok:
+            continue
+        checked += 1
+        try:
+            validate_urdf(text, f)
+        except ModelError as exc:
+            found = re.search(r"link '([^']+)': expected a positive \(semi-\)definite inertia", str(exc))
+            assert found and str(exc).startswith(f), str(exc)
+            assert _not_positive_semidefinite(text, found.group(1)), str(exc)
+            impossible.append(Path(f).name)
+    assert checked > 20 and len(impossible) < checked / 10, impossible
+    validate_urdf(load_model(default_model(), {}).urdf, "skateboard")

@@ -142,7 +142,7 @@ def test_the_retry_grid_starts_from_the_first_grids_last_iterate(monkeypatch):
     sch = _schedule().with_solver(start="coarse", coarse_max_iter=3, coarse_retry_knots=9)
     one = S.Solver.create(sch).run()
     (first, _, _, x_last, st1), (retry, stage, x0, _, _) = calls[:2]
-    assert not st1["success"] and stage == "coarse" and retry.nlp.total_knots > first.nlp.total_knots
+    assert not st1["success"] and stage == "retry grid" and retry.nlp.total_knots > first.nlp.total_knots
     assert one.info["start"]["coarse"]["start"] == "the first grid's last iterate"
     q_last, q0 = x_last[first.nlp.q_idx], x0[retry.nlp.q_idx]
     for a, b in zip(first.nlp.phases, retry.nlp.phases):  # each phase's first and last knot: the same positions
@@ -185,7 +185,7 @@ def test_the_first_grid_gives_way_to_the_retry_grid_at_its_checkpoint(monkeypatc
     assert traj.success and traj.info["start"]["coarse"]["knots"] == retry.nlp.total_knots
     from ollie_mb.solve.summary import summary_lines
 
-    assert f"before it 2 on {first.nlp.total_knots} knots, given up: its largest violation" in summary_lines(traj)[1]
+    assert f"before it 2 on the first grid, {first.nlp.total_knots} knots, given up: its largest violation" in summary_lines(traj)[1]
     # a limit every iterate meets: the first grid runs on to its optimum, no retry
     calls.clear()
     traj = S.Solver.create(base.with_solver(coarse_retry_after=2, coarse_retry_violation=1e9)).run()

@@ -75,12 +75,10 @@ def test_grid_bad_input_exit_2(tmp_path, capsys, argv, words):
 
 def test_worker_reuses_a_compiled_solver_only_for_the_same_structure():
     from ollie_mb.schedule import load_schedule
-    from ollie_mb.solve.solver import Solver
+    from ollie_mb.solve.solver import SHARED, Solver
     from ollie_mb.sweep import worker
 
-    from ollie_mb.solve.nlpcache import NLPSOL_CACHE
-
-    NLPSOL_CACHE.clear()
+    SHARED.items.clear()
     a, reused_a = worker.cached_solver(load_schedule(None, {"knots": 6, "jump_height": 0.3}))
     b_sch = load_schedule(None, {"knots": 6, "jump_height": 0.32})  # a bound of one row: the same structure
     b, reused_b = worker.cached_solver(b_sch)

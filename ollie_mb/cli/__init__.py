@@ -33,6 +33,9 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import time
+
+STARTED = time.perf_counter()  # the command's start (before its imports): what a summary's total counts from
 
 from . import model, schedule, solve, sweep, track, verify, view
 from ..errors import OllieError

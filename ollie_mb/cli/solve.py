@@ -39,6 +39,9 @@ def cmd_solve(args) -> int:
     from ..solve.solver import check_ipopt_options
     from ..trajectory import Trajectory
 
+    from . import STARTED
+
+    t0 = STARTED if STARTED <= time.perf_counter() else time.perf_counter()
     sch, rule = _load(args)
     out = Path(args.out)
     warm = Trajectory.read(args.warm) if args.warm else None  # before --out is cleared: it may be the same folder
@@ -50,16 +53,17 @@ def cmd_solve(args) -> int:
     opts = sch.spec.solver
     check_ipopt_options(opts, str(sch.path))  # IPOPT's own verdict on the options, before anything is touched
     print(f"solving '{sch.spec.name}' ({sch.total_knots} knots) on {sch.model.path.name} ...", flush=True)
-    return _solve_verify_write(args, sch, rule, out, warm, opts)
+    return _solve_verify_write(args, sch, rule, out, warm, opts, t0)
 
 
-def _solve_verify_write(args, sch, rule, out, warm, opts) -> int:
+def _solve_verify_write(args, sch, rule, out, warm, opts, t_start: float) -> int:
     """``cmd_solve`` after the checks: build, solve, verify, write the files and the figure, print the summary."""
     from ..solve.solver import Solver
 
     with _exit_at_once_on_signals():
         print("  building the NLP ...", end="", flush=True)
         t0 = time.perf_counter()
+        timing = {"load": t0 - t_start}
         progress = None
         if (args.progress if args.progress is not None else sys.stderr.isatty()) and not args.verbose:
             from ..solve.progress import line_printer
@@ -80,11 +84,14 @@ def _solve_verify_write(args, sch, rule, out, warm, opts) -> int:
         from ..verify import verify_trajectory
 
         print("  verifying by re-simulation ...", flush=True)
+        t0 = time.perf_counter()
         rep = verify_trajectory(traj).to_json()  # the problem the solver attached, at the solution's design
+        timing["verify"] = time.perf_counter() - t0
         traj.info["verify"] = rep
         if traj.success and not rep["ok"]:
             rejected = rep["verdict"]
             mark_rejected(traj.info, rejected)
+    t0 = time.perf_counter()
     with _signals_after_writing():
         if not args.no_plot:  # before the result files: solution.json is the last file written
             from ..plots import plot_trajectory
@@ -99,7 +106,9 @@ def _solve_verify_write(args, sch, rule, out, warm, opts) -> int:
             from ..view import write_html
 
             write_html([traj], Path(args.html), schedule=sch)
-    for line in summary_lines(traj):
+    timing["files"] = time.perf_counter() - t0
+    timing["total"] = time.perf_counter() - t_start
+    for line in summary_lines(traj, timing):
         print(line)
     print(f"wrote {out}/" + ("" if traj.success else "  (marked failed: success false in solution.json)"))
     if rejected is not None:

@@ -117,7 +117,7 @@ def line_printer(stream=None, every: int = 10):
     t0 = time.perf_counter()
 
     def sink(item: dict) -> None:
-        stage = f"{item['stage']:<6} " if item["stage"] else ""
+        stage = f"{item['stage']:<10} " if item["stage"] else ""
         stream.write(f"    {stage}iteration {item['iteration']:4d}  objective {item['objective']:12.6g}  "
                      f"violation {item['violation']:9.2e}  ({time.perf_counter() - t0:5.1f} s)\n")
         stream.flush()

@@ -202,11 +202,13 @@ class Solver:
     def run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
         t0 = time.perf_counter()
         start = None
+        built = self.build_time_s  # a lazy build during the run counts as build, not as solve
         codesign = self._nlp is not None and len(self._nlp.design_idx) > 0  # (a design's NLP is built at create)
         if x0 is None and warm is None and self.coarse is not None and not codesign:
             traj, start = self._run_coarse_to_fine()
             if traj is not None:
-                traj.info["solve_time_s"] = time.perf_counter() - t0
+                traj.info["solve_time_s"] = time.perf_counter() - t0 - (self.build_time_s - built)
+                traj.info["build_time_s"] = self.build_time_s
                 return traj
         nlp = self.nlp
         codesign = len(nlp.design_idx) > 0
@@ -216,11 +218,11 @@ class Solver:
             if warm is None and codesign:
                 res, stats, staged = self._codesign_starts(x0)
         if staged is None:
-            res, stats = self._call(self.solver, x0=x0, stage="fine" if self.coarse and not codesign else "")
+            res, stats = self._call(self.solver, x0=x0, stage="fine grid" if self.coarse and not codesign else "")
         info = {"warm_start": warm is not None, "start": start or ("warm" if warm is not None else "cold")}
         if staged is not None:
             info["codesign_starts"] = staged
-        return self._result(res, stats, time.perf_counter() - t0, info)
+        return self._result(res, stats, time.perf_counter() - t0 - (self.build_time_s - built), info)
 
     def _fixed_design_stage(self, x0: np.ndarray) -> tuple[np.ndarray, dict, dict]:
         """Solve first with the design variables held at their start (the same NLP, their bounds
@@ -232,7 +234,7 @@ class Solver:
         di = nlp.design_idx
         lbx, ubx = nlp.lbx.copy(), nlp.ubx.copy()
         lbx[di] = ubx[di] = np.clip(x0[di], nlp.lbx[di], nlp.ubx[di])
-        res, stats = self._call(self.solver, x0=x0, lbx=lbx, ubx=ubx)
+        res, stats = self._call(self.solver, x0=x0, lbx=lbx, ubx=ubx, stage="co-design, design fixed")
         ok = bool(stats.get("success", False))
         report = {"status": str(stats.get("return_status", "unknown")), "iterations": int(stats.get("iter_count", -1)),
                   "objective": float(res["f"][0]), "used": ok}
@@ -248,10 +250,11 @@ class Solver:
         first, then the design freed under IPOPT's warm start).  The problem is nonconvex and
         neither way finds the better local optimum every time (experiments/README.md, "Co-design").
         Returns (IPOPT result, its stats, what each way gave)."""
-        runs = {"direct": self._call(self.solver, x0=x0)}
+        runs = {"direct": self._call(self.solver, x0=x0, stage="co-design, direct")}
         x1, extra, stage = self._fixed_design_stage(x0)
         if extra:
-            runs["fixed_first"] = self._call(self.function(WARM_START_OPTIONS), x0=x1, **extra)
+            runs["fixed_first"] = self._call(self.function(WARM_START_OPTIONS), x0=x1, stage="co-design, design freed",
+                                             **extra)
 
         def ok(r):
             res, st = r
@@ -308,7 +311,7 @@ class Solver:
         nlp = self.nlp  # the fine grid's NLP: transcribed now when it was not at create
         x0 = warm_start_point(nlp, ctraj)
         lam_x, lam_g = map_point(nlp, C.nlp, rc["x"], rc["lam_x"], rc["lam_g"], x0)
-        res, st = self._call(self.function(extra), x0=x0, lam_x0=lam_x, lam_g0=lam_g, stage="fine")
+        res, st = self._call(self.function(extra), x0=x0, lam_x0=lam_x, lam_g0=lam_g, stage="fine grid")
         if bool(st.get("success", False)) or not coarse_ok:
             return self._result(res, st, 0.0, {"warm_start": False, "start": start}), None
         start["fine_from_coarse"] = str(st.get("return_status"))
@@ -330,7 +333,7 @@ class Solver:
         so = self.problem.solver
         check = retry_checkpoint(self.problem)
         t0 = time.perf_counter()
-        rc, stc = C._call(C.solver, x0=default_guess(C.nlp), stage="coarse", checkpoint=check)
+        rc, stc = C._call(C.solver, x0=default_guess(C.nlp), stage="first grid", checkpoint=check)
         info = {"knots": C.nlp.total_knots, "status": str(stc.get("return_status")),
                 "iterations": int(stc.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                 "ipopt_time_s": stc["t_wall_call"]}
@@ -347,7 +350,7 @@ class Solver:
             return C, rc, stc, info, None
         t0 = time.perf_counter()
         x0, start_from = retry_start(C2.nlp, C.nlp, rc["x"], so.coarse_retry_from)
-        rc2, stc2 = C2._call(C2.solver, x0=x0, stage="coarse")
+        rc2, stc2 = C2._call(C2.solver, x0=x0, stage="retry grid")
         info2 = {"knots": C2.nlp.total_knots, "status": str(stc2.get("return_status")), "start": start_from,
                  "iterations": int(stc2.get("iter_count", -1)), "solve_time_s": time.perf_counter() - t0,
                  "ipopt_time_s": stc2["t_wall_call"] + info["ipopt_time_s"]}  # both coarse grids' IPOPT time

@@ -17,23 +17,42 @@ def _coarse_text(info: dict) -> str:
         first = ""
         if f:
             verdict = f"given up: {f['given_up']}" if f.get("given_up") else f["status"]
-            first = f"; before it {f['iterations']} on {f['knots']} knots, {verdict}"
+            first = f"; before it {f['iterations']} on the first grid, {f['knots']} knots, {verdict}"
         if start.get("fine") == "not tried":
             return f"   (on the coarse grid of {c['knots']} knots, {c['status']}{first}; the full grid not tried)"
         origin = f"; it started from {c['start']}" if f and c.get("start") else ""  # a retry grid's start
-        text = f"   (after {c['iterations']} on a coarse grid of {c['knots']} knots, {c['status']}{origin}{first})"
+        grid = "retry grid" if f else "first grid"
+        text = (f" on the fine grid ({info.get('knots')} knots), after {c['iterations']} on the {grid} "
+                f"({c['knots']} knots, {c['status']}{origin}{first})")
         return text + ("; then cold" if start.get("then") == "cold" else "")
     return ""
 
 
-def summary_lines(traj) -> list[str]:
+def time_text(info: dict, timing: dict | None = None) -> str:
+    """Where the time went, each part once: building the NLP, IPOPT, the rest of the solve (guess, resampling,
+    the result's figures), and, given ``timing`` (s: ``load``, ``verify``, ``files``, ``total`` of a command),
+    the command's start-up (imports) and loading of the schedule and model, verifying, writing the files and
+    the command's total, which the parts add up to (``other``: what none of them holds)."""
+    build, ipopt = info.get("build_time_s", 0.0), info.get("ipopt_time_s", 0.0)
+    rest = max(info.get("solve_time_s", 0.0) - ipopt, 0.0)
+    parts = [("build", build), ("IPOPT", ipopt), ("guess and result", rest)]
+    if not timing:
+        return f"time        IPOPT {ipopt:.3f} s; build {build:.3f} s, guess and result {rest:.3f} s"
+    parts = [("start-up and load", timing["load"])] + parts + [("verify", timing.get("verify", 0.0)), ("files", timing["files"])]
+    other = timing["total"] - sum(v for _, v in parts)
+    parts.append(("other", max(other, 0.0)))
+    return f"time        {timing['total']:.2f} s = " + " + ".join(f"{k} {v:.2f}" for k, v in parts if v >= 0.005)
+
+
+def summary_lines(traj, timing: dict | None = None) -> list[str]:
+    """The summary ``ollie-mb solve`` prints; ``timing``: the command's own times (see :func:`time_text`)."""
     i = traj.info
     lines = [
         f"status      {i['status']}  ("
         + ("solved" if i["success"] else "solved, but REJECTED by the verification" if i.get("failure") else "NOT solved")
         + ")",
         f"iterations  {i['iterations']}" + _coarse_text(i),
-        f"solve time  {i['solve_time_s']:.3f} s   (build {i['build_time_s']:.3f} s)",
+        time_text(i, timing),
         f"objective   {i['objective']:.6g}",
         f"violation   {i['max_violation']:.2e}" + ("" if i["success"] else f"   worst: {i.get('worst_constraint', '')}"),
     ]

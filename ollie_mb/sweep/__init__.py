@@ -6,7 +6,7 @@ Modules, one job each:
 |---|---|
 | ``values`` | ``--values`` specs; how values are written in folder names |
 | ``grid`` | the points (cartesian product or ``--zip``), scaled distances, seeds and warm-start order |
-| ``worker`` | one solve as a worker runs it; the per-worker cache of compiled solvers |
+| ``worker`` | one solve as a worker runs it; the per-worker store of NLPs and their IPOPT solvers |
 | ``executors`` | where solves run: the local process pool, or a Dask cluster |
 | ``results`` | reuse of solved folders; the rows of ``summary.csv`` |
 | ``figures`` | families, report curves, 2-D heat maps |

@@ -6,15 +6,14 @@ overrides, the warm-start trajectory itself) and returns the solved
 file of the sweep (the client does, so a worker on another machine needs no
 shared disk).
 
-Worker-local state: each worker process keeps, between tasks, the compiled
-IPOPT solvers of the last few NLP *structures* it built (the solve module's
-cache, :mod:`ollie_mb.solve.nlpcache`: keyed by the NLP's function ``x -> (f, g)`` and
-the IPOPT options); parameters that enter only bounds (``jump_height`` of the ollie: ``y(T/2)`` is a
-constraint row whose bounds are the height) keep the structure, so a sweep over
-them builds IPOPT's solver (its exact Hessian and Jacobian) once per worker; the
-NLP's expressions are still rebuilt per task (about a third of the build) to find
-its structure.  The traced Pinocchio functions are cached per model as well
-(:mod:`ollie_mb.symbolic`), and loaded schedule files per sha256.
+Worker-local state: each worker process keeps, between tasks, the last few NLPs
+it built with their IPOPT solvers (:data:`ollie_mb.solve.solver.SHARED`, keyed
+by everything of the problem but the limits of its knot constraints); parameters
+that enter only bounds (``jump_height`` of the ollie: ``y(T/2)`` is a constraint
+row whose bounds are the height) keep the NLP, so a sweep over them transcribes
+it and makes IPOPT's solver once per worker.  The traced Pinocchio functions are
+cached per model as well (:mod:`ollie_mb.symbolic`), and loaded schedule files
+per sha256.
 """
 
 from __future__ import annotations
@@ -38,18 +37,17 @@ _stats = {"built": 0, "reused": 0}
 def cached_solver(sch):
     """A :class:`~ollie_mb.solve.solver.Solver` for ``sch``; returns (solver, reused).
 
-    The compiled IPOPT solvers live in the solve module's per-process cache
-    (:mod:`ollie_mb.solve.nlpcache`, keyed by the NLP's function of ``x`` and the IPOPT
-    options): ``reused`` says whether this process had already built the one
-    ``sch`` needs."""
-    from ..solve.nlpcache import NLPSOL_CACHE
-    from ..solve.solver import Solver
+    The NLPs and their IPOPT solvers live in the solve module's per-process store
+    (:data:`ollie_mb.solve.solver.SHARED`): ``reused`` says whether this process had already
+    built the NLP ``sch`` needs (a coarse-to-fine start shares its coarse grids' too)."""
+    from ..solve.solver import SHARED, Solver
 
     t0 = time.perf_counter()
     with _lock:
-        hits = NLPSOL_CACHE.hits
+        misses = SHARED.misses
         solver = Solver.create(sch)
-        reused = NLPSOL_CACHE.hits > hits
+        solver.nlp  # the fine grid's, built now (a coarse start builds it lazily): counted here
+        reused = SHARED.misses == misses
         _stats["reused" if reused else "built"] += 1
     solver.build_time_s = time.perf_counter() - t0
     return solver, reused
@@ -57,10 +55,10 @@ def cached_solver(sch):
 
 def cache_stats() -> dict:
     """How many solvers this process built and reused (for tests and the benchmark)."""
-    from ..solve.nlpcache import NLPSOL_CACHE
+    from ..solve.solver import SHARED
 
     with _lock:
-        return {**_stats, "held": len(NLPSOL_CACHE._items), "pid": os.getpid()}
+        return {**_stats, "held": len(SHARED.items), "pid": os.getpid()}
 
 
 def _schedule_path(task: dict) -> str | None:
@@ -130,9 +128,6 @@ def solve_point(task: dict) -> dict:
     png = None
     if task.get("plot", True):
         png = _figure_bytes(traj, ", ".join(f"{k} = {format_value(v)}" for k, v in point.items()))
-    from ..solve.compiled import start_pending
-
-    start_pending()  # compiled libraries this point asked for: a pool's workers are ended, not exited, so now
     return {"trajectory": traj, "png": png, "worker": worker, "reused_solver": reused}
 
 

@@ -59,11 +59,13 @@ def _integrand(lay, kind: str, L, points) -> ca.SX:
     nv, contacts = lay.sym.nv, L.contacts
     q, v, a = (ca.SX.sym(n, nv) for n in "qva")
     fs = {c: ca.SX.sym(f"f_{c}") for c in contacts}
-    fn = ca.Function(f"{kind}_integrand", [q, v, a, ca.vertcat(*fs.values()) if fs else ca.SX(0, 1)],
+    # a co-design's model depends on its design variables: one more input, the same for every point (broadcast)
+    design = [P for P, _ in getattr(lay, "design_block", [])]
+    fn = ca.Function(f"{kind}_integrand", [q, v, a, ca.vertcat(*fs.values()) if fs else ca.SX(0, 1), *design],
                      [ca.SX(_running(lay, kind, q, v, a, fs, contacts))])
     cols = [ca.horzcat(*[p[i] for p in points]) for i in range(3)]
     forces = ca.vertcat(*[ca.horzcat(*[p[3][c] for p in points]) for c in contacts]) if contacts else ca.SX(0, len(points))
-    return fn.map(len(points))(*cols, forces)
+    return fn.map(len(points))(*cols, forces, *design)
 
 
 def _integral(lay, kind: str) -> ca.SX:
