@@ -175,8 +175,8 @@ def test_generic_solution_json_has_no_ollie_keys(swing, coarse_ollie, tmp_path):
     assert info["jump_height"] == 0.3 and abs(info["apex"] - 0.3) < 1e-6
 
 
-def test_readme_documents_the_generic_layout(repo):
-    text = (repo / "README.md").read_text()
+def test_docs_document_the_generic_layout(repo):
+    text = (repo / "docs" / "files.md").read_text()  # the README's reference moved to docs/ (issue 28)
     for word in ("`<joint>`", "`<joint>_dot`", "`<controlled>_ddot`", "`R_<point>`", "`tau_<controlled>`"):
         assert word in text
 

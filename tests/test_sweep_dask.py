@@ -1,6 +1,6 @@
 """``ollie-mb sweep --scheduler``: a real ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1.
 
-The cluster is started from the command line exactly as the README tells a user
+The cluster is started from the command line exactly as docs/commands.md tells a user
 (``dask scheduler``, ``dask worker ADDRESS --nthreads 1``), on random free ports,
 and ended in the fixture's finally block.  Grids are coarse (6 knots per phase).
 """

@@ -148,7 +148,7 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
     """Register ``ollie-mb solve``, with the options the schedule named in ``argv`` (or the default) declares."""
     from ..resources import default_schedule
 
-    params_text, args_text = _defaults_text()
+    params_text, args_text = _defaults_text(argv)
     s = subparsers.add_parser("solve", help="solve a contact schedule (default: the paper's ollie)",
                        description="Transcribe a contact schedule into one NLP and solve it with IPOPT. Writes "
                                    "trajectory.csv, effort.csv, solution.json and trajectory.png into --out "
@@ -176,7 +176,7 @@ def schedule_in(argv: list[str] | None) -> Path | None:
 
 
 def add_aliases(s, path: Path | None, reserved: set[str]) -> None:
-    """``--NAME VALUE`` for each of the schedule's ``aliases`` (README: aliases): sets its parameter.
+    """``--NAME VALUE`` for each of the schedule's ``aliases`` (docs/schedule.md, ``aliases``): sets its parameter.
 
     Read from the file as written (no ``${}`` substitution); a file that cannot be read adds none (the
     solve then reports the file's own error).  ``reserved``: the options ``solve`` has already.

@@ -3,7 +3,7 @@
 A schedule (YAML) names a model, the motion-controlled joints, the contact
 points, the phases in order with what happens between them, the initial and
 final conditions, knot constraints, the objective and the solver options.  See
-the README for a full example and ``experiments/schedules/ollie.yaml``.
+docs/schedule.md for a full example and ``experiments/schedules/ollie.yaml``.
 
 Values may be expressions ``"${...}"`` of the file's ``parameters`` and of the
 model's xacro arguments (``pi`` is known too); ``overrides`` (the command line's
