@@ -1,6 +1,6 @@
 """The order in which a sweep solves its points (``ollie_mb.sweep.core._solve_all`` with ``grid.seeds`` and
 ``grid.pick``), driven by a fake executor: no solves.  The expected orders follow from the documented rule
-(README "Many solves", ``grid.pick``): the first point nearest the schedule's own values, then the frontier grows
+(docs/commands.md, ``sweep``; ``grid.pick``): the first point nearest the schedule's own values, then the frontier grows
 outward, each point warm-started from its nearest solved neighbour; a failed first point is followed by cold tries
 next to it; a point whose worker died is solved once more."""
 
@@ -60,7 +60,7 @@ def run(monkeypatch, tmp_path):
         ex = FakeExecutor(capacity, outcome)
         said = []
         core._solve_all(items, ex, warm, None, said.append, lambda: None, anchor, None, None)
-        assert ex.closed and not ex.terminated
+        assert not ex.closed and not ex.terminated  # run_sweep closes it, while the figures are drawn
         assert all(it.state == "done" for it in items)
         return ex.log, items, said
     return go

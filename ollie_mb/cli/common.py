@@ -145,9 +145,16 @@ EXIT_INTERNAL = 70  # sysexits.h EX_SOFTWARE: an exception no check anticipated
 # (the units in --help come from the files: the schedule's figures: section and the xacro's <ollie:range unit>)
 
 
+def _defaults_text(argv: list[str] | None = None) -> tuple[str, str]:
+    """``name=default (unit)`` lists of the shipped schedule's parameters and the model's xacro arguments, for
+    ``--help``: empty when ``argv`` (the command line) asks for no help (reading the files costs a solve ~0.07 s)."""
+    if not {"-h", "--help"} & set(sys.argv[1:] if argv is None else argv):
+        return "", ""
+    return _defaults_from_files()
+
+
 @functools.lru_cache(maxsize=1)
-def _defaults_text() -> tuple[str, str]:
-    """``name=default (unit)`` lists of the shipped schedule's parameters and the model's xacro arguments."""
+def _defaults_from_files() -> tuple[str, str]:
     try:
         from .. import safe_yaml
         from ..model import argument_ranges, xacro_arguments

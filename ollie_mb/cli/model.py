@@ -11,7 +11,7 @@ from .common import EXIT_CODES, _check_file_writable, _defaults_text, _overrides
 
 def add_command(subparsers, argv: list[str] | None = None) -> None:
     """Register ``ollie-mb model``."""
-    _, args_text = _defaults_text()
+    _, args_text = _defaults_text(argv)
     m = subparsers.add_parser("model", help="compile the xacro model to URDF, or print a model summary",
                        description="Compile a xacro model to URDF (default: the skateboard to urdf/skateboard.urdf), "
                                    "or print its bodies, masses (kg), frames (m) and kick-off angle (rad) with --info.",

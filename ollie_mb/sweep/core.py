@@ -47,9 +47,11 @@ Nothing here knows what the model is: names come from the schedule.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -189,7 +191,13 @@ def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, j
     params, value_lists = _axes(param, values)
     out = Path(out)
     _check_out(out)
-    items = plan(schedule_path, params, value_lists, sets, out, solver, zipped)
+    # a LocalCluster starts its workers (~0.5-1 s) while the points are planned (their schedules and models loaded)
+    early = _start_local_cluster(scheduler, jobs, value_lists, zipped, log)
+    try:
+        items = plan(schedule_path, params, value_lists, sets, out, solver, zipped)
+    except BaseException:
+        _discard(early)
+        raise
     sch0 = items[0].schedule
     if warm is None:
         warm = warm_by_default(sch0)
@@ -211,26 +219,63 @@ def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, j
     n_reused = sum(it.state == "done" for it in items)
     todo = [it for it in items if it.state == "pending"]
     # connect first: an unreachable scheduler is bad input, and leaves no folder behind
-    ex = make_executor(scheduler, min(jobs, len(todo)), say) if todo else None
+    if early is not None:
+        ex = early.result() if todo else _discard(early)
+    else:
+        ex = make_executor(scheduler, min(jobs, len(todo)), say) if todo else None
     out.mkdir(parents=True, exist_ok=True)
     bar = _progress(len(items), n_reused, name, progress)
     if n_reused:
         say(f"reusing {n_reused} of {len(items)} solved point(s) in {out}/")
     where = ""
+    closing = None
     if ex is not None:
         anchor = _base_values(schedule_path, sets, params)
         where = _solve_all(items, ex, warm, bar, say, write_summary, anchor, solver, sch0)
-    if bar is not None:
-        bar.close()
-    write_summary()
-
-    figs = figures(items, params, plot_joints, out, sch0, maps, zipped)
-    page = None
-    if html:
-        page = _html(items, out, say)
+        # the workers end while the figures are drawn (a LocalCluster's take ~0.5 s), and before this returns
+        closing = threading.Thread(target=ex.close, name="ollie-mb: end the sweep's workers")
+        closing.start()
+    try:
+        if bar is not None:
+            bar.close()
+        write_summary()
+        figs = figures(items, params, plot_joints, out, sch0, maps, zipped)
+        page = None
+        if html:
+            page = _html(items, out, say)
+    finally:
+        if closing is not None:
+            closing.join()
     rows = [it.row for it in items]
     return SweepResult(name, rows, out, summary, figs, page, time.perf_counter() - t_start, params, where,
                        len(todo))
+
+
+def _start_local_cluster(scheduler, jobs: int, value_lists, zipped: bool, log):
+    """For ``scheduler`` ``"local"``: a future of the LocalCluster's executor, started in a thread now (one
+    worker per point at most); None otherwise."""
+    if scheduler != "local":
+        return None
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .executors import make_executor
+
+    points = len(value_lists[0]) if zipped else math.prod(len(v) for v in value_lists)
+    starter = ThreadPoolExecutor(1, thread_name_prefix="ollie-mb: start the LocalCluster")
+    future = starter.submit(make_executor, scheduler, max(1, min(jobs, points)), log)
+    starter.shutdown(wait=False)
+    return future
+
+
+def _discard(future) -> None:
+    """Close the executor a future gives (or gave up on); returns None."""
+    if future is None:
+        return None
+    try:
+        future.result().close()
+    except Exception:  # it did not start: nothing to close
+        pass
+    return None
 
 
 def warm_by_default(sch) -> bool:
@@ -304,7 +349,7 @@ def _solve_all(items, ex, warm, bar, say, write_summary, anchor, solver, sch0) -
 
     try:
         while True:
-            cap = ex.capacity()
+            cap = ex.in_flight() if hasattr(ex, "in_flight") else ex.capacity()
             while sum(it.state == "running" for it in items) < cap:
                 if first:
                     it = first.pop(0)
@@ -340,7 +385,6 @@ def _solve_all(items, ex, warm, bar, say, write_summary, anchor, solver, sch0) -
     except BaseException:
         ex.terminate()
         raise
-    ex.close()
     return where
 
 

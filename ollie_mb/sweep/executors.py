@@ -29,6 +29,23 @@ from concurrent.futures.process import BrokenProcessPool
 from ..errors import InputError
 
 SCHEDULER_ENV = "OLLIE_MB_SCHEDULER"
+
+# A LocalCluster's workers as quiet as the pool's processes.  A Dask worker solves in a thread beside its event
+# loop, which by default wakes every 20 ms (the tick), 10 times a second for the memory monitor and twice for
+# the system monitor, and samples every thread's stack every 10 ms (the profiler): each wake-up takes Python's
+# lock from the solve.  With these defaults a solve inside a worker took 10-40 % longer than the same solve in a
+# pool process; with these settings the same (experiments/benchmark_sweep.py).  The memory monitor still ends
+# a worker near its memory limit, once a second.  ``MALLOC_TRIM_THRESHOLD_`` (Dask sets 64 KiB, so that freed
+# memory returns to the system at once) is left to glibc: a solve frees and allocates CasADi's work arrays all
+# the time.  One BLAS/OpenMP thread per worker, as Dask sets, kept.
+LOCAL_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
+    "distributed.worker.preload": ["ollie_mb.sweep.dask_preload"],  # the solve's imports as a worker starts
+}
 CONNECT_TIMEOUT_S = 20.0  # to reach a scheduler
 WORKER_WAIT_S = 120.0  # for a first worker to join a scheduler that has none
 
@@ -87,6 +104,11 @@ class PoolExecutor:
         return f"{self.jobs} local process(es)"
 
     def capacity(self) -> int:
+        return self.jobs
+
+    def in_flight(self) -> int:
+        """Solves submitted at a time: one per process (the next point is picked when one ends, from the
+        neighbours solved by then)."""
         return self.jobs
 
     def submit(self, item, task) -> None:
@@ -167,8 +189,7 @@ class DaskExecutor:
         if address == "local":
             import dask
 
-            # the workers' statistical profiler samples every thread's stack every 10 ms: not worth it here
-            dask.config.set({"distributed.worker.profile.enabled": False})
+            dask.config.set(LOCAL_WORKER_CONFIG)
             self.cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                                     host="127.0.0.1", dashboard_address=None,
                                                     silence_logs=logging.ERROR)
@@ -203,6 +224,13 @@ class DaskExecutor:
                 pass
             self._cap_t = now
         return max(1, self._cap)
+
+    def in_flight(self) -> int:
+        """Solves submitted at a time: two per worker thread, so a worker starts its next solve as it ends one
+        (a result's way back to this client and the next task's way out take ~40 ms on localhost, and the
+        client writes the result meanwhile: with one per thread the workers waited ~20 % of the time,
+        experiments/benchmark_sweep.py)."""
+        return 2 * self.capacity()
 
     def submit(self, item, task) -> None:
         from .worker import solve_point

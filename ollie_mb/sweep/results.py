@@ -44,7 +44,7 @@ def reusable(folder: Path, sch, solver: dict | None = None) -> dict | None:
     stored = (info.get("sweep") or {}).get("solver")
     if stored is None and solver:
         return None
-    # solver.cache says where IPOPT's functions come from, not what they compute (nor do folders written before it)
+    # folders written by earlier releases store solver.cache: where IPOPT's functions came from, not what they compute
     if stored is not None and not _same({k: v for k, v in stored.items() if k != "cache"},
                                         sch.spec.solver.model_dump(exclude={"cache"})):
         return None

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-from scipy import sparse
 
 
 def _nonzeros(m: ca.SX) -> ca.SX:
@@ -125,8 +124,8 @@ class Assembly:
         hrows, hcols = np.concatenate(hrows), np.concatenate(hcols)
         key = hcols.astype(np.int64) * self.nx + hrows
         uniq, where = np.unique(key, return_inverse=True)  # sorted keys: column-major
-        S = sparse.csc_matrix((np.ones(len(key)), (where, np.arange(len(key)))), shape=(len(uniq), len(key)))
-        S_dm = ca.DM(ca.Sparsity(S.shape[0], S.shape[1], S.indptr.tolist(), S.indices.tolist()), S.data.tolist())
+        # the sum of the pieces' nonzeros that fall on one entry: one 1 per column, in the row of the entry
+        S_dm = ca.DM(ca.Sparsity.triplet(len(uniq), len(key), where.tolist(), list(range(len(key)))), 1.0)
         H_sp = ca.Sparsity.triplet(self.nx, self.nx, (uniq % self.nx).tolist(), (uniq // self.nx).tolist())
         H = ca.MX(H_sp, ca.mtimes(S_dm, ca.vertcat(*hnz)))
         g = self.g
