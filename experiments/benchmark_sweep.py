@@ -10,9 +10,9 @@ reused).  A run's wall time includes starting the pool or the cluster (what a
 user waits for); throughput = solves / wall time.  Runs alternate between the
 two executors so that the machine's other load falls on both alike; the
 figures are medians.  Also printed: the IPOPT iterations of each run (the work
-done differs a little with the warm-start order) and how many solves reused a
-compiled solver from the worker's cache (``jump_height`` enters only the
-bounds, so points of one ``L`` share a structure).
+done differs a little with the warm-start order) and how many solves reused an
+NLP a worker had built for an earlier point (``jump_height`` enters only the
+bounds, so points of one ``L`` share one NLP).
 """
 
 from __future__ import annotations
@@ -63,11 +63,11 @@ def main(argv=None) -> int:
             runs[name].append(r)
             print(f"run {i + 1}, {name:>12}: {r['solves']} solves ({r['ok']} solved) in {r['wall_s']:.1f} s, "
                   f"{60 * r['solves'] / r['wall_s']:.1f} solves/min, {r['iterations']} iterations, "
-                  f"{r['reused_solver']} reused a compiled solver", flush=True)
+                  f"{r['reused_solver']} reused a shared NLP", flush=True)
     print()
     print(f"20-point grid (L x jump_height, {args.knots} knots per phase), {args.jobs} processes / workers, "
           f"median of {repeats} run(s), load average at the end {os.getloadavg()[0]:.1f}:")
-    print(f"{'executor':>14} {'wall s':>8} {'solves/min':>11} {'iterations':>11} {'reused solver':>14}")
+    print(f"{'executor':>14} {'wall s':>8} {'solves/min':>11} {'iterations':>11} {'shared NLP':>14}")
     med = {}
     for name, rs in runs.items():
         wall = statistics.median(r["wall_s"] for r in rs)

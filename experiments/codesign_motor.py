@@ -85,7 +85,7 @@ def main(argv=None) -> int:
     for ew, dur in [(ew, float(x)) for ew in weights for x in args.durations.split(",")]:
         if ew != weights[0] and dur not in solved:
             continue
-        over = {"knots": k, "impact_duration": dur, "effort_weight": ew}
+        over = {"knots": k, "pole_at_impact": "hold", "impact_duration": dur, "effort_weight": ew}
         tag = f"dur={dur:g}" + ("" if ew == 1e-4 else f"_ew={ew:g}")
         rows = []
         t0 = time.perf_counter()
@@ -115,7 +115,7 @@ def main(argv=None) -> int:
         rec.add(f"### Co-design under the motor, pole `hold` at every impact with its impulse bounded by "
                 f"the torque-speed line x {dur:g} s (effort weight {ew:g}; {k} knots per phase; stall 300 N m, no-load 10 rad/s; "
                 f"co-design schedule {U.rel(sched)}; fixed: `ollie-mb solve --schedule experiments/schedules/"
-                f"ollie_motor.yaml --set knots={k} --set impact_duration={dur:g} --set effort_weight={ew:g} --set L=L --set w=W`, from the default guess)")
+                f"ollie_motor.yaml --set knots={k} --set pole_at_impact=hold --set impact_duration={dur:g} --set effort_weight={ew:g} --set L=L --set w=W`, from the default guess)")
         rec.add(U.md_table(rows, [("case", "case"), ("status", "IPOPT status"), ("design", "optimal design (m)"),
                                   ("h", "max y(T/2) (m)", ".4f"), ("true_peak", "true peak of y (m)", ".4f"),
                                   ("obj", "objective", ".6f"), ("iterations", "iterations", "d"),

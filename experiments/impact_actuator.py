@@ -136,7 +136,7 @@ def study_motor(knots, rec):
     U.write_csv(OUT / "motor.csv", rows)
     rec.append(f"### Motor study (`ollie_motor.yaml`, {knots} knots per phase): stall torque x no-load speed, "
                f"pole `free`, or `hold` with its impulse bounded by the torque-speed line at the held speed x "
-               f"impact_duration (0.01 s, the schedule's default, or 0.05 s); the bounded holds warm-started from the "
+               f"impact_duration (0.01 s, the schedule's default until round 8, or 0.05 s); the bounded holds warm-started from the "
                f"free solution of the same motor")
     rec.append(U.md_table(rows, [("law", "pole at impacts"), ("stall", "stall (N m)"), ("free_speed", "no-load speed (rad/s)")]
                           + COMMON + [("P_theta_front", "pole impulse, front landing (N m s)", ".3g")]))

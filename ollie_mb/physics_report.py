@@ -22,7 +22,11 @@ from __future__ import annotations
 
 import numpy as np
 
-AT_BOUND_REL = 1e-5  # a duration within this fraction of a bound "sits on" it
+# A duration within this fraction of a bound "sits on" it.  IPOPT ends a solve with its variables strictly inside
+# their bounds by about its barrier parameter and its tolerance; measured on the shipped schedules, a duration held
+# by its bound ends up to a few 1e-4 of it away (ollie_max.yaml: 1.4e-4 and 2.5e-4, 0.9998 s of a 1 s bound), a free
+# one further (its last phase: 3.4e-2).
+AT_BOUND_REL = 1e-3
 
 
 def joint_kinds(model) -> list[str]:
@@ -95,10 +99,13 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
 
 
 def phase_timing(nlp, h: list[float]) -> list[dict]:
-    """Per phase: duration (s), its bounds (s) and ``at_bound``: ``max``, ``min`` or None."""
+    """Per phase: duration (s), its bounds (s), ``at_bound`` (``max``, ``min`` or None) and ``bound_source``
+    of the bound it sits on: ``declared`` (the phase's own ``step`` or ``duration``) or ``default`` (the
+    default step bounds, :data:`ollie_mb.problem.DEFAULT_STEP`, which the schedule never wrote)."""
     out = []
     for L, hv in zip(nlp.phases, h):
-        lo, hi = nlp.problem.phases[L.index].step_bounds()
+        ph = nlp.problem.phases[L.index]
+        lo, hi = ph.step_bounds()
         n = L.knots - 1
         dur, dlo, dhi = hv * n, lo * n, hi * n
         at = None
@@ -106,8 +113,21 @@ def phase_timing(nlp, h: list[float]) -> list[dict]:
             at = "max"
         elif dur <= dlo * (1 + AT_BOUND_REL) + 1e-12:
             at = "min"
-        out.append({"name": L.name, "duration_s": float(dur), "bounds_s": [float(dlo), float(dhi)], "at_bound": at})
+        rec = {"name": L.name, "duration_s": float(dur), "bounds_s": [float(dlo), float(dhi)], "at_bound": at}
+        if at is not None:
+            rec["bound_source"] = _bound_source(ph, at, lo, hi)
+        out.append(rec)
     return out
+
+
+def _bound_source(ph, side: str, lo: float, hi: float) -> str:
+    """Whether the step bound ``lo`` (``side`` min) or ``hi`` (max) of phase ``ph`` is one it declared."""
+    from .problem import DEFAULT_STEP
+
+    if ph.step is not None:
+        return "declared"
+    i, v = (0, lo) if side == "min" else (1, hi)
+    return "default" if v == DEFAULT_STEP[i] and not (ph.duration and ph.duration[i] / (ph.knots - 1) == v) else "declared"
 
 
 def _hermite(q0, q1, v0, v1, h, s):

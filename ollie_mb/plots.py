@@ -106,7 +106,12 @@ def plot_trajectory(traj, path: str | Path, title: str | None = None, model=None
     i = traj.info
     title = title or f"{i.get('schedule_name', '')}: {i.get('status', '')}" + "".join(
         f", {f['label']} {v:.2f} {f['unit']}".rstrip() for _, f, v in requested_values(i))  # the schedule's figures:
-    fig.suptitle(title, fontsize=10)
+    if not i.get("success", True) and not i.get("failure"):  # not solved: an iterate, not a motion, and it says so
+        title = (f"NOT SOLVED ({i.get('status', '')}): IPOPT's last iterate, violating the constraints by up to "
+                 f"{i.get('max_violation', float('nan')):.3g}\n" + title)
+        fig.text(0.5, 0.5, "NOT A SOLUTION", fontsize=40, color="red", alpha=0.25, ha="center", va="center",
+                 rotation=30, transform=fig.transFigure)
+    fig.suptitle(title, fontsize=10, color="black" if i.get("success", True) or i.get("failure") else "red")
     fig.tight_layout()
     path = Path(path)
     _save(fig, path)

@@ -124,6 +124,7 @@ def test_solve_shows_progress_and_verbose_iterations(tmp_path, capfd):
 def _assert_failed(rc, out, err, folder: Path, *words):
     assert rc == 1, out + err
     assert "NOT solved" in out and "Traceback" not in err
+    assert "last iterate, NOT a solution" in out  # the iterate's figures do not read as a solved motion's
     info = json.loads((folder / JSON_NAME).read_text())
     assert info["success"] is False
     assert info["worst_constraint"] and info["worst_constraint"] in err  # the largest violation, named in words
@@ -160,13 +161,15 @@ def test_contradictory_final_condition(tmp_path, capsys):
 def test_iteration_limit_is_reported(tmp_path, capsys):
     f = schedule(tmp_path, lambda d: d["solver"].update(max_iter=5))
     rc, out, err = run(capsys, "solve", "--schedule", str(f), "--out", str(tmp_path / "o"), *FAST)
-    _assert_failed(rc, out, err, tmp_path / "o", "did not converge within solver.max_iter = 5 iterations")
+    _assert_failed(rc, out, err, tmp_path / "o", "did not converge within 5 iterations",
+                   "more iterations may (the schedule's solver: max_iter")
 
 
 def test_failure_text_for_each_status():
     info = {"status": "Maximum_WallTime_Exceeded", "max_violation": 0.5, "worst_constraint": "phase flight: x"}
     opts = type("O", (), {"max_iter": 10, "max_wall_time": 2.0})()
-    assert "within solver.max_wall_time = 2 s" in failure_text(info, opts)
+    assert "did not converge within its time limit (2 s)" in failure_text(info, opts)
+    assert "solver." not in failure_text(info, opts)  # what to change in the schedule's words, not option names
     assert "phase flight: x" in failure_text(info, opts)
     info["status"] = "Solve_Succeeded"  # IPOPT says yes, the check of the violation says no
     assert "does not meet the schedule" in failure_text(info, opts)

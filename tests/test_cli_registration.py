@@ -71,3 +71,45 @@ def test_subcommand_help(capsys, argv):
         cli.main(argv)
     assert exc.value.code == 0
     assert f"usage: ollie-mb {argv[0]}" in capsys.readouterr().out
+
+
+def test_schedule_list_aligns_the_names_and_describes_each():
+    """Each shipped schedule on one line: its name padded to the longest, then its file's first sentence."""
+    from ollie_mb.cli.schedule import describe, shipped_schedules
+
+    p = subprocess.run([sys.executable, "-m", "ollie_mb.cli", "schedule", "--list"], capture_output=True, text=True)
+    ships = shipped_schedules()
+    lines = p.stdout.splitlines()[:len(ships)]
+    width = max(map(len, ships))
+    for (name, path), line in zip(ships.items(), lines):
+        assert line[:width].rstrip() == name and line[width:width + 2] == "  "
+        assert line[width + 2:] == describe(path) and describe(path)  # every shipped file opens with a comment
+    assert p.stdout.splitlines()[-1] == f"(in {next(iter(ships.values())).parent})"
+
+
+def test_describe_takes_the_opening_comments_first_sentence(tmp_path):
+    f = tmp_path / "s.yaml"
+    f.write_text("#\n# A hop. On one leg.\n#\n# Details.\nmodel: x\n", encoding="utf-8")
+    from ollie_mb.cli.schedule import describe
+
+    assert describe(f) == "A hop."
+    f.write_text("model: x\n", encoding="utf-8")
+    assert describe(f) == ""
+
+
+def test_each_commands_help_names_its_own_exit_codes():
+    """``model`` never solves: its help does not promise solve's exit codes 1 and 3."""
+    p = subprocess.run([sys.executable, "-m", "ollie_mb.cli", "model", "--help"], capture_output=True, text=True)
+    epilog = " ".join(p.stdout.split("exit codes:")[1].split())
+    assert p.returncode == 0 and "0 done; 2 bad input" in epilog
+    assert "verification" not in epilog and " 3 " not in epilog and "1 the solver" not in epilog
+
+
+def test_an_error_names_a_shipped_schedule_by_its_name(tmp_path):
+    """Where the package is installed is no help in a message: the shipped schedule is ``ollie.yaml (shipped)``."""
+    from ollie_mb.resources import folder
+
+    p = subprocess.run([sys.executable, "-m", "ollie_mb.cli", "solve", "--set", "nope=1", "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "ollie.yaml (shipped): --set: unknown name(s) 'nope'" in p.stderr
+    assert str(folder("schedules").resolve()) not in p.stderr and not (tmp_path / "o").exists()

@@ -252,7 +252,7 @@ def test_cli_says_the_full_grid_was_not_tried(capsys, tmp_path):
                            "--out", str(tmp_path / "o"), "--no-plot")
     assert rc == 1 and "Traceback" not in err
     # the first coarse grid (15 knots) failed, then the second (20 knots): its verdict is the answer
-    assert "on the coarse grid (20 knots, 10 iterations)" in err and "the full grid (40 knots) was not tried" in err
+    assert "on a coarse grid (20 knots) IPOPT did not converge within 10 iterations" in err and "the full grid (40 knots) was not tried" in err
     assert "largest violation" in err
     import json
 

@@ -162,3 +162,41 @@ def test_dask_grid_equals_local_and_survives_a_killed_worker(tmp_path, cluster):
     rows = _rows(stopped)
     assert len(rows) == 4 and all(r["success"] == "true" for r in rows.values())
     assert {k for k, r in rows.items() if r["reused"] == "true"} == set(finished)
+
+
+@pytest.mark.parametrize("reply", [b"", b"HTTP/1.0 400 Bad Request\r\n\r\n"])
+def test_an_address_where_something_else_answers_is_bad_input_not_a_hang(monkeypatch, reply):
+    """A server that accepts the connection but is not Dask's (silent, or a web server's reply): ``Client`` alone
+    would wait for its handshake for ever; the sweep says what is there, within the connect timeout."""
+    import threading
+
+    from ollie_mb.errors import InputError
+    from ollie_mb.sweep import executors
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    port = server.getsockname()[1]
+    held = []
+
+    def serve():
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            held.append(conn)
+            if reply:
+                conn.sendall(reply)
+
+    threading.Thread(target=serve, daemon=True).start()
+    monkeypatch.setattr(executors, "CONNECT_TIMEOUT_S", 2.0)
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(InputError, match=rf"--scheduler tcp://127.0.0.1:{port}: .*(not as a Dask scheduler|cannot reach)"):
+            executors.DaskExecutor(f"tcp://127.0.0.1:{port}", 1)
+    finally:
+        server.close()
+        for c in held:
+            c.close()
+    assert time.monotonic() - t0 < 10

@@ -8,11 +8,16 @@
 #
 #   ollie-mb solve --schedule experiments/schedules/ollie_motor.yaml --set stall=300 --set free_speed=10
 #
-# At the impacts the motor either holds theta_dot with an impulse bounded by
-# stall x impact_duration (the torque-speed line at the held speed, times the
-# impact's duration: pole_at_impact: hold, the default) or gives no impulse
-# (pole_at_impact: free).  It never takes an unbounded impulse: the loader
-# refuses an unbounded hold on a torque-limited joint.
+# At the impacts the motor gives no impulse (pole_at_impact: free, the default:
+# a motor's torque is finite, so over an impact that takes no time its impulse
+# is zero), or holds theta_dot with an impulse bounded by stall x
+# impact_duration (pole_at_impact: hold; the torque-speed line at the held
+# speed times the impact's duration, an idealisation of an impact that lasts
+# impact_duration).  It never takes an unbounded impulse: the loader refuses
+# an unbounded hold on a torque-limited joint.  At the defaults: 0.263 m,
+# verify PASS.  The bounded hold at impact_duration 0.01 s ends at the
+# iteration limit; --set pole_at_impact=hold --set impact_duration=0.05 is the
+# bounded hold that solves.
 name: ollie_motor
 
 model:
@@ -28,10 +33,10 @@ parameters:
   stall: 300.0           # motor stall torque at the joint (N m)
   free_speed: 10.0       # motor no-load speed at the joint (rad/s)
   impact_law: newton     # newton (Newton's law at the tail) or guard (paper: phi_dot+ = -e phi_dot-)
-  pole_at_impact: hold   # the pole motor during every impact: hold (theta_dot continuous) with its impulse
-                         # bounded by stall torque x impact_duration (a torque-limited motor cannot give
-                         # an unbounded impulse), or free (no impulsive torque)
-  impact_duration: 0.01  # duration of each impact (s), an idealisation: bounds the held impulse
+  pole_at_impact: free   # the pole motor during every impact: free (no impulsive torque: the physical law)
+                         # or hold (theta_dot continuous) with its impulse bounded by stall torque x
+                         # impact_duration (a torque-limited motor cannot give an unbounded impulse)
+  impact_duration: 0.05  # duration of each impact (s), an idealisation: bounds the impulse of a hold
   knots: 100             # knots per phase: 5 x 100 = the paper's T = 500
   t_min: 0.01           # bounds on each phase's duration (s)
   t_max: 1.0
@@ -140,10 +145,10 @@ objective:
 
 report:
   apex: {joint: y, at: middle}      # achieved board CoM height at the middle knot (m)
-  kickoff: {phase_start: flight}    # time of the tail strike (s)
   liftoff: {phase_start: back_only} # time the front wheel leaves (s)
+  kickoff: {phase_start: flight}    # time of the tail strike (s)
 
-figures:                 # how the summary, the plots and the sweep figures name the results (README: figures)
+figures:                 # how the summary, the plots and the sweep figures name the results (docs/schedule.md: figures)
   apex: {unit: m, description: "y at the middle knot, which stands in for the peak", solution_key: true}
   kickoff: {unit: s, label: kick-off, mark: true}
   liftoff: {unit: s}

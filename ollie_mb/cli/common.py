@@ -139,6 +139,9 @@ EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed,
               "143 terminated (SIGTERM); 70 an internal error (a bug: one line naming it, OLLIE_MB_TRACEBACK=1 shows the "
               "traceback)")
 
+SIGNAL_AND_BUG_EXITS = ("130 interrupted (Ctrl-C); 143 terminated (SIGTERM); 70 an internal error (a bug: one line "
+                        "naming it, OLLIE_MB_TRACEBACK=1 shows the traceback)")
+
 EXIT_INTERNAL = 70  # sysexits.h EX_SOFTWARE: an exception no check anticipated
 
 # units of the shipped schedule's parameters and the skateboard's xacro arguments, for --help
@@ -177,8 +180,24 @@ def _defaults_from_files() -> tuple[str, str]:
 
 def print_error(exc: OllieError) -> int:
     """``ollie-mb: error: ...`` on standard error, one message (no traceback); the error's exit code."""
-    print(f"ollie-mb: error: {exc}", file=sys.stderr)
+    print(f"ollie-mb: error: {shipped_names(str(exc))}", file=sys.stderr)
     return exc.exit_code
+
+
+def shipped_names(text: str) -> str:
+    """``text`` with the paths of files shipped with ollie-mb (schedules, models) as ``NAME (shipped)``: where the
+    package is installed says nothing to the reader (``ollie-mb schedule --copy`` gives an editable copy)."""
+    import re
+
+    from ..resources import folder
+
+    for kind in ("schedules", "xacro", "urdf"):
+        try:
+            root = str(folder(kind).resolve())
+        except Exception:  # noqa: BLE001 - a folder that cannot be found: the text as it is
+            continue
+        text = re.sub(re.escape(root + os.sep) + r"([\w.+\-]+)", r"\1 (shipped)", text)
+    return text
 
 
 def run(func, args) -> int:

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import EXIT_CODES, _check_file_writable, _defaults_text, _overrides
+from .common import SIGNAL_AND_BUG_EXITS, _check_file_writable, _defaults_text, _overrides
 
 
 def add_command(subparsers, argv: list[str] | None = None) -> None:
@@ -15,7 +15,8 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
     m = subparsers.add_parser("model", help="compile the xacro model to URDF, or print a model summary",
                        description="Compile a xacro model to URDF (default: the skateboard to urdf/skateboard.urdf), "
                                    "or print its bodies, masses (kg), frames (m) and kick-off angle (rad) with --info.",
-                       epilog=EXIT_CODES + ".")
+                       epilog="exit codes: 0 done; 2 bad input (the message names the file, the argument and the value; "
+                              "nothing is written); " + SIGNAL_AND_BUG_EXITS + ".")
     m.add_argument("source", nargs="?", help="a .urdf.xacro file (or a .urdf with --info); default: the shipped "
                                              "skateboard xacro/skateboard.urdf.xacro")
     m.add_argument("--set", action="append", metavar="NAME=VALUE",

@@ -22,14 +22,35 @@ def shipped_schedules() -> dict[str, Path]:
     return {p.stem: p for p in sorted(folder("schedules").glob("*.yaml"))}
 
 
+def describe(path: Path, width: int = 100) -> str:
+    """The first sentence of a schedule file's opening comment (its description), shortened to ``width``
+    characters; empty when the file opens with no comment."""
+    words = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if not line.startswith("#"):
+            break
+        text = line.lstrip("#").strip()
+        if not text:
+            if words:
+                break
+            continue
+        words.append(text)
+    first = " ".join(words)
+    end = first.find(". ")
+    first = first if end < 0 else first[:end + 1]
+    return first if len(first) <= width else first[:width - 3].rstrip() + "..."
+
+
 def cmd_schedule(args) -> int:
     from ..errors import did_you_mean
     from ..trajectory import atomic_write
 
     ships = shipped_schedules()
     if args.list:
+        width = max(map(len, ships), default=0)
         for name, p in ships.items():
-            print(f"{name:<14} {p}")
+            print(f"{name:<{width}}  {describe(p)}")
+        print(f"(in {next(iter(ships.values())).parent})" if ships else "(none shipped)")
         return 0
     if args.name not in ships:
         raise InputError(f"schedule: no shipped schedule '{args.name}'{did_you_mean(args.name, ships)}; "
@@ -65,8 +86,8 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
     g = s.add_mutually_exclusive_group()
     g.add_argument("--show", action="store_true", help="print it to standard output (the default action)")
     g.add_argument("--copy", metavar="FILE", help="write it to FILE (a new file, or into a folder), e.g. my.yaml")
-    g.add_argument("--list", action="store_true", help="list the shipped schedules and where they are")
+    g.add_argument("--list", action="store_true", help="list the shipped schedules, each with its description, and where they are")
     s.set_defaults(func=cmd_schedule)
 
 
-__all__ = ["add_command", "cmd_schedule", "shipped_schedules", "argparse"]
+__all__ = ["add_command", "cmd_schedule", "describe", "shipped_schedules", "argparse"]

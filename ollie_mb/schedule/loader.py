@@ -30,7 +30,9 @@ class Schedule:
     Attributes: ``spec`` (the validated :class:`ScheduleSpec`), ``path``,
     ``sha256`` (of the file), ``parameters`` (schedule parameters after overrides),
     ``model_args`` (xacro values after overrides), ``model`` (the loaded
-    :class:`~ollie_mb.model.Model`).
+    :class:`~ollie_mb.model.Model`), ``overrides`` (name -> ``{"value", "default"}`` of each parameter or
+    xacro argument the caller set, ``--set`` or a sweep's point, whose value differs from the file's:
+    what the summary echoes).
     """
 
     spec: ScheduleSpec
@@ -39,6 +41,7 @@ class Schedule:
     parameters: dict
     model_args: dict
     model: object
+    overrides: dict = dataclasses.field(default_factory=dict)
 
     def replace(self, **changes) -> "Schedule":
         """A copy with ``changes`` (``spec=``, ``model=``, ...); this schedule is left as it is."""
@@ -180,6 +183,7 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
             + ", ".join(f"'{k}'{did_you_mean(k, known)}" for k in unknown)
             + f"; schedule parameters: {', '.join(params) or 'none'}; model arguments: {', '.join(declared) or 'none'}"
         )
+    changed = {k: {"value": v, "default": params[k]} for k, v in overrides.items() if k in params and v != params[k]}
     params = {**params, **{k: v for k, v in overrides.items() if k in params}}
     names: dict[str, Any] = {"pi": math.pi}
     # parameters may refer to earlier parameters
@@ -193,7 +197,12 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     if not isinstance(model_args_raw, dict):
         raise ScheduleError(f"{path}: model.args: expected a mapping of xacro argument values, found {_short(model_args_raw)}")
     model_args = {k: _substitute(v, names, ("model", "args", k), path) for k, v in model_args_raw.items()}
-    model_args.update({k: v for k, v in overrides.items() if k in declared and k not in params})
+    for k, v in overrides.items():
+        if k in declared and k not in params:
+            default = model_args.get(k, declared[k])
+            if str(v) != str(default):
+                changed[k] = {"value": v, "default": default}
+            model_args[k] = v
     bad_args = [k for k in model_args if k not in declared]
     if bad_args:
         raise ScheduleError(
@@ -245,7 +254,8 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     if problems:
         raise _problems_error(path, problems)
     check_requirements(spec, path, raw.get("requires"))
-    return Schedule(spec, path.resolve(), hashlib.sha256(raw_bytes).hexdigest(), resolved_params, model.args, model)
+    return Schedule(spec, path.resolve(), hashlib.sha256(raw_bytes).hexdigest(), resolved_params, model.args, model,
+                    changed)
 
 
 def _design_variables(design_raw, names: dict, overrides: dict, model_args: dict, declared: dict, xacro: bool, path: Path):

@@ -617,6 +617,9 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     )
     if nlp.design_names:
         info["design"] = design_report(nlp, x)
+    changed = getattr(problem.origin, "overrides", None)
+    if changed:  # what the caller set (--set, a sweep's point) that differs from the schedule file's defaults
+        info["overrides"] = {k: dict(v) for k, v in changed.items()}
     solved = problem if problem.rule == nlp.rule else problem.replace(rule=nlp.rule)  # the problem as solved (its rule)
     return Trajectory(joints=names, controlled=controlled, t=d["t"], phase=phase_names, q=d["q"], v=d["v"], a=d["a"],
                       forces=d["forces"], efforts=efforts, info=info, rule=nlp.rule, problem=solved)

@@ -56,11 +56,19 @@ def summary_lines(traj, timing: dict | None = None) -> list[str]:
         f"objective   {i['objective']:.6g}",
         f"violation   {i['max_violation']:.2e}" + ("" if i["success"] else f"   worst: {i.get('worst_constraint', '')}"),
     ]
+    if i.get("overrides"):  # what was solved, where it is not the schedule file's own
+        lines.append("set         " + ", ".join(f"{k} = {v['value']:g}" if isinstance(v["value"], (int, float))
+                                                   else f"{k} = {v['value']}" for k, v in i["overrides"].items())
+                     + "  (the file's: " + ", ".join(f"{k} {v['default']}" for k, v in i["overrides"].items()) + ")")
+    head = len(lines)
     for _, f, v in requested_values(i):  # the parameters the schedule declares requested values (figures:)
         lines.append(f"{f['label']:<11} {v:.4f} {f['unit']} requested".replace("  requested", " requested"))
     figures = figures_of(i)
-    for k, v in (i.get("report") or {}).items():
-        unit = (figures.get(k) or {}).get("unit") or ((i.get("peaks") or {}).get(k) or {}).get("unit", "")
+    items = [(k, v, (figures.get(k) or {}).get("unit") or ((i.get("peaks") or {}).get(k) or {}).get("unit", ""))
+             for k, v in (i.get("report") or {}).items()]
+    times = sorted((it for it in items if it[2] == "s"), key=lambda it: it[1])  # times in the order they happen
+    items = [times.pop(0) if it[2] == "s" else it for it in items]
+    for k, v, unit in items:
         lines.append(f"{k:<11} {v:.4f} {unit}".rstrip())
     lines.append(f"duration    {i['duration_s']:.4f} s over {i['knots']} knots ({i['rule']})")
     for n, v in ((i.get("design") or {}).get("values") or {}).items():
@@ -70,6 +78,9 @@ def summary_lines(traj, timing: dict | None = None) -> list[str]:
         lines.append(f"design      {n} = {v:.6g}  (bounds [{lo:g}, {hi:g}], start {d['start'][n]:g}"
                      + (f"; at the {side} bound)" if side else ")"))
     lines += physics_summary_lines(i)
+    if not i["success"] and not i.get("failure"):  # not solved: what follows is an iterate, not a motion
+        lines[head:] = ([f"last iterate, NOT a solution (it violates the constraints by up to {i['max_violation']:.3g}):"]
+                        + ["  " + x for x in lines[head:]])
     if "verify" in i:
         lines.append(f"verify      {i['verify']['verdict']}")
     return lines
@@ -96,6 +107,8 @@ def physics_summary_lines(i: dict) -> list[str]:
             continue
         lo, hi = ph["bounds_s"]
         on = f"  ON ITS {ph['at_bound'].upper()} BOUND" if ph.get("at_bound") else ""
+        if ph.get("bound_source") == "default":
+            on += " (the default step bound, which the schedule does not declare: give the phase a step bound or more knots)"
         lines.append(f"phase       {ph['name']:<14} {ph['duration_s']:.4f} s in [{lo:.4g}, {hi:.4g}] s{on}")
     for tr in i.get("transitions") or []:
         for n, a in (tr.get("actuators") or {}).items():
@@ -113,21 +126,21 @@ def mark_rejected(info: dict, verdict: str) -> None:
     info["failure"] = f"verification failed: {verdict}"
 
 
-_STATUS_WORDS = {
-    "Infeasible_Problem_Detected": "the problem is infeasible: IPOPT found no motion that meets every constraint "
-                                   "(is the request within reach of the model and the bounds?)",
-    "Restoration_Failed": "did not converge: IPOPT could not restore feasibility (the problem is likely infeasible)",
-    "Maximum_Iterations_Exceeded": "did not converge within solver.max_iter = {max_iter} iterations",
-    "Maximum_WallTime_Exceeded": "did not converge within solver.max_wall_time = {max_wall_time:g} s",
+_STATUS_WORDS = {  # what IPOPT did, after "IPOPT"
+    "Infeasible_Problem_Detected": "found no motion that meets every constraint near where it ended (the problem "
+                                   "is locally infeasible)",
+    "Restoration_Failed": "could not restore feasibility (the problem is likely infeasible)",
+    "Maximum_Iterations_Exceeded": "did not converge within {max_iter} iterations",
+    "Maximum_WallTime_Exceeded": "did not converge within its time limit ({max_wall_time:g} s)",
     "Maximum_CpuTime_Exceeded": "did not converge within the CPU-time limit",
-    "Search_Direction_Becomes_Too_Small": "did not converge: IPOPT's steps became too small",
-    "Not_Enough_Degrees_Of_Freedom": "the problem has more equality constraints than unknowns (contradictory or "
-                                     "redundant conditions?)",
+    "Search_Direction_Becomes_Too_Small": "did not converge: its steps became too small",
+    "Not_Enough_Degrees_Of_Freedom": "found more equality constraints than unknowns (contradictory or redundant "
+                                     "conditions?)",
     "Diverging_Iterates": "did not converge: the iterates diverged",
-    "Invalid_Number_Detected": "did not converge: a NaN or infinite value appeared in the model's functions",
-    "Error_In_Step_Computation": "did not converge: IPOPT could not compute a step",
-    "User_Requested_Stop": "stopped on request",
-    "NonIpopt_Exception_Thrown": "stopped: an exception was raised during the solve",
+    "Invalid_Number_Detected": "met a NaN or an infinite value in the model's functions",
+    "Error_In_Step_Computation": "could not compute a step",
+    "User_Requested_Stop": "was stopped on request",
+    "NonIpopt_Exception_Thrown": "was stopped by an exception during the solve",
 }
 
 
@@ -142,22 +155,42 @@ def failure_text(info: dict, opts=None) -> str:
     if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         why = f"IPOPT stopped ({status}) at a point that does not meet the schedule"
     elif coarse and coarse.get("status") not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-        cap = min(getattr(opts, "max_iter", 0) or 0, getattr(opts, "coarse_max_iter", 0) or 0) or "?"
-        cwhy = _STATUS_WORDS.get(coarse.get("status"), f"IPOPT status {coarse.get('status')}").format(
-            max_iter=cap, max_wall_time=getattr(opts, "max_wall_time", float("nan")))
-        why = (f"no solution found: on the coarse grid ({coarse.get('knots')} knots, {coarse.get('iterations')} "
-               f"iterations) {cwhy.replace('solver.max_iter', 'solver.coarse_max_iter')}; ")
+        cwhy = _status_words(coarse.get("status"), min(getattr(opts, "max_iter", 0) or 0,
+                                                       getattr(opts, "coarse_max_iter", 0) or 0) or "?", opts)
+        why = f"no solution found: on a coarse grid ({coarse.get('knots')} knots) IPOPT {cwhy}; "
         if start.get("fine") == "not tried":
             why += f"the full grid ({info.get('requested_knots')} knots) was not tried: {start.get('fine_not_tried')}"
         else:
-            why += (f"the full grid, started from there, ended after {info.get('iterations')} iterations ({status}; "
-                    f"solver.coarse_fail_iter = {getattr(opts, 'coarse_fail_iter', '?')} bounds that try)")
+            why += (f"the full grid, started from there, ended after {info.get('iterations')} iterations "
+                    f"({_status_words(status, info.get('iterations'), opts)})")
     else:
-        why = _STATUS_WORDS.get(status, f"did not converge (IPOPT status {status})").format(**fields)
+        why = "no solution found: IPOPT " + _status_words(status, fields["max_iter"], opts)
     viol = info.get("max_violation")
     worst = info.get("worst_constraint") or "?"
     if isinstance(viol, (int, float)) and math.isfinite(viol) and viol > 0:
         why += f"; the largest violation is {viol:.3g} (SI units), at: {worst}"
     else:
         why += f"; worst constraint: {worst}"
-    return why + ". The files are written, marked success: false."
+    return why + "." + _what_to_change(info, status, opts) + " The files are written, marked success: false."
+
+
+def _status_words(status, max_iter, opts) -> str:
+    """IPOPT's ending ``status`` as what it did, in words (``did not converge within 200 iterations``)."""
+    words = _STATUS_WORDS.get(status, f"did not converge (IPOPT status {status})")
+    return words.format(max_iter=max_iter, max_wall_time=getattr(opts, "max_wall_time", float("nan")))
+
+
+def _what_to_change(info: dict, status: str, opts) -> str:
+    """What a user can change, in the schedule's words: the declared limits the last iterate presses on, the
+    request, and (last) the iteration limits."""
+    pressing = [f"phase {p['name']}'s {'longest' if p['at_bound'] == 'max' else 'shortest'} duration "
+                f"({p['bounds_s'][1 if p['at_bound'] == 'max' else 0]:.4g} s)"
+                for p in info.get("phases") or [] if p.get("at_bound")]
+    text = (" The last iterate presses on " + ", ".join(pressing) + ": wider limits there, or a request the model"
+            " can reach, may solve." if pressing else
+            " A request the model can reach (a smaller one, or wider limits in the schedule) may solve.")
+    if "Iterations" in status or "Maximum_Iterations" in str((info.get("start") or {}).get("coarse", {}).get("status")
+                                                             if isinstance(info.get("start"), dict) else ""):
+        text += (" If it was still converging, more iterations may (the schedule's solver: max_iter, "
+                 "coarse_max_iter, coarse_fail_iter).")
+    return text

@@ -163,6 +163,37 @@ class PoolExecutor:
             pass
 
 
+class _NotDask(Exception):
+    """A server answered at the scheduler's address, but not with Dask's handshake."""
+
+
+def _handshake(address: str, timeout: float) -> None:
+    """Open one Dask connection to ``address`` and close it: its handshake within ``timeout`` s.
+
+    ``distributed.Client`` (and ``distributed.comm.connect``) wait for the other side's handshake with no time
+    limit once a TCP connection is made, so an address where another server listens (a web server, say) hangs
+    it for ever.  Raises OSError when nothing answers, :class:`_NotDask` when something else does."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def go():
+        task = asyncio.ensure_future(connect(address, timeout=timeout))
+        done, _ = await asyncio.wait({task}, timeout=timeout + 1.0)
+        if not done:
+            task.cancel()
+            raise _NotDask(f"no Dask handshake within {timeout:.0f} s")
+        try:
+            comm = task.result()
+        except (OSError, TimeoutError):
+            raise
+        except Exception as exc:  # noqa: BLE001 - a reply that is not Dask's: bytes its protocol cannot read
+            raise _NotDask(_one_line(exc)) from None
+        await comm.close()
+
+    asyncio.run(go())
+
+
 class DaskExecutor:
     """Solves on a ``dask.distributed`` cluster: a running scheduler, or a LocalCluster started here.
 
@@ -196,7 +227,12 @@ class DaskExecutor:
             self.client = distributed.Client(self.cluster)
         else:
             try:
+                _handshake(address, CONNECT_TIMEOUT_S)  # Client itself waits for ever on what is not a scheduler
                 self.client = distributed.Client(address, timeout=CONNECT_TIMEOUT_S)
+            except _NotDask as exc:
+                raise InputError(f"--scheduler {address}: something answers there, but not as a Dask scheduler "
+                                 f"({exc}); expected the address a running `dask scheduler` prints, e.g. "
+                                 f"tcp://192.168.1.10:8786") from None
             except (OSError, TimeoutError, ValueError) as exc:
                 raise InputError(f"--scheduler {address}: cannot reach a Dask scheduler there ({_one_line(exc)}); "
                                  f"expected the address a running `dask scheduler` prints, e.g. "
