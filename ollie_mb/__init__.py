@@ -1,14 +1,17 @@
 """ollie-mb: optimal hybrid trajectories from a URDF model and a contact schedule.
 
-The Python API in ten lines (the same path the ``ollie-mb`` command takes)::
+The Python API in a dozen lines (the same path the ``ollie-mb`` command takes)::
 
     import ollie_mb as om
 
     schedule = om.load_schedule()                      # the shipped ollie; or a path, overrides={"jump_height": 0.35}
     traj = om.solve(schedule)                          # build the NLP, run IPOPT; a failure is a result
+    # om.solve(schedule, verbose=True, progress=print, ipopt={"tol": 1e-10}, max_iter=200): IPOPT's log and options
     print(traj.success, traj.info["status"], traj.info["objective"])
     report = om.verify(traj)                           # independent re-simulation against traj.problem (numeric Pinocchio, SciPy)
     print(report.verdict)                              # report.format(): the text; report.to_json(): verify.json
+    print(om.summary(traj))                            # what ollie-mb solve prints; om.plot(traj, "t.png"): its figure
+    traj.state(1.2)["theta"], traj.info["history"]     # named state at t = 1.2 s; IPOPT's iterations
     traj.write("out")                                  # trajectory.csv, solution.json, effort.csv (MODEL.md)
     om.write_html([traj], "ollie.html", schedule=schedule)   # a self-contained Meshcat page
 
@@ -25,7 +28,8 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["load_model", "load_schedule", "solve", "Solver", "verify", "Trajectory", "write_html", "InputError",
+__all__ = ["load_model", "load_schedule", "solve", "Solver", "verify", "summary", "plot", "Trajectory", "write_html",
+           "InputError",
            "ScheduleError", "ModelError", "HybridProblem", "problem"]
 
 # public name -> (module, attribute)
@@ -35,6 +39,8 @@ _EXPORTS = {
     "solve": ("ollie_mb.solve", "solve"),
     "Solver": ("ollie_mb.solve", "Solver"),
     "verify": ("ollie_mb.verify", "verify_trajectory"),
+    "summary": ("ollie_mb.solve.summary", "summary"),
+    "plot": ("ollie_mb.plots", "plot_trajectory"),
     "Trajectory": ("ollie_mb.trajectory", "Trajectory"),
     "write_html": ("ollie_mb.view.export", "write_html"),
     "InputError": ("ollie_mb.errors", "InputError"),

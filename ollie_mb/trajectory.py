@@ -66,6 +66,39 @@ def atomic_write(path: Path, text: str | bytes) -> None:
         raise
 
 
+class State(tuple):
+    """A state ``(q, v)`` at time ``t`` (s): unpacks as the pair of arrays (joint coordinates in m or rad, their
+    velocities per s, in the model's joint order ``joints``) and reads by name: ``state["theta"]`` the joint's
+    coordinate, ``state["theta_dot"]`` its velocity (``KeyError`` naming the joints otherwise);
+    ``state.as_dict()`` every name at once."""
+
+    def __new__(cls, q, v, joints, t: float):
+        self = super().__new__(cls, (np.asarray(q), np.asarray(v)))
+        self.joints, self.t = list(joints), float(t)
+        return self
+
+    @property
+    def q(self) -> np.ndarray:
+        return self[0]
+
+    @property
+    def v(self) -> np.ndarray:
+        return self[1]
+
+    def __getitem__(self, key):
+        if not isinstance(key, str):
+            return super().__getitem__(key)
+        name, dot = (key[:-4], True) if key.endswith("_dot") and key[:-4] in self.joints else (key, False)
+        if name not in self.joints:
+            raise KeyError(f"{key!r}: the joints are {', '.join(self.joints)} (and NAME_dot for a velocity)")
+        return float((self[1] if dot else self[0])[self.joints.index(name)])
+
+    def as_dict(self) -> dict[str, float]:
+        out = {n: float(x) for n, x in zip(self.joints, self[0])}
+        out.update({f"{n}_dot": float(x) for n, x in zip(self.joints, self[1])})
+        return out
+
+
 @dataclass
 class Trajectory:
     """Knot data of a hybrid trajectory and what produced it.
@@ -123,8 +156,10 @@ class Trajectory:
     def duration(self) -> float:
         return float(self.t[-1] - self.t[0])
 
-    def state(self, time: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(q, v)`` at ``time`` (s), interpolated within the phase consistently with the rule.
+    def state(self, time: float) -> "State":
+        """The state at ``time`` (s): a :class:`State`, which unpacks as ``(q, v)`` and reads by name
+        (``["theta"]`` a joint's coordinate, ``["theta_dot"]`` its velocity); interpolated within the phase
+        consistently with the rule.
 
         Trapezoidal: velocities linear, positions their integral (cubic Hermite with
         the knot velocities); Hermite-Simpson: positions the cubic Hermite of the knots'
@@ -138,14 +173,14 @@ class Trajectory:
         while k + 1 < len(self.t) - 1 and self.t[k + 1] <= time and self.t[k + 1] == self.t[k + 2]:
             k += 1
         if self.t[k + 1] == self.t[k]:
-            return self.q[k + 1].copy(), self.v[k + 1].copy()
+            return State(self.q[k + 1].copy(), self.v[k + 1].copy(), self.joints, time)
         h = self.t[k + 1] - self.t[k]
         s = (time - self.t[k]) / h
         from .transcription.rules import RULES  # each rule carries its interpolant
 
         rule = RULES.get(self.rule, RULES["euler"])
         q, v = rule.interpolate(s, h, self.q[k], self.v[k], self.q[k + 1], self.v[k + 1])
-        return q, v
+        return State(q, v, self.joints, time)
 
     # --- files ------------------------------------------------------------------
     def csv_columns(self) -> list[str]:

@@ -346,6 +346,21 @@ def test_output_under_proc(tmp_path, capsys):
     assert "running IPOPT" not in out
 
 
+def test_sweep_output_under_proc(tmp_path, capsys):
+    """``access()`` calls /proc writable for root; the sweep tries, before any solve (once exit 70 after planning)."""
+    rc, out, err = run(capsys, "sweep", "--param", "jump_height", "--values", "0.28,0.3", "--set", "knots=6",
+                       "--out", "/proc/nope", "--no-progress")
+    assert_one_error(rc, err, "--out /proc/nope", "cannot be written")
+
+
+@pytest.mark.parametrize("cmd, option", [("track", "--html"), ("verify", "--json")])
+def test_an_unwritable_output_is_refused_before_the_work(tmp_path, capsys, cmd, option):
+    """``track DIR --html`` once ran every simulation, replaced DIR/tracking.json, then failed on the page;
+    ``verify DIR --json`` re-simulated first.  Both now refuse before reading DIR."""
+    rc, out, err = run(capsys, cmd, str(tmp_path / "not-read"), option, str(tmp_path / "nowhere" / "x"))
+    assert_one_error(rc, err, f"{option} {tmp_path / 'nowhere' / 'x'}", "does not exist")
+
+
 def test_html_into_a_missing_folder(tmp_path, capsys):
     rc, out, err = run(capsys, "solve", "--set", "knots=8", "--out", str(tmp_path / "o"),
                        "--html", str(tmp_path / "nowhere" / "page.html"))
@@ -746,3 +761,24 @@ def test_internal_error_is_one_line_with_its_own_exit_code(capsys, monkeypatch):
     monkeypatch.setenv("OLLIE_MB_TRACEBACK", "1")
     with pytest.raises(RuntimeError):
         common.run(broken, None)
+
+
+@pytest.mark.parametrize("bounds, side", [("[0.0, 0.6]", "lower bound 0"), ("[-0.2, 0.6]", "lower bound -0.2")])
+def test_design_bounds_outside_the_xacros_declared_range(tmp_path, capsys, bounds, side):
+    """A design variable's bounds within the argument's <ollie:range> (L > 0): the optimum may sit on a bound,
+    and a zero wheelbase is no model (once accepted silently)."""
+    text = (default_schedule().parent / "ollie_codesign.yaml").read_text()
+    f = tmp_path / "cd.yaml"
+    f.write_text(text.replace("L: {bounds: [0.35, 0.6], start: 0.5}", f"L: {{bounds: {bounds}, start: 0.5}}"))
+    rc, out, err = run(capsys, *solve_args(f, tmp_path))
+    assert_one_error(rc, err, str(f), "design.L.bounds", f"the {side} is outside the range", "expected L > 0 m")
+
+
+@pytest.mark.parametrize("args, shown", [(["--runs", "-5"], "expected 0 to 10000 runs, found -5"),
+                                         (["--runs", str(10**12)], f"found {10**12}"),
+                                         (["--runs", "2.5"], "expected a whole number of runs"),
+                                         (["--seed", "-1"], "--seed: expected 0 to")])
+def test_track_counts_that_are_negative_or_would_run_for_ever(tmp_path, capsys, args, shown):
+    """``--runs -5`` once ran nothing and exited 0; ``--runs 1e12`` ran for ever."""
+    rc, out, err = run(capsys, "track", str(tmp_path / "not-read"), *args)
+    assert rc == 2 and shown in err and "Traceback" not in err

@@ -131,6 +131,20 @@ def _finite(unit: str):
     return parse
 
 
+def _count(lo: int, hi: int, what: str):
+    """An argparse type: an integer in ``[lo, hi]`` (``what`` names its unit in the message): a count large enough
+    to run for ever, or a negative one, is refused before any work."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number of {what}, found {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"expected {lo} to {hi} {what}, found {v}")
+        return v
+    return parse
+
+
 EXIT_CODES = ("exit codes: 0 success; 1 the solver (or a check) did not succeed, files still written and marked "
               "failed; 2 bad input (the message names the file, the field and the value; nothing is written) or a "
               "request the schedule refuses (its requires: list, e.g. a jump height below the kick-off height); "

@@ -8,6 +8,9 @@ import json
 from pathlib import Path
 
 from ..errors import InputError
+from .common import _count
+
+MAX_RUNS = 10_000  # a Monte Carlo of more runs (about 5 s each on one core) would take longer than a day
 
 
 def _pos(text):
@@ -68,8 +71,10 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
     p.add_argument("--hold", type=_hold, default="hold", metavar="MODE",
                    help="the motion-controlled joints through an impact: hold (default), free, or an impulse bound N m s")
     m = p.add_argument_group("Monte Carlo")
-    m.add_argument("--runs", type=int, default=0, metavar="N", help="perturbed runs (default 0: the unperturbed runs only)")
-    m.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    m.add_argument("--runs", type=_count(0, MAX_RUNS, "runs"), default=0, metavar="N",
+                   help=f"perturbed runs, at most {MAX_RUNS} (default 0: the unperturbed runs only)")
+    m.add_argument("--seed", type=_count(0, 2**32 - 1 - MAX_RUNS, "(a seed)"), default=0,
+                   help="first seed (default 0; run i uses seed + i)")
     m.add_argument("--offset-position", type=_pos, default=0.01, metavar="M", help="initial offsets of lengths, uniform in +-M (default 0.01)")
     m.add_argument("--offset-angle", type=_pos, default=0.02, metavar="RAD", help="initial offsets of angles, uniform in +-RAD (default 0.02)")
     m.add_argument("--vary", type=_vary, action="append", metavar="NAME=FRAC",
@@ -128,7 +133,12 @@ def cmd_track(args) -> int:
     from ..track.plan import Plan
     from ..track.simulate import simulate
 
+    from .common import _check_file_writable
+
+    if args.html:  # before the work: a page that cannot be written must not cost the runs, nor replace tracking.json
+        _check_file_writable(Path(args.html), "--html")
     traj = Trajectory.read(args.folder)
+    _check_file_writable(Path(args.folder) / "tracking.json", "DIR")  # the report goes beside the plan
     sch = schedule_of(traj, args.schedule)
     t0 = time.perf_counter()
     plan = Plan(traj, sch, reference=args.reference)

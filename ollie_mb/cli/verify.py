@@ -64,6 +64,10 @@ def cmd_verify(args) -> int:
 
     from ..trajectory import Trajectory, _jsonable, atomic_write
 
+    from .common import _check_file_writable
+
+    if args.json:  # before the re-simulation: a report that cannot be written must not cost it
+        _check_file_writable(Path(args.json), "--json")
     traj = Trajectory.read(args.folder)
     prob = problem_of(traj, args.schedule)  # a folder: the recorded schedule, as a problem
     tol = {key: getattr(args, _dest(key)) for _, key, _, _ in TOLERANCE_OPTIONS}

@@ -214,7 +214,8 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
         if _non_finite(v) or not isinstance(v, (int, float, str, bool)):
             via = " (from --set)" if k in overrides else ""
             raise ScheduleError(f"{path}: model.args.{k}: expected a finite number (or a word){via}; found {_short(v)}")
-    design_vars = _design_variables(design_raw, names, overrides, model_args, declared, is_xacro(model_file), path)
+    design_vars = _design_variables(design_raw, names, overrides, model_args, declared, is_xacro(model_file), path,
+                                    model_file)
     try:
         model = load_model(model_file, model_args)
         if design_vars is not None:
@@ -258,11 +259,15 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
                     changed)
 
 
-def _design_variables(design_raw, names: dict, overrides: dict, model_args: dict, declared: dict, xacro: bool, path: Path):
+def _design_variables(design_raw, names: dict, overrides: dict, model_args: dict, declared: dict, xacro: bool, path: Path,
+                      model_file: Path | None = None):
     """The schedule's design variables (``design.NAME: {bounds, start, urdf}``), their start
     values set into ``model_args`` for a xacro model; None when the section is absent or
-    malformed (the schema check then reports it)."""
+    malformed (the schema check then reports it).  A xacro argument's bounds must lie in the range the
+    model declares for it (``<ollie:range>``: a mass > 0): the optimizer may go to either bound."""
     from ..design import DesignVariable, parse_locator
+    from ..errors import ModelError
+    from ..model import check_argument_ranges
 
     if not design_raw or not isinstance(design_raw, dict):
         return None
@@ -289,6 +294,13 @@ def _design_variables(design_raw, names: dict, overrides: dict, model_args: dict
             if name not in declared:
                 raise ScheduleError(f"{where}: the model declares no xacro argument '{name}'{did_you_mean(name, declared)}; "
                                     f"it declares: {', '.join(declared) or 'none'}")
+            for side, value in (("lower", lo), ("upper", hi)):
+                try:
+                    check_argument_ranges(model_file, {name: value}) if model_file is not None else None
+                except ModelError as exc:
+                    why = str(exc).split(" is outside its declared range: ", 1)[-1]
+                    raise ScheduleError(f"{where}.bounds: the {side} bound {value:g} is outside the range the model "
+                                        f"declares for {name}: {why}") from None
             if start is None:
                 given = model_args.get(name, declared[name])
                 try:

@@ -10,6 +10,7 @@ iterations, the largest violated constraint named in words), never an exception.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -17,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from .guess import default_guess
-from ..errors import ScheduleError
+from ..errors import InputError, ScheduleError
 from .progress import PROGRESS as _PROGRESS
 from ..problem import HybridProblem, as_problem
 from ..trajectory import Trajectory
@@ -87,6 +88,30 @@ def ipopt_options(opts) -> dict:
         ipopt.update({"mumps_pivtol": 1e-8, "mumps_mem_percent": 20})
     ipopt.update(opts.options)
     return ipopt
+
+
+_HISTORY: list[dict] = []  # the IPOPT runs of the running Solver.run, in order (Solver._call appends)
+
+
+def _record_history(stage: str, nlp, stats: dict) -> None:
+    """One IPOPT run's iterations (CasADi's ``stats()["iterations"]``: IPOPT's own per-iteration figures) as a
+    record of the result's ``history``: ``stage``, ``knots``, ``status``, and per iteration (iteration 0 the
+    start) ``objective``, ``primal_infeasibility`` (IPOPT's inf_pr: the largest constraint violation, in the
+    NLP's scaled rows), ``dual_infeasibility`` (inf_du) and ``barrier`` (mu)."""
+    it = stats.get("iterations") or {}
+
+    def floats(key):  # a NaN or inf iterate (IPOPT's Invalid_Number_Detected) as null: solution.json is JSON
+        return [float(v) if math.isfinite(v) else None for v in map(float, it.get(key, []))]
+
+    _HISTORY.append({
+        "stage": stage or "solve",
+        "knots": int(getattr(nlp, "total_knots", 0) or 0),
+        "status": str(stats.get("return_status", "unknown")),
+        "objective": floats("obj"),
+        "primal_infeasibility": floats("inf_pr"),
+        "dual_infeasibility": floats("inf_du"),
+        "barrier": floats("mu"),
+    })
 
 
 class _Shared:
@@ -200,6 +225,17 @@ class Solver:
         return fn
 
     def run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
+        """Solve from ``x0`` (a vector of the NLP's variables), from ``warm`` (a trajectory: interpolated onto
+        this grid, IPOPT warm-started), or cold (the default guess, or the coarse-to-fine start the problem's
+        ``solver.start`` asks for).  A failed solve is a result too (``success`` false).  The result's
+        ``info["history"]`` lists IPOPT's runs in order, each with its per-iteration figures."""
+        _HISTORY.clear()
+        try:
+            return self._run(x0, warm)
+        finally:
+            _HISTORY.clear()
+
+    def _run(self, x0: np.ndarray | None = None, warm: Trajectory | None = None) -> Trajectory:
         t0 = time.perf_counter()
         start = None
         built = self.build_time_s  # a lazy build during the run counts as build, not as solve
@@ -281,6 +317,7 @@ class Solver:
             _PROGRESS.end()
         stats = dict(fn.stats())
         stats["t_wall_call"] = time.perf_counter() - t0  # IPOPT's run, evaluations included
+        _record_history(stage, nlp, stats)
         if checkpoint is not None:  # the violation that stopped IPOPT at the checkpoint, or None
             stats["checkpoint_violation"] = _PROGRESS.stopped
         return {k: np.asarray(v).ravel() for k, v in res.items()}, stats
@@ -391,6 +428,7 @@ class Solver:
             "rule": nlp.rule,
         }
         info.update(extra)
+        info["history"] = [dict(h) for h in _HISTORY]  # every IPOPT run of this solve so far, in order
         start = info.get("start")
         if isinstance(start, dict) and "coarse" in start and "fine" not in start:
             info["ipopt_time_s"] += start["coarse"]["ipopt_time_s"]  # coarse and fine together
@@ -537,9 +575,42 @@ def check_ipopt_options(opts, source: str = "solver") -> None:
     raise InputError(f"{source}: solver: IPOPT rejects the options: {' '.join(text.split())[-300:]}")
 
 
-def solve(schedule, rule: str | None = None, warm: Trajectory | None = None) -> Trajectory:
-    """Build and solve ``schedule`` (a Schedule or a :class:`~ollie_mb.problem.HybridProblem`); warm-start from ``warm`` when given."""
-    return Solver.create(schedule, rule=rule).run(warm=warm)
+def solve(schedule, rule: str | None = None, warm: Trajectory | None = None, *, verbose: bool | int = False,
+          progress=None, ipopt: dict | None = None, max_iter: int | None = None) -> Trajectory:
+    """Build and solve ``schedule`` (a Schedule or a :class:`~ollie_mb.problem.HybridProblem`); warm-start from
+    ``warm`` when given.  A failed solve is a result (``traj.success`` false; :func:`ollie_mb.summary` says why).
+
+    ``verbose``: IPOPT's own iteration log on standard output (True: its print level 5, or an int 0-12);
+    ``progress``: a callable given ``{"stage", "iteration", "objective", "violation"}`` every few iterations
+    (what ``ollie-mb solve`` prints); ``ipopt``: IPOPT options by IPOPT's names (``{"tol": 1e-10,
+    "mu_strategy": "monotone"}``), over the problem's ``solver:`` options; ``max_iter``: IPOPT's iteration
+    limit.  The result's ``info["history"]`` holds every IPOPT run's per-iteration objective and
+    infeasibilities."""
+    problem = as_problem(schedule)
+    opts = problem.solver
+    changes = {}
+    if verbose is not False and verbose is not None:
+        level = 5 if verbose is True else verbose
+        if not isinstance(level, int) or isinstance(level, bool) or not 0 <= level <= 12:
+            raise InputError(f"solve(verbose={verbose!r}): expected True, False or IPOPT's print level 0-12")
+        changes["print_level"] = level
+    if max_iter is not None:
+        if not isinstance(max_iter, int) or isinstance(max_iter, bool) or max_iter < 0:
+            raise InputError(f"solve(max_iter={max_iter!r}): expected a non-negative integer")
+        changes["max_iter"] = max_iter
+    if ipopt:
+        if not isinstance(ipopt, dict) or not all(isinstance(k, str) for k in ipopt):
+            raise InputError(f"solve(ipopt={ipopt!r}): expected a dict of IPOPT option names to values")
+        changes["options"] = {**opts.options, **ipopt}
+    if progress is not None and not callable(progress):
+        raise InputError(f"solve(progress={progress!r}): expected a callable taking one dict, or None")
+    if changes:
+        from dataclasses import replace
+
+        problem = problem.replace(solver=replace(opts, **changes))
+        if ipopt:
+            check_ipopt_options(problem.solver, "solve(ipopt=...)")  # IPOPT's verdict, before the build
+    return Solver.create(problem, rule=rule, progress=progress).run(warm=warm)
 
 
 def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:

@@ -44,6 +44,13 @@ def time_text(info: dict, timing: dict | None = None) -> str:
     return f"time        {timing['total']:.2f} s = " + " + ".join(f"{k} {v:.2f}" for k, v in parts if v >= 0.005)
 
 
+def summary(traj, timing: dict | None = None) -> str:
+    """The result in words, as ``ollie-mb solve`` prints it: status, iterations, times, objective, what was set,
+    the schedule's figures, phase durations against their bounds, the actuators at the impacts, the
+    verification's verdict; a failed solve says so on every figure it gives."""
+    return "\n".join(summary_lines(traj, timing))
+
+
 def summary_lines(traj, timing: dict | None = None) -> list[str]:
     """The summary ``ollie-mb solve`` prints; ``timing``: the command's own times (see :func:`time_text`)."""
     i = traj.info

@@ -445,6 +445,10 @@ def _check_out(out: Path) -> None:
         raise InputError(f"--out {out}: the folder cannot be created: {p} is a file, not a folder")
     if not os.access(p, os.W_OK):
         raise InputError(f"--out {out}: the folder cannot be written ({p} is not writable)")
+    try:  # what access() cannot tell (a read-only or special file system, /proc): a real try, removed at once
+        os.rmdir(tempfile.mkdtemp(dir=p, prefix=".ollie-mb-write-test."))
+    except OSError as exc:
+        raise InputError(f"--out {out}: the folder cannot be written in {p} ({exc.strerror or exc})") from None
 
 
 def _plot_joints(sch, joints: list[str] | None) -> list[str]:
