@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import io
 import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -353,6 +354,10 @@ def load_model(path: str | Path, args: dict | None = None, relative_to: Path | N
     plain URDF accepts none.  ``relative_to`` is the folder a relative ``path``
     is looked up from first (the schedule's folder).
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"load_model: expected a URDF or xacro file's path (str or Path); found {type(path).__name__}")
+    if args is not None and not isinstance(args, dict):
+        raise TypeError(f"load_model: args: expected a dict of xacro argument names to values; found {type(args).__name__}")
     found = find_model_file(path, relative_to)
     if found is None:
         from .resources import folder

@@ -21,6 +21,7 @@ and the problem's own contact and phase names.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Literal, Mapping, Union
@@ -465,10 +466,21 @@ def knot_index(phases, index, phase: str | None = None) -> int:
 
 
 def as_problem(obj) -> HybridProblem:
-    """``obj`` itself when it is a :class:`HybridProblem`, else ``obj.to_problem()`` (a schedule)."""
+    """``obj`` itself when it is a :class:`HybridProblem`, else ``obj.to_problem()`` (a schedule); a path (str or
+    Path) is a schedule file, loaded."""
     if isinstance(obj, HybridProblem):
         return obj
+    if isinstance(obj, (str, os.PathLike)):
+        from .schedule import load_schedule
+
+        return load_schedule(obj).to_problem()
     to_problem = getattr(obj, "to_problem", None)
     if to_problem is None:
-        raise TypeError(f"expected a HybridProblem or a Schedule; found {type(obj).__name__}")
+        raise TypeError(f"expected a HybridProblem, a Schedule (ollie_mb.load_schedule) or a schedule file's path; "
+                        f"found {type(obj).__name__} {_short_repr(obj)}")
     return to_problem()
+
+
+def _short_repr(obj) -> str:
+    text = repr(obj)
+    return text if len(text) <= 60 else text[:57] + "..."

@@ -242,6 +242,8 @@ class Trajectory:
         ``model``, ``schedule``, ``parameters`` are not objects), a truncated, empty
         or ragged ``trajectory.csv`` or ``effort.csv``.
         """
+        if not isinstance(folder, (str, os.PathLike)):
+            raise TypeError(f"Trajectory.read: expected a result folder's path (str or Path); found {type(folder).__name__}")
         folder = Path(folder)
         csv_path, json_path = folder / CSV_NAME, folder / JSON_NAME
         if not folder.is_dir():

@@ -137,3 +137,31 @@ def test_summary_and_plot_are_public(coarse, tmp_path):
     assert om.summary(traj) == "\n".join(summary_lines(traj)) and om.summary(traj).startswith("status ")
     png = om.plot(traj, tmp_path / "t.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("call, words", [
+    (lambda om: om.solve(42), "a schedule file's path; found int 42"),
+    (lambda om: om.verify(42), "verify: expected a Trajectory"),
+    (lambda om: om.Trajectory.read(42), "Trajectory.read: expected a result folder's path"),
+    (lambda om: om.load_schedule(42), "load_schedule: expected a schedule file's path"),
+    (lambda om: om.load_schedule(None, [("knots", 3)]), "load_schedule: overrides: expected a dict"),
+    (lambda om: om.load_model(None), "load_model: expected a URDF or xacro file's path"),
+    (lambda om: om.write_html([1], "x.html"), "write_html: expected a Trajectory or a non-empty list of them; found list of int"),
+])
+def test_a_wrong_type_gets_a_message_naming_the_function_and_what_it_takes(call, words):
+    """Not ``'int' object has no attribute 'info'`` (issue 29)."""
+    import ollie_mb as om
+
+    with pytest.raises(TypeError) as exc:
+        call(om)
+    assert words in str(exc.value)
+
+
+def test_a_path_is_taken_where_a_schedule_or_a_result_goes(tmp_path):
+    import ollie_mb as om
+    from ollie_mb.resources import default_schedule
+
+    traj = om.solve(str(default_schedule()), max_iter=0)  # a schedule file's path, as load_schedule would read it
+    assert traj.info["iterations"] == 0 and traj.info["schedule_name"] == "ollie"
+    folder = om.solve(om.load_schedule(None, {"knots": 10})).write(tmp_path / "o")
+    assert om.verify(folder).verdict == om.verify(str(folder)).verdict == om.verify(om.Trajectory.read(folder)).verdict

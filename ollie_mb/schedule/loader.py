@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import hashlib
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -89,6 +90,11 @@ def load_schedule(path: str | Path | None = None, overrides: dict | None = None)
     :class:`~ollie_mb.errors.ScheduleError` (or ``ModelError``) naming the file,
     the field and the value.
     """
+    if path is not None and not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"load_schedule: expected a schedule file's path (str or Path) or None (the shipped ollie); "
+                        f"found {type(path).__name__}")
+    if overrides is not None and not isinstance(overrides, dict):
+        raise TypeError(f"load_schedule: overrides: expected a dict of names to values; found {type(overrides).__name__}")
     path = Path(path) if path is not None else default_schedule()
     try:
         return _load_schedule(path, dict(overrides or {}))

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import os
+
 import math
 
 import numpy as np
@@ -55,6 +57,13 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
     from ..problem import as_problem
     from .source import problem_of
 
+    from ..trajectory import Trajectory
+
+    if isinstance(traj, (str, os.PathLike)):  # a written result's folder
+        traj = Trajectory.read(traj)
+    if not isinstance(traj, Trajectory):
+        raise TypeError(f"verify: expected a Trajectory (what ollie_mb.solve returns, or Trajectory.read(folder)) or a "
+                        f"result folder's path; found {type(traj).__name__}")
     tol = _tolerances(tolerances)
     problem = problem_of(traj) if problem is None else as_problem(problem)
     model = problem.model

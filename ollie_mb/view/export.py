@@ -262,6 +262,16 @@ def write_html(trajs, path, schedule=None, speed: float = 1.0, *, overlay: bool 
 
     from .scene import Scene
 
+    from ..trajectory import Trajectory
+
+    if isinstance(trajs, Trajectory):
+        trajs = [trajs]  # one trajectory: a list of one
+    is_scene = hasattr(trajs, "items") and hasattr(trajs, "lanes")
+    if not is_scene and (not isinstance(trajs, (list, tuple)) or not trajs
+                         or not all(isinstance(t, Trajectory) for t in trajs)):
+        raise TypeError(f"write_html: expected a Trajectory or a non-empty list of them; found "
+                        f"{type(trajs).__name__}" + (f" of {', '.join(sorted({type(t).__name__ for t in trajs}))}"
+                                                     if isinstance(trajs, (list, tuple)) and trajs else ""))
     speed = _check_speed(speed)
     path = Path(path)
     if not path.parent.is_dir():
