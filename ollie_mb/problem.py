@@ -11,8 +11,10 @@ a schedule file is one front end to it (:meth:`ollie_mb.schedule.Schedule.to_pro
 Frames and units: positions in the world frame (z up, m), joint coordinates in
 rad (revolute) or m (prismatic), velocities per s, accelerations per s^2,
 forces in N, efforts in N m or N, impulses in N m s or N s, times in s.  The
-ground under a contact is the plane ``z = height`` (world frame), its normal +z;
-a contact pushes along that normal only (a normal force >= 0, no friction).
+surface under a contact is the plane ``normal . p = height`` (world frame; by
+default the ground ``z = height``); a contact pushes along the normal (a normal
+force >= 0) and, where a phase declares friction (:class:`Friction`: stick or
+slide, with the contact's ``mu``), along the surface within the friction cone.
 
 Nothing here knows what the model is: names are the model's joints and frames
 and the problem's own contact and phase names.
@@ -69,11 +71,65 @@ class JointLimits:
 
 @dataclass(frozen=True)
 class Contact:
-    """A point that may touch the ground: the model frame ``frame`` (its origin) and the
-    ground's height ``height`` (m, world z) under it; the ground's normal is world +z."""
+    """A point that may touch a surface: the model frame ``frame`` (its origin) and the plane it touches,
+    ``normal . p = height`` (world frame; ``normal`` a unit vector out of the surface, normalised here;
+    ``height`` in m: for the default normal +z the ground's height under the point).  A slope of angle a
+    rising along +x through the origin: ``normal=(-sin a, 0, cos a), height=0``; a wall at x = 1 facing -x:
+    ``normal=(-1, 0, 0), height=-1``.  ``mu``: the friction coefficient between the point and the surface
+    (None: no friction can be declared for it).  ``facets``: the number of faces of the pyramid that stands
+    for the friction cone where the point can slide in two directions (3-D; inscribed: it never allows more
+    than the cone); in the plane the cone is exact (two rows)."""
 
     frame: str
     height: float = 0.0
+    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    mu: float | None = None
+    facets: int = 8
+
+    def __post_init__(self):
+        n = tuple(float(x) for x in self.normal)
+        norm = math.sqrt(sum(x * x for x in n)) if len(n) == 3 and all(map(math.isfinite, n)) else 0.0
+        if len(n) != 3 or not norm > 1e-12:
+            raise ScheduleError(f"contact at frame '{self.frame}': normal: expected a non-zero 3-vector; found {self.normal}")
+        object.__setattr__(self, "normal", n if norm == 1.0 else tuple(x / norm for x in n))
+        if self.mu is not None and not (math.isfinite(float(self.mu)) and float(self.mu) >= 0):
+            raise ScheduleError(f"contact at frame '{self.frame}': mu: expected a friction coefficient >= 0; found {self.mu}")
+        if not isinstance(self.facets, int) or self.facets < 3:
+            raise ScheduleError(f"contact at frame '{self.frame}': facets: expected an integer >= 3; found {self.facets}")
+
+    @property
+    def vertical(self) -> bool:
+        """The surface is horizontal (normal +z): the contact's rows are those of a point on flat ground."""
+        return self.normal == (0.0, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Friction:
+    """What friction does at an active contact during a phase (the contact's ``mu``).
+
+    ``frictionless`` (the default): the force is normal.  ``stick``: the point does not move along the
+    surface; the force lies in the friction cone ``|f_t| <= mu f_n``.  ``slide``: the point slides along
+    ``direction`` (a world vector, projected onto the surface; its velocity along it >= 0), and the
+    tangential force is on the cone's edge against it, ``f_t = -mu f_n d`` (Coulomb's law with the sliding
+    direction declared: no complementarity, no sign function; in the plane the only direction but its
+    opposite)."""
+
+    law: Literal["frictionless", "stick", "slide"] = "frictionless"
+    direction: tuple[float, float, float] | None = None
+
+    def __post_init__(self):
+        if self.law not in ("frictionless", "stick", "slide"):
+            raise ScheduleError(f"friction: law: expected frictionless, stick or slide; found {self.law!r}")
+        if self.direction is not None:
+            d = tuple(float(x) for x in self.direction)
+            if len(d) != 3 or not all(map(math.isfinite, d)) or not any(d):
+                raise ScheduleError(f"friction: direction: expected a non-zero 3-vector; found {self.direction}")
+            object.__setattr__(self, "direction", d)
+        if self.law == "slide" and self.direction is None:
+            raise ScheduleError("friction: slide: expected a direction (the world vector the point slides along)")
+
+
+FRICTIONLESS = Friction()
 
 
 @dataclass(frozen=True)
@@ -91,8 +147,9 @@ class Knot:
 class Phase:
     """One contact mode: its name, the active ``contacts`` (names of :class:`Contact`), the number of
     ``knots`` (>= 2), bounds on the time step ``step`` and/or on the phase's ``duration`` (s, either may be
-    None), the points held at or above the ground (``clearance``; None: every contact not active here) and
-    ``guess``: joint positions (rad or m) the default guess aims for at the phase's end."""
+    None), the points held at or above the ground (``clearance``; None: every contact not active here),
+    ``guess``: joint positions (rad or m) the default guess aims for at the phase's end, and ``friction``:
+    active contact -> :class:`Friction` (or its law's name; not named: frictionless)."""
 
     name: str
     contacts: tuple[str, ...] = ()
@@ -101,12 +158,19 @@ class Phase:
     duration: Range | None = None
     clearance: tuple[str, ...] | None = None
     guess: Mapping[str, float] = field(default_factory=dict)
+    friction: Mapping[str, Friction] = field(default_factory=dict)
 
     def __post_init__(self):
         object.__setattr__(self, "contacts", tuple(self.contacts))
         if self.clearance is not None:
             object.__setattr__(self, "clearance", tuple(self.clearance))
         object.__setattr__(self, "guess", _frozen_map(self.guess))
+        fr = {c: Friction(f) if isinstance(f, str) else f for c, f in dict(self.friction or {}).items()}
+        object.__setattr__(self, "friction", _frozen_map({c: f for c, f in fr.items() if f.law != "frictionless"}))
+
+    def friction_of(self, contact: str) -> Friction:
+        """The friction law of ``contact`` in this phase (frictionless unless declared)."""
+        return self.friction.get(contact, FRICTIONLESS)
 
     def step_bounds(self) -> Range:
         """The time step's bounds (s): ``step`` (default :data:`DEFAULT_STEP`) within ``duration / (knots - 1)``."""
@@ -345,6 +409,33 @@ class HybridProblem:
                     out.append(f"phase '{ph.name}': no contact '{c}'; contacts: {', '.join(self.contacts) or 'none'}")
             if ph.knots < 2:
                 out.append(f"phase '{ph.name}': expected at least 2 knots; found {ph.knots}")
+            for c, fr in ph.friction.items():
+                where = f"phase '{ph.name}': friction.{c}"
+                if c not in ph.contacts:
+                    out.append(f"{where}: '{c}' is not an active contact of the phase ({', '.join(ph.contacts) or 'none'})")
+                    continue
+                if self.contacts[c].mu is None:
+                    out.append(f"{where}: {fr.law} needs the contact's friction coefficient; give contact '{c}' a mu")
+                if fr.direction is not None:
+                    n = self.contacts[c].normal
+                    d = fr.direction
+                    along = sum(a * b for a, b in zip(n, d))
+                    if math.sqrt(max(sum(x * x for x in d) - along * along, 0.0)) < 1e-9 * math.sqrt(sum(x * x for x in d)):
+                        out.append(f"{where}: direction {list(d)} is along the surface's normal; expected a direction "
+                                   f"along the surface")
+                if self.rule != "trapezoidal" or self.contact_projection:
+                    out.append(f"{where}: friction is transcribed for the trapezoidal rule without contact_projection "
+                               f"(found rule {self.rule}" + (", contact_projection" if self.contact_projection else "")
+                               + "); expected rule trapezoidal")
+        plain = all(c.vertical for c in self.contacts.values()) and not any(ph.friction for ph in self.phases)
+        if not plain and any(t.kind == "torque" and t.weight != 0 for t in self.terms):
+            out.append("objective: the torque term is transcribed for frictionless contacts on horizontal ground; "
+                       "expected the effort term (accelerations) where a contact has friction or a tilted surface")
+        if self.rule == "hermite_simpson":
+            tilted = [n for n, c in self.contacts.items() if not c.vertical]
+            if tilted:
+                out.append(f"contacts {', '.join(tilted)}: a surface whose normal is not +z is transcribed for the "
+                           f"trapezoidal and euler rules; expected rule trapezoidal (found hermite_simpson)")
         for ev in self.events:
             if ev.phase not in names:
                 out.append(f"event: no phase '{ev.phase}'; phases: {', '.join(names)}")

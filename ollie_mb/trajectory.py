@@ -17,6 +17,7 @@ import csv
 import io
 import json
 import os
+import re
 import stat
 import tempfile
 from dataclasses import dataclass, field
@@ -105,7 +106,8 @@ class Trajectory:
 
     Arrays (T knots): ``t`` (s), ``phase`` (phase name per knot), ``q``, ``v``,
     ``a`` (T x n, joint order ``joints``), ``forces`` (point -> T, N; 0 where not
-    in contact), ``efforts`` (controlled joint -> T, N m or N).
+    in contact), ``efforts`` (controlled joint -> T, N m or N), ``tangential`` (a contact with friction ->
+    T x m, N: its force along its surface's tangents, ``info["surfaces"]``; written to ``friction.csv``).
     ``controlled`` names the motion-controlled joints.  ``info`` is the content of
     ``solution.json``.  ``problem``: the :class:`~ollie_mb.problem.HybridProblem` the
     solver solved (attached by the solver; never written to the files nor pickled,
@@ -125,6 +127,7 @@ class Trajectory:
     info: dict = field(default_factory=dict)
     rule: str = "trapezoidal"
     problem: object = field(default=None, compare=False, repr=False)
+    tangential: dict[str, np.ndarray] = field(default_factory=dict)  # point -> T x m tangential force (N), friction
 
     def __getstate__(self) -> dict:
         """Pickled (a sweep's worker returns its result) without ``problem``: it is this process's object (its
@@ -231,6 +234,16 @@ class Trajectory:
             atomic_write(folder / "effort.csv", buf.getvalue())
         else:
             (folder / "effort.csv").unlink(missing_ok=True)  # an earlier run's, not this one's
+        if self.tangential:
+            buf = io.StringIO()
+            w = csv.writer(buf, lineterminator="\n")
+            cols = [(p, i) for p, arr in self.tangential.items() for i in range(np.shape(arr)[1])]
+            w.writerow(["t", "phase"] + [_tangential_column(p, i, np.shape(self.tangential[p])[1]) for p, i in cols])
+            for k in range(len(self.t)):
+                w.writerow([repr(float(self.t[k])), self.phase[k]] + [repr(float(self.tangential[p][k, i])) for p, i in cols])
+            atomic_write(folder / FRICTION_NAME, buf.getvalue())
+        else:
+            (folder / FRICTION_NAME).unlink(missing_ok=True)
         atomic_write(folder / JSON_NAME, json.dumps(_jsonable(self.info), indent=2) + "\n")
 
     @classmethod
@@ -289,13 +302,39 @@ class Trajectory:
             edata = _numbers(eff, [[x for i, x in enumerate(r) if i != 1] for r in erows], skip_column=1)
             for i, c in enumerate(eh[2:]):
                 efforts[c[4:]] = edata[:, 1 + i]
+        tangential = _read_tangential(folder / FRICTION_NAME, len(rows))
         rule = info.get("rule", "trapezoidal")
         from .transcription.dynamics import RULES
 
         if rule not in RULES:
             raise InputError(f"{json_path}: rule: expected one of {', '.join(map(repr, RULES))}; found {rule!r}")
         return cls(joints=joints, controlled=controlled, t=t, phase=[r[1] for r in rows], q=q, v=v, a=a,
-                   forces=forces, efforts=efforts, info=info, rule=rule)
+                   forces=forces, efforts=efforts, info=info, rule=rule, tangential=tangential)
+
+
+FRICTION_NAME = "friction.csv"  # the tangential forces of contacts with friction (absent without friction)
+
+
+def _tangential_column(point: str, i: int, m: int) -> str:
+    """``Rt_<point>`` (one tangent) or ``Rt1_<point>``, ``Rt2_<point>``: the tangential force along tangent i."""
+    return f"Rt_{point}" if m == 1 else f"Rt{i + 1}_{point}"
+
+
+def _read_tangential(path: Path, knots: int) -> dict:
+    """``friction.csv`` back as ``{point: T x m}`` (empty when the file is absent)."""
+    if not path.exists():
+        return {}
+    header, rows = _read_table(path, "'t, phase, Rt_<point>... (or Rt1_<point>, Rt2_<point>...)'")
+    if len(header) < 3 or header[:2] != ["t", "phase"] or not all(re.fullmatch(r"Rt\d?_.+", c) for c in header[2:]):
+        raise InputError(f"{path}: expected a header 't, phase, Rt_<point>, ...'; found {header}")
+    if len(rows) != knots:
+        raise InputError(f"{path}: {len(rows)} rows for {knots} knots in {CSV_NAME}; expected one row per knot")
+    data = _numbers(path, [[x for i, x in enumerate(r) if i != 1] for r in rows], skip_column=1)
+    out: dict = {}
+    for j, c in enumerate(header[2:]):
+        point = c.split("_", 1)[1]
+        out.setdefault(point, []).append(data[:, 1 + j])
+    return {p: np.stack(cols, axis=1) for p, cols in out.items()}
 
 
 def _read_info(json_path: Path) -> dict:

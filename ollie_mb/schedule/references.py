@@ -119,6 +119,18 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
             point_ok(c, f"{where}.clearance[{j}]")
         for gn in ph.guess:
             joint_ok(gn, f"{where}.guess.{gn}")
+        for c, fr in ph.friction.items():
+            law = fr if isinstance(fr, str) else "slide"
+            if c not in ph.contacts:
+                problems.append(f"{where}.friction.{c}: '{c}' is not a contact of the phase "
+                                f"({', '.join(ph.contacts) or 'none'}); expected friction for its active contacts")
+            elif law != "frictionless" and spec.points[c].mu is None:
+                problems.append(f"{where}.friction.{c}: {law} needs a friction coefficient; expected points.{c}.mu "
+                                f"(e.g. mu: 0.8)")
+            elif law != "frictionless" and (spec.transcription.rule != "trapezoidal" or spec.transcription.contact_projection):
+                problems.append(f"{where}.friction.{c}: {law} is transcribed for the trapezoidal rule without "
+                                f"contact_projection; expected transcription.rule: trapezoidal (found "
+                                f"{spec.transcription.rule}" + (", contact_projection: true" if spec.transcription.contact_projection else "") + ")")
         cur = set(ph.contacts)
         if i == 0 and ph.enter:
             problems.append(f"{where}.enter: the first phase has no transition into it; found {len(ph.enter)} event(s)")

@@ -116,10 +116,37 @@ JointSpec.model_rebuild()
 
 
 class Point(_Strict):
-    """A named model frame and the height z (m, world frame) at which it touches the ground."""
+    """A named model frame and the surface it touches: the plane ``normal . p = height`` (world frame; the
+    default normal [0, 0, 1] makes ``height`` the ground's z, m); ``mu``, the friction coefficient between the
+    point and the surface (needed for a phase's friction: stick or slide); ``facets``, the faces of the
+    pyramid standing for the friction cone where the point moves in two directions along the surface."""
 
     frame: str
     height: Number = 0.0
+    normal: tuple[Number, Number, Number] = (0.0, 0.0, 1.0)
+    mu: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = None
+    facets: Annotated[int, Field(ge=3, le=64)] = 8
+
+    @field_validator("normal")
+    @classmethod
+    def _nonzero(cls, v):
+        if sum(x * x for x in v) < 1e-24:
+            raise ValueError("expected a normal of non-zero length, e.g. [0, 0, 1]")
+        return v
+
+
+class Slide(_Strict):
+    """A contact sliding along ``slide`` (a world vector, projected onto the surface), its tangential force on
+    the friction cone's edge against it."""
+
+    slide: tuple[Number, Number, Number]
+
+    @field_validator("slide")
+    @classmethod
+    def _nonzero(cls, v):
+        if not any(v):
+            raise ValueError("expected a direction of non-zero length, e.g. [1, 0, 0]")
+        return v
 
 
 class ImpactActuator(_Strict):
@@ -207,6 +234,7 @@ class Phase(_Strict):
     clearance: list[str] | None = None
     enter: list[Event] = []
     guess: dict[str, Number] = {}
+    friction: dict[str, Literal["frictionless", "stick"] | Slide] = {}
 
     _ranges = field_validator("step", "duration")(_check_range)
 

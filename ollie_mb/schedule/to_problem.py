@@ -34,11 +34,13 @@ def to_problem(schedule):
                          torque_speed=None if js.torque_speed is None else P.TorqueSpeed(js.torque_speed.stall, js.torque_speed.free_speed))
         for n, js in spec.joints.items()
     }
-    contacts = {n: P.Contact(p.frame, p.height) for n, p in spec.points.items()}
+    contacts = {n: P.Contact(p.frame, p.height, tuple(p.normal), p.mu, p.facets) for n, p in spec.points.items()}
     phases, events = [], []
     for ph in spec.phases:
+        friction = {c: P.Friction(f) if isinstance(f, str) else P.Friction("slide", tuple(f.slide))
+                    for c, f in ph.friction.items()}
         phases.append(P.Phase(ph.name, tuple(ph.contacts), ph.knots, ph.step, ph.duration,
-                              None if ph.clearance is None else tuple(ph.clearance), dict(ph.guess)))
+                              None if ph.clearance is None else tuple(ph.clearance), dict(ph.guess), friction))
         td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
         lifts = tuple(ev.liftoff for ev in ph.enter if isinstance(ev, Liftoff))
         if td is None and not lifts:

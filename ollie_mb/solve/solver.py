@@ -635,8 +635,12 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         M = np.asarray(mapped(sym.M, K)(Q.T)).reshape(nv, K, nv).transpose(1, 0, 2)
         tau = np.einsum("kij,kj->ki", M, A) + np.asarray(mapped(sym.b, K)(Q.T, V.T)).T
         for c in L.contacts:
-            Jz = np.asarray(mapped(sym.jacobian(nlp.points[c]), K)(Q.T))[2].reshape(K, nv)
-            tau -= Jz * np.asarray(d["forces"][c][sl])[:, None]
+            s = nlp.surfaces[c]
+            Jl = np.asarray(mapped(sym.jacobian(nlp.points[c]), K)(Q.T))[:3].reshape(3, K, nv)
+            fw = s.normal[:, None] * np.asarray(d["forces"][c][sl])[None, :]  # 3 x K: the world force
+            if c in d["tangential"]:
+                fw = fw + s.tangents @ d["tangential"][c][sl].T
+            tau -= np.einsum("ikj,ik->kj", Jl, fw)
         for j, n in zip(nlp.controlled, controlled):
             efforts[n][sl] = tau[:, j]
     transitions = []
@@ -684,6 +688,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         peaks=report_peaks(problem, model, sym, d["t"], phase_names, d["q"], d["v"]),
         transitions=transitions,
         peak_forces={p: float(np.max(f)) if len(f) else 0.0 for p, f in d["forces"].items()},
+        **_surface_record(nlp, d),
         peak_effort={n: float(np.max(np.abs(e))) for n, e in efforts.items()},
     )
     if nlp.design_names:
@@ -693,7 +698,31 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         info["overrides"] = {k: dict(v) for k, v in changed.items()}
     solved = problem if problem.rule == nlp.rule else problem.replace(rule=nlp.rule)  # the problem as solved (its rule)
     return Trajectory(joints=names, controlled=controlled, t=d["t"], phase=phase_names, q=d["q"], v=d["v"], a=d["a"],
-                      forces=d["forces"], efforts=efforts, info=info, rule=nlp.rule, problem=solved)
+                      forces=d["forces"], efforts=efforts, info=info, rule=nlp.rule, problem=solved,
+                      tangential=d["tangential"])
+
+
+def _surface_record(nlp: HybridNLP, d: dict) -> dict:
+    """``surfaces`` (each contact whose surface is tilted or that has friction: ``normal``, ``height`` m,
+    ``tangents`` (the columns of friction.csv), ``mu``) and ``friction`` (each contact with friction: the
+    largest share of the cone its force uses, ``max |f_t| / (mu f_n)``, 1 on the cone's edge, and where):
+    what the result says about its contacts beside the flat frictionless ground."""
+    out = {}
+    keep = [p for p in nlp.points if not nlp.surfaces[p].vertical or p in d["tangential"]]
+    if keep:
+        out["surfaces"] = {p: {"normal": nlp.surfaces[p].normal.tolist(), "height": nlp.surfaces[p].height,
+                               "tangents": nlp.surfaces[p].tangents.T.tolist(), "mu": nlp.surfaces[p].mu}
+                           for p in keep}
+    if d["tangential"]:
+        rec = {}
+        for p, ft in d["tangential"].items():
+            fn = np.asarray(d["forces"][p])
+            mu = nlp.surfaces[p].mu
+            use = np.where(fn > 1e-9, np.linalg.norm(ft, axis=1) / np.maximum(mu * fn, 1e-300), 0.0) if mu else 0 * fn
+            k = int(np.argmax(use)) if len(use) else 0
+            rec[p] = {"max_cone_use": float(use[k]) if len(use) else 0.0, "knot": k, "t": float(d["t"][k])}
+        out["friction"] = rec
+    return out
 
 
 def design_report(nlp: HybridNLP, x: np.ndarray) -> dict:

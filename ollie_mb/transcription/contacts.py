@@ -1,7 +1,8 @@
 """Row families *contacts* and *clearance*: where the model touches the ground, and where it must not go below it.
 
-An active contact is a point on the plane ``z = height`` (world frame, normal +z)
-pushing with a normal force >= 0 (the force's bound, :mod:`.layout`).  At which
+An active contact is a point on its surface's plane ``n . p = height`` (world frame; by default
+``z = height``, :mod:`.surfaces`) pushing with a normal force >= 0 (the force's bound, :mod:`.layout`),
+and, with friction, held or sliding along the surface (:func:`friction_rows`).  At which
 level it is held depends on the rule (:attr:`~ollie_mb.transcription.rules.Rule.contact_level`):
 zero normal acceleration at every knot from a first knot on the ground at rest along
 the normal (``acceleration``), or the point's height at every knot (``position``, with
@@ -39,6 +40,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ScheduleError
+from .surfaces import cone_rows
 
 
 def contact_rows(lay, G, L, k: int) -> None:
@@ -54,8 +56,10 @@ def contact_rows(lay, G, L, k: int) -> None:
             # zero normal acceleration: every knot for the trapezoidal rule (the
             # phase starts on the ground at rest along the normal); the last knot
             # for Euler, whose position rows leave that knot's force undetermined
-            az = (sym.jacobian(frame)(q) @ a + sym.drift(frame)(q, v))[2]
+            az = lay.surfaces[c].along_normal(sym.jacobian(frame)(q) @ a + sym.drift(frame)(q, v))
             G.add(az, f"phase {L.name}, knot {local}: contact {c} does not accelerate off the ground")
+        if lay.friction(L, c).law != "frictionless":
+            friction_rows(lay, G, L, c, k)
         if shared:
             # shared q: held on the ground by the previous phase's rows (or its touchdown row)
             continue
@@ -66,6 +70,58 @@ def contact_rows(lay, G, L, k: int) -> None:
             G.add(lay.point_z(c, q), f"phase {L.name}, knot {local}: contact {c} on the ground")
     if lay.projections and not shared and k > 0 and L.contacts and lay.projections[k - 1] is not None:
         projection_rows(lay, G, L, k)
+
+
+def friction_rows(lay, G, L, c: str, k: int) -> None:
+    """Contact ``c``'s friction at knot ``k`` of phase ``L`` (:class:`~ollie_mb.problem.Friction`, the forces of
+    :mod:`.surfaces`).
+
+    stick: zero acceleration along the surface's tangents ``T^T (J a + Jdot v) = 0`` (as the normal
+    rows, at acceleration level: the point starts the phase at rest along the surface, a row at the
+    trajectory's first knot or after a smooth entry from a phase where it did not stick, the impact's rows
+    after an impact) and the force inside the cone (:func:`.surfaces.cone_rows`, rows <= 0).
+    slide: the point's velocity along the declared direction ``d`` is >= 0 (the tangential force, on the
+    cone's edge against ``d``, is in the dynamics).  Labels ``phase P, knot i: contact C ...``."""
+    sym, q, v, a, local = lay.sym, lay.Q[k], lay.Vv[k], lay.A[k], k - L.start
+    s, fr, frame = lay.surfaces[c], lay.friction(L, c), lay.points[c]
+    where = f"phase {L.name}, knot {local}: contact {c}"
+    m = s.tangents.shape[1]
+    if fr.law == "slide":
+        if m != 1:
+            from ..errors import ScheduleError
+
+            raise ScheduleError(f"{_source(lay)}: phase {L.name}: friction.{c}: slide is transcribed where the point "
+                                f"moves along one direction of its surface (a planar model); here it moves along {m}")
+        d = s.slide_direction(fr.direction)
+        vt = sum(float(d[i]) * (sym.jacobian(frame)(q) @ v)[i] for i in range(3) if d[i] != 0.0)
+        G.add(vt, f"{where} slides along {list(np.round(d, 6))}", 0.0, np.inf)
+        return
+    if not m:
+        return
+    acc = s.along_tangents(sym.jacobian(frame)(q) @ a + sym.drift(frame)(q, v))
+    G.add(acc, [f"{where} does not accelerate along the surface (tangent {i})" for i in range(m)])
+    rows, n = cone_rows(s, lay.F[k][c], lay.Ft[k][c])
+    G.add(rows, [f"{where}: force inside its friction cone (face {i})" for i in range(n)], -np.inf, 0.0)
+    if local == 0 and not _stuck_before(lay, L, c):
+        vt = s.along_tangents(sym.jacobian(frame)(q) @ v)
+        if k == 0:
+            for i in range(m):
+                _row_or_check(lay, G, L, c, 0, ("velocity", f"at rest along the surface (tangent {i})", vt[i], "m/s"),
+                              "knot 0", "initial", fixed=True)
+        elif lay.problem.event(L.index).impact is None:
+            G.add(vt, [f"{where} at rest along the surface (tangent {i})" for i in range(m)])
+
+
+def _stuck_before(lay, L, c: str) -> bool:
+    """Contact ``c`` stuck in the phase before ``L``, entered smoothly (its tangential velocity carries over)."""
+    if L.index == 0 or lay.problem.event(L.index).impact is not None:
+        return False
+    prev = lay.phases[L.index - 1]
+    return c in prev.contacts and lay.friction(prev, c).law == "stick"
+
+
+def _source(lay) -> str:
+    return lay.problem.source[0] if lay.problem.source else f"problem '{lay.problem.name}'"
 
 
 def projection_rows(lay, G, L, k: int) -> None:
@@ -88,7 +144,7 @@ def project_defects(lay, L, k: int, dq, dv) -> tuple:
     proj = lay.projections[k] if lay.projections else None
     if proj is None:
         return dq, dv
-    J = ca.vertcat(*[lay.sym.jacobian(lay.points[c])(lay.Q[k + 1])[2, :] for c in L.contacts])
+    J = ca.vertcat(*[lay.normal_jacobian(c, lay.Q[k + 1]) for c in L.contacts])
     free = lay.free
 
     def less(d, slack):
@@ -111,7 +167,7 @@ def _ground_rows(lay, c: str, q, v, velocity: bool) -> list:
     """``(kind, what, expression, unit)`` of point ``c`` on its ground, and at rest along the normal if ``velocity``."""
     rows = [("position", "on the ground", lay.point_z(c, q), "m")]
     if velocity:
-        rows.append(("velocity", "at rest along the normal", (lay.sym.jacobian(lay.points[c])(q) @ v)[2], "m/s"))
+        rows.append(("velocity", "at rest along the normal", lay.normal_velocity(c, q, v), "m/s"))
     return rows
 
 

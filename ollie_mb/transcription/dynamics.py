@@ -47,11 +47,23 @@ def inverse_dynamics(sym, q, v, a, contacts: list[str], forces) -> ca.SX:
     return sym.M(q) @ a + sym.b(q, v) - generalized_force(sym, q, contacts, forces)
 
 
+def contact_generalized_force(lay, L, k: int, q) -> ca.SX:
+    """``sum_c J_c(q)^T f_c`` of phase ``L``'s active contacts at knot ``k`` (N, N m): the z rows for a
+    frictionless point on horizontal ground (as always), the world force of :mod:`.surfaces` otherwise."""
+    plain = [c for c in L.contacts if lay.surfaces[c].vertical and lay.friction(L, c).law == "frictionless"]
+    tau = generalized_force(lay.sym, q, [lay.points[c] for c in plain], [lay.F[k][c] * lay.W for c in plain])
+    for c in L.contacts:
+        if c not in plain:
+            J = lay.sym.jacobian(lay.points[c])(q)[:3, :]
+            tau += J.T @ (lay.contact_force(L, c, k) * lay.W)
+    return tau
+
+
 def dynamics_rows(lay, G, L, k: int) -> ca.SX:
     """Row family *dynamics*: the free joints' rows of ``M a + b = sum_c J_c^T f_c`` at knot ``k``
     of phase ``L`` (scaled by ``1/W``); returns every joint's effort there (N, N m) for the limits."""
     q, v, a = lay.Q[k], lay.Vv[k], lay.A[k]
-    tau = inverse_dynamics(lay.sym, q, v, a, [lay.points[c] for c in L.contacts], [lay.F[k][c] * lay.W for c in L.contacts])
+    tau = lay.sym.M(q) @ a + lay.sym.b(q, v) - contact_generalized_force(lay, L, k, q)
     names = lay.joint_names
     G.add(tau[lay.free] / lay.W, [f"phase {L.name}, knot {k - L.start}: dynamics of joint {names[j]}" for j in lay.free])
     return tau

@@ -79,6 +79,8 @@ class HybridNLP:
     points: dict[str, str]  # point -> frame
     design_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # design variables in x
     design_names: tuple = ()
+    ft_idx: list = field(default_factory=list)  # per knot: point -> indices of its tangential forces (stick)
+    surfaces: dict = field(default_factory=dict)  # point -> its Surface (.surfaces)
 
     def design_values(self, x) -> dict:
         """The design variables' values in ``x`` (name -> value; empty without a design)."""
@@ -142,9 +144,10 @@ class HybridNLP:
         return len(self.lbg)
 
     # --- packing and unpacking -------------------------------------------
-    def pack(self, q, v, a, forces: dict[str, np.ndarray], h: list[float], impulses=None, design=None) -> np.ndarray:
+    def pack(self, q, v, a, forces: dict[str, np.ndarray], h: list[float], impulses=None, design=None,
+             tangential=None) -> np.ndarray:
         """A vector ``x`` from knot arrays (``q, v, a``: T x n; ``forces[point]``: T, N; ``h``: per phase;
-        ``design``: name -> value, default the start design)."""
+        ``design``: name -> value, default the start design; ``tangential[point]``: T x m, N)."""
         x = np.zeros(self.n_x)
         for k in range(self.total_knots):
             x[self.q_idx[k]] = q[k]
@@ -152,6 +155,8 @@ class HybridNLP:
             x[self.a_idx[k]] = a[k]
             for p, i in self.f_idx[k].items():
                 x[i] = forces.get(p, np.zeros(self.total_knots))[k] / self.force_scale
+            for p, i in (self.ft_idx[k] if self.ft_idx else {}).items():
+                x[i] = np.asarray((tangential or {}).get(p, np.zeros((self.total_knots, len(i)))))[k] / self.force_scale
         if len(self.design_idx):
             x[self.design_idx] = self.sym.design.start if design is None else [design[n] for n in self.design_names]
         for ph, hv in zip(self.phases, h):
@@ -194,7 +199,32 @@ class HybridNLP:
             t0 = t[ph.start - 1] if ph.start > 0 else 0.0
             t[ph.start : ph.start + ph.knots] = t0 + hv * np.arange(ph.knots)
         impulses = [x[tr.impulse_idx] * self.force_scale * IMPULSE_TIME if len(tr.impulse_idx) else None for tr in self.transitions]
-        return dict(t=t, phase=phase, q=q, v=v, a=a, forces=forces, h=h, impulses=impulses)
+        return dict(t=t, phase=phase, q=q, v=v, a=a, forces=forces, h=h, impulses=impulses,
+                    tangential=self.tangential_forces(x, forces))
+
+    def friction_points(self) -> list[str]:
+        """Contacts with friction (stick or slide) in at least one phase, in the problem's order."""
+        used = {c for ph in self.problem.phases for c in ph.friction}
+        return [p for p in self.points if p in used]
+
+    def tangential_forces(self, x, forces: dict) -> dict:
+        """``{point: T x m}``: the tangential force (N) of each contact with friction along its surface's kept
+        tangents (:mod:`.surfaces`), at every knot (zero where it is not active or frictionless): the stick
+        phases' variables, the slide phases' ``-mu f_n T^T d``."""
+        x = np.asarray(x, float).ravel()
+        out = {}
+        for p in self.friction_points():
+            s = self.surfaces[p]
+            col = np.zeros((self.total_knots, s.tangents.shape[1]))
+            for L in self.phases:
+                fr = self.problem.phases[L.index].friction_of(p)
+                for k in range(L.start, L.start + L.knots):
+                    if fr.law == "stick" and p in self.ft_idx[k]:
+                        col[k] = x[self.ft_idx[k][p]] * self.force_scale
+                    elif fr.law == "slide" and p in L.contacts:
+                        col[k] = -s.mu * forces[p][k] * (s.tangents.T @ s.slide_direction(fr.direction))
+            out[p] = col
+        return out
 
     @property
     def contact_points(self) -> list[str]:
@@ -251,7 +281,7 @@ def transcribe(problem: HybridProblem, sym=None, rule: str | None = None, mapped
         phases=lay.phases, transitions=transitions, q_idx=lay.q_idx, v_idx=lay.v_idx, a_idx=lay.a_idx,
         f_idx=lay.f_idx, force_scale=lay.W, controlled=lay.controlled, free=lay.free, points=lay.points,
         design_idx=np.asarray(lay.design_idx, int), design_names=tuple(lay.design_syms), midpoints=lay.mids,
-        assembly=assembly, constraint_rows=constraint_rows,
+        assembly=assembly, constraint_rows=constraint_rows, ft_idx=lay.ft_idx, surfaces=lay.surfaces,
     )
 
 

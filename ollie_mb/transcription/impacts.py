@@ -24,7 +24,7 @@ from ..problem import IMPULSE_TIME  # noqa: F401 - s: impulses are scaled by (to
 
 
 def newton_rows(sym, q, v_minus, v_plus, free_rows, controlled_rows, strike: str, stay: list[str], impulses, e: float,
-                held_rows=None):
+                held_rows=None, normal_rows=None, extra=None):
     """Equality rows of Newton's law and the held actuators' impulses.
 
     ``free_rows`` are the joints without an actuator, ``controlled_rows`` the
@@ -32,17 +32,23 @@ def newton_rows(sym, q, v_minus, v_plus, free_rows, controlled_rows, strike: str
     ``(momentum balance on every row that is not held, held velocities continuous,
     restitution at strike, zero normal velocity at each stay contact,
     the held joints' impulses)``; the last is ``(M (v+ - v-) - sum J^T P)[held]``.
+
+    ``normal_rows``: each point's ``n^T J`` (1 x nv; default the z row, horizontal ground); ``extra``: the
+    generalized impulse of friction (N m s, nv), added to the normal impulses' (:func:`transition_rows`).
     """
     held = list(controlled_rows) if held_rows is None else list(held_rows)
     unheld = sorted(set(free_rows) | (set(controlled_rows) - set(held)))
     tau = ca.SX.zeros(sym.nv, 1)
     frames = [strike] + list(stay)
-    for i, f in enumerate(frames):
-        tau += sym.jacobian(f)(q)[2, :].T * impulses[i]
+    rows = normal_rows if normal_rows is not None else [sym.jacobian(f)(q)[2, :] for f in frames]
+    for i, Jn in enumerate(rows):
+        tau += Jn.T * impulses[i]
+    if extra is not None:
+        tau += extra
     balance = sym.M(q) @ (v_plus - v_minus) - tau
-    Jz = sym.jacobian(strike)(q)[2, :]
+    Jz = rows[0]
     restitution = Jz @ v_plus + e * (Jz @ v_minus)
-    stays = [sym.jacobian(f)(q)[2, :] @ v_plus for f in stay]
+    stays = [Jn @ v_plus for Jn in rows[1:]]
     return (
         balance[unheld],
         v_plus[held] - v_minus[held],
@@ -102,6 +108,38 @@ def impulse_bound_rows(G, js, act, impulse, velocity, W, label) -> None:
                       -np.inf, cap / scale)
 
 
+def impact_friction(lay, G, L, tr, pts: list[str], q, v_plus, imp, where: str) -> ca.SX:
+    """Friction at an impact into phase ``L``, by the law each point of ``pts`` (the striking point, then those
+    that stay) has in ``L``: the generalized impulse (N m s) beside the normal impulses ``imp`` (/ W x
+    IMPULSE_TIME), with its rows.
+
+    stick: tangential impulses (variables, ``tr.tangential_idx[point]``) inside the friction cone of the
+    normal impulse, and the point at rest along the surface after (the impact ends its sliding: Coulomb's
+    law for an impact that ends in sticking, the tangential impulse what that takes, if the cone allows it).
+    slide: the tangential impulse on the cone's edge against the declared direction, ``-mu P_n d``.
+    frictionless (or a horizontal surface's point without friction): none."""
+    from .surfaces import cone_rows
+
+    sym, W = lay.sym, lay.W
+    extra = ca.SX.zeros(sym.nv, 1)
+    tr.tangential_idx = {}
+    for i, c in enumerate(pts):
+        s, fr = lay.surfaces[c], lay.friction(L, c)
+        J = sym.jacobian(lay.points[c])(q)[:3, :]
+        m = s.tangents.shape[1]
+        if fr.law == "stick" and m:
+            Pt, tr.tangential_idx[c] = lay.V.add(f"tangential impulse[{L.name}][{c}]", m)
+            extra += J.T @ (ca.DM(s.tangents) @ Pt) * W * IMPULSE_TIME
+            rows, n = cone_rows(s, imp[i], Pt)
+            G.add(rows, [f"{where}: {c}'s impulse inside its friction cone (face {j})" for j in range(n)], -np.inf, 0.0)
+            G.add(s.along_tangents(J @ v_plus), [f"{where}: {c} at rest along the surface after (tangent {j})"
+                                                 for j in range(m)])
+        elif fr.law == "slide":
+            d = ca.DM(s.slide_direction(fr.direction))
+            extra += -s.mu * (J.T @ d) * imp[i] * W * IMPULSE_TIME
+    return extra
+
+
 def transition_rows(lay, G) -> list:
     """Row family *impacts*: what happens at the start of every phase but the first; returns the
     :class:`~ollie_mb.transcription.layout.Transition` of each (impulse variables added to ``lay.V``).
@@ -132,7 +170,7 @@ def transition_rows(lay, G) -> list:
             tr.actuators = impact_actuators(problem, td, model)
             if td.law == "guard":
                 # (under Newton's law, approaching follows from the impulse being >= 0)
-                vz_minus = (sym.jacobian(lay.points[td.touchdown])(q) @ v_minus)[2]
+                vz_minus = lay.normal_velocity(td.touchdown, q, v_minus)
                 G.add(vz_minus, f"{where}: {td.touchdown} approaches the ground", -np.inf, 0.0)
                 G.add(guard_rows(v_minus, v_plus, lay.jidx[td.joint], td.restitution),
                       [f"{where}: guard law on v[{n}]" for n in names])
@@ -140,9 +178,14 @@ def transition_rows(lay, G) -> list:
                 imp, tr.impulse_idx = lay.V.add(f"impulse[{L.name}]", 1 + len(stay), 0.0, np.inf)
                 held = sorted(lay.jidx[n] for n, (act, _) in tr.actuators.items() if act.law == "hold")
                 unheld = sorted(set(lay.free) | (set(lay.controlled) - set(held)))
+                pts = [td.touchdown] + stay
+                plain = all(lay.surfaces[c].vertical and lay.friction(L, c).law == "frictionless" for c in pts)
+                normal_rows = None if plain else [lay.normal_jacobian(c, q) for c in pts]
+                extra = None if plain else impact_friction(lay, G, L, tr, pts, q, v_plus, imp, where)
                 bal, cont, rest, stays, held_imp = newton_rows(
                     sym, q, v_minus, v_plus, lay.free, lay.controlled, lay.points[td.touchdown],
-                    [lay.points[c] for c in stay], imp * W * IMPULSE_TIME, td.restitution, held_rows=held)
+                    [lay.points[c] for c in stay], imp * W * IMPULSE_TIME, td.restitution, held_rows=held,
+                    normal_rows=normal_rows, extra=extra)
                 G.add(bal / (W * IMPULSE_TIME), [
                     f"{where}: impact momentum of joint {names[j]}" + (" (actuator free: zero impulse)" if j in lay.controlled else "")
                     for j in unheld])
@@ -153,7 +196,7 @@ def transition_rows(lay, G) -> list:
                     impulse_bound_rows(G, problem.joints[names[j]], tr.actuators[names[j]][0], pj, v_minus[j], W,
                                        f"{where}: impulse of {names[j]} within its effort limit x impact duration")
             for c in lifts:
-                vz = (sym.jacobian(lay.points[c])(q) @ v_plus)[2]
+                vz = lay.normal_velocity(c, q, v_plus)
                 G.add(vz, f"{where}: {c} leaves the ground upward", 0.0, np.inf)
         transitions.append(tr)
     return transitions

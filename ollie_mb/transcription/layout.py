@@ -2,7 +2,9 @@
 
 Knots are laid end to end through the phases (global index ``k``).  Every knot
 holds ``q, v, a`` (all joints) and the normal force of each active contact
-(scaled by the total weight ``W``, N); every interval of a phase holds a time
+(scaled by the total weight ``W``, N), followed, for a contact that sticks in the
+phase, by its tangential forces (one per kept tangent of its surface,
+:mod:`.surfaces`); every interval of a phase holds a time
 step (s), all equal along the phase.  The last knot of a phase and the first of
 the next share ``q`` (a transition takes no time).  A rule with midpoints adds
 their variables per interval; with the problem's ``contact_projection`` every
@@ -68,6 +70,7 @@ class Transition:
     stay: list[str]
     impulse_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     actuators: dict = field(default_factory=dict)  # controlled joint name -> (ImpactActuator, declared)
+    tangential_idx: dict = field(default_factory=dict)  # point -> its tangential impulses in x (friction: stick)
 
 
 @dataclass
@@ -95,6 +98,9 @@ class Layout:
     Vv: list = field(default_factory=list)
     A: list = field(default_factory=list)
     F: list = field(default_factory=list)
+    Ft: list = field(default_factory=list)  # per knot: contact -> its tangential forces / W (a sticking contact's)
+    ft_idx: list = field(default_factory=list)
+    surfaces: dict = field(default_factory=dict)  # contact -> its Surface (normal, tangents, mu)
     H: list = field(default_factory=list)
     mids: list = field(default_factory=list)
     # per knot k: the projection slacks of the interval k -> k+1 (``(gamma, mu)``, one entry per active contact of
@@ -120,8 +126,27 @@ class Layout:
         return len(self.Q)
 
     def point_z(self, p: str, q) -> ca.SX:
-        """Height of contact ``p`` above its ground (m) at configuration ``q``."""
-        return self.sym.position(self.points[p])(q)[2] - self.heights[p]
+        """Height of contact ``p`` above its surface, along the surface's normal (m), at configuration ``q``."""
+        return self.surfaces[p].along_normal(self.sym.position(self.points[p])(q)) - self.heights[p]
+
+    def normal_velocity(self, p: str, q, v) -> ca.SX:
+        """Velocity of contact ``p`` along its surface's normal (m/s)."""
+        return self.surfaces[p].along_normal(self.sym.jacobian(self.points[p])(q) @ v)
+
+    def normal_jacobian(self, p: str, q) -> ca.SX:
+        """The row ``n^T J(q)`` of contact ``p`` (1 x nv): its normal velocity per joint velocity."""
+        J = self.sym.jacobian(self.points[p])(q)
+        return J[2, :] if self.surfaces[p].vertical else self.surfaces[p].along_normal([J[i, :] for i in range(3)])
+
+    def friction(self, L, c: str):
+        """The friction law (:class:`~ollie_mb.problem.Friction`) of contact ``c`` in phase ``L``."""
+        return self.problem.phases[L.index].friction_of(c)
+
+    def contact_force(self, L, c: str, k: int):
+        """The world force (3-vector, / W) of active contact ``c`` of phase ``L`` at knot ``k`` (:mod:`.surfaces`)."""
+        from .surfaces import force_world
+
+        return force_world(self.surfaces[c], self.friction(L, c), self.F[k][c], self.Ft[k].get(c))
 
     def fixed_at(self, knot: int) -> set[int]:
         """Joints whose position at ``knot`` is fixed by its bounds."""
@@ -182,6 +207,10 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
                             f"Expected contact_projection: false or rule: trapezoidal")
     lay.q_idx, lay.v_idx, lay.a_idx = (np.zeros((T, nv), int) for _ in range(3))
     lay.F, lay.f_idx = [dict() for _ in range(T)], [dict() for _ in range(T)]
+    lay.Ft, lay.ft_idx = [dict() for _ in range(T)], [dict() for _ in range(T)]
+    from .surfaces import surfaces
+
+    lay.surfaces = surfaces(problem)
     # One time step per interval, held equal along the phase by rows h[i+1] = h[i]:
     # a single step variable per phase would couple every knot of the phase and
     # fill the KKT factorization; the chain keeps it banded.
@@ -200,6 +229,9 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
             for c in L.contacts:
                 s, i = V.add(f"f[{k}][{c}]", 1, 0.0, np.inf, x0=1.0 / max(len(L.contacts), 1))
                 lay.F[k][c], lay.f_idx[k][c] = s, int(i[0])
+                m = lay.surfaces[c].tangents.shape[1]
+                if problem.phases[L.index].friction_of(c).law == "stick" and m:
+                    lay.Ft[k][c], lay.ft_idx[k][c] = V.add(f"f_t[{k}][{c}]", m, x0=0.0)
             if rule.midpoint and k < L.end:
                 lay.mids[k] = hermite_simpson.add_variables(V, f"{k}+1/2", nv, (qlb, qub), (vlb, vub), (alb, aub), L.contacts)
             if projected and L.contacts and k < L.end:

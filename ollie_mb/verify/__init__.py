@@ -93,12 +93,12 @@ schedule a folder was solved from); the command ``ollie-mb verify`` is
 from __future__ import annotations
 
 from .._callable import make_callable
-from .checks import DEFAULT_TOLERANCES, verify_trajectory
+from .checks import DEFAULT_TOLERANCES, unverifiable, verify_trajectory
 from .report import VerifyReport, format_report
 from .simulate import SimulationFailure, resimulate
 from .source import problem_of, schedule_of
 
-__all__ = ["verify_trajectory", "VerifyReport", "format_report", "problem_of", "schedule_of", "resimulate",
+__all__ = ["verify_trajectory", "unverifiable", "VerifyReport", "format_report", "problem_of", "schedule_of", "resimulate",
            "SimulationFailure", "DEFAULT_TOLERANCES"]
 
 make_callable(__name__, "verify_trajectory")

@@ -40,6 +40,22 @@ def _tolerances(tolerances) -> dict:
     return tol
 
 
+def unverifiable(problem) -> str | None:
+    """Why ``problem``'s plans cannot be re-simulated here yet, or None: the re-simulation's constrained
+    dynamics hold frictionless points on horizontal ground (vertical Jacobian rows); a contact on a tilted
+    surface or with friction would be judged by the wrong law, so it is not judged at all (and says so)."""
+    if problem is None:
+        return None
+    tilted = [n for n, c in problem.contacts.items() if not c.vertical]
+    rubbing = sorted({c for ph in problem.phases for c in ph.friction})
+    if not tilted and not rubbing:
+        return None
+    what = "; ".join(x for x in (f"tilted surfaces at {', '.join(tilted)}" if tilted else "",
+                                 f"friction at {', '.join(rubbing)}" if rubbing else "") if x)
+    return (f"the re-simulation holds frictionless contacts on horizontal ground only, and this problem has {what} "
+            f"(its plans are checked against closed forms in tests/test_friction.py, not re-simulated)")
+
+
 def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow: bool = True) -> VerifyReport:
     """Check ``traj`` against ``problem`` by re-simulation (the method: :mod:`ollie_mb.verify`).
 
@@ -66,6 +82,11 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                         f"result folder's path; found {type(traj).__name__}")
     tol = _tolerances(tolerances)
     problem = problem_of(traj) if problem is None else as_problem(problem)
+    why_not = unverifiable(problem)
+    if why_not:
+        from ..errors import InputError
+
+        raise InputError(f"verify: {why_not}")
     model = problem.model
     m = model.pinocchio
     names = list(model.joint_names)

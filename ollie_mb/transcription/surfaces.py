@@ -1,0 +1,127 @@
+"""Where a contact touches, and which forces it can take: its surface's normal and tangents, and the force
+at the point in the world frame.
+
+A contact's surface is the plane ``n . p = height`` (world frame, ``n`` the unit normal out of the surface;
+:class:`~ollie_mb.problem.Contact`).  Along the normal the point is held by the contact rows
+(:mod:`.contacts`) and pushed by a normal force ``f_n >= 0``.  Along the surface it moves along the tangents
+``t_i``: an orthonormal basis of the plane, of which only those along which the model's joints can move the
+point are kept (a planar model in the x-z plane on a slope keeps one; a 3-D one two), since a force along a
+direction no joint moves would be an unknown no row determines.  With friction (the phase's
+:class:`~ollie_mb.problem.Friction`) the force at the point (N, world frame, divided by the total weight
+``W`` as the force variables are) is
+
+    stick:         f = f_n n + T f_t         (f_t: one variable per tangent, inside the cone |f_t| <= mu f_n)
+    slide:         f = f_n (n - mu d)        (d: the declared sliding direction, projected onto the surface)
+    frictionless:  f = f_n n
+
+For the horizontal ground (``n = +z``) without friction every row is the one it has always been (the z row
+of the point's Jacobian), so a schedule that declares no surface and no friction gives the same NLP.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+TANGENT_TOL = 1e-9  # m per unit joint velocity: a tangent the joints move the point along less than this is dropped
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A contact's plane: ``normal`` (3,), ``height`` (m), ``tangents`` (3 x m: the kept tangents, columns),
+    ``vertical`` (the normal is +z), ``mu`` (None without friction) and the cone's ``facets`` (3-D)."""
+
+    normal: np.ndarray
+    height: float
+    tangents: np.ndarray
+    vertical: bool
+    mu: float | None
+    facets: int
+
+    def along_normal(self, vec3):
+        """``n . vec3`` of a 3-vector expression (its z entry for the horizontal ground: the same graph as
+        before surfaces existed)."""
+        if self.vertical:
+            return vec3[2]
+        return sum(float(self.normal[i]) * vec3[i] for i in range(3) if self.normal[i] != 0.0)
+
+    def along_tangents(self, vec3) -> ca.SX:
+        """``T^T vec3``: the components of a 3-vector expression along the kept tangents."""
+        return ca.vertcat(*[sum(float(t[i]) * vec3[i] for i in range(3) if t[i] != 0.0) for t in self.tangents.T])
+
+    def slide_direction(self, direction) -> np.ndarray:
+        """A declared sliding direction (world) projected onto the surface, unit length."""
+        d = np.asarray(direction, float)
+        d = d - (d @ self.normal) * self.normal
+        return d / np.linalg.norm(d)
+
+
+def surfaces(problem) -> dict[str, Surface]:
+    """The :class:`Surface` of every contact of ``problem`` (tangents kept by the model's Jacobians)."""
+    out = {}
+    model = problem.model
+    for name, c in problem.contacts.items():
+        n = np.asarray(c.normal, float)
+        T = _tangent_basis(n)
+        if c.mu is not None:  # only a contact that can take friction needs its tangents
+            T = T[:, _moving(model, c.frame, T)]
+        out[name] = Surface(n, float(c.height), T, c.vertical, c.mu, c.facets)
+    return out
+
+
+def _tangent_basis(n: np.ndarray) -> np.ndarray:
+    """An orthonormal basis of the plane normal to ``n`` (3 x 2): the first from world x (or y if x is along
+    ``n``), the second ``n x t1``."""
+    for e in (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
+        t = e - (e @ n) * n
+        if np.linalg.norm(t) > 1e-6:
+            t1 = t / np.linalg.norm(t)
+            t2 = np.cross(n, t1)
+            return np.stack([t1, t2 / np.linalg.norm(t2)], axis=1)
+    raise ValueError(f"no tangent basis for the normal {n}")
+
+
+def _moving(model, frame: str, T: np.ndarray) -> list[int]:
+    """Columns of ``T`` along which the joints move the origin of ``frame`` (at three random configurations)."""
+    import pinocchio as pin
+
+    m = model.pinocchio
+    d = m.createData()
+    fid = m.getFrameId(frame)
+    rng = np.random.default_rng(0)
+    keep = set()
+    for _ in range(3):
+        q = pin.integrate(m, pin.neutral(m), rng.uniform(-1.0, 1.0, m.nv))
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        J = np.reshape(pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED), (6, m.nv))[:3]
+        keep |= {i for i in range(T.shape[1]) if np.linalg.norm(T[:, i] @ J) > TANGENT_TOL}
+    return sorted(keep)
+
+
+def force_world(s: Surface, friction, f_n, f_t=None):
+    """The force at the point (world 3-vector, in the force variables' units) of normal force ``f_n``, with
+    ``friction`` (a :class:`~ollie_mb.problem.Friction`) and, for ``stick``, the tangential forces ``f_t``."""
+    n = ca.DM(s.normal)
+    if friction.law == "stick":
+        return n * f_n + ca.DM(s.tangents) @ f_t
+    if friction.law == "slide":
+        return (n - s.mu * ca.DM(s.slide_direction(friction.direction))) * f_n
+    return n * f_n
+
+
+def cone_rows(s: Surface, f_n, f_t) -> tuple[ca.SX, int]:
+    """Rows ``<= 0`` keeping ``f_t`` inside the friction cone of normal force ``f_n``: in the plane (one
+    tangent) ``+-f_t - mu f_n``; in 3-D the inscribed pyramid of ``facets`` faces,
+    ``u_j . f_t - mu cos(pi / facets) f_n`` (``u_j`` at angles ``2 pi j / facets``).  Returns (rows, count)."""
+    m = s.tangents.shape[1]
+    if m == 0:
+        return ca.SX(0, 1), 0
+    if m == 1:
+        return ca.vertcat(f_t[0] - s.mu * f_n, -f_t[0] - s.mu * f_n), 2
+    k = s.facets
+    c = np.cos(np.pi / k)
+    rows = [np.cos(2 * np.pi * j / k) * f_t[0] + np.sin(2 * np.pi * j / k) * f_t[1] - s.mu * c * f_n for j in range(k)]
+    return ca.vertcat(*rows), k

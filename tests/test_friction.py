@@ -1,0 +1,258 @@
+"""Contacts with friction on any plane, against closed forms (issue 25): a block on a slope, a block dropped
+with a sideways velocity, a point in 3-D.
+
+The model: a 2 kg block on two prismatic joints from the world, ``x`` (along world x) and ``z`` (world z), and,
+for the 3-D case, ``y`` as well; the contact is the block's origin.  Gravity 9.81 m/s^2 along -z.  Each problem
+has one phase of fixed duration (and a flight before it for the impacts), no controlled joint and a tiny force
+term as its objective: the motion is the one the dynamics and the contact law give, so IPOPT's solution is the
+physics, and the closed forms below are independent derivations (Newton's second law on an inclined plane;
+Coulomb's law over an impact).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ollie_mb as om
+from ollie_mb import problem as P
+from ollie_mb.errors import ScheduleError
+
+G, M = 9.81, 2.0
+
+
+def _block_urdf(axes: str) -> str:
+    joints, parent = [], "world"
+    for i, a in enumerate(axes):
+        child = "body" if i == len(axes) - 1 else f"s{i}"
+        vec = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}[a]
+        mass = M if child == "body" else 0.0
+        inertia = 0.01 if child == "body" else 0.0
+        joints.append(f'''  <link name="{child}"><inertial><mass value="{mass}"/><inertia ixx="{inertia}" ixy="0" ixz="0"
+    iyy="{inertia}" iyz="0" izz="{inertia}"/></inertial></link>
+  <joint name="{a}" type="prismatic"><parent link="{parent}"/><child link="{child}"/><axis xyz="{vec}"/>
+    <limit lower="-100" upper="100" effort="0" velocity="100"/></joint>''')
+        parent = child
+    return '<?xml version="1.0"?>\n<robot name="block">\n  <link name="world"/>\n' + "\n".join(joints) + "\n</robot>\n"
+
+
+@pytest.fixture(scope="module")
+def planar(tmp_path_factory):
+    path = tmp_path_factory.mktemp("block") / "block.urdf"
+    path.write_text(_block_urdf("xz"))
+    return om.load_model(path)
+
+
+@pytest.fixture(scope="module")
+def spatial(tmp_path_factory):
+    path = tmp_path_factory.mktemp("block3") / "block3.urdf"
+    path.write_text(_block_urdf("xyz"))
+    return om.load_model(path)
+
+
+def _slope(theta):
+    """The normal of a slope rising along +x at angle theta, and the direction down it."""
+    return (-math.sin(theta), 0.0, math.cos(theta)), (-math.cos(theta), 0.0, -math.sin(theta))
+
+
+def _on_slope(model, theta, mu, friction, duration=1.0, knots=21):
+    n, _ = _slope(theta)
+    return P.HybridProblem(
+        model=model, name="block", contacts={"c": P.Contact("body", 0.0, n, mu)},
+        phases=(P.Phase("on", ("c",), knots, duration=(duration, duration), friction={"c": friction}),),
+        initial=P.Boundary(position={j: 0.0 for j in model.joint_names}, velocity={j: 0.0 for j in model.joint_names}),
+        terms=(P.Term("force", 1e-6),))
+
+
+# ------------------------------------------------------------------------------------------- a block on a slope
+@pytest.mark.parametrize("theta, mu", [(0.3, 0.5), (0.46, 0.5), (0.2, 0.21)])
+def test_a_block_sticks_on_a_slope_no_steeper_than_its_friction_angle(planar, theta, mu):
+    """tan(theta) <= mu: it stays, held by f_t = m g sin(theta) along the slope and f_n = m g cos(theta)."""
+    assert math.tan(theta) <= mu
+    traj = om.solve(_on_slope(planar, theta, mu, "stick"))
+    assert traj.success, traj.info["status"]
+    assert np.abs(traj.q).max() < 1e-9 and np.abs(traj.v).max() < 1e-9
+    k = len(traj.t) // 2
+    assert traj.forces["c"][k] == pytest.approx(M * G * math.cos(theta), rel=1e-6)
+    # the kept tangent points up the slope (from world x): the force holds the block against gravity
+    assert traj.tangential["c"][k, 0] == pytest.approx(M * G * math.sin(theta), rel=1e-6)
+    assert traj.info["friction"]["c"]["max_cone_use"] == pytest.approx(math.tan(theta) / mu, rel=1e-5)
+
+
+@pytest.mark.parametrize("theta, mu", [(0.6, 0.5), (0.3, 0.2)])
+def test_a_block_cannot_stick_on_a_slope_steeper_than_its_friction_angle(planar, theta, mu):
+    assert math.tan(theta) > mu
+    traj = om.solve(_on_slope(planar, theta, mu, "stick"))
+    assert not traj.success and traj.info["status"] in ("Infeasible_Problem_Detected", "Restoration_Failed")
+
+
+@pytest.mark.parametrize("theta, mu", [(0.6, 0.5), (0.5, 0.1), (0.4, 0.0)])
+def test_a_block_slides_down_a_slope_at_g_sin_minus_mu_cos(planar, theta, mu):
+    """a = g (sin(theta) - mu cos(theta)) down the slope: after T s it has gone a T^2 / 2 (the trapezoidal rule
+    integrates a constant acceleration exactly)."""
+    _, down = _slope(theta)
+    T = 1.0
+    traj = om.solve(_on_slope(planar, theta, mu, P.Friction("slide", down), duration=T))
+    assert traj.success, traj.info["status"]
+    x, z = traj.q[-1]
+    a = G * (math.sin(theta) - mu * math.cos(theta))
+    assert x * down[0] + z * down[2] == pytest.approx(0.5 * a * T * T, rel=1e-7)
+    assert x * math.sin(theta) - z * math.cos(theta) == pytest.approx(0.0, abs=1e-9)  # on the plane
+    k = len(traj.t) // 2
+    assert traj.forces["c"][k] == pytest.approx(M * G * math.cos(theta), rel=1e-7)
+    assert traj.tangential["c"][k, 0] == pytest.approx(mu * M * G * math.cos(theta), rel=1e-7)  # up the slope
+
+
+def test_a_frictionless_slope_is_the_slide_with_mu_zero(planar):
+    """A tilted surface without friction: the force is normal, a = g sin(theta)."""
+    theta = 0.35
+    traj = om.solve(_on_slope(planar, theta, None, "frictionless"))
+    _, down = _slope(theta)
+    x, z = traj.q[-1]
+    assert traj.success and x * down[0] + z * down[2] == pytest.approx(0.5 * G * math.sin(theta), rel=1e-7)
+    assert not traj.tangential
+
+
+def test_the_friction_forces_are_written_and_read_back(planar, tmp_path):
+    traj = om.solve(_on_slope(planar, 0.3, 0.5, "stick"))
+    back = om.Trajectory.read(traj.write(tmp_path / "o"))
+    assert (tmp_path / "o" / "friction.csv").read_text().splitlines()[0] == "t,phase,Rt_c"
+    assert np.allclose(back.tangential["c"], traj.tangential["c"])
+    assert back.info["surfaces"]["c"]["mu"] == 0.5 and len(back.info["surfaces"]["c"]["tangents"]) == 1
+
+
+# ---------------------------------------------------------------------------------------- impacts with friction
+def _drop(model, mu, friction, vx0, T=0.3, after=0.05):
+    """Falls T s from rest along z with vx0 along x onto the ground z = 0 (touching at t = T with
+    v_z = -g T), a plastic impact (Newton, e = 0) into a phase with ``friction``."""
+    return P.HybridProblem(
+        model=model, name="drop", contacts={"c": P.Contact("body", 0.0, (0.0, 0.0, 1.0), mu)},
+        phases=(P.Phase("fall", (), 11, duration=(T, T), clearance=()),
+                P.Phase("land", ("c",), 11, duration=(after, after), friction={"c": friction})),
+        events=(P.Event("land", impact=P.Impact("c", "newton", 0.0)),),
+        initial=P.Boundary(position={"x": 0.0, "z": 0.5 * G * T * T}, velocity={"x": vx0, "z": 0.0}),
+        terms=(P.Term("force", 1e-6),))
+
+
+def test_a_sliding_impact_takes_the_cones_edge_tangential_impulse(planar):
+    """Coulomb over the impact: normal impulse m g T stops the fall; the tangential one, mu times it against the
+    sliding, takes mu g T off the sideways velocity."""
+    mu, vx0, T = 0.5, 3.0, 0.3
+    traj = om.solve(_drop(planar, mu, P.Friction("slide", (1.0, 0.0, 0.0)), vx0, T))
+    assert traj.success, traj.info["status"]
+    tr = traj.info["transitions"][0]
+    k = tr["knot"]
+    assert tr["impulses"]["c"] == pytest.approx(M * G * T, rel=1e-7)
+    assert traj.v[k, 0] == pytest.approx(vx0 - mu * G * T, rel=1e-7) and abs(traj.v[k, 1]) < 1e-9
+
+
+@pytest.mark.parametrize("vx0, sticks", [(1.0, True), (1.4, True), (1.5, False), (2.0, False)])
+def test_an_impact_that_ends_in_sticking_needs_its_impulse_inside_the_cone(planar, vx0, sticks):
+    """Sticking after the impact takes a tangential impulse m vx0; the cone allows mu m g T (1.4715 N s / m)."""
+    mu, T = 0.5, 0.3
+    traj = om.solve(_drop(planar, mu, "stick", vx0, T))
+    assert traj.success == sticks, (vx0, traj.info["status"])
+    if sticks:
+        k = traj.info["transitions"][0]["knot"]
+        assert np.abs(traj.v[k]).max() < 1e-9
+
+
+# ---------------------------------------------------------------------------------------------------- in 3-D
+def test_a_point_in_3d_sticks_inside_the_pyramid_and_its_tangents_are_both_kept(spatial):
+    """On a slope in 3-D the point can move along two tangents: both are kept, and the 8-face inscribed pyramid
+    holds the block where tan(theta) <= mu cos(pi / 8) and not far beyond the cone."""
+    prob = _on_slope(spatial, 0.3, 0.5, "stick")
+    from ollie_mb.transcription.formulation import build_nlp
+
+    nlp = build_nlp(prob)
+    assert nlp.surfaces["c"].tangents.shape == (3, 2)
+    assert om.solve(prob).success
+    assert math.tan(0.455) > 0.5 * math.cos(math.pi / 8)  # outside the pyramid (inside the cone): not held
+    assert not om.solve(_on_slope(spatial, 0.455, 0.5, "stick")).success
+    with pytest.raises(ScheduleError, match="slide is transcribed where the point moves along one direction"):
+        om.solve(_on_slope(spatial, 0.6, 0.5, P.Friction("slide", (-1.0, 0.0, 0.0))))
+
+
+# --------------------------------------------------------------------------- what it changes, and what it does not
+def test_the_general_surface_rows_reduce_to_the_horizontal_grounds(monkeypatch):
+    """The shipped ollie transcribed through the tilted-surface code with its normal +z (forced, not the
+    shortcut for horizontal ground) is the same function: the general rows are the old rows for n = +z."""
+    from nlp_compare import same_function
+
+    from ollie_mb.transcription.formulation import build_nlp
+    from ollie_mb.transcription.surfaces import Surface
+
+    sch = om.load_schedule(None, {"knots": 6})
+    plain = build_nlp(sch)
+    monkeypatch.setattr(Surface, "__post_init__", lambda self: object.__setattr__(self, "vertical", False), raising=False)
+    general = build_nlp(sch)
+    assert any("contact" in lab for lab in general.g_labels) and same_function(plain, general, rtol=1e-12)
+
+
+def test_bad_contact_declarations_are_refused(planar):
+    with pytest.raises(ScheduleError, match=r"mu: expected a friction coefficient >= 0; found -0.1"):
+        P.Contact("body", 0.0, (0, 0, 1), -0.1)
+    with pytest.raises(ScheduleError, match=r"normal: expected a non-zero 3-vector; found \(0, 0, 0\)"):
+        P.Contact("body", 0.0, (0, 0, 0))
+    with pytest.raises(ScheduleError, match="slide: expected a direction"):
+        P.Friction("slide")
+    with pytest.raises(ScheduleError, match="stick needs the contact's friction coefficient"):
+        _on_slope(planar, 0.3, None, "stick")
+    with pytest.raises(ScheduleError, match="is along the surface's normal"):
+        _on_slope(planar, 0.0, 0.5, P.Friction("slide", (0.0, 0.0, 1.0)))
+    with pytest.raises(ScheduleError, match="friction is transcribed for the trapezoidal rule"):
+        _on_slope(planar, 0.3, 0.5, "stick").replace(rule="euler")
+
+
+BLOCK_YAML = """
+name: block
+model: {{path: block.urdf}}
+points:
+  c: {{frame: body, normal: {normal}, mu: {mu}}}
+phases:
+  - {{name: rest, contacts: [c], knots: 11, duration: [1, 1], friction: {{{friction}}}}}
+initial: {{position: {{x: 0, z: 0}}, velocity: {{x: 0, z: 0}}}}
+objective: [{{term: force, weight: 1.0e-6}}]
+"""
+
+
+@pytest.mark.parametrize("fields, words", [
+    ({"mu": -0.2}, ["points.c.mu", "expected a number >= 0", "found -0.2"]),
+    ({"normal": "[0, 0, 0]"}, ["points.c.normal", "non-zero length"]),
+    ({"friction": "d: stick"}, ["phases[0].friction.d", "'d' is not a contact of the phase"]),
+    ({"mu": "null", "friction": "c: stick"}, ["phases[0].friction.c", "stick needs a friction coefficient", "points.c.mu"]),
+    ({"friction": "c: {slide: [0, 0, 0]}"}, ["phases[0].friction.c", "non-zero length"]),
+    ({"friction": "c: roll"}, ["phases[0].friction.c", "roll"]),
+])
+def test_a_bad_friction_declaration_in_a_schedule_names_the_file_and_the_field(tmp_path, capsys, fields, words):
+    from conftest import run_cli
+
+    (tmp_path / "block.urdf").write_text(_block_urdf("xz"))
+    values = {"normal": "[-0.3, 0, 1]", "mu": 0.5, "friction": "c: stick", **fields}
+    f = tmp_path / "block.yaml"
+    f.write_text(BLOCK_YAML.format(**values))
+    rc, out, err = run_cli(capsys, "solve", "--schedule", str(f), "--out", str(tmp_path / "o"), "--no-plot")
+    assert rc == 2 and "Traceback" not in err and str(f) in err, err
+    for w in words:
+        assert w in err, (w, err)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_schedule_with_friction_solves_and_says_it_is_not_re_simulated(tmp_path, capsys):
+    """From a file, through the CLI: the block sticks on a slope of tan = 0.3 < mu; verify does not judge a law
+    it does not re-simulate, and the summary says so instead of a verdict."""
+    from conftest import run_cli
+
+    (tmp_path / "block.urdf").write_text(_block_urdf("xz"))
+    f = tmp_path / "block.yaml"
+    f.write_text(BLOCK_YAML.format(normal="[-0.3, 0, 1]", mu=0.5, friction="c: stick"))
+    rc, out, err = run_cli(capsys, "solve", "--schedule", str(f), "--out", str(tmp_path / "o"), "--no-plot")
+    assert rc == 0, out + err
+    assert "NOT VERIFIED: the re-simulation holds frictionless contacts on horizontal ground only" in out
+    back = om.Trajectory.read(tmp_path / "o")
+    assert back.info["verify"]["ok"] is None and back.tangential["c"].shape == (11, 1)
+    with pytest.raises(om.InputError, match="verify: the re-simulation holds frictionless contacts"):
+        om.verify(back)
