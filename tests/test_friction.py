@@ -241,18 +241,51 @@ def test_a_bad_friction_declaration_in_a_schedule_names_the_file_and_the_field(t
     assert not (tmp_path / "o").exists()
 
 
-def test_a_schedule_with_friction_solves_and_says_it_is_not_re_simulated(tmp_path, capsys):
-    """From a file, through the CLI: the block sticks on a slope of tan = 0.3 < mu; verify does not judge a law
-    it does not re-simulate, and the summary says so instead of a verdict."""
+def test_a_schedule_with_friction_solves_and_passes_verify(tmp_path, capsys):
+    """From a file, through the CLI: the block sticks on a slope of tan = 0.3 < mu, and the re-simulation with
+    the same law (its force in the cone) agrees."""
     from conftest import run_cli
 
     (tmp_path / "block.urdf").write_text(_block_urdf("xz"))
     f = tmp_path / "block.yaml"
     f.write_text(BLOCK_YAML.format(normal="[-0.3, 0, 1]", mu=0.5, friction="c: stick"))
     rc, out, err = run_cli(capsys, "solve", "--schedule", str(f), "--out", str(tmp_path / "o"), "--no-plot")
-    assert rc == 0, out + err
-    assert "NOT VERIFIED: the re-simulation holds frictionless contacts on horizontal ground only" in out
+    assert rc == 0 and "verify      PASS" in out, out + err
     back = om.Trajectory.read(tmp_path / "o")
-    assert back.info["verify"]["ok"] is None and back.tangential["c"].shape == (11, 1)
-    with pytest.raises(om.InputError, match="verify: the re-simulation holds frictionless contacts"):
-        om.verify(back)
+    assert back.info["verify"]["ok"] and back.tangential["c"].shape == (11, 1)
+    assert om.verify(back).ok  # from the folder too
+
+
+# ------------------------------------------------------------------------------------------ verify's judgement
+@pytest.mark.parametrize("case", ["stick", "stick in 3-D", "slide", "tilted frictionless", "impact, slide after",
+                                  "impact, stick after"])
+def test_verify_re_simulates_friction_and_tilted_surfaces_with_the_same_law(planar, spatial, case):
+    prob = {
+        "stick": lambda: _on_slope(planar, 0.3, 0.5, "stick"),
+        "stick in 3-D": lambda: _on_slope(spatial, 0.3, 0.5, "stick"),
+        "slide": lambda: _on_slope(planar, 0.6, 0.5, P.Friction("slide", _slope(0.6)[1])),
+        "tilted frictionless": lambda: _on_slope(planar, 0.35, None, "frictionless"),
+        "impact, slide after": lambda: _drop(planar, 0.5, P.Friction("slide", (1.0, 0.0, 0.0)), 3.0),
+        "impact, stick after": lambda: _drop(planar, 0.5, "stick", 1.0),
+    }[case]()
+    traj = om.solve(prob)
+    rep = om.verify(traj)
+    assert traj.success and rep.ok, rep.verdict
+
+
+def test_verify_fails_a_stuck_point_whose_force_leaves_the_cone(planar):
+    """The plan of a block held on a slope of tan 0.309 with mu 0.5, judged with mu 0.25: it would slide."""
+    prob = _on_slope(planar, 0.3, 0.5, "stick")
+    traj = om.solve(prob)
+    weaker = prob.replace(contacts={"c": P.Contact("body", 0.0, _slope(0.3)[0], 0.25)})
+    rep = om.verify(traj, weaker)
+    assert not rep.ok and "sticks with a force outside its friction cone" in rep.verdict and "it would slide" in rep.verdict
+
+
+def test_verify_fails_an_impact_whose_sticking_needs_more_than_the_cone(planar):
+    """A drop that sticks at vx0 = 1 m/s (mu 0.5: the cone allows 1.47 m/s), judged with mu 0.3 (0.88 m/s)."""
+    prob = _drop(planar, 0.5, "stick", 1.0)
+    traj = om.solve(prob)
+    weaker = prob.replace(contacts={"c": P.Contact("body", 0.0, (0.0, 0.0, 1.0), 0.3)})
+    rep = om.verify(traj, weaker)
+    assert not rep.ok and "outside its friction cone (mu x normal" in rep.verdict

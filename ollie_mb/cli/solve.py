@@ -78,14 +78,8 @@ def _solve_verify_write(args, sch, rule, out, warm, opts, t_start: float) -> int
         traj = solver.run(warm=warm)
     optimal = optimal_design_schedule(sch, traj)
     rejected = None
-    from ..verify import unverifiable
-
-    why_not = unverifiable(traj.problem) if not args.no_verify and traj.success else None
     if not args.no_verify and not traj.success:
         print("  not verifying: not solved (a re-simulation of an infeasible point says nothing more)", flush=True)
-    elif why_not:
-        print(f"  NOT VERIFIED: {why_not}", flush=True)
-        traj.info["verify"] = {"ok": None, "verdict": f"NOT VERIFIED: {why_not}"}
     elif not args.no_verify:
         from ..verify import verify_trajectory
 

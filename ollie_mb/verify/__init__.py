@@ -24,7 +24,13 @@ converted with ``to_problem()``) and, with numeric Pinocchio and SciPy only:
    (``M``, ``b`` and the joint Jacobians from one ``pin.computeAllTerms``, ``J`` the
    vertical rows of ``pin.getFrameJacobian(LOCAL_WORLD_ALIGNED)``, ``gamma`` the
    vertical ``pin.getFrameClassicalAcceleration`` at zero acceleration: the contact
-   points' normal accelerations are zero, their forces vertical, frictionless).
+   points' normal accelerations are zero, their forces vertical, frictionless).  On a
+   tilted surface the rows are along its normal; with friction a sticking point's rows
+   also hold its tangential acceleration at zero (its tangential forces multipliers
+   too) and a sliding point is pushed along ``n - mu d`` (``simulate._Dynamics``);
+   a stuck point's re-simulated force must stay in the cone, a sliding point's velocity
+   along its direction >= 0, an impact into sticking needs its tangential impulse inside
+   the cone of its normal one.
    Reported per phase: the state error (re-simulated minus written) at the phase's
    end and its maximum over the phase's knots, in mm / mrad (velocities mm/s,
    mrad/s); the *one-step* error (each interval re-simulated from its own written
@@ -93,12 +99,12 @@ schedule a folder was solved from); the command ``ollie-mb verify`` is
 from __future__ import annotations
 
 from .._callable import make_callable
-from .checks import DEFAULT_TOLERANCES, unverifiable, verify_trajectory
+from .checks import DEFAULT_TOLERANCES, verify_trajectory
 from .report import VerifyReport, format_report
 from .simulate import SimulationFailure, resimulate
 from .source import problem_of, schedule_of
 
-__all__ = ["verify_trajectory", "unverifiable", "VerifyReport", "format_report", "problem_of", "schedule_of", "resimulate",
+__all__ = ["verify_trajectory", "VerifyReport", "format_report", "problem_of", "schedule_of", "resimulate",
            "SimulationFailure", "DEFAULT_TOLERANCES"]
 
 make_callable(__name__, "verify_trajectory")

@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import InputError
 from ..problem import IMPULSE_TIME  # noqa: F401 - impulses are compared in units of total weight x this time, as in the NLP
 from .report import VerifyReport
-from .simulate import SimulationFailure, _Dynamics, _joint_units, _nmax, _nmin, resimulate
+from .simulate import phase_keys, SimulationFailure, _Dynamics, _joint_units, _nmax, _nmin, resimulate
 
 DEFAULT_TOLERANCES = {
     "position_mm": 1.0,
@@ -38,22 +38,6 @@ def _tolerances(tolerances) -> dict:
             raise InputError(f"tolerance {k}: expected a number >= 0, got {v}")
         tol[k] = v
     return tol
-
-
-def unverifiable(problem) -> str | None:
-    """Why ``problem``'s plans cannot be re-simulated here yet, or None: the re-simulation's constrained
-    dynamics hold frictionless points on horizontal ground (vertical Jacobian rows); a contact on a tilted
-    surface or with friction would be judged by the wrong law, so it is not judged at all (and says so)."""
-    if problem is None:
-        return None
-    tilted = [n for n, c in problem.contacts.items() if not c.vertical]
-    rubbing = sorted({c for ph in problem.phases for c in ph.friction})
-    if not tilted and not rubbing:
-        return None
-    what = "; ".join(x for x in (f"tilted surfaces at {', '.join(tilted)}" if tilted else "",
-                                 f"friction at {', '.join(rubbing)}" if rubbing else "") if x)
-    return (f"the re-simulation holds frictionless contacts on horizontal ground only, and this problem has {what} "
-            f"(its plans are checked against closed forms in tests/test_friction.py, not re-simulated)")
 
 
 def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow: bool = True) -> VerifyReport:
@@ -82,11 +66,6 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                         f"result folder's path; found {type(traj).__name__}")
     tol = _tolerances(tolerances)
     problem = problem_of(traj) if problem is None else as_problem(problem)
-    why_not = unverifiable(problem)
-    if why_not:
-        from ..errors import InputError
-
-        raise InputError(f"verify: {why_not}")
     model = problem.model
     m = model.pinocchio
     names = list(model.joint_names)
@@ -190,7 +169,7 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                 if written is None:
                     problems.append(f"{where}: trajectory.csv has no force column R_{p} for active contact {p}")
                     continue
-                fw_state = np.array([_force_at(dyn, Qw[k], Vw[k], Aw[k, controlled], list(ph.contacts), p) for k in ks])
+                fw_state = np.array([_force_at(dyn, Qw[k], Vw[k], Aw[k, controlled], phase_keys(dyn, ph), p) for k in ks])
                 rs = R["forces"][p][ks] if state_ok else fw_state
                 src = "re-simulated" if state_ok else "needed by the written state"
                 err = np.abs(rs - wr)
@@ -221,6 +200,10 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                 flag(fmin_w[p] < -btol * W, f"{where}: written force {p} is negative ({fmin_w[p]:.4g} N)")
                 flag(fmin_r[p] < -tol["force_rel"] * W,
                      f"{where}: the ground would have to pull at {p} (force {src} {fmin_r[p]:.4g} N)")
+                if ph.friction_of(p).law != "frictionless":
+                    _check_friction(dyn, traj, ph, p, ks, R, Qr if state_ok else Qw, Vr if state_ok else Vw,
+                                    rs if state_ok else fw_state, src, state_ok, W, tol, item, flag, where,
+                                    keys=phase_keys(dyn, ph), Aw=Aw, controlled=controlled, Qw=Qw, Vw=Vw)
             elif written is not None:
                 mx = float(_nmax(np.abs(wr)))
                 flag(mx > btol * W, f"{where}: force {p} is {mx:.4g} N but {p} is not a contact of the phase")
@@ -307,7 +290,7 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
         for c in lifts:
             fw = float(traj.forces[c][e]) if c in traj.forces else 0.0
             fr = float(R["forces"][c][e])
-            fn = _force_at(dyn, Qw[e], Vw[e], Aw[e, controlled], list(prev.contacts), c)
+            fn = _force_at(dyn, Qw[e], Vw[e], Aw[e, controlled], phase_keys(dyn, prev), c)
             item.setdefault("liftoff", {})[c] = {"force_written_N": fw, "force_resim_N": fr, "force_needed_N": fn}
             if td is None:
                 # a smooth lift-off: the ground's push has gone to zero (an impact's impulse may lift a contact
@@ -333,28 +316,37 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                     approach_velocity=vz_minus)
         flag(abs(zs) > tol["penetration_mm"], f"{where}: {strike} is {zs:+.3g} mm from its height at the impact")
         flag(vz_minus > tol["impact_mm_s"] / 1000, f"{where}: {strike} moves away from the ground before the impact ({vz_minus:+.4g} m/s)")
+        keys = [dyn.key(c, ph.friction_of(c)) for c in [strike] + stay]  # their laws after the impact
         if td.law == "guard":
             jg = model.joint_index(td.joint)
             v_law = np.array(vm, float).copy()
             v_law[jg] = -td.restitution * vm[jg]
-            P, resid = dyn.impulses_for(q, vm, vp, [strike] + stay)
+            P, resid = dyn.impulses_for(q, vm, vp, keys)
         else:
             # the declared actuator law of each motion-controlled joint (hold, free, bounded hold)
             acts = {names[j]: td.actuator(names[j])[0] for j in controlled}
             held = [j for j in controlled if acts[names[j]].law == "hold"]
-            v_law, P = dyn.newton(q, vm, strike, stay, td.restitution, held=held)
-            _, resid = dyn.impulses_for(q, vm, vp, [strike] + stay)
+            v_law, P = dyn.newton(q, vm, keys[0], keys[1:], td.restitution, held=held)
+            _, resid = dyn.impulses_for(q, vm, vp, keys)
         # the part of the written jump's momentum change (free joints) no vertical ground impulse can give
         item["unproducible_momentum_Ns"] = resid
         flag(not resid <= imp_tol, f"{where}: the written velocity jump needs {resid:.4g} N s of momentum no vertical "
                                    f"ground impulse can give (tol {imp_tol:.3g} N s)")
         pts = [strike] + stay
-        item["impulses_Ns"] = {p: float(x) for p, x in zip(pts, P)}
+        blocks = dyn.blocks(P, keys)
+        item["impulses_Ns"] = {p: float(blocks[p][0]) for p in pts}
         rec = next((t for t in (traj.info.get("transitions") or []) if t.get("phase") == ph.name), {})
         if rec.get("impulses"):
             item["impulses_written_Ns"] = rec["impulses"]
-        for p, x in zip(pts, P):
+        for p in pts:
+            x = float(blocks[p][0])
             flag(not x >= -btol * W * IMPULSE_TIME, f"{where}: the impact needs the ground to pull at {p} (impulse {x:.4g} N s)")
+            if len(blocks[p]) > 1:  # sticking after: the tangential impulse inside the cone
+                mu = dyn.surfaces[p].mu
+                pt = float(np.linalg.norm(blocks[p][1:]))
+                item.setdefault("tangential_impulses_Ns", {})[p] = blocks[p][1:].tolist()
+                flag(pt > mu * x + imp_tol, f"{where}: sticking after the impact takes a tangential impulse {pt:.4g} N s "
+                                            f"at {p}, outside its friction cone (mu x normal = {mu * x:.4g} N s)")
         dlaw = (vp - v_law) * 1000
         item["velocity_error"] = {j: float(dlaw[k]) for k, j in enumerate(names)}
         item["velocity_error_max"] = float(np.max(np.abs(dlaw)))
@@ -367,7 +359,7 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
             flag(vz < -tol["impact_mm_s"] / 1000, f"{where}: {c} moves into the ground after the impact ({vz:+.4g} m/s)")
         # energy balance: dK = contact work + motor work (impulse on the controlled rows)
         Kb, Ka = dyn.kinetic(q, vm), dyn.kinetic(q, vp)
-        Jp = dyn.jz(q, pts)
+        Jp = dyn.force_rows(q, keys)
         M = dyn.mass(q)
         gen = M @ (vp - vm)
         contact = Jp.T @ P if len(pts) else np.zeros(len(vm))
@@ -473,9 +465,51 @@ def _check_actuator_impulses(problem, td, names, controlled, motor, vm, slack, i
     item["actuators"] = law
 
 
-def _force_at(dyn, q, v, a_c, contacts, point) -> float:
+def _check_friction(dyn, traj, ph, p, ks, R, Qs, Vs, fn, src, state_ok, W, tol, item, flag, where, keys, Aw,
+                    controlled, Qw, Vw) -> None:
+    """Contact ``p``'s friction in phase ``ph``: the tangential force (re-simulated, or needed by the written
+    states) against the written one, within the cone where it sticks; the sliding velocity along the declared
+    direction where it slides (a stuck point whose force leaves the cone, or a sliding one that moves against
+    its direction, is a failure)."""
+    s, fr = dyn.surfaces[p], ph.friction_of(p)
+    m = s.tangents.shape[1]
+    written = np.asarray(traj.tangential.get(p, np.zeros((len(traj.t), m))))[ks]
+    if state_ok:
+        ft = R["tangential"][p][ks]
+    else:
+        ft = np.array([_tangential_at(dyn, Qw[k], Vw[k], Aw[k, controlled], keys, ph, p) for k in ks])
+    err = float(_nmax(np.abs(ft - written))) if len(ks) else 0.0
+    item.setdefault("tangential_force_error_rel", {})[p] = err / W
+    flag(err > tol["force_rel"] * W, f"{where}: tangential force {p} differs from the one {src} by {err:.4g} N = "
+                                     f"{100 * err / W:.3g}% of the weight (tol {100 * tol['force_rel']:g}%)")
+    if fr.law == "stick":
+        over = np.linalg.norm(ft, axis=1) - s.mu * np.asarray(fn)
+        worst = int(np.nanargmax(over)) if len(over) else 0
+        item.setdefault("cone_margin_min_N", {})[p] = float(-over[worst]) if len(over) else 0.0
+        flag(len(over) and over[worst] > tol["force_rel"] * W,
+             f"{where}: {p} sticks with a force outside its friction cone at knot {int(ks[worst])} (|f_t| "
+             f"{np.linalg.norm(ft[worst]):.4g} N > mu f_n {s.mu * fn[worst]:.4g} N, {src}): it would slide")
+    else:
+        d = s.slide_direction(fr.direction)
+        vt = np.array([d @ (dyn._linear(Qs[k], [p])[0] @ Vs[k]) for k in ks])
+        item.setdefault("sliding_velocity_min_m_s", {})[p] = float(_nmin(vt))
+        flag(_nmin(vt) < -tol["velocity_mm_s"] / 1000, f"{where}: {p} slides against its declared direction "
+                                                      f"({_nmin(vt):+.4g} m/s along {np.round(d, 6).tolist()})")
+
+
+def _tangential_at(dyn, q, v, a_c, keys, ph, point):
+    from .simulate import tangential_of
+
     try:
-        return float(dyn.solve(q, v, a_c, contacts)[1][contacts.index(point)])
+        return tangential_of(dyn, ph, point, dyn.blocks(dyn.solve(q, v, a_c, keys)[1], keys)[point])
+    except SimulationFailure:
+        return np.full(dyn.surfaces[point].tangents.shape[1], np.nan)
+
+
+def _force_at(dyn, q, v, a_c, keys, point) -> float:
+    """The normal force (N) at ``point`` that the state needs, with the contact keys ``keys`` active."""
+    try:
+        return dyn.normal_of(dyn.solve(q, v, a_c, keys)[1], keys, point)
     except SimulationFailure:
         return float("nan")
 

@@ -20,9 +20,17 @@ class SimulationFailure(Exception):
 # numeric dynamics (Pinocchio only)
 # =============================================================================
 class _Dynamics:
-    """Numeric constrained dynamics of a model with vertical frictionless point contacts."""
+    """Numeric constrained dynamics of a model with point contacts on planes, frictionless or with friction.
 
-    def __init__(self, model, frames: dict[str, str], controlled: list[int]):
+    A contact enters the system by a *key*: the point's name (frictionless: held and pushed along its surface's
+    normal ``n``), ``point|stick`` (held and pushed along ``n`` and the surface's tangents ``T``: the force's
+    components are the multipliers) or ``point|slide|i`` (held along ``n``, pushed along ``n - mu d_i``, ``d_i``
+    the i-th registered sliding direction: one multiplier, the normal force).  For each key, ``C`` (3 x r) the
+    directions its rows hold the point's acceleration (velocity, at an impact) at zero, ``F`` (3 x r) those its
+    multipliers push along; the KKT system is ``[M_ff, -(F^T J)_f^T; (C^T J)_f, 0]``.  Without surfaces every
+    key is a point on horizontal ground: ``C = F = e_z``, the vertical Jacobian rows."""
+
+    def __init__(self, model, frames: dict[str, str], controlled: list[int], surfaces: dict | None = None):
         import pinocchio as pin
 
         self.pin = pin
@@ -30,6 +38,9 @@ class _Dynamics:
         self.d = model.createData()
         self.nv = model.nv
         self.fid = {p: model.getFrameId(f) for p, f in frames.items()}
+        self.surfaces = surfaces or {}
+        self._dirs: dict = {}  # key -> (point, C, F)
+        self._slides: list = []  # registered sliding directions (world, unit, on the surface)
         self.c = list(controlled)
         self.f = [i for i in range(model.nv) if i not in self.c]
         self.zero = np.zeros(model.nv)
@@ -59,21 +70,104 @@ class _Dynamics:
     def mass(self, q):
         return self._symmetric(self.pin.crba(self.m, self.d, q))
 
-    def jz(self, q, points):
-        """Vertical rows of the points' Jacobians (LOCAL_WORLD_ALIGNED), len(points) x nv (also for nv = 1,
-        where Pinocchio returns the 6 x 1 Jacobian as a vector)."""
+    # --- contact keys -------------------------------------------------------
+    def key(self, point: str, friction=None) -> str:
+        """The key of ``point`` under ``friction`` (a :class:`~ollie_mb.problem.Friction`; None: frictionless)."""
+        if friction is None or friction.law == "frictionless":
+            return point
+        if friction.law == "stick":
+            return f"{point}|stick"
+        d = self.surfaces[point].slide_direction(friction.direction)
+        for i, e in enumerate(self._slides):
+            if np.allclose(e, d, atol=1e-15, rtol=0):
+                return f"{point}|slide|{i}"
+        self._slides.append(d)
+        return f"{point}|slide|{len(self._slides) - 1}"
+
+    def point_of(self, key: str) -> str:
+        return key.split("|", 1)[0]
+
+    def normal(self, point: str) -> np.ndarray:
+        s = self.surfaces.get(point)
+        return np.array([0.0, 0.0, 1.0]) if s is None else np.asarray(s.normal, float)
+
+    def dirs(self, key: str):
+        """``(point, C, F)`` of a contact key (see the class docstring)."""
+        got = self._dirs.get(key)
+        if got is None:
+            parts = key.split("|")
+            p = parts[0]
+            n = self.normal(p)[:, None]
+            if len(parts) == 1:
+                C = F = n
+            elif parts[1] == "stick":
+                C = F = np.hstack([n, np.asarray(self.surfaces[p].tangents, float)])
+            else:
+                d = self._slides[int(parts[2])][:, None]
+                C, F = n, n - self.surfaces[p].mu * d
+            got = self._dirs[key] = (p, C, F)
+        return got
+
+    def rows(self, key: str) -> int:
+        return self.dirs(key)[1].shape[1]
+
+    def normal_of(self, lam, keys, point: str) -> float:
+        """The normal force (the first multiplier of ``point``'s block) in ``lam`` of ``keys``."""
+        i = 0
+        for k in keys:
+            if self.point_of(k) == point:
+                return float(lam[i])
+            i += self.rows(k)
+        raise KeyError(point)
+
+    def blocks(self, lam, keys) -> dict:
+        """``{point: its multipliers}`` of ``lam`` (the system of ``keys``)."""
+        out, i = {}, 0
+        for k in keys:
+            r = self.rows(k)
+            out[self.point_of(k)] = np.asarray(lam[i:i + r], float)
+            i += r
+        return out
+
+    def _linear(self, q, keys, update=True):
+        """The points' world linear Jacobians (len x 3 x nv)."""
         pin = self.pin
+        if update:
+            pin.computeJointJacobians(self.m, self.d, q)
+            pin.updateFramePlacements(self.m, self.d)
+        return [np.reshape(pin.getFrameJacobian(self.m, self.d, self.fid[self.point_of(k)], pin.LOCAL_WORLD_ALIGNED),
+                           (6, self.nv))[:3] for k in keys]
+
+    def constraint_rows(self, q, keys):
+        """``C^T J`` of every key, stacked (sum of r x nv)."""
+        if not keys:
+            return np.zeros((0, self.nv))
+        return np.vstack([self.dirs(k)[1].T @ J for k, J in zip(keys, self._linear(q, keys))])
+
+    def force_rows(self, q, keys):
+        """``F^T J`` of every key, stacked (sum of r x nv): the generalized force per multiplier."""
+        if not keys:
+            return np.zeros((0, self.nv))
+        return np.vstack([self.dirs(k)[2].T @ J for k, J in zip(keys, self._linear(q, keys))])
+
+    def jz(self, q, points):
+        """Normal rows ``n^T J`` of the points' Jacobians (LOCAL_WORLD_ALIGNED; the vertical rows on horizontal
+        ground), len(points) x nv (also for nv = 1, where Pinocchio returns the 6 x 1 Jacobian as a vector)."""
         if not points:
             return np.zeros((0, self.nv))
-        pin.computeJointJacobians(self.m, self.d, q)
-        pin.updateFramePlacements(self.m, self.d)
-        return np.array([np.reshape(pin.getFrameJacobian(self.m, self.d, self.fid[p], pin.LOCAL_WORLD_ALIGNED), (6, self.nv))[2]
-                         for p in points])
+        return np.array([self.normal(self.point_of(p)) @ J for p, J in zip(points, self._linear(q, points))])
 
     def heights(self, q, points):
+        """``n . p`` of each point (its height, for horizontal ground) in m."""
         pin = self.pin
         pin.framesForwardKinematics(self.m, self.d, q)
-        return np.array([self.d.oMf[self.fid[p]].translation[2] for p in points])
+        out = []
+        for p in points:
+            p = self.point_of(p)
+            t = self.d.oMf[self.fid[p]].translation
+            n = self.normal(p)
+            out.append(t[2] if p not in self.surfaces or self.surfaces[p].vertical else float(n @ t))
+        return np.array(out)
 
     def _layout(self, contacts):
         """Index arrays and a KKT buffer for one set of active contacts (computed once per set)."""
@@ -82,11 +176,14 @@ class _Dynamics:
         if lay is None:
             nv, f, c = self.nv, self._fa, self._ca
             up = lambda i, j: min(i, j) * nv + max(i, j)  # flat index into Pinocchio's upper triangle
-            lay = {"fids": [self.fid[p] for p in contacts],
+            r = sum(self.rows(k) for k in key)
+            plain = all(len(k.split("|")) == 1 and (k not in self.surfaces or self.surfaces[k].vertical) for k in key)
+            lay = {"fids": [self.fid[self.point_of(p)] for p in contacts], "plain": plain, "r": r,
+                   "C": [self.dirs(k)[1] for k in key], "F": [self.dirs(k)[2] for k in key],
                    "ff": np.array([[up(i, j) for j in f] for i in f], dtype=int).reshape(len(f), len(f)),
                    "fc": np.array([[up(i, j) for j in c] for i in f], dtype=int).reshape(len(f), len(c)),
                    "all": np.array([[up(i, j) for j in range(nv)] for i in range(nv)], dtype=int),
-                   "K": np.zeros((len(f) + len(key), len(f) + len(key)))}
+                   "K": np.zeros((len(f) + r, len(f) + r))}
             self._layouts[key] = lay
         return lay
 
@@ -109,13 +206,13 @@ class _Dynamics:
         pin.computeAllTerms(m, d, q, v)
         Mu, b = d.M, d.nle
         f, c = self._fa, self._ca
-        nf, nc = len(f), len(contacts)
+        nf, nc = len(f), lay["r"]
         a_c = np.asarray(a_c, float)
         K = lay["K"]  # dgesv copies it (overwrite_a is off)
         K[:nf, :nf] = Mu.take(lay["ff"])
         rhs = np.empty(nf + nc)
         rhs[:nf] = -(Mu.take(lay["fc"]) @ a_c + b[f])
-        if nc:
+        if nc and lay["plain"]:
             pin.updateFramePlacements(m, d)
             frame = pin.LOCAL_WORLD_ALIGNED
             J = np.array([pin.getFrameJacobian(m, d, fid, frame)[2] for fid in lay["fids"]]).reshape(nc, self.nv)  # (nv = 1: a vector)
@@ -124,6 +221,17 @@ class _Dynamics:
             K[:nf, nf:] = -Jf.T
             K[nf:, :nf] = Jf
             rhs[nf:] = -(J[:, c] @ a_c + gamma)
+        elif nc:  # tilted surfaces, friction: C^T J holds, F^T J pushes (see the class docstring)
+            pin.updateFramePlacements(m, d)
+            frame = pin.LOCAL_WORLD_ALIGNED
+            Jl = [np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, self.nv))[:3] for fid in lay["fids"]]
+            gam = [np.asarray(pin.getFrameClassicalAcceleration(m, d, fid, frame).linear) for fid in lay["fids"]]
+            Jc = np.vstack([C.T @ Jk for C, Jk in zip(lay["C"], Jl)])
+            J = np.vstack([F.T @ Jk for F, Jk in zip(lay["F"], Jl)])
+            gamma = np.concatenate([C.T @ g for C, g in zip(lay["C"], gam)])
+            K[:nf, nf:] = -J[:, f].T
+            K[nf:, :nf] = Jc[:, f]
+            rhs[nf:] = -(Jc[:, c] @ a_c + gamma)
         else:
             J = np.zeros((0, self.nv))
         sol, info = self._gesv(K, rhs)
@@ -144,14 +252,16 @@ class _Dynamics:
         Q, V, Ac = np.asarray(Q, float), np.asarray(V, float), np.asarray(Ac, float)
         if not (np.isfinite(Q).all() and np.isfinite(V).all()):
             raise SimulationFailure("the state is not finite")
-        N, nv, nc = len(Q), self.nv, len(contacts)
+        lay = self._layout(contacts)
+        N, nv, nc = len(Q), self.nv, lay["r"]
         f, c = self._fa, self._ca
         nf = len(f)
         M = np.empty((N, nv, nv))
         b = np.empty((N, nv))
-        J = np.zeros((N, nc, nv))
+        J = np.zeros((N, nc, nv))  # the rows that push (F^T J)
+        Jc = J if lay["plain"] else np.zeros((N, nc, nv))  # the rows that hold (C^T J)
         gamma = np.zeros((N, nc))
-        fids = [self.fid[p] for p in contacts]
+        fids = lay["fids"]
         frame = pin.LOCAL_WORLD_ALIGNED
         for k in range(N):
             pin.computeAllTerms(m, d, Q[k], V[k])
@@ -159,17 +269,25 @@ class _Dynamics:
             b[k] = d.nle
             if nc:
                 pin.updateFramePlacements(m, d)
-                for i, fid in enumerate(fids):
-                    J[k, i] = pin.getFrameJacobian(m, d, fid, frame)[2]
-                    gamma[k, i] = pin.getFrameClassicalAcceleration(m, d, fid, frame).linear[2]
+                if lay["plain"]:
+                    for i, fid in enumerate(fids):
+                        J[k, i] = pin.getFrameJacobian(m, d, fid, frame)[2]
+                        gamma[k, i] = pin.getFrameClassicalAcceleration(m, d, fid, frame).linear[2]
+                else:
+                    i = 0
+                    for fid, C, F in zip(fids, lay["C"], lay["F"]):
+                        Jl = np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, nv))[:3]
+                        r = C.shape[1]
+                        J[k, i:i + r], Jc[k, i:i + r] = F.T @ Jl, C.T @ Jl
+                        gamma[k, i:i + r] = C.T @ np.asarray(pin.getFrameClassicalAcceleration(m, d, fid, frame).linear)
+                        i += r
         M = self._symmetric(M)  # Pinocchio fills the upper triangle
         K = np.zeros((N, nf + nc, nf + nc))
         K[:, :nf, :nf] = M[:, f][:, :, f]
-        Jf = J[:, :, f]
-        K[:, :nf, nf:] = -np.swapaxes(Jf, 1, 2)
-        K[:, nf:, :nf] = Jf
+        K[:, :nf, nf:] = -np.swapaxes(J[:, :, f], 1, 2)
+        K[:, nf:, :nf] = Jc[:, :, f]
         rhs = np.concatenate([-np.einsum("kij,kj->ki", M[:, f][:, :, c], Ac) - b[:, f],
-                              -np.einsum("kij,kj->ki", J[:, :, c], Ac) - gamma], axis=1)
+                              -np.einsum("kij,kj->ki", Jc[:, :, c], Ac) - gamma], axis=1)
         try:
             sol = np.linalg.solve(K, rhs[..., None])[..., 0]
         except np.linalg.LinAlgError:
@@ -180,28 +298,32 @@ class _Dynamics:
 
     def newton(self, q, v_minus, strike, stay, e, held=None):
         """``(v+, impulses)`` by Newton's law: the ``held`` motion-controlled joints (default: all) keep
-        their velocity; every other row of the momentum balance holds with no actuator impulse."""
+        their velocity; every other row of the momentum balance holds with no actuator impulse.  ``strike``
+        and ``stay`` are contact keys (their laws in the phase after): the striking point's normal velocity
+        after is ``-e`` times the one before, every other row of the keys (the stays' normals, a sticking
+        point's tangents) is at rest after; the impulses push along the keys' ``F`` (one per row)."""
         pts = [strike] + list(stay)
-        J = self.jz(q, pts)
+        Jc, J = self.constraint_rows(q, pts), self.force_rows(q, pts)
         M = self.mass(q)
         c = list(self.c) if held is None else list(held)
         f = [i for i in range(self.nv) if i not in c]
-        nf, ni = len(f), len(pts)
+        nf, ni = len(f), Jc.shape[0]
         K = np.zeros((nf + ni, nf + ni))
         K[:nf, :nf] = M[np.ix_(f, f)]
         K[:nf, nf:] = -J[:, f].T
-        K[nf:, :nf] = J[:, f]
+        K[nf:, :nf] = Jc[:, f]
         target = np.zeros(ni)
-        target[0] = -e * (J[0] @ v_minus)
-        rhs = np.concatenate([np.zeros(nf), target - J @ v_minus])
+        target[0] = -e * (Jc[0] @ v_minus)
+        rhs = np.concatenate([np.zeros(nf), target - Jc @ v_minus])
         sol = np.linalg.solve(K, rhs)
         vp = np.array(v_minus, float).copy()
         vp[f] += sol[:nf]
         return vp, sol[nf:]
 
     def impulses_for(self, q, v_minus, v_plus, pts):
-        """Least-squares vertical impulses at ``pts`` for a given jump on the free rows; ``(P, residual norm)``."""
-        J = self.jz(q, pts)
+        """Least-squares impulses of the contact keys ``pts`` (along their ``F``: vertical on horizontal
+        frictionless ground) for a given jump on the free rows; ``(P, residual norm)``."""
+        J = self.force_rows(q, pts)
         M = self.mass(q)
         f = self.f
         need = (M @ (np.asarray(v_plus) - np.asarray(v_minus)))[f]
@@ -456,7 +578,7 @@ class _PhaseSim:
 
         def g(x):
             q, v = x[:n], x[n:]
-            return np.concatenate([dyn.heights(q, self.contacts) - heights, dyn.jz(q, self.contacts) @ v])
+            return np.concatenate([dyn.heights(q, self.contacts) - heights, dyn.constraint_rows(q, self.contacts) @ v])
 
         g0 = g(s)
         D = np.zeros((len(g0), len(cols)))
@@ -498,7 +620,9 @@ def resimulate(traj, problem, weights=None, shadow=True, only=None, one_step=Tru
     controlled, free = problem.controlled_split()
     points = {n: p.frame for n, p in problem.contacts.items()}
     heights = {n: float(p.height) for n, p in problem.contacts.items()}
-    dyn = _Dynamics(m, points, controlled)
+    from ..transcription.surfaces import surfaces
+
+    dyn = _Dynamics(m, points, controlled, surfaces(problem))
     n = m.nv
     T = len(traj.t)
     order = [names.index(j) for j in traj.joints]
@@ -509,6 +633,8 @@ def resimulate(traj, problem, weights=None, shadow=True, only=None, one_step=Tru
     Sw_all = np.hstack([q_w, v_w])
     Q, V = q_w.copy(), v_w.copy()
     forces = {p: np.zeros(T) for p in points}
+    tangential = {p: np.zeros((T, dyn.surfaces[p].tangents.shape[1])) for p in points
+                  if any(p in ph.friction for ph in problem.phases)}
     tau = np.zeros((T, n))
     pnames = list(points)
     phases = []
@@ -517,7 +643,8 @@ def resimulate(traj, problem, weights=None, shadow=True, only=None, one_step=Tru
             continue
         sl = traj.phase_slice(ph.name)
         ks = np.arange(sl.start, sl.stop)
-        sim = _PhaseSim(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], ph.contacts, traj.rule, pnames,
+        keys = phase_keys(dyn, ph)
+        sim = _PhaseSim(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], keys, traj.rule, pnames,
                         vc=v_w[np.ix_(ks, controlled)])
         Sw = Sw_all[ks]
         plain, z_plain = sim.run(Sw[0], samples=True)
@@ -541,16 +668,35 @@ def resimulate(traj, problem, weights=None, shadow=True, only=None, one_step=Tru
         for i, k in enumerate(ks):
             Q[k], V[k] = S[i, :n], S[i, n:]
             try:
-                _, lam, tk = dyn.solve(Q[k], V[k], a_w[k, controlled], list(ph.contacts))
+                _, lam, tk = dyn.solve(Q[k], V[k], a_w[k, controlled], keys)
             except SimulationFailure:
-                lam, tk = np.full(len(ph.contacts), np.nan), np.full(n, np.nan)
-            for p, val in zip(ph.contacts, lam):
-                forces[p][k] = val
+                lam, tk = np.full(sum(dyn.rows(x) for x in keys), np.nan), np.full(n, np.nan)
+            for p, block in dyn.blocks(lam, keys).items():
+                forces[p][k] = block[0]
+                if p in tangential:
+                    tangential[p][k] = tangential_of(dyn, ph, p, block)
             tau[k] = tk
         res["evaluations"] = sim.evaluations
         phases.append(res)
     return dict(q=Q, v=V, q_written=q_w, v_written=v_w, a_written=a_w, forces=forces, tau=tau, phases=phases,
-                points=pnames, controlled=controlled, free=free, dyn=dyn)
+                points=pnames, controlled=controlled, free=free, dyn=dyn, tangential=tangential)
+
+
+def phase_keys(dyn: _Dynamics, ph) -> list[str]:
+    """The contact keys (:class:`_Dynamics`) of phase ``ph``'s active contacts, by their friction there."""
+    return [dyn.key(c, ph.friction_of(c)) for c in ph.contacts]
+
+
+def tangential_of(dyn: _Dynamics, ph, point: str, block) -> np.ndarray:
+    """The tangential force (N, along the surface's kept tangents) of ``point`` in phase ``ph`` from its
+    multipliers ``block``: a sticking point's own, a sliding point's ``-mu f_n T^T d``, else zero."""
+    s = dyn.surfaces[point]
+    fr = ph.friction_of(point)
+    if fr.law == "stick":
+        return np.asarray(block[1:], float)
+    if fr.law == "slide":
+        return -s.mu * block[0] * (np.asarray(s.tangents).T @ s.slide_direction(fr.direction))
+    return np.zeros(s.tangents.shape[1])
 
 
 def _shadow(sim, Sw, ends, defects, weights, free, contact_heights, iterations=4) -> dict:
