@@ -51,14 +51,16 @@ def kinetic_energy(sym, q, v) -> float:
 
 
 def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike: str, stay: list[str],
-                  contact_impulses, actuators: dict, problem) -> dict:
+                  contact_impulses, actuators: dict, problem, normals: dict | None = None,
+                  tangential: dict | None = None) -> dict:
     """Impulses and work of every contact and motion-controlled joint at one impact.
 
     ``contact_impulses``: the solution's normal impulses at ``[strike] + stay``
     (N s), or None (the guard: then the least-squares vertical impulses that
     best explain the free joints' momentum jump are used).  ``actuators``:
     ``{joint: (ImpactActuator, declared)}``; ``problem`` (a :class:`~ollie_mb.problem.HybridProblem`)
-    gives the joints' limits.
+    gives the joints' limits.  ``normals``: point -> its surface's unit normal (default +z);
+    ``tangential``: point -> the world tangential impulse (N s, 3-vector) friction gives there.
     """
     from .transcription.impacts import impulse_bounds
 
@@ -67,14 +69,20 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
     q, vm, vp = (np.asarray(x, float).ravel() for x in (q, v_minus, v_plus))
     M = np.asarray(sym.M(q), float)
     pts = [strike] + list(stay)
-    J = np.array([np.asarray(sym.jacobian(points[p])(q), float)[2, :] for p in pts]).reshape(len(pts), len(q))
+    Jl = {p: np.asarray(sym.jacobian(points[p])(q), float)[:3, :].reshape(3, len(q)) for p in pts}
+    J = np.array([np.asarray((normals or {}).get(p, (0.0, 0.0, 1.0)), float) @ Jl[p] for p in pts]).reshape(len(pts), len(q))
     gen = M @ (vp - vm)
+    tangential = {p: np.asarray(t, float) for p, t in (tangential or {}).items() if p in pts}
+    if tangential:
+        gen_t = sum(Jl[p].T @ t for p, t in tangential.items())
+    else:
+        gen_t = np.zeros(len(q))
     _, free = problem.controlled_split()  # the actuators are the motion-controlled joints
     if contact_impulses is None:
         P = np.linalg.lstsq(J[:, free].T, gen[free], rcond=None)[0]
     else:
         P = np.asarray(contact_impulses, float)
-    joint = gen - J.T @ P  # the impulse each joint's actuator (or nothing) has to give
+    joint = gen - J.T @ P - gen_t  # the impulse each joint's actuator (or nothing) has to give
     mean_v = 0.5 * (vm + vp)
     out_act = {}
     for n, (act, declared) in actuators.items():
@@ -88,8 +96,11 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
             "work_J": float(joint[j] * mean_v[j]),
         }
     contacts = {p: {"impulse_Ns": float(P[i]), "normal_velocity_before": float(J[i] @ vm),
-                    "normal_velocity_after": float(J[i] @ vp), "work_J": float(P[i] * (J[i] @ mean_v))}
+                    "normal_velocity_after": float(J[i] @ vp),
+                    "work_J": float(P[i] * (J[i] @ mean_v)) + (float(tangential[p] @ (Jl[p] @ mean_v)) if p in tangential else 0.0)}
                 for i, p in enumerate(pts)}
+    for p, t in tangential.items():
+        contacts[p]["tangential_impulse_Ns"] = t.tolist()
     dK = kinetic_energy(sym, q, vp) - kinetic_energy(sym, q, vm)
     work = sum(a["work_J"] for a in out_act.values()) + sum(c["work_J"] for c in contacts.values())
     return {"actuators": out_act, "contacts": contacts,

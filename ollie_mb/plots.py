@@ -66,7 +66,8 @@ def impact_times(traj) -> list[float]:
 
 def plot_trajectory(traj, path: str | Path, title: str | None = None, model=None) -> Path:
     """Every joint against time (one panel each, in m or rad by joint type), the controlled joints' efforts
-    (N or N m) and the contact forces (N); phases shaded and named, impacts dashed.
+    (N or N m) and the contact forces (N; with friction the tangential ones dashed); phases shaded and named,
+    impacts dashed.
 
     ``model`` (a :class:`~ollie_mb.model.Model`) gives the joint types; without it
     the model recorded in ``solution.json`` is loaded (joints of an unknown
@@ -97,6 +98,11 @@ def plot_trajectory(traj, path: str | Path, title: str | None = None, model=None
         else:
             for i, (p, f) in enumerate(traj.forces.items()):
                 ax.plot(traj.t, f, color=f"C{i + 1}", lw=1.2, label=f"R_{p}")
+                ft = getattr(traj, "tangential", {}).get(p)
+                if ft is not None:  # friction: the tangential force(s) dashed, in the same colour
+                    for j in range(ft.shape[1]):
+                        ax.plot(traj.t, ft[:, j], color=f"C{i + 1}", lw=1.0, ls="--" if j == 0 else ":",
+                                label=f"Rt{'' if ft.shape[1] == 1 else j + 1}_{p} (along the surface)")
             ax.set_ylabel("contact force (N)")
             ax.legend(loc="upper right", fontsize=8)
         for t in impacts:

@@ -289,3 +289,19 @@ def test_verify_fails_an_impact_whose_sticking_needs_more_than_the_cone(planar):
     weaker = prob.replace(contacts={"c": P.Contact("body", 0.0, (0.0, 0.0, 1.0), 0.3)})
     rep = om.verify(traj, weaker)
     assert not rep.ok and "outside its friction cone (mu x normal" in rep.verdict
+
+
+# ------------------------------------------------------------------------------------------ the forward hopper
+HOPPER = Path(__file__).resolve().parent.parent / "experiments" / "friction" / "hopper_forward.yaml"
+
+
+def test_the_forward_hopper_needs_friction_to_jump_forwards():
+    """experiments/friction/hopper_forward.yaml: the foot lands 0.3 m on with mu = 0.8 (verify PASS, the motors
+    giving no impulse at the landing); with mu = 0 nothing can push it forwards (horizontal momentum is
+    conserved from rest), so there is no solution."""
+    traj = om.solve(om.load_schedule(HOPPER, {"knots": 12}))
+    assert traj.success and om.verify(traj).ok
+    landing = traj.info["transitions"][-1]
+    assert all(abs(a["impulse"]) < 1e-6 for a in landing["actuators"].values())  # free: no motor impulse
+    assert landing["contacts"]["foot"]["tangential_impulse_Ns"]  # the ground stops the foot's sliding
+    assert not om.solve(om.load_schedule(HOPPER, {"knots": 12, "mu": 0.0})).success

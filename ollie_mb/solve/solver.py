@@ -654,7 +654,9 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
             if imp is not None:
                 item["impulses"] = {p: float(val) for p, val in zip([tr.touchdown.touchdown] + tr.stay, imp)}
             rec = impact_record(sym, model, d["q"][k], d["v"][k - 1], d["v"][k], nlp.points, tr.touchdown.touchdown,
-                                tr.stay, imp, tr.actuators, problem)
+                                tr.stay, imp, tr.actuators, problem,
+                                normals={p: s.normal for p, s in nlp.surfaces.items()},
+                                tangential=_impact_tangential(nlp, tr, x, imp))
             item.update(actuators=rec["actuators"], contacts=rec["contacts"], unexplained_work_J=rec["unexplained_work_J"])
         if tr.liftoffs:
             item["liftoff"] = tr.liftoffs
@@ -700,6 +702,24 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     return Trajectory(joints=names, controlled=controlled, t=d["t"], phase=phase_names, q=d["q"], v=d["v"], a=d["a"],
                       forces=d["forces"], efforts=efforts, info=info, rule=nlp.rule, problem=solved,
                       tangential=d["tangential"])
+
+
+def _impact_tangential(nlp: HybridNLP, tr, x, imp) -> dict:
+    """The world tangential impulse (N s) friction gives each point at the impact ``tr``: a point sticking after
+    its impulse variables along the surface's tangents, a sliding one ``-mu P_n d``."""
+    from ..transcription.impacts import IMPULSE_TIME
+
+    if imp is None:
+        return {}
+    out = {}
+    phase = nlp.problem.phases[tr.phase]
+    for i, p in enumerate([tr.touchdown.touchdown] + list(tr.stay)):
+        s, fr = nlp.surfaces[p], phase.friction_of(p)
+        if fr.law == "stick" and p in tr.tangential_idx:
+            out[p] = s.tangents @ (np.asarray(x)[tr.tangential_idx[p]] * nlp.force_scale * IMPULSE_TIME)
+        elif fr.law == "slide":
+            out[p] = -s.mu * float(imp[i]) * s.slide_direction(fr.direction)
+    return out
 
 
 def _surface_record(nlp: HybridNLP, d: dict) -> dict:
