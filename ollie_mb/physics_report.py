@@ -52,7 +52,7 @@ def kinetic_energy(sym, q, v) -> float:
 
 def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike: str, stay: list[str],
                   contact_impulses, actuators: dict, problem, normals: dict | None = None,
-                  tangential: dict | None = None) -> dict:
+                  tangential: dict | None = None, offsets: dict | None = None) -> dict:
     """Impulses and work of every contact and motion-controlled joint at one impact.
 
     ``contact_impulses``: the solution's normal impulses at ``[strike] + stay``
@@ -60,7 +60,8 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
     best explain the free joints' momentum jump are used).  ``actuators``:
     ``{joint: (ImpactActuator, declared)}``; ``problem`` (a :class:`~ollie_mb.problem.HybridProblem`)
     gives the joints' limits.  ``normals``: point -> its surface's unit normal (default +z);
-    ``tangential``: point -> the world tangential impulse (N s, 3-vector) friction gives there.
+    ``tangential``: point -> the world tangential impulse (N s, 3-vector) friction gives there; ``offsets``:
+    point -> from its frame to where it touches (a wheel's ``-radius n``, m).
     """
     from .transcription.impacts import impulse_bounds
 
@@ -69,7 +70,10 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
     q, vm, vp = (np.asarray(x, float).ravel() for x in (q, v_minus, v_plus))
     M = np.asarray(sym.M(q), float)
     pts = [strike] + list(stay)
-    Jl = {p: np.asarray(sym.jacobian(points[p])(q), float)[:3, :].reshape(3, len(q)) for p in pts}
+    from .transcription.surfaces import skew
+
+    J6 = {p: np.asarray(sym.jacobian(points[p])(q), float).reshape(6, len(q)) for p in pts}
+    Jl = {p: J6[p][:3] - (skew((offsets or {})[p]) @ J6[p][3:] if p in (offsets or {}) else 0.0) for p in pts}
     J = np.array([np.asarray((normals or {}).get(p, (0.0, 0.0, 1.0)), float) @ Jl[p] for p in pts]).reshape(len(pts), len(q))
     gen = M @ (vp - vm)
     tangential = {p: np.asarray(t, float) for p, t in (tangential or {}).items() if p in pts}

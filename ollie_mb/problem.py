@@ -78,13 +78,17 @@ class Contact:
     ``normal=(-1, 0, 0), height=-1``.  ``mu``: the friction coefficient between the point and the surface
     (None: no friction can be declared for it).  ``facets``: the number of faces of the pyramid that stands
     for the friction cone where the point can slide in two directions (3-D; inscribed: it never allows more
-    than the cone); in the plane the cone is exact (two rows)."""
+    than the cone); in the plane the cone is exact (two rows).  ``radius`` (m): a wheel's, when ``frame`` is
+    the centre of a wheel (on the wheel's link, so that it turns with it): the contact is then the wheel's
+    point nearest the surface, ``radius`` from the centre against the normal, and sticking there is rolling
+    without slipping (sliding, slipping)."""
 
     frame: str
     height: float = 0.0
     normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
     mu: float | None = None
     facets: int = 8
+    radius: float = 0.0
 
     def __post_init__(self):
         n = tuple(float(x) for x in self.normal)
@@ -94,13 +98,16 @@ class Contact:
         object.__setattr__(self, "normal", n if norm == 1.0 else tuple(x / norm for x in n))
         if self.mu is not None and not (math.isfinite(float(self.mu)) and float(self.mu) >= 0):
             raise ScheduleError(f"contact at frame '{self.frame}': mu: expected a friction coefficient >= 0; found {self.mu}")
+        if not (math.isfinite(float(self.radius)) and float(self.radius) >= 0):
+            raise ScheduleError(f"contact at frame '{self.frame}': radius: expected a wheel radius >= 0 m; found {self.radius}")
         if not isinstance(self.facets, int) or self.facets < 3:
             raise ScheduleError(f"contact at frame '{self.frame}': facets: expected an integer >= 3; found {self.facets}")
 
     @property
     def vertical(self) -> bool:
-        """The surface is horizontal (normal +z): the contact's rows are those of a point on flat ground."""
-        return self.normal == (0.0, 0.0, 1.0)
+        """The surface is horizontal (normal +z) and the point is a point (no radius): the contact's rows are
+        those of a point on flat ground."""
+        return self.normal == (0.0, 0.0, 1.0) and self.radius == 0
 
 
 @dataclass(frozen=True)

@@ -305,3 +305,70 @@ def test_the_forward_hopper_needs_friction_to_jump_forwards():
     assert all(abs(a["impulse"]) < 1e-6 for a in landing["actuators"].values())  # free: no motor impulse
     assert landing["contacts"]["foot"]["tangential_impulse_Ns"]  # the ground stops the foot's sliding
     assert not om.solve(om.load_schedule(HOPPER, {"knots": 12, "mu": 0.0})).success
+
+
+# ------------------------------------------------------------------------------------------- a rolling wheel
+DISC_M, DISC_I, DISC_R = 2.0, 0.01, 0.1  # kg, kg m^2 (about its axle), m: I / (m r^2) = 1/2, a uniform disc
+
+
+@pytest.fixture(scope="module")
+def disc(tmp_path_factory):
+    """A disc free in x and z with a revolute axle ``spin`` about y; its frame is its centre, on its link."""
+    zero = '<inertial><mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>'
+    limit = '<limit lower="-1000" upper="1000" effort="0" velocity="1000"/>'
+    urdf = f"""<?xml version="1.0"?>
+<robot name="disc">
+  <link name="world"/><link name="s0">{zero}</link><link name="s1">{zero}</link>
+  <joint name="x" type="prismatic"><parent link="world"/><child link="s0"/><axis xyz="1 0 0"/>{limit}</joint>
+  <joint name="z" type="prismatic"><parent link="s0"/><child link="s1"/><axis xyz="0 0 1"/>{limit}</joint>
+  <link name="wheel"><inertial><mass value="{DISC_M}"/><inertia ixx="{DISC_I}" ixy="0" ixz="0" iyy="{DISC_I}" iyz="0"
+    izz="{DISC_I}"/></inertial></link>
+  <joint name="spin" type="revolute"><parent link="s1"/><child link="wheel"/><axis xyz="0 1 0"/>{limit}</joint>
+</robot>"""
+    path = tmp_path_factory.mktemp("disc") / "disc.urdf"
+    path.write_text(urdf)
+    return om.load_model(path)
+
+
+def _disc_on_slope(model, theta, mu, friction):
+    n, _ = _slope(theta)
+    return P.HybridProblem(
+        model=model, name="disc", contacts={"c": P.Contact("wheel", 0.0, n, mu, radius=DISC_R)},
+        phases=(P.Phase("roll", ("c",), 21, duration=(1.0, 1.0), friction={"c": friction}),),
+        initial=P.Boundary(position={"x": DISC_R * n[0], "z": DISC_R * n[2], "spin": 0.0},
+                           velocity={"x": 0.0, "z": 0.0, "spin": 0.0}),
+        terms=(P.Term("force", 1e-6),))
+
+
+def _down_slope(traj, theta):
+    n, down = _slope(theta)
+    x, z, _ = traj.q[-1]
+    return (x - DISC_R * n[0]) * down[0] + (z - DISC_R * n[2]) * down[2]
+
+
+def test_a_disc_rolls_down_a_slope_at_g_sin_over_one_plus_i_over_m_r2(disc):
+    """Rolling without slipping (stick at the wheel's lowest point): a = g sin(theta) / (1 + I / (m r^2)), its
+    angle turning by the distance over r; verify re-simulates the rolling."""
+    theta = 0.3
+    traj = om.solve(_disc_on_slope(disc, theta, 0.8, "stick"))
+    assert traj.success and om.verify(traj).ok
+    s = _down_slope(traj, theta)
+    assert s == pytest.approx(0.5 * G * math.sin(theta) / (1 + DISC_I / (DISC_M * DISC_R ** 2)), rel=1e-7)
+    assert abs(traj.q[-1, 2]) == pytest.approx(s / DISC_R, rel=1e-7)
+
+
+def test_a_disc_slips_where_friction_cannot_make_it_roll(disc):
+    """It rolls iff tan(theta) <= mu (1 + m r^2 / I) (= 3 mu here); beyond, sliding: the centre accelerates at
+    g (sin - mu cos) and the friction torque mu m g cos(theta) r spins it up at that over I."""
+    theta, mu = 0.6, 0.1
+    assert math.tan(theta) > mu * (1 + DISC_M * DISC_R ** 2 / DISC_I)
+    assert not om.solve(_disc_on_slope(disc, theta, mu, "stick")).success
+    traj = om.solve(_disc_on_slope(disc, theta, mu, P.Friction("slide", _slope(theta)[1])))
+    assert traj.success and om.verify(traj).ok
+    assert _down_slope(traj, theta) == pytest.approx(0.5 * G * (math.sin(theta) - mu * math.cos(theta)), rel=1e-7)
+    assert abs(traj.q[-1, 2]) == pytest.approx(0.5 * mu * DISC_M * G * math.cos(theta) * DISC_R / DISC_I, rel=1e-7)
+
+
+def test_a_negative_radius_is_refused():
+    with pytest.raises(ScheduleError, match=r"radius: expected a wheel radius >= 0 m; found -0.1"):
+        P.Contact("wheel", 0.0, radius=-0.1)

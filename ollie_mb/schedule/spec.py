@@ -119,13 +119,16 @@ class Point(_Strict):
     """A named model frame and the surface it touches: the plane ``normal . p = height`` (world frame; the
     default normal [0, 0, 1] makes ``height`` the ground's z, m); ``mu``, the friction coefficient between the
     point and the surface (needed for a phase's friction: stick or slide); ``facets``, the faces of the
-    pyramid standing for the friction cone where the point moves in two directions along the surface."""
+    pyramid standing for the friction cone where the point moves in two directions along the surface;
+    ``radius`` (m), a wheel's, when the frame is a wheel's centre (on the wheel's link): the contact is the
+    wheel's point nearest the surface, and sticking there is rolling without slipping."""
 
     frame: str
     height: Number = 0.0
     normal: tuple[Number, Number, Number] = (0.0, 0.0, 1.0)
     mu: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = None
     facets: Annotated[int, Field(ge=3, le=64)] = 8
+    radius: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
 
     @field_validator("normal")
     @classmethod

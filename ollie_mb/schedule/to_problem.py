@@ -34,7 +34,7 @@ def to_problem(schedule):
                          torque_speed=None if js.torque_speed is None else P.TorqueSpeed(js.torque_speed.stall, js.torque_speed.free_speed))
         for n, js in spec.joints.items()
     }
-    contacts = {n: P.Contact(p.frame, p.height, tuple(p.normal), p.mu, p.facets) for n, p in spec.points.items()}
+    contacts = {n: P.Contact(p.frame, p.height, tuple(p.normal), p.mu, p.facets, p.radius) for n, p in spec.points.items()}
     phases, events = [], []
     for ph in spec.phases:
         friction = {c: P.Friction(f) if isinstance(f, str) else P.Friction("slide", tuple(f.slide))

@@ -636,7 +636,12 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         tau = np.einsum("kij,kj->ki", M, A) + np.asarray(mapped(sym.b, K)(Q.T, V.T)).T
         for c in L.contacts:
             s = nlp.surfaces[c]
-            Jl = np.asarray(mapped(sym.jacobian(nlp.points[c]), K)(Q.T))[:3].reshape(3, K, nv)
+            J6 = np.asarray(mapped(sym.jacobian(nlp.points[c]), K)(Q.T)).reshape(6, K, nv)
+            Jl = J6[:3]
+            if s.radius:  # a wheel: the touching point's Jacobian, J_lin - [rho]x J_ang
+                from ..transcription.surfaces import skew
+
+                Jl = Jl - np.einsum("ij,jkn->ikn", skew(s.offset), J6[3:])
             fw = s.normal[:, None] * np.asarray(d["forces"][c][sl])[None, :]  # 3 x K: the world force
             if c in d["tangential"]:
                 fw = fw + s.tangents @ d["tangential"][c][sl].T
@@ -656,6 +661,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
             rec = impact_record(sym, model, d["q"][k], d["v"][k - 1], d["v"][k], nlp.points, tr.touchdown.touchdown,
                                 tr.stay, imp, tr.actuators, problem,
                                 normals={p: s.normal for p, s in nlp.surfaces.items()},
+                                offsets={p: s.offset for p, s in nlp.surfaces.items() if s.radius},
                                 tangential=_impact_tangential(nlp, tr, x, imp))
             item.update(actuators=rec["actuators"], contacts=rec["contacts"], unexplained_work_J=rec["unexplained_work_J"])
         if tr.liftoffs:

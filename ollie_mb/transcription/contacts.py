@@ -56,7 +56,7 @@ def contact_rows(lay, G, L, k: int) -> None:
             # zero normal acceleration: every knot for the trapezoidal rule (the
             # phase starts on the ground at rest along the normal); the last knot
             # for Euler, whose position rows leave that knot's force undetermined
-            az = lay.surfaces[c].along_normal(sym.jacobian(frame)(q) @ a + sym.drift(frame)(q, v))
+            az = lay.surfaces[c].along_normal(lay.point_acceleration(c, q, v, a))
             G.add(az, f"phase {L.name}, knot {local}: contact {c} does not accelerate off the ground")
         if lay.friction(L, c).law != "frictionless":
             friction_rows(lay, G, L, c, k)
@@ -93,17 +93,17 @@ def friction_rows(lay, G, L, c: str, k: int) -> None:
             raise ScheduleError(f"{_source(lay)}: phase {L.name}: friction.{c}: slide is transcribed where the point "
                                 f"moves along one direction of its surface (a planar model); here it moves along {m}")
         d = s.slide_direction(fr.direction)
-        vt = sum(float(d[i]) * (sym.jacobian(frame)(q) @ v)[i] for i in range(3) if d[i] != 0.0)
+        vt = sum(float(d[i]) * (lay.point_jacobian(c, q) @ v)[i] for i in range(3) if d[i] != 0.0)
         G.add(vt, f"{where} slides along {list(np.round(d, 6))}", 0.0, np.inf)
         return
     if not m:
         return
-    acc = s.along_tangents(sym.jacobian(frame)(q) @ a + sym.drift(frame)(q, v))
+    acc = s.along_tangents(lay.point_acceleration(c, q, v, a))
     G.add(acc, [f"{where} does not accelerate along the surface (tangent {i})" for i in range(m)])
     rows, n = cone_rows(s, lay.F[k][c], lay.Ft[k][c])
     G.add(rows, [f"{where}: force inside its friction cone (face {i})" for i in range(n)], -np.inf, 0.0)
     if local == 0 and not _stuck_before(lay, L, c):
-        vt = s.along_tangents(sym.jacobian(frame)(q) @ v)
+        vt = s.along_tangents(lay.point_jacobian(c, q) @ v)
         if k == 0:
             for i in range(m):
                 _row_or_check(lay, G, L, c, 0, ("velocity", f"at rest along the surface (tangent {i})", vt[i], "m/s"),

@@ -54,7 +54,7 @@ def contact_generalized_force(lay, L, k: int, q) -> ca.SX:
     tau = generalized_force(lay.sym, q, [lay.points[c] for c in plain], [lay.F[k][c] * lay.W for c in plain])
     for c in L.contacts:
         if c not in plain:
-            J = lay.sym.jacobian(lay.points[c])(q)[:3, :]
+            J = lay.point_jacobian(c, q)
             tau += J.T @ (lay.contact_force(L, c, k) * lay.W)
     return tau
 

@@ -125,7 +125,7 @@ def impact_friction(lay, G, L, tr, pts: list[str], q, v_plus, imp, where: str) -
     tr.tangential_idx = {}
     for i, c in enumerate(pts):
         s, fr = lay.surfaces[c], lay.friction(L, c)
-        J = sym.jacobian(lay.points[c])(q)[:3, :]
+        J = lay.point_jacobian(c, q)
         m = s.tangents.shape[1]
         if fr.law == "stick" and m:
             Pt, tr.tangential_idx[c] = lay.V.add(f"tangential impulse[{L.name}][{c}]", m)

@@ -39,6 +39,12 @@ class Surface:
     vertical: bool
     mu: float | None
     facets: int
+    radius: float = 0.0
+
+    @property
+    def offset(self) -> np.ndarray:
+        """From the contact's frame to the touching point (world, m): ``-radius n`` (zero for a point)."""
+        return -self.radius * self.normal
 
     def along_normal(self, vec3):
         """``n . vec3`` of a 3-vector expression (its z entry for the horizontal ground: the same graph as
@@ -66,8 +72,8 @@ def surfaces(problem) -> dict[str, Surface]:
         n = np.asarray(c.normal, float)
         T = _tangent_basis(n)
         if c.mu is not None:  # only a contact that can take friction needs its tangents
-            T = T[:, _moving(model, c.frame, T)]
-        out[name] = Surface(n, float(c.height), T, c.vertical, c.mu, c.facets)
+            T = T[:, _moving(model, c.frame, T, -float(c.radius) * n)]
+        out[name] = Surface(n, float(c.height), T, c.vertical, c.mu, c.facets, float(c.radius))
     return out
 
 
@@ -83,8 +89,9 @@ def _tangent_basis(n: np.ndarray) -> np.ndarray:
     raise ValueError(f"no tangent basis for the normal {n}")
 
 
-def _moving(model, frame: str, T: np.ndarray) -> list[int]:
-    """Columns of ``T`` along which the joints move the origin of ``frame`` (at three random configurations)."""
+def _moving(model, frame: str, T: np.ndarray, offset=np.zeros(3)) -> list[int]:
+    """Columns of ``T`` along which the joints move the point ``offset`` (world) from the origin of ``frame``
+    (a wheel's material point at the contact), at three random configurations."""
     import pinocchio as pin
 
     m = model.pinocchio
@@ -96,9 +103,32 @@ def _moving(model, frame: str, T: np.ndarray) -> list[int]:
         q = pin.integrate(m, pin.neutral(m), rng.uniform(-1.0, 1.0, m.nv))
         pin.computeJointJacobians(m, d, q)
         pin.updateFramePlacements(m, d)
-        J = np.reshape(pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED), (6, m.nv))[:3]
+        J6 = np.reshape(pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED), (6, m.nv))
+        J = J6[:3] - skew(offset) @ J6[3:]
         keep |= {i for i in range(T.shape[1]) if np.linalg.norm(T[:, i] @ J) > TANGENT_TOL}
     return sorted(keep)
+
+
+def skew(r) -> np.ndarray:
+    """The matrix of ``r x`` (3 x 3)."""
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+def point_jacobian(s: Surface, J6):
+    """The touching point's linear Jacobian (3 x nv) from its frame's ``J6`` (LOCAL_WORLD_ALIGNED, linear rows
+    first): the frame's for a point; for a wheel, ``J_lin - [rho]x J_ang`` (``rho = -radius n``: the velocity
+    of the wheel's material point at the contact, ``v_c + omega x rho``, zero when it rolls)."""
+    if s.radius == 0:
+        return J6[:3, :]
+    return J6[:3, :] - ca.DM(skew(s.offset)) @ J6[3:, :]
+
+
+def point_drift(s: Surface, d6):
+    """The touching point's acceleration at zero joint acceleration (3): ``a_c + alpha x rho`` at zero ``a``
+    (``rho`` is constant in the world while the wheel rolls on a plane, so its derivative adds nothing)."""
+    if s.radius == 0:
+        return d6[:3]
+    return d6[:3] - ca.DM(skew(s.offset)) @ d6[3:]
 
 
 def force_world(s: Surface, friction, f_n, f_t=None):

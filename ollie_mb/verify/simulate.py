@@ -129,14 +129,34 @@ class _Dynamics:
             i += r
         return out
 
+    def offset(self, point: str) -> np.ndarray:
+        """From the point's frame to where it touches (world, m): ``-radius n`` for a wheel, else zero."""
+        s = self.surfaces.get(point)
+        return np.zeros(3) if s is None or not s.radius else -s.radius * np.asarray(s.normal, float)
+
+    def _touching(self, point: str, J6, g6=None):
+        """The touching point's linear Jacobian (and classical acceleration at zero joint acceleration) from its
+        frame's 6 x nv Jacobian (and 6-vector): the frame's for a point, ``J_lin - [rho]x J_ang`` for a wheel."""
+        from ..transcription.surfaces import skew
+
+        rho = self.offset(point)
+        if not rho.any():
+            return (J6[:3], None if g6 is None else g6[:3])
+        S = skew(rho)
+        return (J6[:3] - S @ J6[3:], None if g6 is None else g6[:3] - S @ g6[3:])
+
     def _linear(self, q, keys, update=True):
-        """The points' world linear Jacobians (len x 3 x nv)."""
+        """The touching points' world linear Jacobians (len x 3 x nv)."""
         pin = self.pin
         if update:
             pin.computeJointJacobians(self.m, self.d, q)
             pin.updateFramePlacements(self.m, self.d)
-        return [np.reshape(pin.getFrameJacobian(self.m, self.d, self.fid[self.point_of(k)], pin.LOCAL_WORLD_ALIGNED),
-                           (6, self.nv))[:3] for k in keys]
+        out = []
+        for k in keys:
+            p = self.point_of(k)
+            J6 = np.reshape(pin.getFrameJacobian(self.m, self.d, self.fid[p], pin.LOCAL_WORLD_ALIGNED), (6, self.nv))
+            out.append(self._touching(p, J6)[0])
+        return out
 
     def constraint_rows(self, q, keys):
         """``C^T J`` of every key, stacked (sum of r x nv)."""
@@ -166,7 +186,8 @@ class _Dynamics:
             p = self.point_of(p)
             t = self.d.oMf[self.fid[p]].translation
             n = self.normal(p)
-            out.append(t[2] if p not in self.surfaces or self.surfaces[p].vertical else float(n @ t))
+            out.append(t[2] if p not in self.surfaces or self.surfaces[p].vertical
+                       else float(n @ t) - self.surfaces[p].radius)
         return np.array(out)
 
     def _layout(self, contacts):
@@ -179,6 +200,7 @@ class _Dynamics:
             r = sum(self.rows(k) for k in key)
             plain = all(len(k.split("|")) == 1 and (k not in self.surfaces or self.surfaces[k].vertical) for k in key)
             lay = {"fids": [self.fid[self.point_of(p)] for p in contacts], "plain": plain, "r": r,
+                   "pts": [self.point_of(p) for p in contacts],
                    "C": [self.dirs(k)[1] for k in key], "F": [self.dirs(k)[2] for k in key],
                    "ff": np.array([[up(i, j) for j in f] for i in f], dtype=int).reshape(len(f), len(f)),
                    "fc": np.array([[up(i, j) for j in c] for i in f], dtype=int).reshape(len(f), len(c)),
@@ -224,8 +246,13 @@ class _Dynamics:
         elif nc:  # tilted surfaces, friction: C^T J holds, F^T J pushes (see the class docstring)
             pin.updateFramePlacements(m, d)
             frame = pin.LOCAL_WORLD_ALIGNED
-            Jl = [np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, self.nv))[:3] for fid in lay["fids"]]
-            gam = [np.asarray(pin.getFrameClassicalAcceleration(m, d, fid, frame).linear) for fid in lay["fids"]]
+            Jl, gam = [], []
+            for p, fid in zip(lay["pts"], lay["fids"]):
+                acc = pin.getFrameClassicalAcceleration(m, d, fid, frame)
+                Jp, gp = self._touching(p, np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, self.nv)),
+                                        np.concatenate([np.asarray(acc.linear), np.asarray(acc.angular)]))
+                Jl.append(Jp)
+                gam.append(gp)
             Jc = np.vstack([C.T @ Jk for C, Jk in zip(lay["C"], Jl)])
             J = np.vstack([F.T @ Jk for F, Jk in zip(lay["F"], Jl)])
             gamma = np.concatenate([C.T @ g for C, g in zip(lay["C"], gam)])
@@ -275,11 +302,13 @@ class _Dynamics:
                         gamma[k, i] = pin.getFrameClassicalAcceleration(m, d, fid, frame).linear[2]
                 else:
                     i = 0
-                    for fid, C, F in zip(fids, lay["C"], lay["F"]):
-                        Jl = np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, nv))[:3]
+                    for p, fid, C, F in zip(lay["pts"], fids, lay["C"], lay["F"]):
+                        acc = pin.getFrameClassicalAcceleration(m, d, fid, frame)
+                        Jl, gl = self._touching(p, np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, nv)),
+                                                np.concatenate([np.asarray(acc.linear), np.asarray(acc.angular)]))
                         r = C.shape[1]
                         J[k, i:i + r], Jc[k, i:i + r] = F.T @ Jl, C.T @ Jl
-                        gamma[k, i:i + r] = C.T @ np.asarray(pin.getFrameClassicalAcceleration(m, d, fid, frame).linear)
+                        gamma[k, i:i + r] = C.T @ gl
                         i += r
         M = self._symmetric(M)  # Pinocchio fills the upper triangle
         K = np.zeros((N, nf + nc, nf + nc))
