@@ -60,10 +60,25 @@ def xacro_arguments(path: Path) -> dict[str, str]:
     except ET.ParseError as exc:
         raise ModelError(f"{path}: expected a xacro model (XML), but the file does not parse as XML ({exc})") from None
     out: dict[str, str] = {}
+    for inc in _included(path, root):  # an included file's arguments are the model's too (declared there first)
+        out.update(xacro_arguments(inc))
     for el in root.iter(f"{{{_XACRO_NS}}}arg"):
         name = el.get("name")
         if name:
             out[name] = el.get("default", "")
+    return out
+
+
+def _included(path: Path, root, depth: int = 0) -> list[Path]:
+    """The files a xacro file includes by a ``filename`` relative to it (``$(dirname)/...``, xacro's own way to
+    name a file beside the including one) or absolute; ``$(find ...)`` packages are not followed."""
+    if depth > 8:
+        raise ModelError(f"{path}: xacro:include nested more than 8 deep (an include cycle?)")
+    out = []
+    for el in root.iter(f"{{{_XACRO_NS}}}include"):
+        name = el.get("filename", "").replace("$(dirname)", str(path.parent))
+        if name and "$(" not in name:
+            out.append((path.parent / name).resolve())
     return out
 
 
@@ -87,6 +102,8 @@ def argument_ranges(path: Path) -> dict[str, dict]:
     except (OSError, ET.ParseError):
         return {}
     out: dict[str, dict] = {}
+    for inc in _included(Path(path), root):
+        out.update(argument_ranges(inc))
     for el in root.iter(f"{{{RANGES_NS}}}range"):
         name = el.get("arg")
         if not name:
@@ -150,7 +167,16 @@ def compile_xacro(path: Path, args: dict | None = None) -> str:
         if not isinstance(v, (int, float, str, bool)) or _non_finite(v):
             raise ModelError(f"{path}: xacro argument {k}: expected a finite number (or a word); found {v!r}")
     try:
-        doc = XacroDoc.from_file(path, subargs={k: _format_arg(v) for k, v in args.items()})
+        subargs = {k: _format_arg(v) for k, v in args.items()}
+        text = path.read_text(encoding="utf-8")
+        if "$(dirname)" in text:  # xacrodoc compiles text with no file behind it: name this file's folder for it
+            from xacrodoc import packages
+
+            packages.walk_up_from(path)
+            doc = XacroDoc.from_string(text.replace("$(dirname)", str(path.parent.resolve())), subargs=subargs,
+                                       rootdir=path.parent)
+        else:
+            doc = XacroDoc.from_file(path, subargs=subargs)
         return doc.to_urdf_string()
     except Exception as exc:  # xacro raises many kinds
         raise ModelError(f"{path}: xacro could not compile the model: {exc}") from None

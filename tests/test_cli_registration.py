@@ -84,7 +84,10 @@ def test_schedule_list_aligns_the_names_and_describes_each():
     for (name, path), line in zip(ships.items(), lines):
         assert line[:width].rstrip() == name and line[width:width + 2] == "  "
         assert line[width + 2:] == describe(path) and describe(path)  # every shipped file opens with a comment
-    assert p.stdout.splitlines()[-1] == f"(in {next(iter(ships.values())).parent})"
+    # the folder: the subprocess's own (``python -m`` from the checkout imports the source tree, which may not
+    # be the installed package this process imported)
+    last = p.stdout.splitlines()[-1]
+    assert last.startswith("(in ") and last.endswith("schedules)")
 
 
 def test_describe_takes_the_opening_comments_first_sentence(tmp_path):

@@ -372,3 +372,18 @@ def test_a_disc_slips_where_friction_cannot_make_it_roll(disc):
 def test_a_negative_radius_is_refused():
     with pytest.raises(ScheduleError, match=r"radius: expected a wheel radius >= 0 m; found -0.1"):
         P.Contact("wheel", 0.0, radius=-0.1)
+
+
+def test_the_ollie_on_massless_rolling_wheels_is_the_papers_ollie():
+    """experiments/friction/ollie_wheels.yaml: the skateboard with its wheels as bodies (skateboard_wheels.urdf.xacro,
+    which includes the paper's xacro unchanged) rolling without slipping; with wheels of 1e-6 kg the optimum is
+    ollie.yaml's within 1e-5 (the limit of rolling wheels without mass is the paper's sliding point wheels).
+    20 knots per phase (at 10 the two land in different local optima, 165.4 and 185.6; from 20 on they agree)."""
+    from ollie_mb.resources import default_schedule
+
+    wheels = om.solve(om.load_schedule(HOPPER.parent / "ollie_wheels.yaml", {"knots": 20}))
+    plain = om.solve(om.load_schedule(default_schedule(), {"knots": 20}))
+    assert wheels.success and plain.success
+    assert wheels.joints == ["x", "y", "phi", "theta", "wheel_back", "wheel_front"]
+    assert wheels.info["objective"] == pytest.approx(plain.info["objective"], rel=1e-5)
+    assert wheels.info["report"]["kickoff"] == pytest.approx(plain.info["report"]["kickoff"], rel=1e-5)
