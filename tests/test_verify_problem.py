@@ -124,3 +124,25 @@ def test_a_folder_is_verified_through_its_recorded_schedule(hop, tmp_path):
     mem, disk = om.verify(traj), om.verify(back)
     assert mem.ok, mem.problems
     assert disk.to_json() == mem.to_json()
+
+
+def test_a_duration_on_its_bound_is_judged_by_the_sum_of_its_steps_tolerances(tmp_path):
+    """Each of a phase's K - 1 steps may exceed its bound by the bounds' tolerance (1e-6 s); their sum, the
+    duration, by K - 1 times that: a correct optimum over 150 knots was rejected by a 1e-6 s duration check."""
+    import dataclasses
+
+    import ollie_mb as om
+    from tiny_problem import hop_problem, hopper_model
+
+    prob = hop_problem(hopper_model(tmp_path), knots=6)
+    traj = om.solve(prob)
+    assert traj.success and om.verify(traj).ok
+    sl = traj.phase_slice("stand")
+    K = sl.stop - sl.start
+    dur = float(traj.t[sl.stop - 1] - traj.t[sl.start])
+    # the same plan judged against a bound its duration exceeds by 0.5 (then 2) x 1e-6 s per step
+    for per_step, ok in ((0.5e-6, True), (2e-6, False)):
+        tight = dur - per_step * (K - 1)
+        phases = tuple(dataclasses.replace(ph, duration=(0.0, tight)) if ph.name == "stand" else ph for ph in prob.phases)
+        rep = om.verify(traj, prob.replace(phases=phases))
+        assert ("duration" not in rep.verdict) == ok, rep.verdict

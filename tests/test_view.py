@@ -342,3 +342,16 @@ def test_cli_bad_input_exits_2(args, words, folder, tmp_path, capsys):
     for w in words:
         assert w in err
     assert not os.path.exists(tmp_path / "o.html")
+
+
+def test_view_draws_a_codesign_of_a_plain_urdf(tmp_path, capsys):
+    """A plain URDF's design variables are numbers in the file: view once refused the folder ("a plain URDF takes
+    no arguments, got: m2") that verify and track accept."""
+    from conftest import run_cli
+    from test_design import _pendulum_schedule
+
+    path = _pendulum_schedule(tmp_path, "[{term: effort}]", 'design:\n  m2: {urdf: "link link2 mass", bounds: [0.2, 2.0]}\n')
+    rc, out, err = run_cli(capsys, "solve", "--schedule", str(path), "--out", str(tmp_path / "o"), "--no-plot", "--no-verify")
+    assert rc == 0, out + err
+    rc, out, err = run_cli(capsys, "view", str(tmp_path / "o"), "--html", str(tmp_path / "v.html"))
+    assert rc == 0 and (tmp_path / "v.html").stat().st_size > 10_000, out + err

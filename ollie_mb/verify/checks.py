@@ -253,10 +253,14 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                                     f"[{rng[0]:.6g}, {rng[1]:.6g}] by {over[worst]:.3g}")
         dur = item["duration_s"]
         if ph.duration is not None:
+            # the NLP bounds each of the phase's K - 1 steps, each within the bounds' tolerance: their sum, the
+            # duration, may be off by K - 1 times it (150 steps a hair over 1 s / 150 each are a correct optimum)
+            dtol = btol * max(1, len(ks) - 1)
             over = max(ph.duration[0] - dur, dur - ph.duration[1])
-            if over > btol:
+            if over > dtol:
                 viol.append(float(over))
-                problems.append(f"{where}: duration {dur:.6g} s outside [{ph.duration[0]:g}, {ph.duration[1]:g}] s")
+                problems.append(f"{where}: duration {dur:.9g} s outside [{ph.duration[0]:g}, {ph.duration[1]:g}] s by "
+                                f"{over:.3g} s (tol {dtol:.3g} s: {btol:g} per step)")
         steps = np.diff(traj.t[ks])
         if len(steps) and np.ptp(steps) > 1e-9 * max(1.0, float(np.max(steps))):
             problems.append(f"{where}: time steps are not uniform (from {np.min(steps):.6g} to {np.max(steps):.6g} s)")

@@ -506,7 +506,17 @@ def _model_for(traj, schedule, cache: dict):
         raise InputError(f"the model file the trajectory was solved on is gone: {path}")
     key = (str(found), repr(sorted(args.items())))
     if key not in cache:
-        cache[key] = load_model(found, args)
+        from ..model import is_xacro
+
+        design = (traj.info.get("design") or {}).get("values")
+        if design and not is_xacro(found):
+            # a plain URDF's design variables are numbers in the file, not arguments: the model as the schedule
+            # that solved it loads it, at the solution's design (as verify and track do)
+            from ..verify.source import schedule_of
+
+            cache[key] = schedule_of(traj).model.at_design(design)
+        else:
+            cache[key] = load_model(found, args)
     return cache[key]
 
 
