@@ -26,13 +26,26 @@ def _mpl():
 
 
 def shade_phases(ax, traj, label: bool = False) -> None:
-    """Shade each phase's time span; name them along the top when ``label``."""
+    """Shade each phase's time span; name them along the top when ``label``, a name that would overlap the one
+    before it raised by a line (a short phase beside a long name)."""
+    ends: list[float] = []  # per line of labels: where its last label ends (display units)
+    renderer = None
     for i, name in enumerate(traj.phase_names):
         sl = traj.phase_slice(name)
         t0, t1 = traj.t[sl.start], traj.t[sl.stop - 1]
         ax.axvspan(t0, t1, color=_PHASE_COLOURS[i % len(_PHASE_COLOURS)], zorder=0, lw=0)
         if label:
-            ax.text(0.5 * (t0 + t1), 1.02, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=7)
+            if renderer is None:
+                ax.set_xlim(traj.t[0], traj.t[-1]) if ax.get_autoscalex_on() else None
+                renderer = ax.figure.canvas.get_renderer()
+            txt = ax.text(0.5 * (t0 + t1), 1.02, name, transform=ax.get_xaxis_transform(), ha="center",
+                          va="bottom", fontsize=7)
+            box = txt.get_window_extent(renderer)
+            line = next((j for j, e in enumerate(ends) if box.x0 > e + 2), len(ends))
+            if line == len(ends):
+                ends.append(-float("inf"))
+            ends[line] = box.x1
+            txt.set_y(1.02 + 0.1 * line)
 
 
 def joint_units(model, joints) -> dict[str, tuple[str, str]]:

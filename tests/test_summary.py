@@ -82,3 +82,28 @@ def test_the_summary_gives_reported_times_in_the_order_they_happen():
             "figures": {"kickoff": {"unit": "s"}, "liftoff": {"unit": "s"}, "apex": {"unit": "m"}, "height2": {"unit": "m"}}}
     names = [x.split()[0] for x in summary_lines(SimpleNamespace(info=info))]
     assert [n for n in names if n in info["report"]] == ["apex", "liftoff", "kickoff", "height2"]
+
+
+def test_phase_names_that_would_overlap_are_raised_a_line():
+    """trajectory.png named each phase at its span's centre on one line: a 0.01 s phase beside a long name
+    overlapped it (issue 29)."""
+    import numpy as np
+
+    from ollie_mb.plots import _mpl, shade_phases
+
+    plt = _mpl()
+    # the default ollie's phases (s): both_down 0.70, back_only 0.53, flight 0.37, front_only 0.36, both_down_end 0.01
+    spans = {"both_down": 0.70, "back_only": 0.53, "flight": 0.37, "front_only": 0.36, "both_down_end": 0.01}
+    names, t, t0 = [], [], 0.0
+    for n, d in spans.items():
+        names += [n] * 20
+        t = np.concatenate([t, np.linspace(t0, t0 + d, 20)])
+        t0 += d
+    traj = SimpleNamespace(t=t, phase_names=list(dict.fromkeys(names)),
+                           phase_slice=lambda n: slice(names.index(n), len(names) - names[::-1].index(n)))
+    fig, ax = plt.subplots(figsize=(8, 2))
+    shade_phases(ax, traj, label=True)
+    ys = {txt.get_text(): txt.get_position()[1] for txt in ax.texts}
+    plt.close(fig)
+    assert ys["both_down"] == ys["back_only"] == ys["flight"] == ys["front_only"]  # apart: one line
+    assert ys["both_down_end"] > ys["front_only"]  # 0.01 s beside front_only's name: raised

@@ -106,3 +106,26 @@ def test_unreachable_scheduler_is_bad_input(tmp_path, capsys, monkeypatch):
                            "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path / "s"), "--no-progress")
     assert rc == 2 and "cannot reach a Dask scheduler" in err and "Traceback" not in err
     assert not (tmp_path / "s").exists()
+
+
+def test_a_map_of_a_figure_on_its_bound_is_flat_and_its_axes_carry_units(tmp_path, monkeypatch):
+    """Issue 29: a map of a figure that is one value to solver precision (3e-7 s of IPOPT's noise) was drawn in
+    the full colour range with matplotlib's offset over the title, and its axes had no units."""
+    from types import SimpleNamespace
+
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.sweep import figures as F
+
+    sch = load_schedule(None, {"knots": 4})
+    items = [SimpleNamespace(point={"L": L, "w": w}, success=True,
+                             row={"report:kickoff": 1.0 + 3e-7 * ((i + j) % 2)})
+             for i, L in enumerate((0.45, 0.5)) for j, w in enumerate((0.14, 0.16))]
+    saved = {}
+    monkeypatch.setattr(F, "_save", lambda fig, plt, path: saved.setdefault("fig", fig) and path)
+    F._map(items, ["L", "w"], "kickoff", tmp_path, sch)
+    ax, cax = saved["fig"].axes[:2]
+    im = ax.images[0]
+    assert im.norm.vmax - im.norm.vmin >= 2.0  # the 3e-7 s spread is a sliver of the colour range
+    assert "the same at every solved point" in ax.get_title()
+    assert ax.get_xlabel() == "L (m)" and ax.get_ylabel() == "w (m)"
+    assert cax.yaxis.get_offset_text().get_text() == ""

@@ -70,6 +70,22 @@ def _what(sch, name: str) -> tuple[str, str]:
     return f"{name} ({f['description']})", f["unit"]
 
 
+FLAT_REL = 1e-6  # a mapped figure this close to one value everywhere is drawn flat (IPOPT's noise is not colour)
+
+
+def _axis_label(sch, name: str) -> str:
+    """A swept parameter's axis label with its unit: the schedule's ``figures`` declare it, else the xacro's
+    ``<ollie:range unit>`` (``L (m)``); the name alone when neither says."""
+    from ..model import argument_ranges, is_xacro
+    from ..schedule_report import figures_record
+
+    f = figures_record(sch.spec, sch.model).get(name) or {}
+    unit = f.get("unit") or ""
+    if not unit and is_xacro(sch.model.path):
+        unit = (argument_ranges(sch.model.path).get(name) or {}).get("unit", "")
+    return f"{name} ({unit})" if unit else name
+
+
 def _value(row, name):
     v = (row or {}).get(f"report:{name}")
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
@@ -107,11 +123,15 @@ def _map(items, params, name, out: Path, sch) -> Path | None:
         path.unlink(missing_ok=True)
         return None
     fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 3.0, 0.9 * len(ys) + 2.4))
-    im = ax.imshow(np.ma.masked_invalid(Z), origin="lower", cmap="viridis", aspect="auto")
+    lo, hi = np.nanmin(Z), np.nanmax(Z)
+    flat = hi - lo <= FLAT_REL * max(abs(hi), abs(lo), 1e-300)  # one value to solver precision: no colours of noise
+    norm = dict(vmin=lo - 1.0, vmax=hi + 1.0) if flat else {}
+    im = ax.imshow(np.ma.masked_invalid(Z), origin="lower", cmap="viridis", aspect="auto", **norm)
     what, unit = _what(sch, name)
     cb = fig.colorbar(im, ax=ax)
     cb.set_label(f"{name} ({unit})" if unit else name)
-    lo, hi = np.nanmin(Z), np.nanmax(Z)
+    cb.formatter.set_useOffset(False)  # values as they are, not an offset drawn over the title
+    cb.update_ticks()
     for i in range(len(ys)):
         for j in range(len(xs)):
             if failed[i, j]:
@@ -124,10 +144,12 @@ def _map(items, params, name, out: Path, sch) -> Path | None:
                         color="black" if bright else "white")
     ax.set_xticks(range(len(xs)), [format_value(v) for v in xs])
     ax.set_yticks(range(len(ys)), [format_value(v) for v in ys])
-    ax.set_xlabel(px)
-    ax.set_ylabel(py)
+    ax.set_xlabel(_axis_label(sch, px))
+    ax.set_ylabel(_axis_label(sch, py))
     n_fail = int(failed.sum())
     title = f"{sch.spec.name}: {what}"
+    if flat:
+        title += f"\nthe same at every solved point to {FLAT_REL:g} relative: {format_value(float(lo))} {unit}".rstrip()
     if n_fail:
         title += f"\n{n_fail} of {failed.size} point(s) not solved (hatched, x)"
     ax.set_title(title, fontsize=10)
@@ -154,9 +176,10 @@ def _report_line(items, params, name, out: Path, sch) -> Path | None:
         lo = min(v for _, v in ok)
         ax.plot(bad, [lo] * len(bad), "x", color="#b00020", ms=9, mew=2, label="not solved")
         ax.legend()
-    ax.set_xlabel(params[0] if one else "point (row of summary.csv)")
+    ax.set_xlabel(_axis_label(sch, params[0]) if one else "point (row of summary.csv)")
     what, unit = _what(sch, name)
     ax.set_ylabel(f"{name} ({unit})" if unit else name)
+    ax.ticklabel_format(axis="both", useOffset=False)
     ax.set_title(f"{sch.spec.name}: {what}", fontsize=10)
     ax.grid(alpha=0.3)
     fig.tight_layout()
