@@ -53,6 +53,9 @@ def test_a_solve_the_verification_rejects_exits_3(tmp_path, capsys):
     assert info["success"] is False and info["solver_success"] is True
     assert info["failure"].startswith("verification failed: FAIL")
     assert "REJECTED by the verification" in text and "verification rejects the result" in err
+    # what to change, in the schedule's words, before the way around the check
+    assert "more knots per phase (now 6 per phase)" in err and "transcription.contact_projection: true" in err
+    assert err.index("more knots per phase") < err.index("--no-verify")
     rc, _, _ = run_cli(capsys, "solve", "--set", "knots=6", "--out", str(out), "--no-plot", "--no-verify")
     info = json.loads((out / "solution.json").read_text())
     assert rc == 0 and info["success"] is True and "failure" not in info and "verify" not in info

@@ -112,8 +112,8 @@ def _solve_verify_write(args, sch, rule, out, warm, opts, t_start: float) -> int
         print(line)
     print(f"wrote {out}/" + ("" if traj.success else "  (marked failed: success false in solution.json)"))
     if rejected is not None:
-        print(f"ollie-mb: solved, but the verification rejects the result: {rejected}. The files are written, "
-              f"marked success: false (solver_success: true); --no-verify skips the check.", file=sys.stderr)
+        print(f"ollie-mb: solved, but the verification rejects the result: {rejected}. {_finer(traj)} The files "
+              f"are written, marked success: false (solver_success: true).", file=sys.stderr)
         return EXIT_VERIFY_FAILED
     if not traj.success:
         print(f"ollie-mb: not solved: {failure_text(traj.info, opts)}", file=sys.stderr)
@@ -142,6 +142,19 @@ def _prepare_out(out: Path) -> None:
             raise InputError(f"{out / name}: expected a file the solve may replace, found a folder") from None
         except OSError as exc:
             raise InputError(f"{out / name}: cannot replace an earlier result: {exc.strerror or exc}") from None
+
+
+def _finer(traj) -> str:
+    """What to change when the re-simulation rejects a solved plan: its grid's accuracy, in the schedule's
+    words (the knots per phase; for the trapezoidal rule the contact projection)."""
+    p = traj.problem
+    knots = sorted({ph.knots for ph in p.phases}) if p is not None else []
+    now = f" (now {', '.join(map(str, knots))} per phase)" if knots else ""
+    text = (f"The plan is not accurate enough for the re-simulation's tolerances: more knots per phase{now} "
+            f"usually bring it within them")
+    if p is not None and p.rule == "trapezoidal" and not p.contact_projection and not any(ph.friction for ph in p.phases):
+        text += ", and transcription.contact_projection: true keeps the contacts from drifting off the ground"
+    return text + "; --no-verify writes the plan unchecked."
 
 
 def add_command(subparsers, argv: list[str] | None = None) -> None:
