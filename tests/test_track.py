@@ -447,3 +447,34 @@ def test_a_point_that_starts_below_the_touch_tolerance_still_touches_down(tmp_pa
     assert hits[0]["approach"] == pytest.approx(-0.1, rel=1e-3)
     assert run.contacts_end == ("bottom",)
     assert run.x_end[0] - 0.05 == pytest.approx(-depth - TOUCH_MARGIN, abs=1e-11) and abs(run.x_end[1]) < 1e-9
+
+
+def test_monte_carlo_in_processes_is_the_same_as_in_one(coarse_ollie, tmp_path, capsys):
+    """track --runs N --jobs 2: the same runs (seeds, outcomes, deviations) as one process, in seed order; a
+    report that says when no run completed instead of a deviation of 0; tracking.png with units and the failed
+    runs drawn (issue 27)."""
+    import json
+
+    from conftest import run_cli
+    from ollie_mb.track import robustness as rb
+    from ollie_mb.track.lqr import tvlqr
+    from ollie_mb.track.plan import Plan
+
+    sch, traj = coarse_ollie
+    plan = Plan(traj, sch)
+    g = tvlqr(plan)
+    seen = []
+    one = rb.monte_carlo(plan, g, 3, seed=5, offset_position=0.01, offset_angle=0.02)
+    two = rb.monte_carlo(plan, g, 3, seed=5, jobs=2, progress=lambda done, r: seen.append(done),
+                         offset_position=0.01, offset_angle=0.02)
+    assert [r["seed"] for r in two] == [5, 6, 7] and sorted(seen) == [1, 2, 3]
+    assert [r["success"] for r in one] == [r["success"] for r in two]
+    assert all(a["worst_deviation"] == pytest.approx(b["worst_deviation"], rel=1e-9) for a, b in zip(one, two))
+    failed = [dict(r, success=False) for r in one]
+    assert rb.summary(failed)["worst_deviation_completed"] is None
+    folder = traj.write(tmp_path / "run")
+    rc, out, err = run_cli(capsys, "track", str(folder), "--runs", "2", "--jobs", "2", "--offset-position", "0.01",
+                           "--no-progress")
+    assert rc == 0, out + err
+    rep = json.loads((folder / "tracking.json").read_text())
+    assert rep["monte_carlo"]["closed loop"]["summary"]["jobs"] == 2 and "2 process(es)" in out

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from ..errors import InputError
@@ -75,6 +76,10 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
                    help=f"perturbed runs, at most {MAX_RUNS} (default 0: the unperturbed runs only)")
     m.add_argument("--seed", type=_count(0, 2**32 - 1 - MAX_RUNS, "(a seed)"), default=0,
                    help="first seed (default 0; run i uses seed + i)")
+    m.add_argument("--jobs", type=_count(1, 256, "processes"), default=1, metavar="N",
+                   help="perturbed runs in N processes at once (default 1); the results do not depend on it")
+    m.add_argument("--progress", action=argparse.BooleanOptionalAction, default=sys.stderr.isatty(),
+                   help="a progress bar of the runs on standard error: done, completed, failed (default: on a terminal)")
     m.add_argument("--offset-position", type=_pos, default=0.01, metavar="M", help="initial offsets of lengths, uniform in +-M (default 0.01)")
     m.add_argument("--offset-angle", type=_pos, default=0.02, metavar="RAD", help="initial offsets of angles, uniform in +-RAD (default 0.02)")
     m.add_argument("--vary", type=_vary, action="append", metavar="NAME=FRAC",
@@ -115,6 +120,33 @@ def _reference_line(plan):
     return (f"reference: the model's motion near the plan (verify's re-simulation per phase: {how}); from the plan's "
             f"knots at most {pos}; {vel}; largest jump at a transition (through the impact law) {jump:.3g} "
             f"(mm, mrad, /s)")
+
+
+class _bar:
+    """A progress line on standard error while the runs go: done / completed / failed (tqdm's bar); a callable
+    ``(done, result)`` for :func:`~ollie_mb.track.robustness.monte_carlo`, or None when not wanted."""
+
+    def __new__(cls, total: int, name: str, enabled: bool):
+        if not enabled:
+            return None
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            return None
+        self = super().__new__(cls)
+        self.tq = tqdm(total=total, desc=f"track {name}", unit="run", file=sys.stderr, dynamic_ncols=True,
+                       mininterval=0.5)
+        self.ok = self.failed = 0
+        return self
+
+    def __call__(self, done: int, res: dict) -> None:
+        self.ok += bool(res.get("success"))
+        self.failed += not res.get("success")
+        self.tq.set_postfix_str(f"{self.ok} completed, {self.failed} failed", refresh=False)
+        self.tq.update(done - self.tq.n)
+
+    def close(self) -> None:
+        self.tq.close()
 
 
 def _units(plan):
@@ -173,17 +205,26 @@ def cmd_track(args) -> int:
         modes = [("closed loop", gains)] + ([("open loop", None)] if args.open_loop else [])
         for name, g in modes:
             t1 = time.perf_counter()
-            results[name] = rb.monte_carlo(plan, g, args.runs, seed=args.seed, rtol=args.rtol, hold=args.hold,
-                                           servo=args.servo, **sizes)
+            bar = _bar(args.runs, name, args.progress)
+            try:
+                results[name] = rb.monte_carlo(plan, g, args.runs, seed=args.seed, rtol=args.rtol, hold=args.hold,
+                                               servo=args.servo, jobs=args.jobs, progress=bar, **sizes)
+            finally:
+                if bar is not None:
+                    bar.close()
             s = rb.summary(results[name])
             s["wall_s"] = time.perf_counter() - t1
             s["sizes"] = sizes
+            s["jobs"] = args.jobs
             report["monte_carlo"][name] = {"summary": s, "runs": results[name]}
-            dev = ", ".join(f"{j} {v:.3g}" for j, v in s["worst_deviation_completed"].items())
+            if s["worst_deviation_completed"] is None:
+                dev = "none: no run completed"
+            else:
+                dev = ", ".join(f"{j} {v:.3g}" for j, v in s["worst_deviation_completed"].items()) + " (mm / mrad)"
             print(f"{name}: {s['completed']} of {s['runs']} runs complete the trick ({100 * s['fraction']:.0f} %); apex "
                   f"{s['apex_min'] if s['apex_min'] is None else round(s['apex_min'], 4)} .. "
                   f"{s['apex_max'] if s['apex_max'] is None else round(s['apex_max'], 4)} m; worst deviation of the completed "
-                  f"runs {dev} (mm / mrad) [{s['wall_s']:.0f} s]")
+                  f"runs {dev} [{s['wall_s']:.0f} s, {args.jobs} process(es)]")
         if "closed loop" in results:
             shown += [(f"seed {r['seed']}", r) for r in results["closed loop"]]
     clean = _jsonable({k: v for k, v in report.items()})
@@ -197,8 +238,7 @@ def cmd_track(args) -> int:
 
     atomic_write(Path(args.folder) / "tracking.json", json.dumps(strip(_jsonable(report)), indent=2) + "\n")
     plot_runs = [r for _, r in shown if _ != "unperturbed open loop"] if results else [r for _, r in shown]
-    rb.plot(plan, plot_runs, Path(args.folder) / "tracking.png", title=f"{args.folder}: plan (black), runs "
-            "(green completed, red not)")
+    rb.plot(plan, plot_runs, Path(args.folder) / "tracking.png", title=f"{args.folder}: the plan and its runs")
     print(f"wrote {Path(args.folder) / 'tracking.json'}, {Path(args.folder) / 'tracking.png'}")
     del clean
     if args.html:

@@ -141,22 +141,61 @@ def deviation_at_knots(plan, run) -> dict:
 
 
 def monte_carlo(plan, gains, runs: int, seed: int = 0, rtol: float = 1e-7, hold="hold", progress=None, servo=False,
-                **sizes) -> list:
-    """``runs`` seeded perturbed runs (seeds ``seed .. seed + runs - 1``); ``sizes`` as :func:`draw`; ``servo`` as
-    :func:`~ollie_mb.track.simulate.simulate`."""
-    out = []
-    for i in range(runs):
-        rng = np.random.default_rng(seed + i)
-        pert = draw(plan, rng, seed + i, **sizes)
-        run = simulate(plan, gains, pert, rtol=rtol, atol=rtol * 1e-2, hold=hold, servo=servo)
-        res = evaluate(plan, run)
-        res["seed"] = seed + i
-        res["perturbation"] = {"offset": pert.offset.tolist(), "model_args": pert.model_args, "ground": pert.ground,
-                               "effort_noise": pert.effort_noise}
-        out.append(res)
-        if progress:
-            progress(i, res)
+                jobs: int = 1, **sizes) -> list:
+    """``runs`` seeded perturbed runs (seeds ``seed .. seed + runs - 1``), in seed order; ``sizes`` as :func:`draw`;
+    ``servo`` as :func:`~ollie_mb.track.simulate.simulate`.  ``jobs`` > 1: that many processes (forked from this
+    one, so that the plan and the gains are theirs without pickling; ended before this returns, also on an
+    error or Ctrl-C).  ``progress(done, result)`` after each run, in the order they end."""
+    args = (plan, gains, seed, rtol, hold, servo, sizes)
+    if jobs <= 1 or runs <= 1:
+        out = []
+        for i in range(runs):
+            out.append(_one_run(args, i))
+            if progress:
+                progress(i + 1, out[-1])
+        return out
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    global _SHARED_RUN
+    _SHARED_RUN = args
+    pool = ProcessPoolExecutor(max_workers=min(jobs, runs), mp_context=mp.get_context("fork"))
+    out: list = [None] * runs
+    try:
+        futures = {pool.submit(_forked_run, i): i for i in range(runs)}
+        for done, fut in enumerate(as_completed(futures), start=1):
+            out[futures[fut]] = fut.result()
+            if progress:
+                progress(done, out[futures[fut]])
+    except BaseException:
+        for p in list(getattr(pool, "_processes", {}).values()):
+            p.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    finally:
+        _SHARED_RUN = None
+    pool.shutdown(wait=True)
     return out
+
+
+_SHARED_RUN = None  # (plan, gains, seed, rtol, hold, servo, sizes) of the running Monte Carlo, for forked workers
+
+
+def _forked_run(i: int) -> dict:
+    return _one_run(_SHARED_RUN, i)
+
+
+def _one_run(args, i: int) -> dict:
+    """Run ``i`` of a Monte Carlo (its seed ``seed + i``)."""
+    plan, gains, seed, rtol, hold, servo, sizes = args
+    rng = np.random.default_rng(seed + i)
+    pert = draw(plan, rng, seed + i, **sizes)
+    run = simulate(plan, gains, pert, rtol=rtol, atol=rtol * 1e-2, hold=hold, servo=servo)
+    res = evaluate(plan, run)
+    res["seed"] = seed + i
+    res["perturbation"] = {"offset": pert.offset.tolist(), "model_args": pert.model_args, "ground": pert.ground,
+                           "effort_noise": pert.effort_noise}
+    return res
 
 
 def summary(results: list) -> dict:
@@ -168,25 +207,38 @@ def summary(results: list) -> dict:
             worst[j] = max(worst.get(j, 0.0), v)
     return {"runs": len(results), "completed": len(ok), "fraction": len(ok) / max(1, len(results)),
             "apex_min": min(apex) if apex else None, "apex_max": max(apex) if apex else None,
-            "worst_deviation": worst, "worst_deviation_completed": {
-                j: max((r["worst_deviation"][j] for r in ok), default=0.0) for j in worst}}
+            "worst_deviation": worst,
+            # None when no run completed: a deviation of runs that do not exist is not zero
+            "worst_deviation_completed": {j: max(r["worst_deviation"][j] for r in ok) for j in worst} if ok else None}
 
 
 def plot(plan, results: list, path, title: str = "") -> None:
-    """Each joint against time: the plan (black) and the runs (green completed, red not)."""
+    """Each joint against time (m or rad): the plan (black) and the runs (green completed, red not, drawn over
+    the completed ones so that a failure is never hidden), with a legend of the counts."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..verify.simulate import _joint_units
+
+    units = ["m" if u == "mm" else "rad" for u in _joint_units(plan.schedule.model.pinocchio)]
     n = plan.n
+    n_ok = sum(bool(r["success"]) for r in results)
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.0 * n), sharex=True)
     for j, ax in enumerate(np.atleast_1d(axes)):
-        for r in results:
-            ax.plot(r["_t"], r["_X"][:, j], color="tab:green" if r["success"] else "tab:red", lw=0.6, alpha=0.5)
-        ax.plot(plan.traj.t, plan.X_plan[:, j], color="k", lw=1.5)
-        ax.set_ylabel(plan.names[j])
-    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+        for ok, colour, z in ((True, "tab:green", 2), (False, "tab:red", 3)):
+            for r in results:
+                if bool(r["success"]) == ok:
+                    ax.plot(r["_t"], r["_X"][:, j], color=colour, lw=0.6, alpha=0.6, zorder=z)
+        ax.plot(plan.traj.t, plan.X_plan[:, j], color="k", lw=1.5, zorder=4)
+        ax.set_ylabel(f"{plan.names[j]} ({units[j]})")
+    first = np.atleast_1d(axes)[0]
+    from matplotlib.lines import Line2D
+
+    first.legend([Line2D([], [], color="k", lw=1.5), Line2D([], [], color="tab:green"), Line2D([], [], color="tab:red")],
+                 ["plan", f"completed ({n_ok})", f"not completed ({len(results) - n_ok})"], fontsize=7, loc="best")
+    np.atleast_1d(axes)[-1].set_xlabel("t (s)")
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
