@@ -478,3 +478,21 @@ def test_monte_carlo_in_processes_is_the_same_as_in_one(coarse_ollie, tmp_path, 
     assert rc == 0, out + err
     rep = json.loads((folder / "tracking.json").read_text())
     assert rep["monte_carlo"]["closed loop"]["summary"]["jobs"] == 2 and "2 process(es)" in out
+
+
+def test_the_plant_is_physical_by_default(tmp_path):
+    """track's simulated actuators give no impulse in an impact that takes no time unless the plan bounds it
+    (effort limit x declared duration); ``--plant ideal`` is the plan's own law (issue 27)."""
+    from ollie_mb.cli.track import plant_law
+    from ollie_mb.schedule import load_schedule
+    from tiny_problem import hop_problem, hopper_model
+
+    ollie = load_schedule(None, {"knots": 4}).to_problem()  # holds by an unbounded impulse at every impact
+    assert plant_law(ollie, "physical")[0] == "free" and plant_law(ollie, "ideal")[0] == "hold"
+    assert "no actuator impulse" in plant_law(ollie, "physical")[1]
+    free = load_schedule(None, {"knots": 4, "pole_at_impact": "free", "pole_at_landing": "free"}).to_problem()
+    assert plant_law(free, "ideal")[0] == "free"
+    hop = hop_problem(hopper_model(tmp_path))  # its landing: the leg holds within 150 N x 0.02 s
+    mode, words = plant_law(hop, "physical")
+    assert mode == pytest.approx(150 * 0.02) and "within 3 (N m s, or N s" in words
+    assert plant_law(hop, "ideal")[0] == pytest.approx(3.0)

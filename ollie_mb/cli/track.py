@@ -31,6 +31,45 @@ def _vary(text):
     return name.strip(), _pos(val)
 
 
+def plant_law(problem, kind: str) -> tuple[object, str]:
+    """The simulated actuators' law at the impacts, ``(mode, words)``: ``mode`` as ``simulate``'s ``hold``
+    (``"hold"``, ``"free"`` or an impulse bound, N m s), one for every impact.
+
+    ``ideal``: the plan's own law at its impacts (an unbounded hold where it holds without a bound).
+    ``physical``: a finite actuator gives no impulse in an impact that takes no time, so an unbounded hold is
+    ``free``; a hold with a declared duration gives at most the effort limit times it.  Where the impacts
+    differ, the plant takes the most restrictive (physical) or holds (ideal), and says so."""
+    from ..transcription.impacts import impulse_bounds
+
+    laws = set()
+    for ev in problem.events:
+        if ev.impact is None or ev.impact.law != "newton":
+            continue
+        for n in problem.controlled_joints:
+            act, _ = ev.impact.actuator(n)
+            if act.law == "free":
+                laws.add("free")
+            elif act.duration is None or (problem.joints[n].effort is None and problem.joints[n].torque_speed is None):
+                laws.add("hold" if kind == "ideal" else "free")
+            else:
+                lo, hi = impulse_bounds(problem.joints[n], act)
+                laws.add(float(min(abs(lo), abs(hi))))
+    if not laws:
+        return "hold", f"{kind}: no Newton impact with a motion-controlled joint"
+    if kind == "physical":
+        mode = "free" if "free" in laws else min(laws)
+    else:
+        mode = laws.pop() if len(laws) == 1 else "hold"
+    if mode == "free":
+        words = "no actuator impulse at an impact"
+    elif mode == "hold":
+        words = "the actuators hold their velocity through every impact (an unbounded impulse: the plan's idealisation)"
+    else:
+        words = f"actuator impulses within {mode:g} (N m s, or N s for a prismatic joint: effort limit x declared duration)"
+    mixed = " (the plan's impacts differ: the plant takes one law for all)" if len(laws) > 1 else ""
+    return mode, f"{kind}: {words}{mixed}"
+
+
 def _hold(text):
     if text in ("hold", "free"):
         return text
@@ -69,8 +108,13 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
                    help="the reference tracked: consistent (default: the model's own motion near the plan's knots, "
                         "verify's re-simulation of each phase, shadowed where verify shadows) or knots (the plan's "
                         "knots and their interpolation, as before)")
-    p.add_argument("--hold", type=_hold, default="hold", metavar="MODE",
-                   help="the motion-controlled joints through an impact: hold (default), free, or an impulse bound N m s")
+    p.add_argument("--plant", choices=["physical", "ideal"], default="physical",
+                   help="the simulated machine's actuators at an impact: physical (default: no impulse beyond the "
+                        "effort limit x the impact's declared duration, none where the plan holds without a bound) "
+                        "or ideal (the plan's own law, e.g. an unbounded hold)")
+    p.add_argument("--hold", type=_hold, default=None, metavar="MODE",
+                   help="override --plant: the motion-controlled joints through every impact: hold, free, or an "
+                        "impulse bound N m s")
     m = p.add_argument_group("Monte Carlo")
     m.add_argument("--runs", type=_count(0, MAX_RUNS, "runs"), default=0, metavar="N",
                    help=f"perturbed runs, at most {MAX_RUNS} (default 0: the unperturbed runs only)")
@@ -179,6 +223,12 @@ def cmd_track(args) -> int:
         if k not in sch.model.args:
             raise InputError(f"--vary {k}: the model {sch.model.path.name} has no xacro argument '{k}'; "
                              f"it has: {', '.join(sch.model.args)}")
+    if args.hold is not None:
+        args.hold, plant = args.hold, f"--hold {args.hold}"
+    else:
+        args.hold, plant = plant_law(plan.schedule.to_problem(), args.plant)
+    print(f"plant: {plant}" + (" (--plant ideal simulates the plan's own law)" if args.plant == "physical"
+                                and args.hold != plant_law(plan.schedule.to_problem(), "ideal")[0] else ""))
     over = {"position": args.position, "angle": args.angle, "velocity": args.velocity,
             "angular_velocity": args.angular_velocity, "control": args.control, "terminal": args.terminal}
     t0 = time.perf_counter()
@@ -188,7 +238,8 @@ def cmd_track(args) -> int:
     print(f"gains: {path} ({len(gains.t)} knots, {gains.K.shape[1]} input(s) x {gains.K.shape[2]} states) in "
           f"{time.perf_counter() - t0:.1f} s; coordinates: " + "; ".join(
               f"{k} eliminates {', '.join(v['eliminated']) or 'none'}" for k, v in gains.info["coordinates"].items()))
-    report = {"reference": plan.reference_summary, "gains": gains.info, "nominal": {}, "monte_carlo": {}}
+    report = {"plant": {"law": args.hold, "what": plant}, "reference": plan.reference_summary, "gains": gains.info,
+              "nominal": {}, "monte_carlo": {}}
     shown = []
     for name, g in (("closed loop", gains), ("open loop", None)):
         t1 = time.perf_counter()
