@@ -387,3 +387,21 @@ def test_the_ollie_on_massless_rolling_wheels_is_the_papers_ollie():
     assert wheels.joints == ["x", "y", "phi", "theta", "wheel_back", "wheel_front"]
     assert wheels.info["objective"] == pytest.approx(plain.info["objective"], rel=1e-5)
     assert wheels.info["report"]["kickoff"] == pytest.approx(plain.info["report"]["kickoff"], rel=1e-5)
+
+
+def test_the_viewer_draws_the_whole_contact_force(planar, tmp_path):
+    """Meshcat's arrow of a contact with friction on a slope is the whole force, normal and tangential: for the
+    block held on the slope it points straight up (it balances gravity), from the point on the slope."""
+    from ollie_mb.view import Scene
+
+    traj = om.solve(_on_slope(planar, 0.3, 0.5, "stick"))
+    back = om.Trajectory.read(traj.write(tmp_path / "o"))
+    scene = Scene([back])
+    items = {(p, k): v for p, k, v in scene.items(0.5)}
+    M = next(v for (p, k), v in items.items() if p.endswith("/force/c") and k == "transform")
+    z = np.asarray(M)[:3, 2]  # the arrow's axis
+    assert z == pytest.approx([0.0, 0.0, 1.0], abs=1e-6)
+    length = next(v for (p, k), v in items.items() if p.endswith("/force/c/shaft") and k == "scale")[2]
+    from ollie_mb.view.scene import FORCE_SCALE
+
+    assert length == pytest.approx(M_ := 2.0 * 9.81 * FORCE_SCALE, rel=1e-6)

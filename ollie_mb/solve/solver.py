@@ -736,8 +736,10 @@ def _surface_record(nlp: HybridNLP, d: dict) -> dict:
     out = {}
     keep = [p for p in nlp.points if not nlp.surfaces[p].vertical or p in d["tangential"]]
     if keep:
-        out["surfaces"] = {p: {"normal": nlp.surfaces[p].normal.tolist(), "height": nlp.surfaces[p].height,
-                               "tangents": nlp.surfaces[p].tangents.T.tolist(), "mu": nlp.surfaces[p].mu}
+        out["surfaces"] = {p: {"frame": nlp.points[p], "normal": nlp.surfaces[p].normal.tolist(),
+                               "height": nlp.surfaces[p].height,
+                               "tangents": nlp.surfaces[p].tangents.T.tolist(), "mu": nlp.surfaces[p].mu,
+                               "radius": nlp.surfaces[p].radius}
                            for p in keep}
     if d["tangential"]:
         rec = {}

@@ -183,6 +183,9 @@ class _Lane:
     phases: list = field(default_factory=list)  # phase names in order
     phase_starts: list = field(default_factory=list)  # their start times, relative to the trajectory's first knot
     qmap: list = field(default_factory=list)  # model q index of each trajectory joint column
+    # point -> (unit normal, radius m, tangents 3 x m) of a contact that is not a frictionless point on flat
+    # ground: its arrow is the whole force (normal and tangential), from the point where it touches
+    surfaces: dict = field(default_factory=dict)
 
     def __post_init__(self):
         import pinocchio as pin
@@ -227,6 +230,18 @@ class _Lane:
         f = self.traj.forces[point]
         k, s = _segment(self.traj.t, float(self.traj.t[0]) + t)
         return float(f[k] if s == 0.0 else (1 - s) * f[k] + s * f[k + 1])
+
+    def force_vector_at(self, point: str, t: float) -> np.ndarray:
+        """The contact's whole force (N, world): its normal force along the surface's normal plus its
+        tangential force along the surface's tangents (friction.csv), interpolated as :meth:`force_at`."""
+        n, _, T = self.surfaces[point]
+        f = n * self.force_at(point, t)
+        ft = getattr(self.traj, "tangential", {}).get(point)
+        if ft is not None and T.shape[1] == ft.shape[1]:
+            k, s = _segment(self.traj.t, float(self.traj.t[0]) + t)
+            row = ft[k] if s == 0.0 else (1 - s) * ft[k] + s * ft[k + 1]
+            f = f + T @ row
+        return f
 
     def phase_at(self, t: float) -> int:
         k, _ = _segment(self.traj.t, float(self.traj.t[0]) + t)
@@ -273,7 +288,7 @@ class Scene:
             points = _points_for(tr, model, schedule)
             tint = TINTS[i % len(TINTS)] if multi else None
             self.lanes.append(_Lane(traj=tr, model=model, name=names[i] if i < len(names) else f"#{i + 1}",
-                                    index=i, tint=tint, points=points))
+                                    index=i, tint=tint, points=points, surfaces=_surfaces_for(tr, points)))
         self.duration = max(l.duration for l in self.lanes)
         self._layout()
 
@@ -406,6 +421,9 @@ class Scene:
             for j, jname in lane.joint_nodes.items():
                 out.append((f"{lane.path}/links/{jname}", "transform", data.oMi[j].homogeneous.copy()))
             for p, (fid, height) in lane.points.items():
+                if p in lane.surfaces and p in lane.traj.forces:  # a tilted surface, a wheel, friction
+                    out += _arrow_items(lane, p, fid, height, data, tt)
+                    continue
                 f = lane.force_at(p, tt) if p in lane.traj.forces else 0.0
                 length = max(f, 0.0) * FORCE_SCALE
                 base = data.oMf[fid].translation.copy()
@@ -520,6 +538,46 @@ def _model_for(traj, schedule, cache: dict):
     return cache[key]
 
 
+def _surfaces_for(traj, points: dict) -> dict:
+    """``{point: (normal, radius, tangents)}`` of the contacts ``solution.json`` records under ``surfaces`` (a
+    tilted surface, a wheel or friction); the others are drawn as vertical arrows."""
+    out = {}
+    for p, rec in ((traj.info or {}).get("surfaces") or {}).items():
+        if p in points:
+            n = np.asarray(rec.get("normal", (0.0, 0.0, 1.0)), float)
+            T = np.asarray(rec.get("tangents") or np.zeros((0, 3)), float).reshape(-1, 3).T
+            out[p] = (n / np.linalg.norm(n), float(rec.get("radius", 0.0) or 0.0), T)
+    return out
+
+
+def _arrow_items(lane, p, fid, height, data, tt) -> list:
+    """The arrow of contact ``p``'s whole force: from where the point touches (its frame less the wheel's
+    radius along the normal, then lowered by its surface's height along the normal, as the vertical arrows
+    are by theirs) along the force, ``FORCE_SCALE`` m per N."""
+    n, radius, _ = lane.surfaces[p]
+    f = lane.force_vector_at(p, tt)
+    size = float(np.linalg.norm(f))
+    base = data.oMf[fid].translation.copy() - (radius + height) * n
+    z = f / size if size > 0 else n
+    # a rotation taking the arrow's z axis to z (Rodrigues about z_0 x z)
+    axis = np.cross([0.0, 0.0, 1.0], z)
+    s, c = float(np.linalg.norm(axis)), float(z[2])
+    R = np.eye(3)
+    if s > 1e-12:
+        k = axis / s
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        R = np.eye(3) + s * K + (1 - c) * K @ K
+    elif c < 0:
+        R = np.diag([1.0, -1.0, -1.0])
+    M = np.eye(4)
+    M[:3, :3], M[:3, 3] = R, base
+    length = size * FORCE_SCALE
+    path = f"{lane.path}/force/{_node_name(p)}"
+    return [(path, "transform", M), (path, "visible", bool(size >= FORCE_MIN)),
+            (f"{path}/shaft", "scale", [1.0, 1.0, float(max(length, 1e-4))]),
+            (f"{path}/head", "position", [0.0, 0.0, float(length)])]
+
+
 def _points_for(traj, model, schedule) -> dict:
     """Contact point -> (frame id, contact height) for the trajectory's force columns, from the schedule."""
     spec_points = None
@@ -540,8 +598,11 @@ def _points_for(traj, model, schedule) -> dict:
     out = {}
     for p in traj.forces:
         frame, height = (None, 0.0)
+        recorded = ((traj.info or {}).get("surfaces") or {}).get(p) or {}
         if spec_points is not None and p in spec_points:
             frame, height = spec_points[p].frame, float(spec_points[p].height)
+        elif recorded.get("frame"):  # a problem built in Python: solution.json names its frame and surface
+            frame, height = recorded["frame"], float(recorded.get("height", 0.0))
         elif m.existFrame(p):
             frame = p
         if frame is None or not m.existFrame(frame):
