@@ -190,6 +190,17 @@ class Phase:
         return lo, hi
 
 
+def impact_friction_of(phase: Phase, impact: "Impact | None", point: str) -> Friction:
+    """The friction law of ``point`` at the impact into ``phase``: the phase's own where the point is one of
+    its contacts (it stays, or lands and stays), else the impact's declared one for its striking point (a
+    point that strikes and leaves), else frictionless."""
+    if point in phase.contacts:
+        return phase.friction_of(point)
+    if impact is not None and point == impact.touchdown and impact.friction is not None:
+        return impact.friction
+    return FRICTIONLESS
+
+
 @dataclass(frozen=True)
 class ImpactActuator:
     """What a motion-controlled joint's actuator does during an impact (which takes no time).
@@ -221,10 +232,13 @@ class Impact:
     restitution: float = 0.0
     joint: str | None = None
     actuators: Mapping[str, ImpactActuator] = field(default_factory=dict)
+    friction: "Friction | None" = None  # the striking point's, when it strikes and leaves (else the new phase's)
 
     def __post_init__(self):
         acts = {n: ImpactActuator(a) if isinstance(a, str) else a for n, a in dict(self.actuators or {}).items()}
         object.__setattr__(self, "actuators", _frozen_map(acts))
+        if isinstance(self.friction, str):
+            object.__setattr__(self, "friction", Friction(self.friction))
 
     def actuator(self, joint: str) -> tuple[ImpactActuator, bool]:
         """``(law, declared)`` of a motion-controlled joint at this impact."""
@@ -434,7 +448,20 @@ class HybridProblem:
                     out.append(f"{where}: friction is transcribed for the trapezoidal rule without contact_projection "
                                f"(found rule {self.rule}" + (", contact_projection" if self.contact_projection else "")
                                + "); expected rule trapezoidal")
-        plain = all(c.vertical for c in self.contacts.values()) and not any(ph.friction for ph in self.phases)
+        for ev in self.events:
+            imp = ev.impact
+            if imp is not None and imp.friction is not None and imp.friction.law != "frictionless":
+                where = f"event into '{ev.phase}': friction"
+                if imp.law != "newton":
+                    out.append(f"{where}: friction at an impact is transcribed for law 'newton' (found '{imp.law}')")
+                if imp.touchdown in self.contacts and self.contacts[imp.touchdown].mu is None:
+                    out.append(f"{where}: {imp.friction.law} needs the contact's friction coefficient; give contact "
+                               f"'{imp.touchdown}' a mu")
+                if self.rule != "trapezoidal" or self.contact_projection:
+                    out.append(f"{where}: friction is transcribed for the trapezoidal rule without contact_projection")
+        plain = (all(c.vertical for c in self.contacts.values()) and not any(ph.friction for ph in self.phases)
+                 and not any(ev.impact is not None and ev.impact.friction is not None
+                             and ev.impact.friction.law != "frictionless" for ev in self.events))
         if not plain and any(t.kind == "torque" and t.weight != 0 for t in self.terms):
             out.append("objective: the torque term is transcribed for frictionless contacts on horizontal ground; "
                        "expected the effort term (accelerations) where a contact has friction or a tilted surface")

@@ -405,3 +405,29 @@ def test_the_viewer_draws_the_whole_contact_force(planar, tmp_path):
     from ollie_mb.view.scene import FORCE_SCALE
 
     assert length == pytest.approx(M_ := 2.0 * 9.81 * FORCE_SCALE, rel=1e-6)
+
+
+def _bounce(model, mu, friction, vx0, e=0.5, T=0.3):
+    """Dropped as in :func:`_drop`, but it bounces (restitution e) into a flight: the impact's own friction."""
+    return P.HybridProblem(
+        model=model, name="bounce", contacts={"c": P.Contact("body", 0.0, (0.0, 0.0, 1.0), mu)},
+        phases=(P.Phase("fall", (), 11, duration=(T, T), clearance=()),
+                P.Phase("up", (), 11, duration=(0.05, 0.05), clearance=())),
+        events=(P.Event("up", impact=P.Impact("c", "newton", e, friction=friction)),),
+        initial=P.Boundary(position={"x": 0.0, "z": 0.5 * G * T * T}, velocity={"x": vx0, "z": 0.0}),
+        terms=(P.Term("force", 1e-6),))
+
+
+def test_a_bouncing_impact_takes_its_declared_friction(planar):
+    """A point that strikes and leaves (restitution 0.5): sliding through the impact, its sideways velocity
+    drops by mu (1 + e) g T; sticking, it stops sideways where m vx0 <= mu (1 + e) m g T, and not beyond."""
+    mu, e, T = 0.5, 0.5, 0.3
+    traj = om.solve(_bounce(planar, mu, P.Friction("slide", (1.0, 0.0, 0.0)), 3.0, e, T))
+    k = traj.info["transitions"][0]["knot"]
+    assert traj.success and om.verify(traj).ok
+    assert traj.v[k, 0] == pytest.approx(3.0 - mu * (1 + e) * G * T, rel=1e-7)
+    assert traj.v[k, 1] == pytest.approx(e * G * T, rel=1e-7)
+    assert mu * (1 + e) * G * T == pytest.approx(2.207, abs=1e-3)
+    stuck = om.solve(_bounce(planar, mu, "stick", 2.0, e, T))
+    assert stuck.success and om.verify(stuck).ok and abs(stuck.v[k, 0]) < 1e-9
+    assert not om.solve(_bounce(planar, mu, "stick", 2.4, e, T)).success

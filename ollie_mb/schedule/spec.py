@@ -193,7 +193,12 @@ class Touchdown(_Strict):
     hold).  It cannot keep contacts that stay down at rest, so it is refused
     where a contact stays down through the impact.
     A point that is a contact of the new phase must land plastically
-    (``restitution: 0``); otherwise it strikes and leaves.
+    (``restitution: 0``); otherwise it strikes and leaves.  ``friction`` (law
+    newton, a point that strikes and leaves; its point's ``mu``): ``stick`` (its
+    velocity along the surface is zero after, by a tangential impulse inside the
+    cone of the normal one) or ``{slide: [x, y, z]}`` (it slides along that
+    direction through the impact: the tangential impulse mu times the normal one
+    against it); a point that stays takes the new phase's friction instead.
     """
 
     touchdown: str
@@ -201,6 +206,7 @@ class Touchdown(_Strict):
     restitution: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 0.0
     joint: str | None = None
     actuators: dict[str, ActuatorRef] = {}
+    friction: Literal["frictionless", "stick"] | Slide | None = None
 
     def actuator(self, joint: str) -> tuple[ImpactActuator, bool]:
         """``(law, declared)`` of a motion-controlled joint at this impact."""

@@ -49,7 +49,9 @@ def to_problem(schedule):
         if td is not None:
             acts = {n: (P.ImpactActuator(a) if isinstance(a, str) else P.ImpactActuator(a.law, a.duration))
                     for n, a in td.actuators.items()}
-            impact = P.Impact(td.touchdown, td.law, td.restitution, td.joint, acts)
+            fr = td.friction
+            impact = P.Impact(td.touchdown, td.law, td.restitution, td.joint, acts,
+                              None if fr is None else P.Friction(fr) if isinstance(fr, str) else P.Friction("slide", tuple(fr.slide)))
         events.append(P.Event(ph.name, impact, lifts))
     constraints = tuple(P.KnotBound(_quantity_of(c), _knot_of(c.at), *c.bounds(), index=i)
                         for i, c in enumerate(spec.constraints))

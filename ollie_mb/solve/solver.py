@@ -717,10 +717,12 @@ def _impact_tangential(nlp: HybridNLP, tr, x, imp) -> dict:
 
     if imp is None:
         return {}
+    from ..problem import impact_friction_of
+
     out = {}
     phase = nlp.problem.phases[tr.phase]
     for i, p in enumerate([tr.touchdown.touchdown] + list(tr.stay)):
-        s, fr = nlp.surfaces[p], phase.friction_of(p)
+        s, fr = nlp.surfaces[p], impact_friction_of(phase, tr.touchdown, p)
         if fr.law == "stick" and p in tr.tangential_idx:
             out[p] = s.tangents @ (np.asarray(x)[tr.tangential_idx[p]] * nlp.force_scale * IMPULSE_TIME)
         elif fr.law == "slide":

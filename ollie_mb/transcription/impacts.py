@@ -108,10 +108,18 @@ def impulse_bound_rows(G, js, act, impulse, velocity, W, label) -> None:
                       -np.inf, cap / scale)
 
 
+def _law(lay, L, impact, point: str):
+    """``point``'s friction at the impact into phase ``L`` (:func:`ollie_mb.problem.impact_friction_of`)."""
+    from ..problem import impact_friction_of
+
+    return impact_friction_of(lay.problem.phases[L.index], impact, point)
+
+
 def impact_friction(lay, G, L, tr, pts: list[str], q, v_plus, imp, where: str) -> ca.SX:
     """Friction at an impact into phase ``L``, by the law each point of ``pts`` (the striking point, then those
     that stay) has in ``L``: the generalized impulse (N m s) beside the normal impulses ``imp`` (/ W x
-    IMPULSE_TIME), with its rows.
+    IMPULSE_TIME), with its rows.  The law: the new phase's for a point that is one of its contacts, the
+    impact's declared one for a striking point that leaves (:func:`ollie_mb.problem.impact_friction_of`).
 
     stick: tangential impulses (variables, ``tr.tangential_idx[point]``) inside the friction cone of the
     normal impulse, and the point at rest along the surface after (the impact ends its sliding: Coulomb's
@@ -124,7 +132,7 @@ def impact_friction(lay, G, L, tr, pts: list[str], q, v_plus, imp, where: str) -
     extra = ca.SX.zeros(sym.nv, 1)
     tr.tangential_idx = {}
     for i, c in enumerate(pts):
-        s, fr = lay.surfaces[c], lay.friction(L, c)
+        s, fr = lay.surfaces[c], _law(lay, L, tr.touchdown, c)
         J = lay.point_jacobian(c, q)
         m = s.tangents.shape[1]
         if fr.law == "stick" and m:
@@ -179,7 +187,7 @@ def transition_rows(lay, G) -> list:
                 held = sorted(lay.jidx[n] for n, (act, _) in tr.actuators.items() if act.law == "hold")
                 unheld = sorted(set(lay.free) | (set(lay.controlled) - set(held)))
                 pts = [td.touchdown] + stay
-                plain = all(lay.surfaces[c].vertical and lay.friction(L, c).law == "frictionless" for c in pts)
+                plain = all(lay.surfaces[c].vertical and _law(lay, L, td, c).law == "frictionless" for c in pts)
                 normal_rows = None if plain else [lay.normal_jacobian(c, q) for c in pts]
                 extra = None if plain else impact_friction(lay, G, L, tr, pts, q, v_plus, imp, where)
                 bal, cont, rest, stays, held_imp = newton_rows(

@@ -320,7 +320,9 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                     approach_velocity=vz_minus)
         flag(abs(zs) > tol["penetration_mm"], f"{where}: {strike} is {zs:+.3g} mm from its height at the impact")
         flag(vz_minus > tol["impact_mm_s"] / 1000, f"{where}: {strike} moves away from the ground before the impact ({vz_minus:+.4g} m/s)")
-        keys = [dyn.key(c, ph.friction_of(c)) for c in [strike] + stay]  # their laws after the impact
+        from ..problem import impact_friction_of
+
+        keys = [dyn.key(c, impact_friction_of(ph, td, c)) for c in [strike] + stay]  # their laws at the impact
         if td.law == "guard":
             jg = model.joint_index(td.joint)
             v_law = np.array(vm, float).copy()
