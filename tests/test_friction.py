@@ -431,3 +431,42 @@ def test_a_bouncing_impact_takes_its_declared_friction(planar):
     stuck = om.solve(_bounce(planar, mu, "stick", 2.0, e, T))
     assert stuck.success and om.verify(stuck).ok and abs(stuck.v[k, 0]) < 1e-9
     assert not om.solve(_bounce(planar, mu, "stick", 2.4, e, T)).success
+
+
+def test_a_cart_on_two_rolling_wheels_coasts(tmp_path):
+    """A 5 kg board free in x, z and pitch on two wheels (0.1 kg, r = 0.0275 m, turning on the board's axles)
+    rolling at 1 m/s: nothing pushes it, so it coasts (x = 1 m after 1 s), its wheels turning at -v / r about
+    their axles (about -y), with no friction force; verify re-simulates it."""
+    r, mw = 0.0275, 0.1
+    Iw = mw * r * r / 2
+    zero = '<inertial><mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>'
+    lim = '<limit lower="-1000" upper="1000" effort="0" velocity="1000"/>'
+    wheel = lambda n, x: (f'<link name="{n}"><inertial><mass value="{mw}"/><inertia ixx="{Iw}" ixy="0" ixz="0" '
+                          f'iyy="{Iw}" iyz="0" izz="{Iw}"/></inertial></link><joint name="spin_{n}" type="revolute">'
+                          f'<parent link="board"/><child link="{n}"/><origin xyz="{x} 0 0"/><axis xyz="0 -1 0"/>{lim}</joint>')
+    urdf = (f'<?xml version="1.0"?><robot name="cart"><link name="world"/><link name="s0">{zero}</link>'
+            f'<joint name="x" type="prismatic"><parent link="world"/><child link="s0"/><axis xyz="1 0 0"/>{lim}</joint>'
+            f'<link name="s1">{zero}</link><joint name="z" type="prismatic"><parent link="s0"/><child link="s1"/>'
+            f'<axis xyz="0 0 1"/>{lim}</joint><link name="board"><inertial><mass value="5"/><inertia ixx="0.1" ixy="0" '
+            f'ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link><joint name="phi" type="revolute"><parent '
+            f'link="s1"/><child link="board"/><axis xyz="0 -1 0"/>{lim}</joint>{wheel("back", -0.25)}'
+            f'{wheel("front", 0.25)}</robot>')
+    (tmp_path / "cart.urdf").write_text(urdf)
+    model = om.load_model(tmp_path / "cart.urdf")
+    prob = P.HybridProblem(
+        model=model, name="cart",
+        contacts={c: P.Contact(c, 0.0, (0.0, 0.0, 1.0), 0.8, radius=r) for c in ("back", "front")},
+        phases=(P.Phase("roll", ("back", "front"), 21, duration=(1.0, 1.0), friction={"back": "stick", "front": "stick"}),),
+        initial=P.Boundary(position={"x": 0.0, "z": r, "phi": 0.0, "spin_back": 0.0, "spin_front": 0.0},
+                           velocity={"x": 1.0, "z": 0.0, "phi": 0.0, "spin_back": -1.0 / r, "spin_front": -1.0 / r}),
+        terms=(P.Term("force", 1e-6),))
+    traj = om.solve(prob)
+    assert traj.success and om.verify(traj).ok
+    assert traj.q[-1, 0] == pytest.approx(1.0, rel=1e-9) and traj.v[-1, 0] == pytest.approx(1.0, rel=1e-9)
+    assert traj.v[-1, 3] == pytest.approx(-1.0 / r, rel=1e-9)
+    assert np.abs(traj.tangential["back"]).max() < 1e-9 and np.abs(traj.tangential["front"]).max() < 1e-9
+    # with the wrong spin the start is not rolling: refused, naming the point
+    bad = prob.replace(initial=P.Boundary(position=prob.initial.position,
+                                          velocity={**prob.initial.velocity, "spin_back": 1.0 / r}))
+    with pytest.raises(ScheduleError, match="gives point 'back' \\+2 m/s where phase 'roll' holds it at rest along the surface"):
+        om.solve(bad)
