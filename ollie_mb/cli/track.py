@@ -166,22 +166,24 @@ def _reference_line(plan):
             f"(mm, mrad, /s)")
 
 
-class _bar:
-    """A progress line on standard error while the runs go: done / completed / failed (tqdm's bar); a callable
-    ``(done, result)`` for :func:`~ollie_mb.track.robustness.monte_carlo`, or None when not wanted."""
+def _bar(total: int, name: str, enabled: bool):
+    """A :class:`_Bar` on standard error while the runs go, or None when not wanted (or tqdm is missing)."""
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return _Bar(tqdm(total=total, desc=f"track {name}", unit="run", file=sys.stderr, dynamic_ncols=True,
+                     mininterval=0.5))
 
-    def __new__(cls, total: int, name: str, enabled: bool):
-        if not enabled:
-            return None
-        try:
-            from tqdm import tqdm
-        except ImportError:
-            return None
-        self = super().__new__(cls)
-        self.tq = tqdm(total=total, desc=f"track {name}", unit="run", file=sys.stderr, dynamic_ncols=True,
-                       mininterval=0.5)
-        self.ok = self.failed = 0
-        return self
+
+class _Bar:
+    """A progress line of done / completed / failed runs (tqdm's bar); a callable ``(done, result)`` for
+    :func:`~ollie_mb.track.robustness.monte_carlo`."""
+
+    def __init__(self, tq):
+        self.tq, self.ok, self.failed = tq, 0, 0
 
     def __call__(self, done: int, res: dict) -> None:
         self.ok += bool(res.get("success"))
@@ -223,12 +225,13 @@ def cmd_track(args) -> int:
         if k not in sch.model.args:
             raise InputError(f"--vary {k}: the model {sch.model.path.name} has no xacro argument '{k}'; "
                              f"it has: {', '.join(sch.model.args)}")
+    problem = plan.schedule.to_problem()
     if args.hold is not None:
-        args.hold, plant = args.hold, f"--hold {args.hold}"
+        plant = f"--hold {args.hold}"
     else:
-        args.hold, plant = plant_law(plan.schedule.to_problem(), args.plant)
+        args.hold, plant = plant_law(problem, args.plant)
     print(f"plant: {plant}" + (" (--plant ideal simulates the plan's own law)" if args.plant == "physical"
-                                and args.hold != plant_law(plan.schedule.to_problem(), "ideal")[0] else ""))
+                                and args.hold != plant_law(problem, "ideal")[0] else ""))
     over = {"position": args.position, "angle": args.angle, "velocity": args.velocity,
             "angular_velocity": args.angular_velocity, "control": args.control, "terminal": args.terminal}
     t0 = time.perf_counter()

@@ -45,13 +45,12 @@ from .surfaces import cone_rows
 
 def contact_rows(lay, G, L, k: int) -> None:
     """The rows holding phase ``L``'s active contacts at knot ``k`` (labels ``phase P, knot i: contact C ...``)."""
-    sym, q, v, a = lay.sym, lay.Q[k], lay.Vv[k], lay.A[k]
+    q, v, a = lay.Q[k], lay.Vv[k], lay.A[k]
     local = k - L.start
     shared = local == 0 and L.index > 0
     level = lay.rule.contact_level
     last = k == L.end
     for c in L.contacts:
-        frame = lay.points[c]
         if level == "acceleration" or (last and c not in lay.zero_force_at_end.get(L.index, ())):
             # zero normal acceleration: every knot for the trapezoidal rule (the
             # phase starts on the ground at rest along the normal); the last knot
@@ -82,18 +81,17 @@ def friction_rows(lay, G, L, c: str, k: int) -> None:
     after an impact) and the force inside the cone (:func:`.surfaces.cone_rows`, rows <= 0).
     slide: the point's velocity along the declared direction ``d`` is >= 0 (the tangential force, on the
     cone's edge against ``d``, is in the dynamics).  Labels ``phase P, knot i: contact C ...``."""
-    sym, q, v, a, local = lay.sym, lay.Q[k], lay.Vv[k], lay.A[k], k - L.start
-    s, fr, frame = lay.surfaces[c], lay.friction(L, c), lay.points[c]
+    q, v, a, local = lay.Q[k], lay.Vv[k], lay.A[k], k - L.start
+    s, fr = lay.surfaces[c], lay.friction(L, c)
     where = f"phase {L.name}, knot {local}: contact {c}"
     m = s.tangents.shape[1]
     if fr.law == "slide":
         if m != 1:
-            from ..errors import ScheduleError
-
             raise ScheduleError(f"{_source(lay)}: phase {L.name}: friction.{c}: slide is transcribed where the point "
                                 f"moves along one direction of its surface (a planar model); here it moves along {m}")
         d = s.slide_direction(fr.direction)
-        vt = sum(float(d[i]) * (lay.point_jacobian(c, q) @ v)[i] for i in range(3) if d[i] != 0.0)
+        vp = lay.point_jacobian(c, q) @ v
+        vt = sum(float(d[i]) * vp[i] for i in range(3) if d[i] != 0.0)
         G.add(vt, f"{where} slides along {list(np.round(d, 6))}", 0.0, np.inf)
         return
     if not m:
@@ -180,9 +178,8 @@ def _row_or_check(lay, G, L, c: str, k: int, row, where: str, end: str, fixed: b
     if val is None:
         G.add(expr, f"phase {L.name}, {where}: contact {c} {what}{suffix}")
     elif abs(val) > 1e-9:
-        source = lay.problem.source[0] if lay.problem.source else f"problem '{lay.problem.name}'"
         raise ScheduleError(
-            f"{source}: {end}.{kind} gives point '{c}' {val:+.4g} {unit} where phase '{L.name}' holds it {what}; "
+            f"{_source(lay)}: {end}.{kind} gives point '{c}' {val:+.4g} {unit} where phase '{L.name}' holds it {what}; "
             f"expected {end} conditions consistent with the contacts")
 
 def clearance_rows(lay, G, L, k: int) -> None:

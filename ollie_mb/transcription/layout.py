@@ -127,7 +127,7 @@ class Layout:
 
     def point_z(self, p: str, q) -> ca.SX:
         """Height of contact ``p`` above its surface, along the surface's normal (m), at configuration ``q``
-        (a wheel's: its centre's less its radius)."""
+        (a rolling disc's: its centre's less its radius)."""
         s = self.surfaces[p]
         z = s.along_normal(self.sym.position(self.points[p])(q)) - self.heights[p]
         return z - s.radius if s.radius else z
@@ -139,25 +139,19 @@ class Layout:
         return point_jacobian(self.surfaces[p], self.sym.jacobian(self.points[p])(q))
 
     def point_acceleration(self, p: str, q, v, a) -> ca.SX:
-        """The touching point's acceleration (the frame's 6-vector for a point: its linear rows first)."""
+        """The touching point's acceleration (3; :func:`.surfaces.point_drift`)."""
         from .surfaces import point_drift
 
-        s = self.surfaces[p]
-        J6, d6 = self.sym.jacobian(self.points[p])(q), self.sym.drift(self.points[p])(q, v)
-        if s.radius == 0:
-            return J6 @ a + d6
-        return self.point_jacobian(p, q) @ a + point_drift(s, d6)
+        return self.point_jacobian(p, q) @ a + point_drift(self.surfaces[p], self.sym.drift(self.points[p])(q, v))
 
     def normal_velocity(self, p: str, q, v) -> ca.SX:
         """Velocity of contact ``p`` along its surface's normal (m/s)."""
-        if self.surfaces[p].radius == 0:
-            return self.surfaces[p].along_normal(self.sym.jacobian(self.points[p])(q) @ v)
         return self.surfaces[p].along_normal(self.point_jacobian(p, q) @ v)
 
     def normal_jacobian(self, p: str, q) -> ca.SX:
         """The row ``n^T J(q)`` of contact ``p`` (1 x nv): its normal velocity per joint velocity."""
-        J = self.sym.jacobian(self.points[p])(q) if self.surfaces[p].radius == 0 else self.point_jacobian(p, q)
-        return J[2, :] if self.surfaces[p].vertical else self.surfaces[p].along_normal([J[i, :] for i in range(3)])
+        J = self.point_jacobian(p, q)
+        return self.surfaces[p].along_normal([J[i, :] for i in range(3)])
 
     def friction(self, L, c: str):
         """The friction law (:class:`~ollie_mb.problem.Friction`) of contact ``c`` in phase ``L``."""

@@ -91,7 +91,7 @@ def _tangent_basis(n: np.ndarray) -> np.ndarray:
 
 def _moving(model, frame: str, T: np.ndarray, offset=np.zeros(3)) -> list[int]:
     """Columns of ``T`` along which the joints move the point ``offset`` (world) from the origin of ``frame``
-    (a wheel's material point at the contact), at three random configurations."""
+    (a rolling disc's material point at the contact), at three random configurations."""
     import pinocchio as pin
 
     m = model.pinocchio
@@ -116,8 +116,9 @@ def skew(r) -> np.ndarray:
 
 def point_jacobian(s: Surface, J6):
     """The touching point's linear Jacobian (3 x nv) from its frame's ``J6`` (LOCAL_WORLD_ALIGNED, linear rows
-    first): the frame's for a point; for a wheel, ``J_lin - [rho]x J_ang`` (``rho = -radius n``: the velocity
-    of the wheel's material point at the contact, ``v_c + omega x rho``, zero when it rolls)."""
+    first): the frame's for a point; for a rolling disc (a contact with a radius), ``J_lin - [rho]x J_ang``
+    (``rho = -radius n``: the velocity of the disc's material point at the contact, ``v_c + omega x rho``,
+    zero when it rolls)."""
     if s.radius == 0:
         return J6[:3, :]
     return J6[:3, :] - ca.DM(skew(s.offset)) @ J6[3:, :]
@@ -125,7 +126,7 @@ def point_jacobian(s: Surface, J6):
 
 def point_drift(s: Surface, d6):
     """The touching point's acceleration at zero joint acceleration (3): ``a_c + alpha x rho`` at zero ``a``
-    (``rho`` is constant in the world while the wheel rolls on a plane, so its derivative adds nothing)."""
+    (``rho`` is constant in the world while the disc rolls on a plane, so its derivative adds nothing)."""
     if s.radius == 0:
         return d6[:3]
     return d6[:3] - ca.DM(skew(s.offset)) @ d6[3:]

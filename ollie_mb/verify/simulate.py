@@ -130,13 +130,13 @@ class _Dynamics:
         return out
 
     def offset(self, point: str) -> np.ndarray:
-        """From the point's frame to where it touches (world, m): ``-radius n`` for a wheel, else zero."""
+        """From the point's frame to where it touches (world, m): ``-radius n`` for a rolling disc, else zero."""
         s = self.surfaces.get(point)
         return np.zeros(3) if s is None or not s.radius else -s.radius * np.asarray(s.normal, float)
 
     def _touching(self, point: str, J6, g6=None):
         """The touching point's linear Jacobian (and classical acceleration at zero joint acceleration) from its
-        frame's 6 x nv Jacobian (and 6-vector): the frame's for a point, ``J_lin - [rho]x J_ang`` for a wheel."""
+        frame's 6 x nv Jacobian (and 6-vector): the frame's for a point, ``J_lin - [rho]x J_ang`` for a rolling disc."""
         from ..transcription.surfaces import skew
 
         rho = self.offset(point)

@@ -421,7 +421,7 @@ class Scene:
             for j, jname in lane.joint_nodes.items():
                 out.append((f"{lane.path}/links/{jname}", "transform", data.oMi[j].homogeneous.copy()))
             for p, (fid, height) in lane.points.items():
-                if p in lane.surfaces and p in lane.traj.forces:  # a tilted surface, a wheel, friction
+                if p in lane.surfaces and p in lane.traj.forces:  # a tilted surface, a rolling disc, friction
                     out += _arrow_items(lane, p, fid, height, data, tt)
                     continue
                 f = lane.force_at(p, tt) if p in lane.traj.forces else 0.0
@@ -540,7 +540,7 @@ def _model_for(traj, schedule, cache: dict):
 
 def _surfaces_for(traj, points: dict) -> dict:
     """``{point: (normal, radius, tangents)}`` of the contacts ``solution.json`` records under ``surfaces`` (a
-    tilted surface, a wheel or friction); the others are drawn as vertical arrows."""
+    tilted surface, a rolling disc or friction); the others are drawn as vertical arrows."""
     out = {}
     for p, rec in ((traj.info or {}).get("surfaces") or {}).items():
         if p in points:
@@ -551,24 +551,17 @@ def _surfaces_for(traj, points: dict) -> dict:
 
 
 def _arrow_items(lane, p, fid, height, data, tt) -> list:
-    """The arrow of contact ``p``'s whole force: from where the point touches (its frame less the wheel's
+    """The arrow of contact ``p``'s whole force: from where the point touches (its frame less a rolling disc's
     radius along the normal, then lowered by its surface's height along the normal, as the vertical arrows
     are by theirs) along the force, ``FORCE_SCALE`` m per N."""
     n, radius, _ = lane.surfaces[p]
     f = lane.force_vector_at(p, tt)
     size = float(np.linalg.norm(f))
     base = data.oMf[fid].translation.copy() - (radius + height) * n
-    z = f / size if size > 0 else n
-    # a rotation taking the arrow's z axis to z (Rodrigues about z_0 x z)
-    axis = np.cross([0.0, 0.0, 1.0], z)
-    s, c = float(np.linalg.norm(axis)), float(z[2])
-    R = np.eye(3)
-    if s > 1e-12:
-        k = axis / s
-        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-        R = np.eye(3) + s * K + (1 - c) * K @ K
-    elif c < 0:
-        R = np.diag([1.0, -1.0, -1.0])
+    import pinocchio as pin
+
+    # the rotation taking the arrow's own z axis to the force
+    R = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), f / size if size > 0 else n).matrix()
     M = np.eye(4)
     M[:3, :3], M[:3, 3] = R, base
     length = size * FORCE_SCALE
