@@ -52,7 +52,7 @@ def kinetic_energy(sym, q, v) -> float:
 
 def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike: str, stay: list[str],
                   contact_impulses, actuators: dict, problem, normals: dict | None = None,
-                  tangential: dict | None = None, offsets: dict | None = None) -> dict:
+                  tangential: dict | None = None, offsets: dict | None = None, touching: dict | None = None) -> dict:
     """Impulses and work of every contact and motion-controlled joint at one impact.
 
     ``contact_impulses``: the solution's normal impulses at ``[strike] + stay``
@@ -61,7 +61,8 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
     ``{joint: (ImpactActuator, declared)}``; ``problem`` (a :class:`~ollie_mb.problem.HybridProblem`)
     gives the joints' limits.  ``normals``: point -> its surface's unit normal (default +z);
     ``tangential``: point -> the world tangential impulse (N s, 3-vector) friction gives there; ``offsets``:
-    point -> from its frame to where it touches (a wheel's ``-radius n``, m).
+    point -> from its frame to where it touches (a wheel's ``-radius n``, m); ``touching``: point -> its
+    (relative linear Jacobian 3 x nv, world normal) where its surface is fixed to a body.
     """
     from .transcription.impacts import impulse_bounds
 
@@ -74,7 +75,10 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
 
     J6 = {p: np.asarray(sym.jacobian(points[p])(q), float).reshape(6, len(q)) for p in pts}
     Jl = {p: J6[p][:3] - (skew((offsets or {})[p]) @ J6[p][3:] if p in (offsets or {}) else 0.0) for p in pts}
-    J = np.array([np.asarray((normals or {}).get(p, (0.0, 0.0, 1.0)), float) @ Jl[p] for p in pts]).reshape(len(pts), len(q))
+    normals = dict(normals or {})
+    for p, (Jr, n) in (touching or {}).items():
+        Jl[p], normals[p] = np.asarray(Jr, float).reshape(3, len(q)), n
+    J = np.array([np.asarray(normals.get(p, (0.0, 0.0, 1.0)), float) @ Jl[p] for p in pts]).reshape(len(pts), len(q))
     gen = M @ (vp - vm)
     tangential = {p: np.asarray(t, float) for p, t in (tangential or {}).items() if p in pts}
     if tangential:
@@ -99,6 +103,11 @@ def impact_record(sym, model, q, v_minus, v_plus, points: dict[str, str], strike
             "velocity_before": float(vm[j]), "velocity_after": float(vp[j]),
             "work_J": float(joint[j] * mean_v[j]),
         }
+    for n in problem.force_controlled_joints:  # finite efforts: no impulse (what the momentum balance leaves them)
+        j = names.index(n)
+        out_act[n] = {"law": "effort", "declared": True, "duration_s": None, "impulse": float(joint[j]),
+                      "impulse_unit": impulse_unit(kinds[j]), "impulse_bounds": [0.0, 0.0],
+                      "velocity_before": float(vm[j]), "velocity_after": float(vp[j]), "work_J": float(joint[j] * mean_v[j])}
     contacts = {p: {"impulse_Ns": float(P[i]), "normal_velocity_before": float(J[i] @ vm),
                     "normal_velocity_after": float(J[i] @ vp),
                     "work_J": float(P[i] * (J[i] @ mean_v)) + (float(tangential[p] @ (Jl[p] @ mean_v)) if p in tangential else 0.0)}

@@ -49,15 +49,19 @@ class TorqueSpeed:
 
 @dataclass(frozen=True)
 class JointLimits:
-    """Bounds of one joint (its coordinate's units); ``control="acceleration"`` makes it motion-controlled.
+    """Bounds of one joint (its coordinate's units); ``control="acceleration"`` makes it motion-controlled,
+    ``control="effort"`` force-controlled.
 
     A motion-controlled joint's acceleration is a control within ``acceleration``;
     its effort is whatever the motion needs, bounded by ``effort`` (``[lo, hi]``,
-    N m or N) and/or ``torque_speed``.  Other joints are free: their rows of the
+    N m or N) and/or ``torque_speed``.  A force-controlled joint's effort is the control, a decision
+    variable within ``effort`` (finite at every instant: it never gives an impulse), and its motion is what
+    the dynamics make of it, as a free joint's: the actuator of a closed chain (two legs on one board), whose
+    efforts the motion alone does not determine.  Other joints are free: their rows of the
     dynamics hold with zero effort.  ``None`` leaves a side unbounded.
     """
 
-    control: Literal["acceleration"] | None = None
+    control: Literal["acceleration", "effort"] | None = None
     position: Range | None = None
     velocity: Range | None = None
     acceleration: Range | None = None
@@ -67,6 +71,50 @@ class JointLimits:
     @property
     def controlled(self) -> bool:
         return self.control == "acceleration"
+
+    @property
+    def force_controlled(self) -> bool:
+        return self.control == "effort"
+
+
+@dataclass(frozen=True)
+class ActuatorLimit:
+    """Limits on motion-controlled joints taken together (a single joint: its own), what a muscle group or a
+    drive can give: ``effort`` bounds the sum of their efforts (N or N m), ``rate`` its rate of change (N/s or N
+    m/s, between consecutive knots of a phase: the force a leg can develop per second), ``power`` the sum of
+    their powers ``sum_j tau_j v_j`` (W: positive while the actuators do work on the motion), at the knots of
+    ``phases`` (names; empty: every phase).  ``weights``: a coefficient per joint in the sums (default 1 each:
+    ``[1, -1]`` bounds the difference of two legs' powers).  ``name`` labels the rows."""
+
+    name: str
+    joints: tuple[str, ...]
+    effort: tuple[float, float] | None = None
+    rate: tuple[float, float] | None = None
+    power: tuple[float, float] | None = None
+    phases: tuple[str, ...] = ()
+    weights: tuple[float, ...] | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "joints", tuple(self.joints))
+        object.__setattr__(self, "phases", tuple(self.phases))
+        w = tuple(float(x) for x in (self.weights if self.weights is not None else [1.0] * len(self.joints)))
+        if len(w) != len(self.joints) or not all(math.isfinite(x) for x in w):
+            raise ScheduleError(f"actuator limit '{self.name}': weights: expected one finite number per joint "
+                                f"({len(self.joints)}); found {list(self.weights)}")
+        object.__setattr__(self, "weights", w)
+        for f in ("effort", "rate", "power"):
+            r = getattr(self, f)
+            if r is not None:
+                lo, hi = (float(x) for x in r)
+                if not (lo <= hi) or math.isnan(lo) or math.isnan(hi):
+                    raise ScheduleError(f"actuator limit '{self.name}': {f}: expected [lower, upper] with lower <= "
+                                        f"upper; found {list(r)}")
+                object.__setattr__(self, f, (lo, hi))
+        if not self.joints:
+            raise ScheduleError(f"actuator limit '{self.name}': joints: expected at least one joint")
+
+    def applies(self, phase: str) -> bool:
+        return not self.phases or phase in self.phases
 
 
 @dataclass(frozen=True)
@@ -81,7 +129,10 @@ class Contact:
     than the cone); in the plane the cone is exact (two rows).  ``radius`` (m): a wheel's, when ``frame`` is
     the centre of a wheel (on the wheel's link, so that it turns with it): the contact is then the wheel's
     point nearest the surface, ``radius`` from the centre against the normal, and sticking there is rolling
-    without slipping (sliding, slipping)."""
+    without slipping (sliding, slipping).  ``surface_frame``: the model frame the plane is fixed to, for a
+    contact between two bodies (a foot on a deck): then ``normal`` and ``height`` are in that frame
+    (``normal . r = height``, ``r`` the point's position relative to the frame's origin in its axes), the
+    plane moves with its body, and the contact force acts on both (equal and opposite).  None: the world."""
 
     frame: str
     height: float = 0.0
@@ -89,6 +140,7 @@ class Contact:
     mu: float | None = None
     facets: int = 8
     radius: float = 0.0
+    surface_frame: str | None = None
 
     def __post_init__(self):
         n = tuple(float(x) for x in self.normal)
@@ -102,12 +154,18 @@ class Contact:
             raise ScheduleError(f"contact at frame '{self.frame}': radius: expected a wheel radius >= 0 m; found {self.radius}")
         if not isinstance(self.facets, int) or self.facets < 3:
             raise ScheduleError(f"contact at frame '{self.frame}': facets: expected an integer >= 3; found {self.facets}")
+        if self.surface_frame is not None and self.radius:
+            raise ScheduleError(f"contact at frame '{self.frame}': radius: a rolling disc rolls on a world surface; "
+                                f"found radius {self.radius} with surface_frame '{self.surface_frame}'")
+        if self.surface_frame is not None and self.surface_frame == self.frame:
+            raise ScheduleError(f"contact at frame '{self.frame}': surface_frame: expected another frame than the "
+                                f"point's own; found '{self.surface_frame}'")
 
     @property
     def vertical(self) -> bool:
         """The surface is horizontal (normal +z) and the point is a point (no radius): the contact's rows are
         those of a point on flat ground."""
-        return self.normal == (0.0, 0.0, 1.0) and self.radius == 0
+        return self.normal == (0.0, 0.0, 1.0) and self.radius == 0 and self.surface_frame is None
 
 
 @dataclass(frozen=True)
@@ -155,8 +213,10 @@ class Phase:
     """One contact mode: its name, the active ``contacts`` (names of :class:`Contact`), the number of
     ``knots`` (>= 2), bounds on the time step ``step`` and/or on the phase's ``duration`` (s, either may be
     None), the points held at or above the ground (``clearance``; None: every contact not active here),
-    ``guess``: joint positions (rad or m) the default guess aims for at the phase's end, and ``friction``:
-    active contact -> :class:`Friction` (or its law's name; not named: frictionless)."""
+    ``guess``: joint positions (rad or m) the default guess aims for at the phase's end, ``friction``:
+    active contact -> :class:`Friction` (or its law's name; not named: frictionless), and ``position``: joint
+    -> ``(lo, hi)``, bounds on its position at the phase's knots beside its global ones (a rider who crouches
+    at most so far while loading the board)."""
 
     name: str
     contacts: tuple[str, ...] = ()
@@ -166,9 +226,11 @@ class Phase:
     clearance: tuple[str, ...] | None = None
     guess: Mapping[str, float] = field(default_factory=dict)
     friction: Mapping[str, Friction] = field(default_factory=dict)
+    position: Mapping[str, Range] = field(default_factory=dict)
 
     def __post_init__(self):
         object.__setattr__(self, "contacts", tuple(self.contacts))
+        object.__setattr__(self, "position", _frozen_map({n: (float(r[0]), float(r[1])) for n, r in dict(self.position or {}).items()}))
         if self.clearance is not None:
             object.__setattr__(self, "clearance", tuple(self.clearance))
         object.__setattr__(self, "guess", _frozen_map(self.guess))
@@ -324,14 +386,17 @@ class Term:
 
 @dataclass(frozen=True)
 class Boundary:
-    """Joint positions (rad or m) and velocities imposed at the first or the last knot (joint name -> value)."""
+    """Joint positions (rad or m), velocities and accelerations imposed at the first or the last knot (joint name
+    -> value); accelerations of every joint at zero start the motion in equilibrium (a rider standing still)."""
 
     position: Mapping[str, float] = field(default_factory=dict)
     velocity: Mapping[str, float] = field(default_factory=dict)
+    acceleration: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self):
         object.__setattr__(self, "position", _frozen_map(self.position))
         object.__setattr__(self, "velocity", _frozen_map(self.velocity))
+        object.__setattr__(self, "acceleration", _frozen_map(self.acceleration))
 
 
 @dataclass(frozen=True)
@@ -398,6 +463,7 @@ class HybridProblem:
     design_constraints: tuple[DesignBound, ...] = ()
     terms: tuple[Term, ...] = (Term("effort"),)
     report: Mapping[str, ReportItem] = field(default_factory=dict)
+    actuator_limits: tuple[ActuatorLimit, ...] = ()
     rule: str = "trapezoidal"
     contact_projection: bool = False
     solver: SolverOptions = SolverOptions()
@@ -407,7 +473,7 @@ class HybridProblem:
     origin: object = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
-        for f in ("phases", "events", "constraints", "design_constraints", "terms"):
+        for f in ("phases", "events", "constraints", "design_constraints", "terms", "actuator_limits"):
             object.__setattr__(self, f, tuple(getattr(self, f)))
         for f in ("joints", "contacts", "report", "parameters"):
             object.__setattr__(self, f, _frozen_map(getattr(self, f)))
@@ -430,6 +496,11 @@ class HybridProblem:
                     out.append(f"phase '{ph.name}': no contact '{c}'; contacts: {', '.join(self.contacts) or 'none'}")
             if ph.knots < 2:
                 out.append(f"phase '{ph.name}': expected at least 2 knots; found {ph.knots}")
+            for n, (lo, hi) in ph.position.items():
+                if n not in self.model.joint_names:
+                    out.append(f"phase '{ph.name}': position.{n}: the model has no joint '{n}'")
+                elif not lo <= hi:
+                    out.append(f"phase '{ph.name}': position.{n}: expected [lower, upper]; found [{lo:g}, {hi:g}]")
             for c, fr in ph.friction.items():
                 where = f"phase '{ph.name}': friction.{c}"
                 if c not in ph.contacts:
@@ -465,6 +536,9 @@ class HybridProblem:
         if not plain and any(t.kind == "torque" and t.weight != 0 for t in self.terms):
             out.append("objective: the torque term is transcribed for frictionless contacts on horizontal ground; "
                        "expected the effort term (accelerations) where a contact has friction or a tilted surface")
+        if self.force_controlled_joints and self.rule == "hermite_simpson":
+            out.append(f"joints {', '.join(self.force_controlled_joints)}: control effort is transcribed for the "
+                       f"trapezoidal and euler rules; expected rule trapezoidal (found hermite_simpson)")
         if self.rule == "hermite_simpson":
             tilted = [n for n, c in self.contacts.items() if not c.vertical]
             if tilted:
@@ -481,6 +555,16 @@ class HybridProblem:
                     out.append(f"event into '{ev.phase}': no contact '{c}'")
         if len({ev.phase for ev in self.events}) != len(self.events):
             out.append("at most one event per phase")
+        for al in self.actuator_limits:
+            actuated = self.controlled_joints + self.force_controlled_joints
+            for n in al.joints:
+                if n not in actuated:
+                    out.append(f"actuator limit '{al.name}': joint '{n}' has no actuator (its effort is zero); "
+                               f"expected a joint with control: acceleration or effort; actuated: "
+                               f"{', '.join(actuated) or 'none'}")
+            for pn in al.phases:
+                if pn not in names:
+                    out.append(f"actuator limit '{al.name}': no phase '{pn}'; phases: {', '.join(names)}")
         for ev in self.events:  # an effort-limited joint cannot give an unbounded impulse
             if ev.impact is None:
                 continue
@@ -508,6 +592,11 @@ class HybridProblem:
         """Names of the motion-controlled joints, in the order of ``joints``."""
         return [n for n, js in self.joints.items() if js.controlled]
 
+    @property
+    def force_controlled_joints(self) -> list[str]:
+        """Names of the force-controlled joints (their efforts are controls), in the order of ``joints``."""
+        return [n for n, js in self.joints.items() if js.force_controlled]
+
     def controlled_split(self) -> tuple[list[int], list[int]]:
         """``(controlled, free)``: the model's velocity indices of the motion-controlled joints (ascending)
         and of every other coordinate (ascending)."""
@@ -521,6 +610,7 @@ class HybridProblem:
     def frames_used(self) -> list[str]:
         """Every model frame the problem refers to (contacts, constraints, terms), once each."""
         frames = [p.frame for p in self.contacts.values()]
+        frames += [p.surface_frame for p in self.contacts.values() if p.surface_frame]
         frames += [c.quantity.frame for c in self.constraints if c.quantity.frame]
         frames += [t.quantity.frame for t in self.terms if t.quantity is not None and t.quantity.frame]
         return list(dict.fromkeys(frames))

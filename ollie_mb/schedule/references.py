@@ -94,6 +94,22 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
 
     for jn in spec.joints:
         joint_ok(jn, f"joints.{jn}")
+    names_of_phases = [p.name for p in spec.phases]
+    for an, al in spec.actuator_limits.items():
+        for i, jn in enumerate(al.joints):
+            if joint_ok(jn, f"actuator_limits.{an}.joints[{i}]") and (jn not in spec.joints or spec.joints[jn].control is None):
+                problems.append(f"actuator_limits.{an}.joints[{i}]: joint '{jn}' has no actuator (its effort is zero); "
+                                f"expected joints.{jn}.control: acceleration or effort")
+        for i, pn in enumerate(al.phases):
+            if pn not in names_of_phases:
+                problems.append(f"actuator_limits.{an}.phases[{i}]: no phase '{pn}'{did_you_mean(pn, names_of_phases)}; "
+                                f"phases: {', '.join(names_of_phases)}")
+        if al.weights is not None and len(al.weights) != len(al.joints):
+            problems.append(f"actuator_limits.{an}.weights: expected one per joint ({len(al.joints)}); found "
+                            f"{len(al.weights)}")
+    for i, ph in enumerate(spec.phases):
+        for jn in ph.position:
+            joint_ok(jn, f"phases[{i}].position.{jn}")
     def frame_problem(name, where):
         hint = did_you_mean(name, frames)
         listed = "" if hint else f"; its frames: {', '.join(f for f in model.frame_names if f != 'universe')}"
@@ -105,6 +121,15 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
         elif m.frames[m.getFrameId(p.frame)].parentJoint == 0:
             problems.append(f"points.{pn}.frame: '{p.frame}' is fixed to the world (no joint of {model.path.name} "
                             f"moves it), so it cannot touch or leave the ground; expected a frame on a moving body")
+        if p.surface_frame is not None and p.surface_frame not in frames:
+            problems.append(frame_problem(p.surface_frame, f"points.{pn}.surface_frame"))
+        elif p.surface_frame is not None and p.frame in frames and (
+                m.frames[m.getFrameId(p.surface_frame)].parentJoint == m.frames[m.getFrameId(p.frame)].parentJoint):
+            problems.append(f"points.{pn}.surface_frame: '{p.surface_frame}' is on the same body as '{p.frame}' (no "
+                            f"joint of {model.path.name} moves one against the other); expected a frame on another body")
+        if p.surface_frame is not None and p.radius:
+            problems.append(f"points.{pn}.radius: a rolling disc rolls on a world surface; found radius {p.radius} "
+                            f"with surface_frame '{p.surface_frame}'")
     problems += duplicate_problems(spec)
     names = [p.name for p in spec.phases]
     for i, n in enumerate(names):
@@ -170,7 +195,7 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
         prev = cur
     for section in ("initial", "final"):
         b = getattr(spec, section)
-        for kind in ("position", "velocity"):
+        for kind in ("position", "velocity", "acceleration"):
             for jn, val in getattr(b, kind).items():
                 if joint_ok(jn, f"{section}.{kind}.{jn}"):
                     bounds = getattr(spec.joints[jn], kind) if jn in spec.joints else None

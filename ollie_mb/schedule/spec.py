@@ -82,14 +82,15 @@ class ModelRef(_Strict):
 
 
 class JointSpec(_Strict):
-    """Bounds of one joint; ``control: acceleration`` makes it motion-controlled.
+    """Bounds of one joint; ``control: acceleration`` makes it motion-controlled, ``control: effort``
+    force-controlled (its effort is the control, bounded by ``effort``; it never gives an impulse).
 
     A motion-controlled joint's acceleration (rad/s^2 or m/s^2) is a control with
     the given bounds; its effort is whatever the motion needs (reported).  Other
     joints are free: their rows of the dynamics hold with zero effort.
     """
 
-    control: Literal["acceleration"] | None = None
+    control: Literal["acceleration", "effort"] | None = None
     position: Range | None = None
     velocity: Range | None = None
     acceleration: Range | None = None
@@ -101,7 +102,11 @@ class JointSpec(_Strict):
     @model_validator(mode="after")
     def _control_bounds(self):
         if self.control is None and (self.acceleration is not None or self.effort is not None or self.torque_speed is not None):
-            raise ValueError("acceleration, effort and torque_speed bounds need control: acceleration")
+            raise ValueError("acceleration, effort and torque_speed bounds need control: acceleration (or effort, "
+                             "for effort and torque_speed)")
+        if self.control == "effort" and self.acceleration is not None:
+            raise ValueError("a force-controlled joint (control: effort) moves as its dynamics say; its acceleration "
+                             "is not bounded: expected effort bounds, or control: acceleration")
         return self
 
 
@@ -115,13 +120,30 @@ class TorqueSpeed(_Strict):
 JointSpec.model_rebuild()
 
 
+class ActuatorLimitSpec(_Strict):
+    """Limits on motion-controlled joints taken together (a muscle group, a drive): ``effort``, the sum of
+    their efforts (N or N m); ``rate``, its rate of change (N/s or N m/s); ``power``, the sum of effort x joint
+    velocity (W); at the knots of ``phases`` (default: every phase)."""
+
+    joints: Annotated[list[str], Field(min_length=1)]
+    effort: Range | None = None
+    rate: Range | None = None
+    power: Range | None = None
+    phases: list[str] = []
+    weights: list[Number] | None = None  # a coefficient per joint in the sums (default 1 each)
+
+    _ranges = field_validator("effort", "rate", "power")(_check_range)
+
+
 class Point(_Strict):
     """A named model frame and the surface it touches: the plane ``normal . p = height`` (world frame; the
     default normal [0, 0, 1] makes ``height`` the ground's z, m); ``mu``, the friction coefficient between the
     point and the surface (needed for a phase's friction: stick or slide); ``facets``, the faces of the
     pyramid standing for the friction cone where the point moves in two directions along the surface;
     ``radius`` (m), a wheel's, when the frame is a wheel's centre (on the wheel's link): the contact is the
-    wheel's point nearest the surface, and sticking there is rolling without slipping."""
+    wheel's point nearest the surface, and sticking there is rolling without slipping.  ``surface_frame``: the
+    model frame the plane is fixed to (a foot on a deck: a contact between two bodies); ``normal`` and
+    ``height`` are then in that frame's axes, from its origin.  Default: the world."""
 
     frame: str
     height: Number = 0.0
@@ -129,6 +151,7 @@ class Point(_Strict):
     mu: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = None
     facets: Annotated[int, Field(ge=3, le=64)] = 8
     radius: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    surface_frame: str | None = None
 
     @field_validator("normal")
     @classmethod
@@ -244,8 +267,16 @@ class Phase(_Strict):
     enter: list[Event] = []
     guess: dict[str, Number] = {}
     friction: dict[str, Literal["frictionless", "stick"] | Slide] = {}
+    position: dict[str, Range] = {}  # joint -> [lo, hi] at this phase's knots, beside joints.<name>.position
 
     _ranges = field_validator("step", "duration")(_check_range)
+
+    @field_validator("position")
+    @classmethod
+    def _ordered(cls, v):
+        for r in v.values():
+            _check_range(r)
+        return v
 
     @field_validator("step", "duration")
     @classmethod
@@ -256,10 +287,11 @@ class Phase(_Strict):
 
 
 class Boundary(_Strict):
-    """Joint positions and velocities imposed at the first or last knot."""
+    """Joint positions, velocities and accelerations imposed at the first or last knot."""
 
     position: dict[str, Number] = {}
     velocity: dict[str, Number] = {}
+    acceleration: dict[str, Number] = {}
 
 
 KnotIndex = Annotated[Union[Annotated[int, Tag("index")], Annotated[Literal["start", "middle", "end"], Tag("word")]],
@@ -482,6 +514,7 @@ class ScheduleSpec(_Strict):
     model: ModelRef
     parameters: dict[str, Union[Number, str, bool]] = {}
     joints: dict[str, JointSpec] = {}
+    actuator_limits: dict[str, ActuatorLimitSpec] = {}
     points: dict[str, Point] = {}
     phases: Annotated[list[Phase], Field(min_length=1)]
     requires: list[Requirement] = []

@@ -34,13 +34,17 @@ def to_problem(schedule):
                          torque_speed=None if js.torque_speed is None else P.TorqueSpeed(js.torque_speed.stall, js.torque_speed.free_speed))
         for n, js in spec.joints.items()
     }
-    contacts = {n: P.Contact(p.frame, p.height, tuple(p.normal), p.mu, p.facets, p.radius) for n, p in spec.points.items()}
+    limits = tuple(P.ActuatorLimit(n, tuple(a.joints), a.effort, a.rate, a.power, tuple(a.phases),
+                                   None if a.weights is None else tuple(a.weights))
+                   for n, a in spec.actuator_limits.items())
+    contacts = {n: P.Contact(p.frame, p.height, tuple(p.normal), p.mu, p.facets, p.radius, p.surface_frame) for n, p in spec.points.items()}
     phases, events = [], []
     for ph in spec.phases:
         friction = {c: P.Friction(f) if isinstance(f, str) else P.Friction("slide", tuple(f.slide))
                     for c, f in ph.friction.items()}
         phases.append(P.Phase(ph.name, tuple(ph.contacts), ph.knots, ph.step, ph.duration,
-                              None if ph.clearance is None else tuple(ph.clearance), dict(ph.guess), friction))
+                              None if ph.clearance is None else tuple(ph.clearance), dict(ph.guess), friction,
+                              {n: tuple(r) for n, r in ph.position.items()}))
         td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
         lifts = tuple(ev.liftoff for ev in ph.enter if isinstance(ev, Liftoff))
         if td is None and not lifts:
@@ -62,8 +66,8 @@ def to_problem(schedule):
     solver = P.SolverOptions(**so.model_dump())
     return P.HybridProblem(
         model=schedule.model, phases=tuple(phases), joints=joints, contacts=contacts, events=tuple(events),
-        initial=P.Boundary(spec.initial.position, spec.initial.velocity),
-        final=P.Boundary(spec.final.position, spec.final.velocity),
-        constraints=constraints, design_constraints=design, terms=terms, report=report,
+        initial=P.Boundary(spec.initial.position, spec.initial.velocity, spec.initial.acceleration),
+        final=P.Boundary(spec.final.position, spec.final.velocity, spec.final.acceleration),
+        constraints=constraints, design_constraints=design, terms=terms, report=report, actuator_limits=limits,
         rule=spec.transcription.rule, contact_projection=spec.transcription.contact_projection, solver=solver, name=spec.name, parameters=dict(schedule.parameters),
         source=(str(schedule.path), schedule.sha256), origin=schedule)

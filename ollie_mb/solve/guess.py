@@ -102,6 +102,7 @@ def default_guess(nlp) -> np.ndarray:
     # 3. times, velocities, accelerations, forces
     sym = nlp.numeric_sym()  # at the start design, if any (the model's numbers are at it too)
     h, Vel, Acc, forces = [], np.zeros_like(Q), np.zeros_like(Q), {p: np.zeros(T) for p in nlp.contact_points}
+    efforts = np.zeros((T, len(getattr(nlp, "forced", []))))
     for L in nlp.phases:
         lo, hi = nlp.lbx[L.h_idx], nlp.ubx[L.h_idx]
         sl = slice(L.start, L.start + L.knots)
@@ -112,10 +113,13 @@ def default_guess(nlp) -> np.ndarray:
             if best is None or res < best[0] - 1e-12:
                 best = (res, hv, vel, acc, frc)
         _, hv, Vel[sl], Acc[sl], frc = best
+        if getattr(nlp, "forced", None):
+            terms.motion(hv)  # (the efforts of the step kept)
+            efforts[sl] = terms.efforts
         h.append(hv)
         for c, vals in frc.items():
             forces[c][sl] = vals
-    return nlp.pack(Q, Vel, Acc, forces, h)
+    return nlp.pack(Q, Vel, Acc, forces, h, efforts=efforts)
 
 
 def _smooth(x, xp, fp) -> np.ndarray:
@@ -183,14 +187,21 @@ class _PhaseTerms:
         acc = np.gradient(vel, hv, axis=0)
         B = np.asarray(self.b(Qp.T, vel.T)).T  # K x nv
         frc = {c: np.zeros(K) for c in L.contacts}
+        forced = list(getattr(nlp, "forced", []))
+        eff = np.zeros((K, len(forced)))
+        # a force-controlled joint's effort is one more unknown of its row (a unit column)
+        E = np.eye(len(nlp.free))[:, [nlp.free.index(j) for j in forced]] if forced else np.zeros((len(nlp.free), 0))
         res = 0.0
         for i in range(K):
             rhs = (self.M[i] @ acc[i] + B[i])[nlp.free]
-            if L.contacts:
-                J = np.column_stack([Jc[i] for Jc in self.J])[nlp.free]
-                lam = np.maximum(np.linalg.lstsq(J, rhs, rcond=None)[0], 0.0)
+            if L.contacts or forced:
+                J = np.column_stack([Jc[i][nlp.free] for Jc in self.J] + [E])
+                sol = np.linalg.lstsq(J, rhs, rcond=None)[0]
+                lam = np.maximum(sol[:len(L.contacts)], 0.0)
                 for c, val in zip(L.contacts, lam):
                     frc[c][i] = val
-                rhs = rhs - J @ lam
+                eff[i] = sol[len(L.contacts):]
+                rhs = rhs - J @ np.concatenate([lam, eff[i]])
             res += float(rhs @ rhs)
+        self.efforts = eff
         return vel, acc, frc, np.sqrt(res / K)

@@ -636,6 +636,16 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         tau = np.einsum("kij,kj->ki", M, A) + np.asarray(mapped(sym.b, K)(Q.T, V.T)).T
         for c in L.contacts:
             s = nlp.surfaces[c]
+            if s.body:  # a contact between bodies: the relative Jacobian and the body's axes, knot by knot
+                from ..transcription.surfaces import numeric_touching
+
+                for i in range(K):
+                    Jr, R = numeric_touching(s, sym, nlp.points[c], Q[i])
+                    fw = R @ s.normal * d["forces"][c][sl][i]
+                    if c in d["tangential"]:
+                        fw = fw + R @ s.tangents @ d["tangential"][c][sl][i]
+                    tau[i] -= Jr.T @ fw
+                continue
             J6 = np.asarray(mapped(sym.jacobian(nlp.points[c]), K)(Q.T)).reshape(6, K, nv)
             Jl = J6[:3]
             if s.radius:  # a wheel: the touching point's Jacobian, J_lin - [rho]x J_ang
@@ -648,6 +658,8 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
             tau -= np.einsum("ikj,ik->kj", Jl, fw)
         for j, n in zip(nlp.controlled, controlled):
             efforts[n][sl] = tau[:, j]
+    for i, j in enumerate(nlp.forced):  # a force-controlled joint's effort is its control
+        efforts[names[j]] = np.asarray(d["applied"][:, i], float).copy()
     transitions = []
     for tr, imp in zip(nlp.transitions, d["impulses"]):
         k = tr.knot
@@ -662,6 +674,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
                                 tr.stay, imp, tr.actuators, problem,
                                 normals={p: s.normal for p, s in nlp.surfaces.items()},
                                 offsets={p: s.offset for p, s in nlp.surfaces.items() if s.radius},
+                                touching=_body_touching(nlp, sym, d["q"][k], [tr.touchdown.touchdown] + tr.stay),
                                 tangential=_impact_tangential(nlp, tr, x, imp))
             item.update(actuators=rec["actuators"], contacts=rec["contacts"], unexplained_work_J=rec["unexplained_work_J"])
         if tr.liftoffs:
@@ -710,6 +723,19 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
                       tangential=d["tangential"])
 
 
+def _body_touching(nlp: HybridNLP, sym, q, pts) -> dict:
+    """``{point: (J_rel, world normal)}`` of the points among ``pts`` whose surface is fixed to a body."""
+    from ..transcription.surfaces import numeric_touching
+
+    out = {}
+    for p in pts:
+        s = nlp.surfaces[p]
+        if s.body:
+            J, R = numeric_touching(s, sym, nlp.points[p], q)
+            out[p] = (J, R @ s.normal)
+    return out
+
+
 def _impact_tangential(nlp: HybridNLP, tr, x, imp) -> dict:
     """The world tangential impulse (N s) friction gives each point at the impact ``tr``: a point sticking after
     its impulse variables along the surface's tangents, a sliding one ``-mu P_n d``."""
@@ -723,10 +749,15 @@ def _impact_tangential(nlp: HybridNLP, tr, x, imp) -> dict:
     phase = nlp.problem.phases[tr.phase]
     for i, p in enumerate([tr.touchdown.touchdown] + list(tr.stay)):
         s, fr = nlp.surfaces[p], impact_friction_of(phase, tr.touchdown, p)
+        R = np.eye(3)
+        if s.body:
+            from ..transcription.surfaces import numeric_touching
+
+            R = numeric_touching(s, nlp.numeric_sym(x), nlp.points[p], nlp.unpack(x)["q"][tr.knot])[1]
         if fr.law == "stick" and p in tr.tangential_idx:
-            out[p] = s.tangents @ (np.asarray(x)[tr.tangential_idx[p]] * nlp.force_scale * IMPULSE_TIME)
+            out[p] = R @ s.tangents @ (np.asarray(x)[tr.tangential_idx[p]] * nlp.force_scale * IMPULSE_TIME)
         elif fr.law == "slide":
-            out[p] = -s.mu * float(imp[i]) * s.slide_direction(fr.direction)
+            out[p] = -s.mu * float(imp[i]) * (R @ s.slide_direction(fr.direction))
     return out
 
 
@@ -741,14 +772,17 @@ def _surface_record(nlp: HybridNLP, d: dict) -> dict:
         out["surfaces"] = {p: {"frame": nlp.points[p], "normal": nlp.surfaces[p].normal.tolist(),
                                "height": nlp.surfaces[p].height,
                                "tangents": nlp.surfaces[p].tangents.T.tolist(), "mu": nlp.surfaces[p].mu,
-                               "radius": nlp.surfaces[p].radius}
+                               "radius": nlp.surfaces[p].radius,
+                               **({"surface_frame": nlp.surfaces[p].body} if nlp.surfaces[p].body else {})}
                            for p in keep}
     if d["tangential"]:
         rec = {}
         for p, ft in d["tangential"].items():
             fn = np.asarray(d["forces"][p])
             mu = nlp.surfaces[p].mu
-            use = np.where(fn > 1e-9, np.linalg.norm(ft, axis=1) / np.maximum(mu * fn, 1e-300), 0.0) if mu else 0 * fn
+            # (a force below the solver's tolerance, 1e-6 of the weight, has no meaningful share of its cone)
+            use = (np.where(fn > 1e-6 * nlp.force_scale, np.linalg.norm(ft, axis=1) / np.maximum(mu * fn, 1e-300), 0.0)
+                   if mu else 0 * fn)
             k = int(np.argmax(use)) if len(use) else 0
             rec[p] = {"max_cone_use": float(use[k]) if len(use) else 0.0, "knot": k, "t": float(d["t"][k])}
         out["friction"] = rec
@@ -809,4 +843,16 @@ def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
     if nlp.design_names:
         wd = ((warm.info or {}).get("design") or {}).get("values") or {}
         design = {n: float(wd.get(n, s)) for n, s in zip(nlp.design_names, nlp.sym.design.start)}
-    return nlp.pack(Q, V, A, forces, h, design=design)
+    efforts = None
+    if nlp.forced:  # the force-controlled joints' efforts, interpolated as the states
+        names = list(nlp.problem.model.joint_names)
+        efforts = np.zeros((T, len(nlp.forced)))
+        for L in nlp.phases:
+            sl = warm.phase_slice(L.name)
+            tw = warm.t[sl]
+            s_old = (tw - tw[0]) / (tw[-1] - tw[0]) if tw[-1] > tw[0] else np.linspace(0, 1, len(tw))
+            for i, j in enumerate(nlp.forced):
+                if names[j] in warm.efforts:
+                    efforts[L.start:L.start + L.knots, i] = np.interp(np.linspace(0, 1, L.knots), s_old,
+                                                                     warm.efforts[names[j]][sl])
+    return nlp.pack(Q, V, A, forces, h, design=design, efforts=efforts)

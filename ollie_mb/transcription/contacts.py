@@ -55,7 +55,7 @@ def contact_rows(lay, G, L, k: int) -> None:
             # zero normal acceleration: every knot for the trapezoidal rule (the
             # phase starts on the ground at rest along the normal); the last knot
             # for Euler, whose position rows leave that knot's force undetermined
-            az = lay.surfaces[c].along_normal(lay.point_acceleration(c, q, v, a))
+            az = lay.along_normal(c, q, lay.point_acceleration(c, q, v, a))
             G.add(az, f"phase {L.name}, knot {local}: contact {c} does not accelerate off the ground")
         if lay.friction(L, c).law != "frictionless":
             friction_rows(lay, G, L, c, k)
@@ -91,17 +91,21 @@ def friction_rows(lay, G, L, c: str, k: int) -> None:
                                 f"moves along one direction of its surface (a planar model); here it moves along {m}")
         d = s.slide_direction(fr.direction)
         vp = lay.point_jacobian(c, q) @ v
-        vt = sum(float(d[i]) * vp[i] for i in range(3) if d[i] != 0.0)
-        G.add(vt, f"{where} slides along {list(np.round(d, 6))}", 0.0, np.inf)
+        if s.body:
+            vt = ca.dot(lay.slide_dir(c, q, fr), vp)
+        else:
+            vt = sum(float(d[i]) * vp[i] for i in range(3) if d[i] != 0.0)
+        G.add(vt, f"{where} slides along {list(np.round(d, 6))}" + (f" (in {s.body}'s axes)" if s.body else ""),
+              0.0, np.inf)
         return
     if not m:
         return
-    acc = s.along_tangents(lay.point_acceleration(c, q, v, a))
+    acc = lay.along_tangents(c, q, lay.point_acceleration(c, q, v, a))
     G.add(acc, [f"{where} does not accelerate along the surface (tangent {i})" for i in range(m)])
     rows, n = cone_rows(s, lay.F[k][c], lay.Ft[k][c])
     G.add(rows, [f"{where}: force inside its friction cone (face {i})" for i in range(n)], -np.inf, 0.0)
     if local == 0 and not _stuck_before(lay, L, c):
-        vt = s.along_tangents(lay.point_jacobian(c, q) @ v)
+        vt = lay.along_tangents(c, q, lay.point_jacobian(c, q) @ v)
         if k == 0:
             for i in range(m):
                 _row_or_check(lay, G, L, c, 0, ("velocity", f"at rest along the surface (tangent {i})", vt[i], "m/s"),

@@ -41,11 +41,12 @@ def objective(lay) -> ca.SX:
     return f
 
 
-def _running(lay, kind: str, q, v, a, fs, contacts):
+def _running(lay, kind: str, q, v, a, fs, contacts, u=None):
     """The integrand of a running term at one knot or midpoint."""
     controlled = lay.controlled
-    if kind == "effort":
-        return ca.sumsqr(a[controlled]) if controlled else 0
+    if kind == "effort":  # the controls: motion-controlled joints' accelerations, force-controlled ones' efforts / W
+        out = ca.sumsqr(a[controlled]) if controlled else 0
+        return out + ca.sumsqr(u) if u is not None else out
     if kind == "force":
         return sum(fs[c] ** 2 for c in contacts) if contacts else 0
     tau = dynamics.inverse_dynamics(lay.sym, q, v, a, [lay.points[c] for c in contacts],  # torque
@@ -61,11 +62,15 @@ def _integrand(lay, kind: str, L, points) -> ca.SX:
     fs = {c: ca.SX.sym(f"f_{c}") for c in contacts}
     # a co-design's model depends on its design variables: one more input, the same for every point (broadcast)
     design = [P for P, _ in getattr(lay, "design_block", [])]
-    fn = ca.Function(f"{kind}_integrand", [q, v, a, ca.vertcat(*fs.values()) if fs else ca.SX(0, 1), *design],
-                     [ca.SX(_running(lay, kind, q, v, a, fs, contacts))])
+    forced = kind == "effort" and bool(getattr(lay, "forced", None)) and len(points[0]) > 4
+    u = ca.SX.sym("u", len(lay.forced)) if forced else None
+    fn = ca.Function(f"{kind}_integrand", [q, v, a, ca.vertcat(*fs.values()) if fs else ca.SX(0, 1), *([u] if forced else []),
+                                          *design],
+                     [ca.SX(_running(lay, kind, q, v, a, fs, contacts, u))])
     cols = [ca.horzcat(*[p[i] for p in points]) for i in range(3)]
     forces = ca.vertcat(*[ca.horzcat(*[p[3][c] for p in points]) for c in contacts]) if contacts else ca.SX(0, len(points))
-    return fn.map(len(points))(*cols, forces, *design)
+    us = [ca.horzcat(*[p[4] for p in points])] if forced else []
+    return fn.map(len(points))(*cols, forces, *us, *design)
 
 
 def _integral(lay, kind: str) -> ca.SX:
@@ -77,7 +82,8 @@ def _integral(lay, kind: str) -> ca.SX:
         knots = range(L.start, L.start + L.knots)
         h = ca.vertcat(*[lay.H[k] for k in range(L.start, L.end)])
         w = w_end * (ca.vertcat(ca.SX(0), h) + ca.vertcat(h, ca.SX(0)))
-        vals = _integrand(lay, kind, L, [(lay.Q[k], lay.Vv[k], lay.A[k], lay.F[k]) for k in knots])
+        vals = _integrand(lay, kind, L, [(lay.Q[k], lay.Vv[k], lay.A[k], lay.F[k]) + ((lay.U[k],) if lay.forced else ())
+                                         for k in knots])
         acc += ca.mtimes(vals, w)
         mids = [lay.mids[k] for k in range(L.start, L.end) if lay.mids[k] is not None]
         if mids:  # Simpson: 4/6 of the step at the midpoint

@@ -81,6 +81,8 @@ class HybridNLP:
     design_names: tuple = ()
     ft_idx: list = field(default_factory=list)  # per knot: point -> indices of its tangential forces (stick)
     surfaces: dict = field(default_factory=dict)  # point -> its Surface (.surfaces)
+    u_idx: list = field(default_factory=list)  # per knot: indices of the force-controlled joints' efforts (/ W)
+    forced: list = field(default_factory=list)  # velocity indices of the force-controlled joints
 
     def design_values(self, x) -> dict:
         """The design variables' values in ``x`` (name -> value; empty without a design)."""
@@ -145,9 +147,10 @@ class HybridNLP:
 
     # --- packing and unpacking -------------------------------------------
     def pack(self, q, v, a, forces: dict[str, np.ndarray], h: list[float], impulses=None, design=None,
-             tangential=None) -> np.ndarray:
+             tangential=None, efforts=None) -> np.ndarray:
         """A vector ``x`` from knot arrays (``q, v, a``: T x n; ``forces[point]``: T, N; ``h``: per phase;
-        ``design``: name -> value, default the start design; ``tangential[point]``: T x m, N)."""
+        ``design``: name -> value, default the start design; ``tangential[point]``: T x m, N; ``efforts``: T x
+        the force-controlled joints, N or N m, default zero)."""
         x = np.zeros(self.n_x)
         for k in range(self.total_knots):
             x[self.q_idx[k]] = q[k]
@@ -155,6 +158,8 @@ class HybridNLP:
             x[self.a_idx[k]] = a[k]
             for p, i in self.f_idx[k].items():
                 x[i] = forces.get(p, np.zeros(self.total_knots))[k] / self.force_scale
+            if self.forced and efforts is not None:
+                x[self.u_idx[k]] = np.asarray(efforts)[k] / self.force_scale
             for p, i in (self.ft_idx[k] if self.ft_idx else {}).items():
                 x[i] = np.asarray((tangential or {}).get(p, np.zeros((self.total_knots, len(i)))))[k] / self.force_scale
         if len(self.design_idx):
@@ -199,8 +204,10 @@ class HybridNLP:
             t0 = t[ph.start - 1] if ph.start > 0 else 0.0
             t[ph.start : ph.start + ph.knots] = t0 + hv * np.arange(ph.knots)
         impulses = [x[tr.impulse_idx] * self.force_scale * IMPULSE_TIME if len(tr.impulse_idx) else None for tr in self.transitions]
+        u = (np.array([x[self.u_idx[k]] for k in range(T)]) * self.force_scale if self.forced
+             else np.zeros((T, 0)))
         return dict(t=t, phase=phase, q=q, v=v, a=a, forces=forces, h=h, impulses=impulses,
-                    tangential=self.tangential_forces(x, forces))
+                    tangential=self.tangential_forces(x, forces), applied=u)
 
     def friction_points(self) -> list[str]:
         """Contacts with friction (stick or slide) in at least one phase, in the problem's order."""
@@ -282,6 +289,7 @@ def transcribe(problem: HybridProblem, sym=None, rule: str | None = None, mapped
         f_idx=lay.f_idx, force_scale=lay.W, controlled=lay.controlled, free=lay.free, points=lay.points,
         design_idx=np.asarray(lay.design_idx, int), design_names=tuple(lay.design_syms), midpoints=lay.mids,
         assembly=assembly, constraint_rows=constraint_rows, ft_idx=lay.ft_idx, surfaces=lay.surfaces,
+        u_idx=lay.u_idx, forced=lay.forced,
     )
 
 

@@ -137,13 +137,13 @@ def impact_friction(lay, G, L, tr, pts: list[str], q, v_plus, imp, where: str) -
         m = s.tangents.shape[1]
         if fr.law == "stick" and m:
             Pt, tr.tangential_idx[c] = lay.V.add(f"tangential impulse[{L.name}][{c}]", m)
-            extra += J.T @ (ca.DM(s.tangents) @ Pt) * W * IMPULSE_TIME
+            extra += J.T @ (lay.tangent_dirs(c, q) @ Pt) * W * IMPULSE_TIME
             rows, n = cone_rows(s, imp[i], Pt)
             G.add(rows, [f"{where}: {c}'s impulse inside its friction cone (face {j})" for j in range(n)], -np.inf, 0.0)
-            G.add(s.along_tangents(J @ v_plus), [f"{where}: {c} at rest along the surface after (tangent {j})"
+            G.add(lay.along_tangents(c, q, J @ v_plus), [f"{where}: {c} at rest along the surface after (tangent {j})"
                                                  for j in range(m)])
         elif fr.law == "slide":
-            d = ca.DM(s.slide_direction(fr.direction))
+            d = lay.slide_dir(c, q, fr)
             extra += -s.mu * (J.T @ d) * imp[i] * W * IMPULSE_TIME
     return extra
 

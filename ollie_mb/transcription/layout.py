@@ -99,6 +99,9 @@ class Layout:
     A: list = field(default_factory=list)
     F: list = field(default_factory=list)
     Ft: list = field(default_factory=list)  # per knot: contact -> its tangential forces / W (a sticking contact's)
+    U: list = field(default_factory=list)  # per knot: the force-controlled joints' efforts / W (in ``forced`` order)
+    u_idx: list = field(default_factory=list)
+    forced: list = field(default_factory=list)  # velocity indices of the force-controlled joints
     ft_idx: list = field(default_factory=list)
     surfaces: dict = field(default_factory=dict)  # contact -> its Surface (normal, tangents, mu)
     H: list = field(default_factory=list)
@@ -127,31 +130,78 @@ class Layout:
 
     def point_z(self, p: str, q) -> ca.SX:
         """Height of contact ``p`` above its surface, along the surface's normal (m), at configuration ``q``
-        (a rolling disc's: its centre's less its radius)."""
+        (a rolling disc's: its centre's less its radius; on a body's surface: ``n0 . R^T (p - p_B)`` less the
+        height, in the body's axes)."""
         s = self.surfaces[p]
+        if s.body:
+            from .surfaces import relative_kinematics
+
+            R, r, _, _ = relative_kinematics(s, self.sym, self.points[p], q)
+            return s.along_normal(R.T @ r) - self.heights[p]
         z = s.along_normal(self.sym.position(self.points[p])(q)) - self.heights[p]
         return z - s.radius if s.radius else z
 
     def point_jacobian(self, p: str, q) -> ca.SX:
-        """The touching point's linear Jacobian (3 x nv; :func:`.surfaces.point_jacobian`)."""
-        from .surfaces import point_jacobian
+        """The touching point's linear Jacobian (3 x nv; :func:`.surfaces.point_jacobian`), relative to the
+        surface's body for a contact between bodies (``J_rel``, :mod:`.surfaces`)."""
+        from .surfaces import point_jacobian, relative_kinematics
 
-        return point_jacobian(self.surfaces[p], self.sym.jacobian(self.points[p])(q))
+        s = self.surfaces[p]
+        if s.body:
+            return relative_kinematics(s, self.sym, self.points[p], q)[2]
+        return point_jacobian(s, self.sym.jacobian(self.points[p])(q))
 
     def point_acceleration(self, p: str, q, v, a) -> ca.SX:
-        """The touching point's acceleration (3; :func:`.surfaces.point_drift`)."""
-        from .surfaces import point_drift
+        """The touching point's acceleration (3; :func:`.surfaces.point_drift`), relative to the surface's body
+        for a contact between bodies (``J_rel a + g_rel``, world components of ``R d2r_B/dt2``)."""
+        from .surfaces import point_drift, relative_kinematics
 
-        return self.point_jacobian(p, q) @ a + point_drift(self.surfaces[p], self.sym.drift(self.points[p])(q, v))
+        s = self.surfaces[p]
+        if s.body:
+            _, _, J, g = relative_kinematics(s, self.sym, self.points[p], q, v)
+            return J @ a + g
+        return self.point_jacobian(p, q) @ a + point_drift(s, self.sym.drift(self.points[p])(q, v))
+
+    def rotation_of(self, p: str, q):
+        """The rotation of contact ``p``'s surface body at ``q`` (3 x 3), None for a world surface."""
+        s = self.surfaces[p]
+        return self.sym.rotation(s.body)(q) if s.body else None
+
+    def along_normal(self, p: str, q, vec) -> ca.SX:
+        """``n . vec`` for contact ``p``'s surface normal (the world's, or its body's at ``q``), ``vec`` a world
+        3-vector or 3 x nv (then a 1 x nv row)."""
+        s = self.surfaces[p]
+        if s.body:
+            return (self.rotation_of(p, q) @ ca.DM(s.normal)).T @ vec
+        if vec.shape[1] > 1:
+            return s.along_normal([vec[i, :] for i in range(3)])
+        return s.along_normal(vec)
+
+    def along_tangents(self, p: str, q, vec) -> ca.SX:
+        """``T^T vec``: a world 3-vector's components along contact ``p``'s kept tangents (at ``q``)."""
+        s = self.surfaces[p]
+        if s.body:
+            return (self.rotation_of(p, q) @ ca.DM(s.tangents)).T @ vec
+        return s.along_tangents(vec)
+
+    def tangent_dirs(self, p: str, q):
+        """Contact ``p``'s kept tangents in the world at ``q`` (3 x m)."""
+        s = self.surfaces[p]
+        return self.rotation_of(p, q) @ ca.DM(s.tangents) if s.body else ca.DM(s.tangents)
+
+    def slide_dir(self, p: str, q, friction):
+        """The declared sliding direction of contact ``p`` (projected onto its surface) in the world at ``q``."""
+        s = self.surfaces[p]
+        d = ca.DM(s.slide_direction(friction.direction))
+        return self.rotation_of(p, q) @ d if s.body else d
 
     def normal_velocity(self, p: str, q, v) -> ca.SX:
-        """Velocity of contact ``p`` along its surface's normal (m/s)."""
-        return self.surfaces[p].along_normal(self.point_jacobian(p, q) @ v)
+        """Velocity of contact ``p`` along its surface's normal (m/s; relative to its body's)."""
+        return self.along_normal(p, q, self.point_jacobian(p, q) @ v)
 
     def normal_jacobian(self, p: str, q) -> ca.SX:
         """The row ``n^T J(q)`` of contact ``p`` (1 x nv): its normal velocity per joint velocity."""
-        J = self.point_jacobian(p, q)
-        return self.surfaces[p].along_normal([J[i, :] for i in range(3)])
+        return self.along_normal(p, q, self.point_jacobian(p, q))
 
     def friction(self, L, c: str):
         """The friction law (:class:`~ollie_mb.problem.Friction`) of contact ``c`` in phase ``L``."""
@@ -161,7 +211,8 @@ class Layout:
         """The world force (3-vector, / W) of active contact ``c`` of phase ``L`` at knot ``k`` (:mod:`.surfaces`)."""
         from .surfaces import force_world
 
-        return force_world(self.surfaces[c], self.friction(L, c), self.F[k][c], self.Ft[k].get(c))
+        return force_world(self.surfaces[c], self.friction(L, c), self.F[k][c], self.Ft[k].get(c),
+                           self.rotation_of(c, self.Q[k]))
 
     def fixed_at(self, knot: int) -> set[int]:
         """Joints whose position at ``knot`` is fixed by its bounds."""
@@ -223,6 +274,11 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
     lay.q_idx, lay.v_idx, lay.a_idx = (np.zeros((T, nv), int) for _ in range(3))
     lay.F, lay.f_idx = [dict() for _ in range(T)], [dict() for _ in range(T)]
     lay.Ft, lay.ft_idx = [dict() for _ in range(T)], [dict() for _ in range(T)]
+    forced_names = problem.force_controlled_joints
+    lay.forced = [jidx[n] for n in forced_names]
+    lay.U, lay.u_idx = [None] * T, [np.zeros(0, int)] * T
+    u_lo = np.array([(problem.joints[n].effort or (-np.inf, np.inf))[0] for n in forced_names], float) / lay.W
+    u_hi = np.array([(problem.joints[n].effort or (-np.inf, np.inf))[1] for n in forced_names], float) / lay.W
     from .surfaces import surfaces
 
     lay.surfaces = surfaces(problem)
@@ -241,6 +297,8 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
                 lay.Q[k], lay.q_idx[k] = V.add(f"q[{k}]", nv, qlb, qub)
             lay.Vv[k], lay.v_idx[k] = V.add(f"v[{k}]", nv, vlb, vub)
             lay.A[k], lay.a_idx[k] = V.add(f"a[{k}]", nv, alb, aub)
+            if lay.forced:
+                lay.U[k], lay.u_idx[k] = V.add(f"u[{k}]", len(lay.forced), u_lo, u_hi, x0=0.0)
             for c in L.contacts:
                 s, i = V.add(f"f[{k}][{c}]", 1, 0.0, np.inf, x0=1.0 / max(len(L.contacts), 1))
                 lay.F[k][c], lay.f_idx[k][c] = s, int(i[0])
@@ -253,6 +311,13 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
                 gamma, _ = V.add(f"projection of q[{L.name}][{k - L.start}]", len(L.contacts))
                 mu, _ = V.add(f"projection of v[{L.name}][{k - L.start}]", len(L.contacts))
                 lay.projections[k] = (gamma, mu)
+    # a phase's own position bounds, at each of its knots (a shared first knot: with the previous phase's too)
+    for L in lay.phases:
+        for n, (lo, hi) in problem.phases[L.index].position.items():
+            j = jidx[n]
+            for k in range(L.start, L.start + L.knots):
+                i = lay.q_idx[k][j]
+                V.set_bounds(i, max(lo, V.lb[i]), min(hi, V.ub[i]))
     # Integration defects are divided by a nominal step (a constant): in units of
     # velocity and acceleration their gradients are O(1) in q, v and a alike,
     # instead of O(h) in v and a, which conditions the KKT system.
@@ -264,6 +329,8 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
             V.set_bounds(lay.q_idx[knot][jidx[n]], val, val)
         for n, val in b.velocity.items():
             V.set_bounds(lay.v_idx[knot][jidx[n]], val, val)
+        for n, val in b.acceleration.items():
+            V.set_bounds(lay.a_idx[knot][jidx[n]], val, val)
 
     # points that touch down when the next phase starts: at the phase's last knot
     # they are held at their height by the transition, not by a clearance row

@@ -16,6 +16,17 @@ direction no joint moves would be an unknown no row determines.  With friction (
 
 For the horizontal ground (``n = +z``) without friction every row is the one it has always been (the z row
 of the point's Jacobian), so a schedule that declares no surface and no friction gives the same NLP.
+
+A surface fixed to a body (a contact between two bodies: a foot on a deck; the contact's ``surface_frame``
+``B``, with rotation ``R`` and origin ``p_B``) is the plane ``n0 . r_B = height`` in ``B``'s axes, ``r_B =
+R^T (p - p_B)`` the point's position relative to ``B``.  The rows then read ``r_B`` and its derivatives:
+the normal and tangents in the world are ``R n0`` and ``R T0``; the point's velocity relative to the
+plane (world components) is ``R dr_B/dt = J_rel v`` with ``J_rel = J_p - J_B + [r]x J_B,ang`` (``r = p -
+p_B``; the velocity of the point less that of ``B``'s material point under it), and its acceleration
+``R d2r_B/dt2 = J_rel a + g_rel``, ``g_rel = g_p - g_B + [r]x g_B,ang - 2 w x (v_p - v_B) + w x (w x r)``
+(``g``: the frames' classical accelerations at zero joint acceleration, ``w`` ``B``'s angular velocity).
+The force ``f`` on the point is ``-f`` on ``B`` at the same place: its generalized force ``J_rel^T f``
+holds both.
 """
 
 from __future__ import annotations
@@ -40,6 +51,7 @@ class Surface:
     mu: float | None
     facets: int
     radius: float = 0.0
+    body: str | None = None  # the frame the plane is fixed to (normal, tangents, height in its axes); None: the world
 
     @property
     def offset(self) -> np.ndarray:
@@ -72,8 +84,8 @@ def surfaces(problem) -> dict[str, Surface]:
         n = np.asarray(c.normal, float)
         T = _tangent_basis(n)
         if c.mu is not None:  # only a contact that can take friction needs its tangents
-            T = T[:, _moving(model, c.frame, T, -float(c.radius) * n)]
-        out[name] = Surface(n, float(c.height), T, c.vertical, c.mu, c.facets, float(c.radius))
+            T = T[:, _moving(model, c.frame, T, -float(c.radius) * n, c.surface_frame)]
+        out[name] = Surface(n, float(c.height), T, c.vertical, c.mu, c.facets, float(c.radius), c.surface_frame)
     return out
 
 
@@ -89,14 +101,16 @@ def _tangent_basis(n: np.ndarray) -> np.ndarray:
     raise ValueError(f"no tangent basis for the normal {n}")
 
 
-def _moving(model, frame: str, T: np.ndarray, offset=np.zeros(3)) -> list[int]:
+def _moving(model, frame: str, T: np.ndarray, offset=np.zeros(3), body: str | None = None) -> list[int]:
     """Columns of ``T`` along which the joints move the point ``offset`` (world) from the origin of ``frame``
-    (a rolling disc's material point at the contact), at three random configurations."""
+    (a rolling disc's material point at the contact), relative to ``body``'s plane when the surface is fixed to
+    a body (``T`` then in its axes), at three random configurations."""
     import pinocchio as pin
 
     m = model.pinocchio
     d = m.createData()
     fid = m.getFrameId(frame)
+    bid = None if body is None else m.getFrameId(body)
     rng = np.random.default_rng(0)
     keep = set()
     for _ in range(3):
@@ -105,7 +119,13 @@ def _moving(model, frame: str, T: np.ndarray, offset=np.zeros(3)) -> list[int]:
         pin.updateFramePlacements(m, d)
         J6 = np.reshape(pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED), (6, m.nv))
         J = J6[:3] - skew(offset) @ J6[3:]
-        keep |= {i for i in range(T.shape[1]) if np.linalg.norm(T[:, i] @ J) > TANGENT_TOL}
+        Tw = T
+        if bid is not None:
+            JB = np.reshape(pin.getFrameJacobian(m, d, bid, pin.LOCAL_WORLD_ALIGNED), (6, m.nv))
+            r = d.oMf[fid].translation - d.oMf[bid].translation
+            J = J - JB[:3] + skew(r) @ JB[3:]
+            Tw = d.oMf[bid].rotation @ T
+        keep |= {i for i in range(T.shape[1]) if np.linalg.norm(Tw[:, i] @ J) > TANGENT_TOL}
     return sorted(keep)
 
 
@@ -132,15 +152,39 @@ def point_drift(s: Surface, d6):
     return d6[:3] - ca.DM(skew(s.offset)) @ d6[3:]
 
 
-def force_world(s: Surface, friction, f_n, f_t=None):
+def force_world(s: Surface, friction, f_n, f_t=None, R=None):
     """The force at the point (world 3-vector, in the force variables' units) of normal force ``f_n``, with
-    ``friction`` (a :class:`~ollie_mb.problem.Friction`) and, for ``stick``, the tangential forces ``f_t``."""
-    n = ca.DM(s.normal)
-    if friction.law == "stick":
-        return n * f_n + ca.DM(s.tangents) @ f_t
+    ``friction`` (a :class:`~ollie_mb.problem.Friction`) and, for ``stick``, the tangential forces ``f_t``;
+    ``R``: the rotation of the surface's body (its directions are in its axes), None for a world surface."""
+    rot = (lambda x: x) if R is None else (lambda x: R @ x)
+    n = rot(ca.DM(s.normal))
+    if friction.law == "stick" and f_t is not None and s.tangents.shape[1]:  # (no tangent the point moves along: none)
+        return n * f_n + rot(ca.DM(s.tangents)) @ f_t
     if friction.law == "slide":
-        return (n - s.mu * ca.DM(s.slide_direction(friction.direction))) * f_n
+        return (n - s.mu * rot(ca.DM(s.slide_direction(friction.direction)))) * f_n
     return n * f_n
+
+
+def relative_kinematics(s: Surface, sym, frame: str, q, v=None):
+    """For a surface fixed to a body (``s.body``): ``(R, r, J_rel, g_rel)``, the body's rotation, the point's
+    position relative to the body's origin (world), the relative Jacobian (3 x nv) and, with ``v``, the
+    relative acceleration at zero joint acceleration (the module docstring), as CasADi expressions."""
+    JA, JB = sym.jacobian(frame)(q), sym.jacobian(s.body)(q)
+    r = sym.position(frame)(q) - sym.position(s.body)(q)
+    J = JA[:3, :] - JB[:3, :] + skew_sx(r) @ JB[3:, :]
+    if v is None:
+        return sym.rotation(s.body)(q), r, J, None
+    gA, gB = sym.drift(frame)(q, v), sym.drift(s.body)(q, v)
+    w = JB[3:, :] @ v
+    dv = (JA[:3, :] - JB[:3, :]) @ v
+    g = gA[:3] - gB[:3] + skew_sx(r) @ gB[3:] - 2 * ca.cross(w, dv) + ca.cross(w, ca.cross(w, r))
+    return sym.rotation(s.body)(q), r, J, g
+
+
+def skew_sx(r):
+    """The matrix of ``r x`` (3 x 3) of a CasADi 3-vector."""
+    z = ca.SX(0) if isinstance(r, ca.SX) else 0.0
+    return ca.vertcat(ca.horzcat(z, -r[2], r[1]), ca.horzcat(r[2], z, -r[0]), ca.horzcat(-r[1], r[0], z))
 
 
 def cone_rows(s: Surface, f_n, f_t) -> tuple[ca.SX, int]:
@@ -156,3 +200,15 @@ def cone_rows(s: Surface, f_n, f_t) -> tuple[ca.SX, int]:
     c = np.cos(np.pi / k)
     rows = [np.cos(2 * np.pi * j / k) * f_t[0] + np.sin(2 * np.pi * j / k) * f_t[1] - s.mu * c * f_n for j in range(k)]
     return ca.vertcat(*rows), k
+
+
+def numeric_touching(s: Surface, sym, frame: str, q) -> tuple[np.ndarray, np.ndarray]:
+    """``(J, R)`` at a numeric configuration: the touching point's linear Jacobian (3 x nv, relative to the
+    surface's body for a contact between bodies) and the rotation taking the surface's directions to the world
+    (the identity for a world surface)."""
+    q = ca.DM(np.asarray(q, float))
+    if s.body:
+        R, _, J, _ = relative_kinematics(s, sym, frame, q)
+        return np.asarray(ca.DM(J), float), np.asarray(ca.DM(R), float)
+    J = np.asarray(ca.DM(point_jacobian(s, ca.DM(sym.jacobian(frame)(q)))), float).reshape(3, -1)
+    return J, np.eye(3)

@@ -91,6 +91,9 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
     R = resimulate(traj, problem, weights=weights, shadow=shadow)
     dyn: _Dynamics = R["dyn"]
     Qw, Vw, Aw = R["q_written"], R["v_written"], R["a_written"]
+    # the written controls at each knot: the motion-controlled joints' accelerations, then the force-controlled
+    # joints' efforts (what _Dynamics.solve takes)
+    Cw = np.hstack([Aw[:, R["controlled"]], R["u_written"]])
     Qr, Vr = R["q"], R["v"]
     pnames = R["points"]
     controlled = R["controlled"]
@@ -169,7 +172,7 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                 if written is None:
                     problems.append(f"{where}: trajectory.csv has no force column R_{p} for active contact {p}")
                     continue
-                fw_state = np.array([_force_at(dyn, Qw[k], Vw[k], Aw[k, controlled], phase_keys(dyn, ph), p) for k in ks])
+                fw_state = np.array([_force_at(dyn, Qw[k], Vw[k], Cw[k], phase_keys(dyn, ph), p) for k in ks])
                 rs = R["forces"][p][ks] if state_ok else fw_state
                 src = "re-simulated" if state_ok else "needed by the written state"
                 err = np.abs(rs - wr)
@@ -203,7 +206,7 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                 if ph.friction_of(p).law != "frictionless":
                     _check_friction(dyn, traj, ph, p, ks, R, Qr if state_ok else Qw, Vr if state_ok else Vw,
                                     rs if state_ok else fw_state, src, state_ok, W, tol, item, flag, where,
-                                    keys=phase_keys(dyn, ph), Aw=Aw, controlled=controlled, Qw=Qw, Vw=Vw)
+                                    keys=phase_keys(dyn, ph), Cw=Cw, Qw=Qw, Vw=Vw)
             elif written is not None:
                 mx = float(_nmax(np.abs(wr)))
                 flag(mx > btol * W, f"{where}: force {p} is {mx:.4g} N but {p} is not a contact of the phase")
@@ -261,6 +264,13 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                 viol.append(float(over))
                 problems.append(f"{where}: duration {dur:.9g} s outside [{ph.duration[0]:g}, {ph.duration[1]:g}] s by "
                                 f"{over:.3g} s (tol {dtol:.3g} s: {btol:g} per step)")
+        for n, (lo, hi) in ph.position.items():  # the phase's own position bounds
+            vals = Qw[ks, model.joint_index(n)]
+            over = float(np.max(np.maximum(lo - vals, vals - hi))) if len(ks) else 0.0
+            if over > btol:
+                viol.append(over)
+                problems.append(f"{where}: bound broken: {n} outside the phase's [{lo:.6g}, {hi:.6g}] by {over:.3g}")
+        _check_actuator_limits(problem, traj, ph, ks, Vw, model, btol * W, problems, item, viol, where)
         steps = np.diff(traj.t[ks])
         if len(steps) and np.ptp(steps) > 1e-9 * max(1.0, float(np.max(steps))):
             problems.append(f"{where}: time steps are not uniform (from {np.min(steps):.6g} to {np.max(steps):.6g} s)")
@@ -294,7 +304,7 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
         for c in lifts:
             fw = float(traj.forces[c][e]) if c in traj.forces else 0.0
             fr = float(R["forces"][c][e])
-            fn = _force_at(dyn, Qw[e], Vw[e], Aw[e, controlled], phase_keys(dyn, prev), c)
+            fn = _force_at(dyn, Qw[e], Vw[e], Cw[e], phase_keys(dyn, prev), c)
             item.setdefault("liftoff", {})[c] = {"force_written_N": fw, "force_resim_N": fr, "force_needed_N": fn}
             if td is None:
                 # a smooth lift-off: the ground's push has gone to zero (an impact's impulse may lift a contact
@@ -407,7 +417,7 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
         constraints.append({"what": what, "knot": int(k), "written": val, "resim": val_r, "min": lo, "max": hi, "violation": over})
         flag(over > btol, f"constraints[{i}]: {what} = {val:.6g} at knot {k} outside [{lo:.6g}, {hi:.6g}]")
     for label, knot, b in (("initial", 0, problem.initial), ("final", len(traj.t) - 1, problem.final)):
-        for kind, arr in (("position", Qw), ("velocity", Vw)):
+        for kind, arr in (("position", Qw), ("velocity", Vw), ("acceleration", Aw)):
             for jn, val in getattr(b, kind).items():
                 j = model.joint_index(jn)
                 got = float(arr[knot, j])
@@ -450,6 +460,42 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
     }))
 
 
+def _check_actuator_limits(problem, traj, ph, ks, Vw, model, tol, problems, item, viol, where) -> None:
+    """The written efforts of phase ``ph`` against the force-controlled joints' effort bounds and the problem's
+    actuator limits (the sum of efforts, its rate between consecutive knots, the sum of powers; ``tol`` in N,
+    the rate's per second of the phase's step, the power's per m/s)."""
+    ks = np.asarray(ks)
+    if not len(ks):
+        return
+    eff = traj.efforts
+    for n in problem.force_controlled_joints:
+        r = problem.joints[n].effort
+        if r is None or n not in eff:
+            continue
+        vals = np.asarray(eff[n])[ks]
+        over = float(np.max(np.maximum(r[0] - vals, vals - r[1])))
+        if over > tol:
+            viol.append(over)
+            problems.append(f"{where}: effort of {n} outside [{r[0]:.6g}, {r[1]:.6g}] N by {over:.3g}")
+    h = np.diff(traj.t[ks])
+    for al in problem.actuator_limits:
+        if not al.applies(ph.name) or not all(n in eff for n in al.joints):
+            continue
+        S = sum(c * np.asarray(eff[n])[ks] for n, c in zip(al.joints, al.weights))
+        P = sum(c * np.asarray(eff[n])[ks] * Vw[ks, model.joint_index(n)] for n, c in zip(al.joints, al.weights))
+        rate = np.diff(S) / np.where(h > 0, h, np.inf)
+        rec = item.setdefault("actuator_limits", {})[al.name] = {}
+        for kind, vals, rng, unit, t in (("effort", S, al.effort, "N", tol), ("power", P, al.power, "W", tol),
+                                         ("rate", rate, al.rate, "N/s", tol / max(float(np.min(h)) if len(h) else 1.0, 1e-12))):
+            if rng is None or not len(vals):
+                continue
+            over = float(np.max(np.maximum(rng[0] - vals, vals - rng[1])))
+            rec[kind] = {"min": float(np.min(vals)), "max": float(np.max(vals)), "bounds": [rng[0], rng[1]]}
+            if over > t:
+                viol.append(over)
+                problems.append(f"{where}: the {kind} of {al.name} leaves [{rng[0]:.6g}, {rng[1]:.6g}] {unit} by {over:.3g}")
+
+
 def _check_actuator_impulses(problem, td, names, controlled, motor, vm, slack, item, flag, where) -> None:
     """Each motion-controlled joint's impulse at an impact against its declared law: zero when free,
     within effort limit x duration for a bounded hold (``motor``: the joint rows of M dv - J^T P)."""
@@ -471,8 +517,8 @@ def _check_actuator_impulses(problem, td, names, controlled, motor, vm, slack, i
     item["actuators"] = law
 
 
-def _check_friction(dyn, traj, ph, p, ks, R, Qs, Vs, fn, src, state_ok, W, tol, item, flag, where, keys, Aw,
-                    controlled, Qw, Vw) -> None:
+def _check_friction(dyn, traj, ph, p, ks, R, Qs, Vs, fn, src, state_ok, W, tol, item, flag, where, keys, Cw,
+                    Qw, Vw) -> None:
     """Contact ``p``'s friction in phase ``ph``: the tangential force (re-simulated, or needed by the written
     states) against the written one, within the cone where it sticks; the sliding velocity along the declared
     direction where it slides (a stuck point whose force leaves the cone, or a sliding one that moves against
@@ -483,7 +529,7 @@ def _check_friction(dyn, traj, ph, p, ks, R, Qs, Vs, fn, src, state_ok, W, tol, 
     if state_ok:
         ft = R["tangential"][p][ks]
     else:
-        ft = np.array([_tangential_at(dyn, Qw[k], Vw[k], Aw[k, controlled], keys, ph, p) for k in ks])
+        ft = np.array([_tangential_at(dyn, Qw[k], Vw[k], Cw[k], keys, ph, p) for k in ks])
     err = float(_nmax(np.abs(ft - written))) if len(ks) else 0.0
     item.setdefault("tangential_force_error_rel", {})[p] = err / W
     flag(err > tol["force_rel"] * W, f"{where}: tangential force {p} differs from the one {src} by {err:.4g} N = "
@@ -497,7 +543,7 @@ def _check_friction(dyn, traj, ph, p, ks, R, Qs, Vs, fn, src, state_ok, W, tol, 
              f"{np.linalg.norm(ft[worst]):.4g} N > mu f_n {s.mu * fn[worst]:.4g} N, {src}): it would slide")
     else:
         d = s.slide_direction(fr.direction)
-        vt = np.array([d @ (dyn._linear(Qs[k], [p])[0] @ Vs[k]) for k in ks])
+        vt = np.array([dyn.slide_velocity(Qs[k], Vs[k], p, d) for k in ks])
         item.setdefault("sliding_velocity_min_m_s", {})[p] = float(_nmin(vt))
         flag(_nmin(vt) < -tol["velocity_mm_s"] / 1000, f"{where}: {p} slides against its declared direction "
                                                       f"({_nmin(vt):+.4g} m/s along {np.round(d, 6).tolist()})")

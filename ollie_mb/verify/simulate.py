@@ -28,9 +28,13 @@ class _Dynamics:
     the i-th registered sliding direction: one multiplier, the normal force).  For each key, ``C`` (3 x r) the
     directions its rows hold the point's acceleration (velocity, at an impact) at zero, ``F`` (3 x r) those its
     multipliers push along; the KKT system is ``[M_ff, -(F^T J)_f^T; (C^T J)_f, 0]``.  Without surfaces every
-    key is a point on horizontal ground: ``C = F = e_z``, the vertical Jacobian rows."""
+    key is a point on horizontal ground: ``C = F = e_z``, the vertical Jacobian rows.  A surface fixed to a body
+    (a contact between bodies) has ``C``, ``F`` in the body's axes, turned by its rotation ``R`` at each state,
+    and the point's Jacobian and acceleration relative to the body's material point under it (``J_rel``,
+    ``g_rel``: :func:`_relative`)."""
 
-    def __init__(self, model, frames: dict[str, str], controlled: list[int], surfaces: dict | None = None):
+    def __init__(self, model, frames: dict[str, str], controlled: list[int], surfaces: dict | None = None,
+                 forced: list[int] | None = None):
         import pinocchio as pin
 
         self.pin = pin
@@ -39,10 +43,15 @@ class _Dynamics:
         self.nv = model.nv
         self.fid = {p: model.getFrameId(f) for p, f in frames.items()}
         self.surfaces = surfaces or {}
+        self.bid = {p: model.getFrameId(s.body) for p, s in self.surfaces.items() if s.body}
         self._dirs: dict = {}  # key -> (point, C, F)
         self._slides: list = []  # registered sliding directions (world, unit, on the surface)
         self.c = list(controlled)
         self.f = [i for i in range(model.nv) if i not in self.c]
+        # force-controlled joints (among the free ones): a control vector longer than the controlled joints
+        # carries their efforts (N, N m) after the accelerations
+        self.forced = list(forced or [])
+        self._uf = np.array([self.f.index(j) for j in self.forced], int)
         self.zero = np.zeros(model.nv)
         # index arrays for the KKT assembly, computed once (numpy's per-call overhead, not
         # Pinocchio's microseconds, is the cost of one right-hand side for small models)
@@ -145,8 +154,34 @@ class _Dynamics:
         S = skew(rho)
         return (J6[:3] - S @ J6[3:], None if g6 is None else g6[:3] - S @ g6[3:])
 
-    def _linear(self, q, keys, update=True):
-        """The touching points' world linear Jacobians (len x 3 x nv)."""
+    def _relative(self, point: str, v=None):
+        """``(J, g, R)`` of a point whose surface is fixed to a body, from the current data (placements and, with
+        ``v``, the frames' classical accelerations at zero joint acceleration): the Jacobian of its velocity
+        relative to the body's material point under it, ``J_p - J_B + [r]x J_B,ang`` (``r = p - p_B``), that
+        velocity's derivative at zero joint acceleration in the world, ``g_p - g_B + [r]x g_B,ang - 2 w x (v_p -
+        v_B) + w x (w x r)`` (``R`` times the second derivative of the point's position in the body's axes), and
+        the body's rotation ``R``."""
+        from ..transcription.surfaces import skew
+
+        pin, m, d, nv = self.pin, self.m, self.d, self.nv
+        fid, bid, frame = self.fid[point], self.bid[point], pin.LOCAL_WORLD_ALIGNED
+        JA = np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, nv))
+        JB = np.reshape(pin.getFrameJacobian(m, d, bid, frame), (6, nv))
+        r = d.oMf[fid].translation - d.oMf[bid].translation
+        J = JA[:3] - JB[:3] + skew(r) @ JB[3:]
+        R = np.array(d.oMf[bid].rotation)
+        if v is None:
+            return J, None, R
+        gA = np.asarray(pin.getFrameClassicalAcceleration(m, d, fid, frame).linear)
+        aB = pin.getFrameClassicalAcceleration(m, d, bid, frame)
+        w = JB[3:] @ v
+        dv = (JA[:3] - JB[:3]) @ v
+        g = gA - np.asarray(aB.linear) + skew(r) @ np.asarray(aB.angular) - 2 * np.cross(w, dv) + np.cross(w, np.cross(w, r))
+        return J, g, R
+
+    def _linear(self, q, keys, update=True, rotations=False):
+        """The touching points' linear Jacobians (len x 3 x nv; relative to a surface's body), with
+        ``rotations`` also each surface's rotation (None for a world surface)."""
         pin = self.pin
         if update:
             pin.computeJointJacobians(self.m, self.d, q)
@@ -154,31 +189,47 @@ class _Dynamics:
         out = []
         for k in keys:
             p = self.point_of(k)
-            J6 = np.reshape(pin.getFrameJacobian(self.m, self.d, self.fid[p], pin.LOCAL_WORLD_ALIGNED), (6, self.nv))
-            out.append(self._touching(p, J6)[0])
+            if p in self.bid:
+                J, _, R = self._relative(p)
+            else:
+                J6 = np.reshape(pin.getFrameJacobian(self.m, self.d, self.fid[p], pin.LOCAL_WORLD_ALIGNED), (6, self.nv))
+                J, R = self._touching(p, J6)[0], None
+            out.append((J, R) if rotations else J)
         return out
+
+    @staticmethod
+    def _turn(R, X):
+        """``R X``: a surface's directions in the world (``X`` itself for a world surface, ``R`` None)."""
+        return X if R is None else R @ X
 
     def constraint_rows(self, q, keys):
         """``C^T J`` of every key, stacked (sum of r x nv)."""
         if not keys:
             return np.zeros((0, self.nv))
-        return np.vstack([self.dirs(k)[1].T @ J for k, J in zip(keys, self._linear(q, keys))])
+        return np.vstack([self._turn(R, self.dirs(k)[1]).T @ J for k, (J, R) in zip(keys, self._linear(q, keys, rotations=True))])
 
     def force_rows(self, q, keys):
         """``F^T J`` of every key, stacked (sum of r x nv): the generalized force per multiplier."""
         if not keys:
             return np.zeros((0, self.nv))
-        return np.vstack([self.dirs(k)[2].T @ J for k, J in zip(keys, self._linear(q, keys))])
+        return np.vstack([self._turn(R, self.dirs(k)[2]).T @ J for k, (J, R) in zip(keys, self._linear(q, keys, rotations=True))])
 
     def jz(self, q, points):
         """Normal rows ``n^T J`` of the points' Jacobians (LOCAL_WORLD_ALIGNED; the vertical rows on horizontal
         ground), len(points) x nv (also for nv = 1, where Pinocchio returns the 6 x 1 Jacobian as a vector)."""
         if not points:
             return np.zeros((0, self.nv))
-        return np.array([self.normal(self.point_of(p)) @ J for p, J in zip(points, self._linear(q, points))])
+        return np.array([self._turn(R, self.normal(self.point_of(p))) @ J
+                         for p, (J, R) in zip(points, self._linear(q, points, rotations=True))])
+
+    def slide_velocity(self, q, v, point: str, direction) -> float:
+        """The point's velocity (m/s) along a sliding ``direction`` of its surface (in the surface's axes)."""
+        J, R = self._linear(q, [point], rotations=True)[0]
+        return float(self._turn(R, np.asarray(direction, float)) @ (J @ np.asarray(v, float)))
 
     def heights(self, q, points):
-        """``n . p`` of each point (its height, for horizontal ground) in m."""
+        """``n . p`` of each point (its height, for horizontal ground) in m; on a body's surface ``n0 . R^T (p -
+        p_B)`` (in the body's axes)."""
         pin = self.pin
         pin.framesForwardKinematics(self.m, self.d, q)
         out = []
@@ -186,6 +237,10 @@ class _Dynamics:
             p = self.point_of(p)
             t = self.d.oMf[self.fid[p]].translation
             n = self.normal(p)
+            if p in self.bid:
+                B = self.d.oMf[self.bid[p]]
+                out.append(float(n @ (B.rotation.T @ (t - B.translation))))
+                continue
             out.append(t[2] if p not in self.surfaces or self.surfaces[p].vertical
                        else float(n @ t) - self.surfaces[p].radius)
         return np.array(out)
@@ -230,10 +285,14 @@ class _Dynamics:
         f, c = self._fa, self._ca
         nf, nc = len(f), lay["r"]
         a_c = np.asarray(a_c, float)
+        u = a_c[len(c):]
+        a_c = a_c[:len(c)]
         K = lay["K"]  # dgesv copies it (overwrite_a is off)
         K[:nf, :nf] = Mu.take(lay["ff"])
         rhs = np.empty(nf + nc)
         rhs[:nf] = -(Mu.take(lay["fc"]) @ a_c + b[f])
+        if len(u):
+            rhs[self._uf] += u
         if nc and lay["plain"]:
             pin.updateFramePlacements(m, d)
             frame = pin.LOCAL_WORLD_ALIGNED
@@ -247,15 +306,22 @@ class _Dynamics:
             pin.updateFramePlacements(m, d)
             frame = pin.LOCAL_WORLD_ALIGNED
             Jl, gam = [], []
-            for p, fid in zip(lay["pts"], lay["fids"]):
-                acc = pin.getFrameClassicalAcceleration(m, d, fid, frame)
-                Jp, gp = self._touching(p, np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, self.nv)),
-                                        np.concatenate([np.asarray(acc.linear), np.asarray(acc.angular)]))
+            Cs, Fs = [], []
+            for p, fid, C, F in zip(lay["pts"], lay["fids"], lay["C"], lay["F"]):
+                if p in self.bid:
+                    Jp, gp, R = self._relative(p, v)
+                    C, F = R @ C, R @ F
+                else:
+                    acc = pin.getFrameClassicalAcceleration(m, d, fid, frame)
+                    Jp, gp = self._touching(p, np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, self.nv)),
+                                            np.concatenate([np.asarray(acc.linear), np.asarray(acc.angular)]))
                 Jl.append(Jp)
                 gam.append(gp)
-            Jc = np.vstack([C.T @ Jk for C, Jk in zip(lay["C"], Jl)])
-            J = np.vstack([F.T @ Jk for F, Jk in zip(lay["F"], Jl)])
-            gamma = np.concatenate([C.T @ g for C, g in zip(lay["C"], gam)])
+                Cs.append(C)
+                Fs.append(F)
+            Jc = np.vstack([C.T @ Jk for C, Jk in zip(Cs, Jl)])
+            J = np.vstack([F.T @ Jk for F, Jk in zip(Fs, Jl)])
+            gamma = np.concatenate([C.T @ g for C, g in zip(Cs, gam)])
             K[:nf, nf:] = -J[:, f].T
             K[nf:, :nf] = Jc[:, f]
             rhs[nf:] = -(Jc[:, c] @ a_c + gamma)
@@ -282,6 +348,8 @@ class _Dynamics:
         lay = self._layout(contacts)
         N, nv, nc = len(Q), self.nv, lay["r"]
         f, c = self._fa, self._ca
+        Ac = Ac.reshape(N, -1)
+        U, Ac = Ac[:, len(c):], Ac[:, :len(c)]
         nf = len(f)
         M = np.empty((N, nv, nv))
         b = np.empty((N, nv))
@@ -303,9 +371,13 @@ class _Dynamics:
                 else:
                     i = 0
                     for p, fid, C, F in zip(lay["pts"], fids, lay["C"], lay["F"]):
-                        acc = pin.getFrameClassicalAcceleration(m, d, fid, frame)
-                        Jl, gl = self._touching(p, np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, nv)),
-                                                np.concatenate([np.asarray(acc.linear), np.asarray(acc.angular)]))
+                        if p in self.bid:
+                            Jl, gl, R = self._relative(p, V[k])
+                            C, F = R @ C, R @ F
+                        else:
+                            acc = pin.getFrameClassicalAcceleration(m, d, fid, frame)
+                            Jl, gl = self._touching(p, np.reshape(pin.getFrameJacobian(m, d, fid, frame), (6, nv)),
+                                                    np.concatenate([np.asarray(acc.linear), np.asarray(acc.angular)]))
                         r = C.shape[1]
                         J[k, i:i + r], Jc[k, i:i + r] = F.T @ Jl, C.T @ Jl
                         gamma[k, i:i + r] = C.T @ gl
@@ -317,6 +389,8 @@ class _Dynamics:
         K[:, nf:, :nf] = Jc[:, :, f]
         rhs = np.concatenate([-np.einsum("kij,kj->ki", M[:, f][:, :, c], Ac) - b[:, f],
                               -np.einsum("kij,kj->ki", Jc[:, :, c], Ac) - gamma], axis=1)
+        if U.shape[1]:
+            rhs[:, self._uf] += U
         try:
             sol = np.linalg.solve(K, rhs[..., None])[..., 0]
         except np.linalg.LinAlgError:
@@ -427,16 +501,21 @@ class _PhaseSim:
     """Re-simulation of one phase: knot times ``t`` (K), controlled accelerations ``ac`` and
     velocities ``vc`` (K x nc, written)."""
 
-    def __init__(self, dyn, t, ac, contacts, rule, points, vc=None):
+    def __init__(self, dyn, t, ac, contacts, rule, points, vc=None, uc=None):
         self.dyn, self.t, self.ac, self.contacts, self.rule, self.points = dyn, np.asarray(t, float), ac, list(contacts), rule, points
         self.vc = vc
+        self.uc = None if uc is None or np.asarray(uc).shape[1] == 0 else np.asarray(uc, float)  # K x forced: efforts
         self.n = dyn.nv
         self.evaluations = 0
 
     def _accel(self, i):
         t0, t1 = float(self.t[i]), float(self.t[i + 1])
         vc = (None, None) if self.vc is None else (self.vc[i], self.vc[i + 1])
-        return _accel_fn(self.rule, t0, t1, self.ac[i], self.ac[i + 1], *vc)
+        acc = _accel_fn(self.rule, t0, t1, self.ac[i], self.ac[i + 1], *vc)
+        if self.uc is None:
+            return acc
+        u0, u1 = self.uc[i], self.uc[i + 1]  # the force-controlled joints' efforts: linear between the knots
+        return lambda t: np.concatenate([acc(t), u0 + (u1 - u0) * ((t - t0) / (t1 - t0))])
 
     def rk4(self, i, s):
         """One classical Runge-Kutta step over interval ``i`` from ``s`` (for linearizations only)."""
@@ -651,9 +730,12 @@ def resimulate(traj, problem, weights=None, shadow=True, only=None, one_step=Tru
     heights = {n: float(p.height) for n, p in problem.contacts.items()}
     from ..transcription.surfaces import surfaces
 
-    dyn = _Dynamics(m, points, controlled, surfaces(problem))
+    forced_names = problem.force_controlled_joints
+    dyn = _Dynamics(m, points, controlled, surfaces(problem), forced=[model.joint_index(j) for j in forced_names])
     n = m.nv
     T = len(traj.t)
+    # the force-controlled joints' written efforts (their controls), T x len(forced)
+    u_w = np.column_stack([np.asarray(traj.efforts[j], float) for j in forced_names]) if forced_names else np.zeros((T, 0))
     order = [names.index(j) for j in traj.joints]
     q_w = np.zeros((T, n))
     v_w = np.zeros((T, n))
@@ -674,7 +756,7 @@ def resimulate(traj, problem, weights=None, shadow=True, only=None, one_step=Tru
         ks = np.arange(sl.start, sl.stop)
         keys = phase_keys(dyn, ph)
         sim = _PhaseSim(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], keys, traj.rule, pnames,
-                        vc=v_w[np.ix_(ks, controlled)])
+                        vc=v_w[np.ix_(ks, controlled)], uc=u_w[ks])
         Sw = Sw_all[ks]
         plain, z_plain = sim.run(Sw[0], samples=True)
         ends = sim.one_step(Sw) if one_step else np.full((len(ks) - 1, 2 * n), np.nan)
@@ -697,7 +779,7 @@ def resimulate(traj, problem, weights=None, shadow=True, only=None, one_step=Tru
         for i, k in enumerate(ks):
             Q[k], V[k] = S[i, :n], S[i, n:]
             try:
-                _, lam, tk = dyn.solve(Q[k], V[k], a_w[k, controlled], keys)
+                _, lam, tk = dyn.solve(Q[k], V[k], np.concatenate([a_w[k, controlled], u_w[k]]), keys)
             except SimulationFailure:
                 lam, tk = np.full(sum(dyn.rows(x) for x in keys), np.nan), np.full(n, np.nan)
             for p, block in dyn.blocks(lam, keys).items():
@@ -707,7 +789,7 @@ def resimulate(traj, problem, weights=None, shadow=True, only=None, one_step=Tru
             tau[k] = tk
         res["evaluations"] = sim.evaluations
         phases.append(res)
-    return dict(q=Q, v=V, q_written=q_w, v_written=v_w, a_written=a_w, forces=forces, tau=tau, phases=phases,
+    return dict(q=Q, v=V, q_written=q_w, v_written=v_w, a_written=a_w, u_written=u_w, forces=forces, tau=tau, phases=phases,
                 points=pnames, controlled=controlled, free=free, dyn=dyn, tangential=tangential)
 
 
