@@ -132,7 +132,12 @@ class Contact:
     without slipping (sliding, slipping).  ``surface_frame``: the model frame the plane is fixed to, for a
     contact between two bodies (a foot on a deck): then ``normal`` and ``height`` are in that frame
     (``normal . r = height``, ``r`` the point's position relative to the frame's origin in its axes), the
-    plane moves with its body, and the contact force acts on both (equal and opposite).  None: the world."""
+    plane moves with its body, and the contact force acts on both (equal and opposite).  None: the world.
+    ``along``: ``(lo, hi)``, the patch of the plane the point may touch: its coordinate (m) along the surface's
+    first tangent (world x projected on the plane; for a ``surface_frame`` with normal z, that frame's x), from
+    the surface frame's origin (the world's), at every knot where it is active (a foot on the tail, not on
+    the tail's plane beyond it).  ``bilateral``: an idealisation, the surface holds the point on both sides (its normal force and impulses may
+    be negative: the ground pulls, as a pin in a slot), without friction; reported beside every result."""
 
     frame: str
     height: float = 0.0
@@ -141,6 +146,8 @@ class Contact:
     facets: int = 8
     radius: float = 0.0
     surface_frame: str | None = None
+    bilateral: bool = False  # an idealisation: the surface holds the point on both sides (it can pull)
+    along: tuple[float, float] | None = None  # where on its surface it may touch (m, along the first tangent)
 
     def __post_init__(self):
         n = tuple(float(x) for x in self.normal)
@@ -157,6 +164,15 @@ class Contact:
         if self.surface_frame is not None and self.radius:
             raise ScheduleError(f"contact at frame '{self.frame}': radius: a rolling disc rolls on a world surface; "
                                 f"found radius {self.radius} with surface_frame '{self.surface_frame}'")
+        if self.along is not None:
+            lo, hi = (float(x) for x in self.along)
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise ScheduleError(f"contact at frame '{self.frame}': along: expected [lower, upper] in m with lower "
+                                    f"<= upper; found {list(self.along)}")
+            object.__setattr__(self, "along", (lo, hi))
+        if self.bilateral and self.mu is not None:
+            raise ScheduleError(f"contact at frame '{self.frame}': bilateral: a contact that can pull has no friction "
+                                f"cone; found mu {self.mu}")
         if self.surface_frame is not None and self.surface_frame == self.frame:
             raise ScheduleError(f"contact at frame '{self.frame}': surface_frame: expected another frame than the "
                                 f"point's own; found '{self.surface_frame}'")

@@ -69,8 +69,9 @@ def test_a_block_sticks_to_an_accelerating_platform(model):
     k = len(traj.t) // 2
     assert traj.forces["c"][k] == pytest.approx(M * (G + 2.0), rel=1e-7)
     assert traj.tangential["c"][k, 0] == pytest.approx(M * 1.0, rel=1e-7)
-    assert traj.q[-1, j.index("bx")] == pytest.approx(0.5 * 1.0 * 0.25, rel=1e-7)
-    assert traj.q[-1, j.index("bz")] == pytest.approx(0.5 * 2.0 * 0.25, rel=1e-7)
+    T = traj.t[-1]  # 0.5 s, within IPOPT's relaxation of the duration's bounds
+    assert traj.q[-1, j.index("bx")] == pytest.approx(0.5 * 1.0 * T * T, rel=1e-7)
+    assert traj.q[-1, j.index("bz")] == pytest.approx(0.5 * 2.0 * T * T, rel=1e-7)
     # the platform feels the reaction: its controlled joints' efforts carry the block's force
     assert traj.efforts["pz"][k] == pytest.approx((5.0 + M) * (G + 2.0), rel=1e-6)
     assert traj.efforts["px"][k] == pytest.approx((5.0 + M) * 1.0, rel=1e-6)
@@ -91,6 +92,7 @@ def test_a_block_slides_on_an_accelerating_platform_at_mu_g(model):
     traj = om.solve(_problem(model, (6.0, 0.0, 0.0), P.Friction("slide", (-1.0, 0.0, 0.0)), mu=mu, duration=T))
     assert traj.success, traj.info["status"]
     j = traj.joints
+    T = traj.t[-1]  # (within IPOPT's relaxation of the duration's bounds)
     assert traj.q[-1, j.index("bx")] == pytest.approx(0.5 * mu * G * T * T, rel=1e-7)
     rel = traj.q[-1, j.index("bx")] - traj.q[-1, j.index("px")]
     assert rel == pytest.approx(-0.5 * (6.0 - mu * G) * T * T, rel=1e-7)
@@ -241,7 +243,7 @@ def test_a_force_controlled_joint_is_driven_by_its_effort(tmp_path, capsys):
     assert rc == 0 and "verify      PASS" in out, out + err
     back = om.Trajectory.read(tmp_path / "o")
     j = back.joints.index("pz")
-    assert back.q[-1, j] == pytest.approx(0.5 * 2.0 * 0.25, rel=1e-6)
+    assert back.q[-1, j] == pytest.approx(0.5 * 2.0 * back.t[-1] ** 2, rel=1e-7)
     assert back.efforts["pz"] == pytest.approx(np.full(len(back.t), F), rel=1e-8)  # (IPOPT relaxes bounds by 1e-8)
 
 
@@ -260,3 +262,37 @@ def test_a_bad_declaration_in_a_schedule_names_the_file_and_the_field(tmp_path, 
     assert rc == 2 and "Traceback" not in err, out + err
     assert str(f.name) in err and all(w in err for w in words), err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_bilateral_contact_pulls_where_a_unilateral_one_cannot(model):
+    """The deck drops at 15 m/s^2 > g: a block resting on it would leave it (no solution that keeps it there); held
+    bilaterally (declared: the surface may pull), it is pulled down by m (a - g) = 10.38 N, reported."""
+    def drop(bilateral):
+        prob = _problem(model, (0.0, -15.0, 0.0), "frictionless", mu=None, duration=0.3, knots=11)
+        return prob.replace(contacts={"c": P.Contact("block", 0.0, (0.0, 0.0, 1.0), surface_frame="deck",
+                                                     bilateral=bilateral)})
+
+    assert not om.solve(drop(False)).success
+    traj = om.solve(drop(True))
+    assert traj.success, traj.info["status"]
+    np.testing.assert_allclose(traj.forces["c"], M * (G - 15.0), rtol=1e-7)
+    assert traj.info["bilateral"]["c"]["min_force_N"] == pytest.approx(M * (G - 15.0), rel=1e-7)
+    rep = om.verify(traj)
+    assert rep.ok, rep.verdict
+    with pytest.raises(ScheduleError, match="bilateral"):
+        P.Contact("block", 0.0, (0.0, 0.0, 1.0), mu=0.5, bilateral=True)
+
+
+@pytest.mark.parametrize("patch, ok", [((-0.2, 0.05), True), ((-0.1, 0.05), False)])
+def test_a_point_touches_only_its_patch_of_the_surface(model, patch, ok):
+    """The block sliding back along the accelerating deck (as above) goes (a_x - mu g) T^2 / 2 = 0.137 m back: a
+    patch reaching 0.2 m back holds it, one of 0.1 m cannot (no motion keeps it on the patch)."""
+    prob = _problem(model, (6.0, 0.0, 0.0), P.Friction("slide", (-1.0, 0.0, 0.0)), mu=0.5, duration=0.5)
+    prob = prob.replace(contacts={"c": P.Contact("block", 0.0, (0.0, 0.0, 1.0), 0.5, surface_frame="deck", along=patch)})
+    traj = om.solve(prob)
+    assert traj.success == ok, traj.info["status"]
+    if ok:
+        j = traj.joints
+        assert traj.q[-1, j.index("bx")] - traj.q[-1, j.index("px")] == pytest.approx(-0.5 * (6.0 - 0.5 * G) * traj.t[-1] ** 2, rel=1e-6)
+        rep = om.verify(traj)
+        assert rep.ok, rep.verdict

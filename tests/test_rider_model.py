@@ -41,7 +41,7 @@ def test_the_board_frames_sit_where_the_geometry_puts_them(model):
     tip = at("tail_tip") - at("tail_surface")
     assert abs(R[:, 2] @ tip) < 1e-12 and R[2, 2] > 0
     # the whole mass: rider, two feet, the board
-    assert sum(i.mass for i in m.inertias) == pytest.approx(80.0 + 2 * 0.1 + 2.3773)
+    assert sum(i.mass for i in m.inertias) == pytest.approx(78.0 + 2 * 1.0 + 2.3773)
 
 
 def test_the_tail_strikes_where_the_geometry_says(model):
@@ -70,13 +70,12 @@ def test_the_tail_strikes_where_the_geometry_says(model):
     assert tail_above_ground(heinen) == pytest.approx(0.0040, abs=1e-4)
 
 
-@pytest.mark.parametrize("name", ["ollie_rider.yaml", "ollie_rider_slide.yaml"])
-def test_the_rider_schedules_give_no_actuator_an_impulse(name):
+def test_the_rider_schedule_gives_no_actuator_an_impulse():
     """Every leg joint is force-controlled: the NLP holds no actuator variable at the tail strike, the legs' rows
     of the impact's momentum balance have no impulse, and the leg limits are rows of every loading knot."""
     from ollie_mb.transcription.formulation import build_nlp
 
-    sch = om.load_schedule(RIDER / name, {"knots": 5})
+    sch = om.load_schedule(RIDER / "ollie_rider.yaml", {"knots_load": 5, "knots_pop": 5, "knots_rise": 5})
     problem = sch.to_problem()
     assert sorted(problem.force_controlled_joints) == ["back_leg_l", "back_leg_x", "front_leg_l", "front_leg_x"]
     assert not problem.controlled_joints

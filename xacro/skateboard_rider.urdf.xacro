@@ -14,8 +14,8 @@
     world's): "<leg>_x" (prismatic along x: the foot's horizontal offset from the hip) and "<leg>_l"
     (prismatic along -z: the leg's length, hip to foot, vertically, as Heinen et al. measure it).  Their
     efforts are the leg's horizontal force and its vertical push (N, on the foot; the hip feels the
-    opposite).  The foot is a small mass m_f (Heinen's are massless: 0.1 kg keeps the mass matrix regular
-    and adds 0.3 % to the rider).
+    opposite).  The foot is a mass m_f, 1 kg (a foot is 1.4 % of the body, Dempster; Heinen et al.'s are
+    massless): lighter feet make the re-simulation of a sliding foot stiff (experiments/rider/README.md).
   - Frames the schedule uses: "deck" (the deck line's middle, board axes: the front foot's plane, normal
     +z), "tail_surface" (the back pocket, turned by the tail angle: the tail's top is its x-y plane, the
     back foot's), "tail_tip", "nose_tip", "front_axle", "back_axle" (the axles: the wheels touch r_w below),
@@ -28,8 +28,8 @@
 -->
 <robot name="skateboard_rider" xmlns:xacro="http://www.ros.org/wiki/xacro">
 
-  <xacro:arg name="m_h" default="80.0"/>      <!-- rider mass, at the hip (kg) -->
-  <xacro:arg name="m_f" default="0.1"/>       <!-- one foot's mass (kg) -->
+  <xacro:arg name="m_h" default="78.0"/>      <!-- the rider's mass at the hip (kg): 80 kg less the feet -->
+  <xacro:arg name="m_f" default="1.0"/>       <!-- one foot's mass (kg) -->
   <xacro:arg name="l_wb" default="0.444"/>    <!-- wheelbase, axle to axle (m) -->
   <xacro:arg name="l_f" default="0.57"/>      <!-- flat deck, pocket to pocket (m) -->
   <xacro:arg name="l_t" default="0.13"/>      <!-- tail (and nose) length from its pocket (m) -->

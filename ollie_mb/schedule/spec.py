@@ -152,6 +152,10 @@ class Point(_Strict):
     facets: Annotated[int, Field(ge=3, le=64)] = 8
     radius: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
     surface_frame: str | None = None
+    bilateral: bool = False  # an idealisation: the surface can pull the point (no friction then)
+    along: Range | None = None  # where on its surface it may touch: m along the surface's first tangent
+
+    _along = field_validator("along")(_check_range)
 
     @field_validator("normal")
     @classmethod

@@ -37,7 +37,8 @@ def to_problem(schedule):
     limits = tuple(P.ActuatorLimit(n, tuple(a.joints), a.effort, a.rate, a.power, tuple(a.phases),
                                    None if a.weights is None else tuple(a.weights))
                    for n, a in spec.actuator_limits.items())
-    contacts = {n: P.Contact(p.frame, p.height, tuple(p.normal), p.mu, p.facets, p.radius, p.surface_frame) for n, p in spec.points.items()}
+    contacts = {n: P.Contact(p.frame, p.height, tuple(p.normal), p.mu, p.facets, p.radius, p.surface_frame, p.bilateral,
+                           None if p.along is None else tuple(p.along)) for n, p in spec.points.items()}
     phases, events = [], []
     for ph in spec.phases:
         friction = {c: P.Friction(f) if isinstance(f, str) else P.Friction("slide", tuple(f.slide))

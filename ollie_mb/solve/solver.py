@@ -710,6 +710,9 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         transitions=transitions,
         peak_forces={p: float(np.max(f)) if len(f) else 0.0 for p, f in d["forces"].items()},
         **_surface_record(nlp, d),
+        **({"bilateral": {p: {"min_force_N": float(np.min(d["forces"][p])) if len(d["forces"][p]) else 0.0}
+                          for p, c in problem.contacts.items() if c.bilateral}}
+           if any(c.bilateral for c in problem.contacts.values()) else {}),
         peak_effort={n: float(np.max(np.abs(e))) for n, e in efforts.items()},
     )
     if nlp.design_names:

@@ -119,6 +119,9 @@ def physics_summary_lines(i: dict) -> list[str]:
         if ph.get("bound_source") == "default":
             on += " (the default step bound, which the schedule does not declare: give the phase a step bound or more knots)"
         lines.append(f"phase       {ph['name']:<14} {ph['duration_s']:.4f} s in [{lo:.4g}, {hi:.4g}] s{on}")
+    for p, b in (i.get("bilateral") or {}).items():
+        lines.append(f"contact     {p}: BILATERAL (an idealisation: the surface may pull it); least normal force "
+                     f"{b['min_force_N']:.4g} N" + ("  (it pulls)" if b["min_force_N"] < 0 else ""))
     for p, f in (i.get("friction") or {}).items():
         mu = ((i.get("surfaces") or {}).get(p) or {}).get("mu")
         lines.append(f"friction    {p}: mu {mu:g}, its force uses at most {100 * f['max_cone_use']:.1f} % of the cone "

@@ -56,9 +56,14 @@ def contact_rows(lay, G, L, k: int) -> None:
             # phase starts on the ground at rest along the normal); the last knot
             # for Euler, whose position rows leave that knot's force undetermined
             az = lay.along_normal(c, q, lay.point_acceleration(c, q, v, a))
+            if lay.surfaces[c].body and level == "acceleration":
+                az = az + baumgarte(lay, L, c, q, v)
             G.add(az, f"phase {L.name}, knot {local}: contact {c} does not accelerate off the ground")
         if lay.friction(L, c).law != "frictionless":
             friction_rows(lay, G, L, c, k)
+        if lay.surfaces[c].along is not None and not (shared and c in lay.phases[L.index - 1].contacts):
+            lo, hi = lay.surfaces[c].along
+            G.add(lay.point_along(c, q), f"phase {L.name}, knot {local}: contact {c} within its patch", lo, hi)
         if shared:
             # shared q: held on the ground by the previous phase's rows (or its touchdown row)
             continue
@@ -69,6 +74,19 @@ def contact_rows(lay, G, L, k: int) -> None:
             G.add(lay.point_z(c, q), f"phase {L.name}, knot {local}: contact {c} on the ground")
     if lay.projections and not shared and k > 0 and L.contacts and lay.projections[k - 1] is not None:
         projection_rows(lay, G, L, k)
+
+
+def baumgarte(lay, L, c: str, q, v):
+    """``2 alpha g' + alpha^2 g`` of contact ``c``'s gap ``g`` (m) on a body's surface, added to its zero normal
+    acceleration rows (Baumgarte's stabilization, ``alpha = 0.03 / h_n``: a time constant of 33 of the phase's nominal steps;
+    0.1 / h_n made the rows so stiff in the gap that IPOPT stopped at an acceptable point, 1e-6 off).
+    On a world plane the gap is linear in the coordinates the trapezoidal rule integrates, so zero normal
+    acceleration at the knots keeps the point on it; on a turning body's plane it is not, and the knots drift
+    off it at the rule's truncation error, accumulated (measured on experiments/rider: 5 mm over 60 knots).
+    The added terms vanish on the surface at rest along the normal, so they change no exact solution; off it,
+    they pull the discrete motion back."""
+    alpha = 0.03 / lay.h_nominal[L.index]
+    return 2.0 * alpha * lay.normal_velocity(c, q, v) + alpha * alpha * lay.point_z(c, q)
 
 
 def friction_rows(lay, G, L, c: str, k: int) -> None:

@@ -183,7 +183,8 @@ def transition_rows(lay, G) -> list:
                 G.add(guard_rows(v_minus, v_plus, lay.jidx[td.joint], td.restitution),
                       [f"{where}: guard law on v[{n}]" for n in names])
             else:
-                imp, tr.impulse_idx = lay.V.add(f"impulse[{L.name}]", 1 + len(stay), 0.0, np.inf)
+                lo = [-np.inf if problem.contacts[c].bilateral else 0.0 for c in [td.touchdown] + stay]
+                imp, tr.impulse_idx = lay.V.add(f"impulse[{L.name}]", 1 + len(stay), lo, np.inf)
                 held = sorted(lay.jidx[n] for n, (act, _) in tr.actuators.items() if act.law == "hold")
                 unheld = sorted(set(lay.free) | (set(lay.controlled) - set(held)))
                 pts = [td.touchdown] + stay

@@ -162,6 +162,18 @@ class Layout:
             return J @ a + g
         return self.point_jacobian(p, q) @ a + point_drift(s, self.sym.drift(self.points[p])(q, v))
 
+    def point_along(self, p: str, q) -> ca.SX:
+        """Contact ``p``'s coordinate (m) along its surface's first tangent, from the surface frame's origin (the
+        world's for a world surface): where on the plane it touches (:attr:`~ollie_mb.problem.Contact.along`)."""
+        s = self.surfaces[p]
+        pos = self.sym.position(self.points[p])(q)
+        if s.body:
+            from .surfaces import relative_kinematics
+
+            R, r, _, _ = relative_kinematics(s, self.sym, self.points[p], q)
+            return ca.dot(ca.DM(s.first), R.T @ r)
+        return ca.dot(ca.DM(s.first), pos)
+
     def rotation_of(self, p: str, q):
         """The rotation of contact ``p``'s surface body at ``q`` (3 x 3), None for a world surface."""
         s = self.surfaces[p]
@@ -300,7 +312,8 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
             if lay.forced:
                 lay.U[k], lay.u_idx[k] = V.add(f"u[{k}]", len(lay.forced), u_lo, u_hi, x0=0.0)
             for c in L.contacts:
-                s, i = V.add(f"f[{k}][{c}]", 1, 0.0, np.inf, x0=1.0 / max(len(L.contacts), 1))
+                lo = -np.inf if problem.contacts[c].bilateral else 0.0  # a bilateral contact may pull
+                s, i = V.add(f"f[{k}][{c}]", 1, lo, np.inf, x0=1.0 / max(len(L.contacts), 1))
                 lay.F[k][c], lay.f_idx[k][c] = s, int(i[0])
                 m = lay.surfaces[c].tangents.shape[1]
                 if problem.phases[L.index].friction_of(c).law == "stick" and m:

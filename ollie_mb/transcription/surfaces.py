@@ -52,6 +52,8 @@ class Surface:
     facets: int
     radius: float = 0.0
     body: str | None = None  # the frame the plane is fixed to (normal, tangents, height in its axes); None: the world
+    along: tuple | None = None  # (lo, hi): where on the plane the point may touch, m along ``first`` (the contact's)
+    first: np.ndarray | None = None  # the first tangent of the plane (before the model's joints pruned the tangents)
 
     @property
     def offset(self) -> np.ndarray:
@@ -85,7 +87,8 @@ def surfaces(problem) -> dict[str, Surface]:
         T = _tangent_basis(n)
         if c.mu is not None:  # only a contact that can take friction needs its tangents
             T = T[:, _moving(model, c.frame, T, -float(c.radius) * n, c.surface_frame)]
-        out[name] = Surface(n, float(c.height), T, c.vertical, c.mu, c.facets, float(c.radius), c.surface_frame)
+        out[name] = Surface(n, float(c.height), T, c.vertical, c.mu, c.facets, float(c.radius), c.surface_frame,
+                            c.along, _tangent_basis(n)[:, 0])
     return out
 
 

@@ -200,8 +200,9 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                      f"{where}: force {p} differs from the one {src} by {ferr[p]:.4g} N = {100 * frel[p]:.3g}% of the weight "
                      f"at knot {kk} (written {wr[i_worst]:.4g} N, {src} {rs[i_worst]:.4g} N; tol {100 * tol['force_rel']:g}%)"
                      + note)
-                flag(fmin_w[p] < -btol * W, f"{where}: written force {p} is negative ({fmin_w[p]:.4g} N)")
-                flag(fmin_r[p] < -tol["force_rel"] * W,
+                pulls = problem.contacts[p].bilateral  # declared: it may pull
+                flag(not pulls and fmin_w[p] < -btol * W, f"{where}: written force {p} is negative ({fmin_w[p]:.4g} N)")
+                flag(not pulls and fmin_r[p] < -tol["force_rel"] * W,
                      f"{where}: the ground would have to pull at {p} (force {src} {fmin_r[p]:.4g} N)")
                 if ph.friction_of(p).law != "frictionless":
                     _check_friction(dyn, traj, ph, p, ks, R, Qr if state_ok else Qw, Vr if state_ok else Vw,
@@ -264,12 +265,22 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
                 viol.append(float(over))
                 problems.append(f"{where}: duration {dur:.9g} s outside [{ph.duration[0]:g}, {ph.duration[1]:g}] s by "
                                 f"{over:.3g} s (tol {dtol:.3g} s: {btol:g} per step)")
-        for n, (lo, hi) in ph.position.items():  # the phase's own position bounds
-            vals = Qw[ks, model.joint_index(n)]
+        for c in ph.contacts:  # where on its surface an active contact may touch
+            rng = problem.contacts[c].along
+            if rng is None:
+                continue
+            alongs = np.array([dyn.along(Qw[k], c) for k in ks])
+            over = float(np.max(np.maximum(rng[0] - alongs, alongs - rng[1]))) if len(ks) else 0.0
+            if over > btol:
+                viol.append(over)
+                problems.append(f"{where}: {c} touches its surface outside its patch [{rng[0]:.6g}, {rng[1]:.6g}] m by "
+                                f"{over:.3g} m")
+        for jn, (lo, hi) in ph.position.items():  # the phase's own position bounds
+            vals = Qw[ks, model.joint_index(jn)]
             over = float(np.max(np.maximum(lo - vals, vals - hi))) if len(ks) else 0.0
             if over > btol:
                 viol.append(over)
-                problems.append(f"{where}: bound broken: {n} outside the phase's [{lo:.6g}, {hi:.6g}] by {over:.3g}")
+                problems.append(f"{where}: bound broken: {jn} outside the phase's [{lo:.6g}, {hi:.6g}] by {over:.3g}")
         _check_actuator_limits(problem, traj, ph, ks, Vw, model, btol * W, problems, item, viol, where)
         steps = np.diff(traj.t[ks])
         if len(steps) and np.ptp(steps) > 1e-9 * max(1.0, float(np.max(steps))):
@@ -356,7 +367,8 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
             item["impulses_written_Ns"] = rec["impulses"]
         for p in pts:
             x = float(blocks[p][0])
-            flag(not x >= -btol * W * IMPULSE_TIME, f"{where}: the impact needs the ground to pull at {p} (impulse {x:.4g} N s)")
+            flag(not problem.contacts[p].bilateral and not x >= -btol * W * IMPULSE_TIME,
+                 f"{where}: the impact needs the ground to pull at {p} (impulse {x:.4g} N s)")
             if len(blocks[p]) > 1:  # sticking after: the tangential impulse inside the cone
                 mu = dyn.surfaces[p].mu
                 pt = float(np.linalg.norm(blocks[p][1:]))

@@ -227,6 +227,16 @@ class _Dynamics:
         J, R = self._linear(q, [point], rotations=True)[0]
         return float(self._turn(R, np.asarray(direction, float)) @ (J @ np.asarray(v, float)))
 
+    def along(self, q, point: str) -> float:
+        """The point's coordinate (m) along its surface's first tangent, from the surface frame's origin."""
+        self.pin.framesForwardKinematics(self.m, self.d, q)
+        s = self.surfaces[point]
+        t = self.d.oMf[self.fid[point]].translation
+        if point in self.bid:
+            B = self.d.oMf[self.bid[point]]
+            return float(s.first @ (B.rotation.T @ (t - B.translation)))
+        return float(s.first @ t)
+
     def heights(self, q, points):
         """``n . p`` of each point (its height, for horizontal ground) in m; on a body's surface ``n0 . R^T (p -
         p_B)`` (in the body's axes)."""

@@ -231,10 +231,13 @@ class _Lane:
         k, s = _segment(self.traj.t, float(self.traj.t[0]) + t)
         return float(f[k] if s == 0.0 else (1 - s) * f[k] + s * f[k + 1])
 
-    def force_vector_at(self, point: str, t: float) -> np.ndarray:
+    def force_vector_at(self, point: str, t: float, R=None) -> np.ndarray:
         """The contact's whole force (N, world): its normal force along the surface's normal plus its
-        tangential force along the surface's tangents (friction.csv), interpolated as :meth:`force_at`."""
-        n, _, T = self.surfaces[point]
+        tangential force along the surface's tangents (friction.csv), interpolated as :meth:`force_at`; ``R``
+        turns a body's surface directions (its axes) into the world's."""
+        n, _, T, _ = self.surfaces[point]
+        if R is not None:
+            n, T = R @ n, R @ T
         f = n * self.force_at(point, t)
         ft = getattr(self.traj, "tangential", {}).get(point)
         if ft is not None and T.shape[1] == ft.shape[1]:
@@ -539,14 +542,15 @@ def _model_for(traj, schedule, cache: dict):
 
 
 def _surfaces_for(traj, points: dict) -> dict:
-    """``{point: (normal, radius, tangents)}`` of the contacts ``solution.json`` records under ``surfaces`` (a
+    """``{point: (normal, radius, tangents, surface frame or None)}`` of the contacts ``solution.json`` records under ``surfaces`` (a
     tilted surface, a rolling disc or friction); the others are drawn as vertical arrows."""
     out = {}
     for p, rec in ((traj.info or {}).get("surfaces") or {}).items():
         if p in points:
             n = np.asarray(rec.get("normal", (0.0, 0.0, 1.0)), float)
             T = np.asarray(rec.get("tangents") or np.zeros((0, 3)), float).reshape(-1, 3).T
-            out[p] = (n / np.linalg.norm(n), float(rec.get("radius", 0.0) or 0.0), T)
+            # (a contact between bodies: its directions are in its surface frame's axes, and turn with it)
+            out[p] = (n / np.linalg.norm(n), float(rec.get("radius", 0.0) or 0.0), T, rec.get("surface_frame"))
     return out
 
 
@@ -554,8 +558,12 @@ def _arrow_items(lane, p, fid, height, data, tt) -> list:
     """The arrow of contact ``p``'s whole force: from where the point touches (its frame less a rolling disc's
     radius along the normal, then lowered by its surface's height along the normal, as the vertical arrows
     are by theirs) along the force, ``FORCE_SCALE`` m per N."""
-    n, radius, _ = lane.surfaces[p]
-    f = lane.force_vector_at(p, tt)
+    n, radius, _, body = lane.surfaces[p]
+    R = None
+    if body is not None:  # on a body's plane: the point itself touches it; its directions turn with the body
+        R = data.oMf[lane.model.pinocchio.getFrameId(body)].rotation
+        n, height = R @ n, 0.0
+    f = lane.force_vector_at(p, tt, R)
     size = float(np.linalg.norm(f))
     base = data.oMf[fid].translation.copy() - (radius + height) * n
     import pinocchio as pin
