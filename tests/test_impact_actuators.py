@@ -250,9 +250,14 @@ def test_no_shipped_schedule_gives_a_torque_limited_joint_an_unbounded_impulse(n
     from ollie_mb.transcription.formulation import build_nlp
     from ollie_mb.transcription.impacts import impulse_bounds
 
-    sch = load_schedule(SCHEDULES / name, {"knots": 4, "pole_at_impact": law})
+    params = yaml.safe_load((SCHEDULES / name).read_text()).get("parameters") or {}
+    wanted = {"knots": 4, "pole_at_impact": law, "knots_load": 4, "knots_pop": 4, "knots_rise": 4}
+    sch = load_schedule(SCHEDULES / name, {k: v for k, v in wanted.items() if k in params})  # (what it has)
     nlp = build_nlp(sch)
-    limited = [n for n, js in sch.spec.joints.items() if js.effort is not None or js.torque_speed is not None]
+    limited = [n for n, js in sch.spec.joints.items()
+               if js.control == "acceleration" and (js.effort is not None or js.torque_speed is not None)]
+    forced = [n for n, js in sch.spec.joints.items() if js.control == "effort"]  # no impulse variable at all
+    assert not any(f"actuator holds v[{n}]" in lab or f"impulse of {n} within" in lab for n in forced for lab in nlp.g_labels)
     for tr in nlp.transitions:
         if tr.touchdown is None:
             continue

@@ -1,5 +1,5 @@
 """The rider who jumps (issue 26): skateboard_rider.urdf.xacro against the geometry it states (Heinen et al.'s
-base board), and the schedules of experiments/rider: the legs force-controlled (no impulse at any impact),
+base board), and its schedule experiments/schedules/ollie_rider.yaml: the legs force-controlled (no impulse at any impact),
 the feet on the board through contacts between bodies, Heinen et al.'s leg limits as actuator limits.
 
 The frames' places are derived here from the stated lengths (wheelbase, flat deck, tail length and angle, truck
@@ -15,7 +15,7 @@ import pytest
 
 import ollie_mb as om
 
-RIDER = Path(__file__).resolve().parent.parent / "experiments" / "rider"
+RIDER = Path(__file__).resolve().parent.parent / "experiments" / "schedules"
 L_WB, L_F, L_T, TA, D_TR, R_W, D_COM = 0.444, 0.57, 0.13, math.radians(20), 0.053, 0.0245, 0.01474
 
 

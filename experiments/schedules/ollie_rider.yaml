@@ -9,7 +9,7 @@
 # limits; 66.55 m W is in their text); each leg's horizontal force within +-200 N; the legs 0.466-1.13 m long,
 # 0.92-1.13 m while loading and popping.
 #
-#   ollie-mb solve --schedule experiments/rider/ollie_rider.yaml --out runs/rider
+#   ollie-mb solve --schedule experiments/schedules/ollie_rider.yaml --out runs/rider
 #
 # The objective is theirs: the ollie height, the height above the ground of the middle of the wheels' contact
 # points (the frame ollie_point) at the apex, the board level and still vertically there.  The feet, as
