@@ -116,3 +116,20 @@ def test_an_error_names_a_shipped_schedule_by_its_name(tmp_path):
                        capture_output=True, text=True)
     assert p.returncode == 2 and "ollie.yaml (shipped): --set: unknown name(s) 'nope'" in p.stderr
     assert str(folder("schedules").resolve()) not in p.stderr and not (tmp_path / "o").exists()
+
+
+def test_a_shipped_schedule_is_found_by_its_bare_name(tmp_path, monkeypatch):
+    """As a model's bare name is looked up among the shipped models: ``ollie_rider.yaml`` (or ``ollie_rider``)
+    from any folder is the shipped file, unless a file of that name is here; an unknown name stays an error."""
+    from ollie_mb.cli.schedule import shipped_schedules
+    from ollie_mb.errors import ScheduleError
+    from ollie_mb.schedule import load_schedule
+
+    monkeypatch.chdir(tmp_path)
+    ships = shipped_schedules()
+    for name in ("ollie_rider.yaml", "ollie_rider"):
+        assert load_schedule(name, {"knots_load": 4, "knots_pop": 4, "knots_rise": 4}).path == ships["ollie_rider"]
+    (tmp_path / "ollie.yaml").write_text((ships["ollie"]).read_text().replace("name: ollie\n", "name: local\n"))
+    assert load_schedule("ollie.yaml", {"knots": 4}).spec.name == "local"
+    with pytest.raises(ScheduleError, match="nothere.yaml: schedule file not found.*ollie-mb schedule --list"):
+        load_schedule("nothere.yaml")

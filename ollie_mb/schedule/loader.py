@@ -96,10 +96,26 @@ def load_schedule(path: str | Path | None = None, overrides: dict | None = None)
     if overrides is not None and not isinstance(overrides, dict):
         raise TypeError(f"load_schedule: overrides: expected a dict of names to values; found {type(overrides).__name__}")
     path = Path(path) if path is not None else default_schedule()
+    path = _shipped_if_bare(path)
     try:
         return _load_schedule(path, dict(overrides or {}))
     except RecursionError:
         raise ScheduleError(f"{path}: the schedule nests too deeply (a recursive YAML alias?)") from None
+
+
+def _shipped_if_bare(path: Path) -> Path:
+    """``path`` itself, or, when it is a bare file name (no folder) that does not exist here, the shipped
+    schedule of that name (``ollie_rider.yaml``, or ``ollie_rider``): as a model's bare name is looked up among
+    the shipped models."""
+    if path.exists() or path.parent != Path("."):
+        return path
+    from ..resources import folder
+
+    for name in (path.name, path.name + ".yaml"):
+        shipped = folder("schedules") / name
+        if shipped.is_file():
+            return shipped
+    return path
 
 
 def _load_schedule(path: Path, overrides: dict) -> Schedule:
@@ -110,7 +126,8 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     try:
         raw_bytes = path.read_bytes()
     except FileNotFoundError:
-        raise ScheduleError(f"{path}: schedule file not found (expected a YAML file, e.g. experiments/schedules/ollie.yaml)") from None
+        raise ScheduleError(f"{path}: schedule file not found (expected a YAML file, e.g. experiments/schedules/ollie.yaml, "
+                            f"or the name of a shipped one: ollie-mb schedule --list)") from None
     except IsADirectoryError:
         raise ScheduleError(f"{path}: expected a schedule file (YAML), found a folder") from None
     except OSError as exc:
