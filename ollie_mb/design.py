@@ -264,6 +264,7 @@ def fit_design(generate, names, lower, upper, start, source: str = "<model>", se
     if Y_all.shape[1] != y0.size:
         raise ModelError(f"{source}: the model's structure changes with the design arguments")
     varying = [k for k in range(len(y0)) if np.any(Y_all[:, k] != y0[k])]
+    noise_floor = 1e-6 * float(np.max(np.abs(Y_all))) if Y_all.size else 0.0
     coeffs: dict[int, tuple[list, np.ndarray]] = {}
     degrees: dict[str, int] = {}
     pending = list(varying)
@@ -292,7 +293,9 @@ def fit_design(generate, names, lower, upper, start, source: str = "<model>", se
             support = np.nonzero(ck)[0]
             if len(support):
                 ck[support] = np.linalg.lstsq(B[:, support], Y_all[:, k], rcond=None)[0]
-            err = np.max(np.abs(Bc @ ck - Y_chk[:, k])) / scale
+            # judged against the model's own magnitudes too: a quantity that is zero up to round-off (the Ixz of
+            # two equal masses placed symmetrically) has a relative error of order one against itself
+            err = np.max(np.abs(Bc @ ck - Y_chk[:, k])) / max(scale, noise_floor)
             if err <= REL_TOL:
                 coeffs[k] = ([exps[i] for i in support], ck[support])
                 degrees[words[k]] = deg

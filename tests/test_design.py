@@ -66,6 +66,15 @@ def test_skateboard_design_matches_regenerated_urdf():
     _compare(md, ["tail_tip", "nose_tip", "front_axle", "back_axle", "rider"], np.random.default_rng(7))
 
 
+def test_a_quantity_zero_up_to_round_off_is_no_obstacle():
+    """The rider model's wheelbase moves two equal truck masses symmetrically: the board's Ixz is zero up to
+    round-off (~1e-18) at every wheelbase, which no polynomial matches to 1e-12 of its own size; judged against
+    the model's magnitudes it is the zero polynomial, and the symbolic model matches the regenerated URDF."""
+    model = load_model("skateboard_rider.urdf.xacro")
+    md = with_design(model, [DesignVariable("l_wb", 0.30, 0.55, 0.444)])
+    _compare(md, ["tail_tip", "front_axle", "back_axle", "ollie_point"], np.random.default_rng(3), n_designs=2, n_states=2)
+
+
 def test_design_changes_the_model():
     """Not a vacuous comparison: the mass matrix moves with the design."""
     model = load_model("skateboard.urdf.xacro")

@@ -88,3 +88,18 @@ def test_the_rider_schedule_gives_no_actuator_an_impulse():
     assert sum("power of legs_loading" in lab for lab in labels) == 2 * 2 * 5  # two limits, load and pop
     assert sum("rate of effort of legs_loading" in lab for lab in labels) == 2 * 4
     assert not any("power of legs" in lab and "phase rise" in lab for lab in labels)
+
+
+@pytest.mark.parametrize("l_wb, inertia", [(0.444, 0.12196), (0.35, 0.1035025)])
+def test_the_board_s_inertia_follows_its_wheelbase(l_wb, inertia):
+    """The trucks (0.4946 kg each) move with the axles: the board's pitch inertia about its centre of mass is
+    Heinen et al.'s 0.12196 kg m^2 at 0.444 m and 0.12196 - 2 m_t ((0.444/2)^2 - (0.35/2)^2) = 0.1035 at 0.35 m
+    (their segment model: 0.104); its mass 2.3773 kg and centre of mass (at the board's origin) stay."""
+    import pinocchio as pin
+
+    m = om.load_model("xacro/skateboard_rider.urdf.xacro" if Path("xacro").is_dir() else "skateboard_rider.urdf.xacro",
+                      {"l_wb": l_wb}).pinocchio
+    board = m.inertias[m.getJointId("phi")]
+    assert board.mass == pytest.approx(2.3773, rel=1e-9)
+    np.testing.assert_allclose(board.lever, 0.0, atol=1e-12)
+    assert board.inertia[1, 1] == pytest.approx(inertia, rel=1e-5)

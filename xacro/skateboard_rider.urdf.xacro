@@ -22,9 +22,12 @@
     "ollie_point" (the middle of the wheels' ground-contact points with the board level: Heinen's ollie
     height), "back_foot", "front_foot", "hip".
 
-  Lengths in m, masses in kg.  The board's mass, inertia and centre of mass are Heinen et al.'s for their
-  base board (their segment model: deck plies, trucks, axles, wheels); for another geometry pass their
-  values too (e.g. the 0.35 m wheelbase: I_b=0.104).
+  Lengths in m, masses in kg.  The board's mass follows its geometry as far as the wheelbase goes: the deck
+  (m_deck, its pitch inertia I_deck about its own centre of mass) and two truck assemblies of m_truck each
+  (truck, axle and wheel pair, at the axles) make Heinen et al.'s base board at l_wb = 0.444 m (2.3773 kg,
+  0.12196 kg m^2 about its centre of mass, d_com below the deck line: their segment model), and moving the
+  trucks moves their mass: at l_wb = 0.35 m the pitch inertia is 0.1035 kg m^2 (theirs: 0.104).  The deck's
+  own centre of mass sits where it keeps the board's at the origin.
 -->
 <robot name="skateboard_rider" xmlns:xacro="http://www.ros.org/wiki/xacro">
 
@@ -36,9 +39,10 @@
   <xacro:arg name="tail_angle" default="0.3490658503988659"/>  <!-- kick of tail and nose (rad, 20 deg) -->
   <xacro:arg name="d_tr" default="0.053"/>    <!-- truck height, axle to deck line (m) -->
   <xacro:arg name="r_w" default="0.0245"/>    <!-- wheel radius (m) -->
-  <xacro:arg name="m_b" default="2.3773"/>    <!-- board mass (kg) -->
-  <xacro:arg name="I_b" default="0.12196"/>   <!-- board pitch inertia about its CoM (kg m^2) -->
-  <xacro:arg name="d_com" default="0.01474"/> <!-- board CoM below the deck line (m) -->
+  <xacro:arg name="m_deck" default="1.3881"/>  <!-- the deck's mass (kg): Heinen et al.'s 2.3773 kg less the trucks -->
+  <xacro:arg name="I_deck" default="0.0707283"/> <!-- the deck's pitch inertia about its own CoM (kg m^2) -->
+  <xacro:arg name="m_truck" default="0.4946"/> <!-- one truck assembly: truck 0.2847, axle 0.0813, wheels 0.1286 kg -->
+  <xacro:arg name="d_com" default="0.01474"/> <!-- the board's CoM below the deck line (m) -->
   <!-- Appearance only -->
   <xacro:arg name="deck_width" default="0.21"/>
   <xacro:arg name="rider_radius" default="0.12"/>
@@ -52,8 +56,9 @@
     <ollie:range arg="tail_angle" ge="0" lt="1.5707963267948966" unit="rad"/>
     <ollie:range arg="d_tr" gt="0" unit="m"/>
     <ollie:range arg="r_w" gt="0" unit="m"/>
-    <ollie:range arg="m_b" gt="0" unit="kg"/>
-    <ollie:range arg="I_b" gt="0" unit="kg m^2"/>
+    <ollie:range arg="m_deck" gt="0" unit="kg"/>
+    <ollie:range arg="I_deck" gt="0" unit="kg m^2"/>
+    <ollie:range arg="m_truck" ge="0" unit="kg"/>
     <ollie:range arg="d_com" ge="0" unit="m"/>
     <ollie:range arg="deck_width" gt="0" unit="m"/>
     <ollie:range arg="rider_radius" gt="0" unit="m"/>
@@ -67,13 +72,16 @@
   <xacro:property name="ta" value="$(arg tail_angle)"/>
   <xacro:property name="d_tr" value="$(arg d_tr)"/>
   <xacro:property name="r_w" value="$(arg r_w)"/>
-  <xacro:property name="m_b" value="$(arg m_b)"/>
-  <xacro:property name="I_b" value="$(arg I_b)"/>
+  <xacro:property name="m_deck" value="$(arg m_deck)"/>
+  <xacro:property name="I_deck" value="$(arg I_deck)"/>
+  <xacro:property name="m_truck" value="$(arg m_truck)"/>
+  <xacro:property name="z_truck" value="${d_com - d_tr}"/>  <!-- the trucks' mass at the axles' height -->
+  <xacro:property name="z_deck" value="${-2*m_truck*(d_com - d_tr)/m_deck}"/>  <!-- keeps the CoM at the origin -->
   <xacro:property name="d_com" value="$(arg d_com)"/>
   <xacro:property name="deck_width" value="$(arg deck_width)"/>
   <xacro:property name="rider_radius" value="$(arg rider_radius)"/>
   <xacro:property name="thick" value="0.012"/>
-  <xacro:property name="I_roll" value="${m_b*deck_width**2/12}"/>
+  <xacro:property name="I_roll" value="${m_deck*deck_width**2/12}"/>
   <xacro:property name="ct" value="${cos(ta)}"/>
   <xacro:property name="st" value="${sin(ta)}"/>
 
@@ -102,9 +110,9 @@
   </joint>
   <link name="board">
     <inertial>
-      <origin xyz="0 0 0"/>
-      <mass value="${m_b}"/>
-      <inertia ixx="${I_roll}" ixy="0" ixz="0" iyy="${I_b}" iyz="0" izz="${I_b + I_roll}"/>
+      <origin xyz="0 0 ${z_deck}"/>
+      <mass value="${m_deck}"/>
+      <inertia ixx="${I_roll}" ixy="0" ixz="0" iyy="${I_deck}" iyz="0" izz="${I_deck + I_roll}"/>
     </inertial>
     <visual>
       <origin xyz="0 0 ${d_com - thick/2}"/>
@@ -155,6 +163,21 @@
   <xacro:board_frame name="front_axle" xyz="${l_wb/2} 0 ${d_com - d_tr}"/>
   <xacro:board_frame name="back_axle" xyz="${-l_wb/2} 0 ${d_com - d_tr}"/>
   <xacro:board_frame name="ollie_point" xyz="0 0 ${d_com - d_tr - r_w}"/>
+  <!-- the truck assemblies' mass, at the axles (point masses: their own inertia is in I_deck's budget) -->
+  <xacro:macro name="truck_mass" params="name px">
+    <link name="${name}_truck">
+      <inertial>
+        <origin xyz="0 0 0"/>
+        <mass value="${m_truck}"/>
+        <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>
+      </inertial>
+    </link>
+    <joint name="${name}_truck_joint" type="fixed">
+      <parent link="board"/><child link="${name}_truck"/><origin xyz="${px} 0 ${z_truck}"/>
+    </joint>
+  </xacro:macro>
+  <xacro:truck_mass name="front" px="${l_wb/2}"/>
+  <xacro:truck_mass name="back" px="${-l_wb/2}"/>
 
   <!-- the rider -->
   <link name="rider_slider"/>
