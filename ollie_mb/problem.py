@@ -56,7 +56,7 @@ class JointLimits:
     its effort is whatever the motion needs, bounded by ``effort`` (``[lo, hi]``,
     N m or N) and/or ``torque_speed``.  A force-controlled joint's effort is the control, a decision
     variable within ``effort`` (finite at every instant: it never gives an impulse), and its motion is what
-    the dynamics make of it, as a free joint's: the actuator of a closed chain (two legs on one board), whose
+    the dynamics make of it, as a free joint's: the actuator of a closed chain (two legs on one platform), whose
     efforts the motion alone does not determine.  Other joints are free: their rows of the
     dynamics hold with zero effort.  ``None`` leaves a side unbounded.
     """
@@ -130,13 +130,13 @@ class Contact:
     the centre of a wheel (on the wheel's link, so that it turns with it): the contact is then the wheel's
     point nearest the surface, ``radius`` from the centre against the normal, and sticking there is rolling
     without slipping (sliding, slipping).  ``surface_frame``: the model frame the plane is fixed to, for a
-    contact between two bodies (a foot on a deck): then ``normal`` and ``height`` are in that frame
+    contact between two bodies (a foot on a platform): then ``normal`` and ``height`` are in that frame
     (``normal . r = height``, ``r`` the point's position relative to the frame's origin in its axes), the
     plane moves with its body, and the contact force acts on both (equal and opposite).  None: the world.
     ``along``: ``(lo, hi)``, the patch of the plane the point may touch: its coordinate (m) along the surface's
     first tangent (world x projected on the plane; for a ``surface_frame`` with normal z, that frame's x), from
-    the surface frame's origin (the world's), at every knot where it is active (a foot on the tail, not on
-    the tail's plane beyond it).  ``bilateral``: an idealisation, the surface holds the point on both sides (its normal force and impulses may
+    the surface frame's origin (the world's), at every knot where it is active (a foot on a plank, not on
+    the plank's plane beyond its end).  ``bilateral``: an idealisation, the surface holds the point on both sides (its normal force and impulses may
     be negative: the ground pulls, as a pin in a slot), without friction; reported beside every result."""
 
     frame: str
@@ -231,8 +231,8 @@ class Phase:
     None), the points held at or above the ground (``clearance``; None: every contact not active here),
     ``guess``: joint positions (rad or m) the default guess aims for at the phase's end, ``friction``:
     active contact -> :class:`Friction` (or its law's name; not named: frictionless), and ``position``: joint
-    -> ``(lo, hi)``, bounds on its position at the phase's knots beside its global ones (a rider who crouches
-    at most so far while loading the board)."""
+    -> ``(lo, hi)``, bounds on its position at the phase's knots beside its global ones (a leg that may
+    shorten only so far in one phase)."""
 
     name: str
     contacts: tuple[str, ...] = ()
@@ -403,7 +403,7 @@ class Term:
 @dataclass(frozen=True)
 class Boundary:
     """Joint positions (rad or m), velocities and accelerations imposed at the first or the last knot (joint name
-    -> value); accelerations of every joint at zero start the motion in equilibrium (a rider standing still)."""
+    -> value); accelerations of every joint at zero start the motion in equilibrium (standing still)."""
 
     position: Mapping[str, float] = field(default_factory=dict)
     velocity: Mapping[str, float] = field(default_factory=dict)

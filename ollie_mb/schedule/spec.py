@@ -142,7 +142,7 @@ class Point(_Strict):
     pyramid standing for the friction cone where the point moves in two directions along the surface;
     ``radius`` (m), a wheel's, when the frame is a wheel's centre (on the wheel's link): the contact is the
     wheel's point nearest the surface, and sticking there is rolling without slipping.  ``surface_frame``: the
-    model frame the plane is fixed to (a foot on a deck: a contact between two bodies); ``normal`` and
+    model frame the plane is fixed to (a foot on a platform: a contact between two bodies); ``normal`` and
     ``height`` are then in that frame's axes, from its origin.  Default: the world."""
 
     frame: str

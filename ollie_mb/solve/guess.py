@@ -102,20 +102,17 @@ def default_guess(nlp) -> np.ndarray:
     # 3. times, velocities, accelerations, forces
     sym = nlp.numeric_sym()  # at the start design, if any (the model's numbers are at it too)
     h, Vel, Acc, forces = [], np.zeros_like(Q), np.zeros_like(Q), {p: np.zeros(T) for p in nlp.contact_points}
-    efforts = np.zeros((T, len(getattr(nlp, "forced", []))))
+    efforts = np.zeros((T, len(nlp.forced)))
     for L in nlp.phases:
         lo, hi = nlp.lbx[L.h_idx], nlp.ubx[L.h_idx]
         sl = slice(L.start, L.start + L.knots)
         terms = _PhaseTerms(nlp, sym, L, Q[sl])
         best = None
         for hv in _step_candidates(lo, hi):
-            vel, acc, frc, res = terms.motion(hv)
+            vel, acc, frc, eff, res = terms.motion(hv)
             if best is None or res < best[0] - 1e-12:
-                best = (res, hv, vel, acc, frc)
-        _, hv, Vel[sl], Acc[sl], frc = best
-        if getattr(nlp, "forced", None):
-            terms.motion(hv)  # (the efforts of the step kept)
-            efforts[sl] = terms.efforts
+                best = (res, hv, vel, acc, frc, eff)
+        _, hv, Vel[sl], Acc[sl], frc, efforts[sl] = best
         h.append(hv)
         for c, vals in frc.items():
             forces[c][sl] = vals
@@ -179,15 +176,16 @@ class _PhaseTerms:
         self.J = [np.asarray(mapped(sym.jacobian(nlp.points[c]), K)(cols))[2].reshape(K, nv) for c in L.contacts]
 
     def motion(self, hv: float):
-        """Velocities, accelerations and contact forces of the phase's knots for step ``hv`` (s),
-        and the RMS residual (N, over the free joints) of the dynamics they leave."""
+        """Velocities, accelerations, contact forces and the force-controlled joints' efforts (K x forced, N) of
+        the phase's knots for step ``hv`` (s), and the RMS residual (N, over the free joints) of the dynamics
+        they leave."""
         nlp, L, Qp = self.nlp, self.L, self.Qp
         K = len(Qp)
         vel = np.gradient(Qp, hv, axis=0)
         acc = np.gradient(vel, hv, axis=0)
         B = np.asarray(self.b(Qp.T, vel.T)).T  # K x nv
         frc = {c: np.zeros(K) for c in L.contacts}
-        forced = list(getattr(nlp, "forced", []))
+        forced = nlp.forced
         eff = np.zeros((K, len(forced)))
         # a force-controlled joint's effort is one more unknown of its row (a unit column)
         E = np.eye(len(nlp.free))[:, [nlp.free.index(j) for j in forced]] if forced else np.zeros((len(nlp.free), 0))
@@ -203,5 +201,4 @@ class _PhaseTerms:
                 eff[i] = sol[len(L.contacts):]
                 rhs = rhs - J @ np.concatenate([lam, eff[i]])
             res += float(rhs @ rhs)
-        self.efforts = eff
-        return vel, acc, frc, np.sqrt(res / K)
+        return vel, acc, frc, eff, np.sqrt(res / K)

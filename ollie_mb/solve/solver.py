@@ -628,7 +628,9 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
     sym = nlp.numeric_sym(x)  # bound to the solution's design, if any
     controlled = [names[j] for j in nlp.controlled]
     efforts = {n: np.zeros(len(d["t"])) for n in controlled}
-    for L in nlp.phases:  # M a + b - sum J_z^T f at each knot, the knots of a phase in one mapped call each
+    # M a + b - sum J_z^T f at each knot, the knots of a phase in one mapped call each (none to recover without a
+    # motion-controlled joint: a force-controlled one's effort is its variable)
+    for L in nlp.phases if controlled else ():
         sl = slice(L.start, L.start + L.knots)
         K, nv = L.knots, len(names)
         Q, V, A = d["q"][sl], d["v"][sl], d["a"][sl]
@@ -648,7 +650,7 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
                 continue
             J6 = np.asarray(mapped(sym.jacobian(nlp.points[c]), K)(Q.T)).reshape(6, K, nv)
             Jl = J6[:3]
-            if s.radius:  # a wheel: the touching point's Jacobian, J_lin - [rho]x J_ang
+            if s.radius:  # a rolling disc: the touching point's Jacobian, J_lin - [rho]x J_ang
                 from ..transcription.surfaces import skew
 
                 Jl = Jl - np.einsum("ij,jkn->ikn", skew(s.offset), J6[3:])
@@ -670,12 +672,13 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
             item.update(kinetic_energy_before=kin[0], kinetic_energy_after=kin[1], energy_lost=kin[0] - kin[1])
             if imp is not None:
                 item["impulses"] = {p: float(val) for p, val in zip([tr.touchdown.touchdown] + tr.stay, imp)}
+            touch = _body_touching(nlp, sym, d["q"][k], [tr.touchdown.touchdown] + tr.stay)
             rec = impact_record(sym, model, d["q"][k], d["v"][k - 1], d["v"][k], nlp.points, tr.touchdown.touchdown,
                                 tr.stay, imp, tr.actuators, problem,
                                 normals={p: s.normal for p, s in nlp.surfaces.items()},
                                 offsets={p: s.offset for p, s in nlp.surfaces.items() if s.radius},
-                                touching=_body_touching(nlp, sym, d["q"][k], [tr.touchdown.touchdown] + tr.stay),
-                                tangential=_impact_tangential(nlp, tr, x, imp))
+                                touching={p: (J, R @ nlp.surfaces[p].normal) for p, (J, R) in touch.items()},
+                                tangential=_impact_tangential(nlp, tr, x, imp, {p: R for p, (_, R) in touch.items()}))
             item.update(actuators=rec["actuators"], contacts=rec["contacts"], unexplained_work_J=rec["unexplained_work_J"])
         if tr.liftoffs:
             item["liftoff"] = tr.liftoffs
@@ -727,21 +730,17 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
 
 
 def _body_touching(nlp: HybridNLP, sym, q, pts) -> dict:
-    """``{point: (J_rel, world normal)}`` of the points among ``pts`` whose surface is fixed to a body."""
+    """``{point: (J_rel, R)}`` of the points among ``pts`` whose surface is fixed to a body: the relative
+    Jacobian and the rotation of the surface's body at ``q``."""
     from ..transcription.surfaces import numeric_touching
 
-    out = {}
-    for p in pts:
-        s = nlp.surfaces[p]
-        if s.body:
-            J, R = numeric_touching(s, sym, nlp.points[p], q)
-            out[p] = (J, R @ s.normal)
-    return out
+    return {p: numeric_touching(nlp.surfaces[p], sym, nlp.points[p], q) for p in pts if nlp.surfaces[p].body}
 
 
-def _impact_tangential(nlp: HybridNLP, tr, x, imp) -> dict:
+def _impact_tangential(nlp: HybridNLP, tr, x, imp, rotations: dict) -> dict:
     """The world tangential impulse (N s) friction gives each point at the impact ``tr``: a point sticking after
-    its impulse variables along the surface's tangents, a sliding one ``-mu P_n d``."""
+    its impulse variables along the surface's tangents, a sliding one ``-mu P_n d`` (``rotations``: point ->
+    the rotation of its surface's body, for a surface fixed to one)."""
     from ..transcription.impacts import IMPULSE_TIME
 
     if imp is None:
@@ -752,11 +751,7 @@ def _impact_tangential(nlp: HybridNLP, tr, x, imp) -> dict:
     phase = nlp.problem.phases[tr.phase]
     for i, p in enumerate([tr.touchdown.touchdown] + list(tr.stay)):
         s, fr = nlp.surfaces[p], impact_friction_of(phase, tr.touchdown, p)
-        R = np.eye(3)
-        if s.body:
-            from ..transcription.surfaces import numeric_touching
-
-            R = numeric_touching(s, nlp.numeric_sym(x), nlp.points[p], nlp.unpack(x)["q"][tr.knot])[1]
+        R = rotations.get(p, np.eye(3))
         if fr.law == "stick" and p in tr.tangential_idx:
             out[p] = R @ s.tangents @ (np.asarray(x)[tr.tangential_idx[p]] * nlp.force_scale * IMPULSE_TIME)
         elif fr.law == "slide":

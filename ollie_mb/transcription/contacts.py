@@ -82,7 +82,7 @@ def baumgarte(lay, L, c: str, q, v):
     0.1 / h_n made the rows so stiff in the gap that IPOPT stopped at an acceptable point, 1e-6 off).
     On a world plane the gap is linear in the coordinates the trapezoidal rule integrates, so zero normal
     acceleration at the knots keeps the point on it; on a turning body's plane it is not, and the knots drift
-    off it at the rule's truncation error, accumulated (measured on experiments/rider: 5 mm over 60 knots).
+    off it at the rule's truncation error, accumulated (measured: experiments/rider/README.md).
     The added terms vanish on the surface at rest along the normal, so they change no exact solution; off it,
     they pull the discrete motion back."""
     alpha = 0.03 / lay.h_nominal[L.index]

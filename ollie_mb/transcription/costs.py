@@ -62,7 +62,7 @@ def _integrand(lay, kind: str, L, points) -> ca.SX:
     fs = {c: ca.SX.sym(f"f_{c}") for c in contacts}
     # a co-design's model depends on its design variables: one more input, the same for every point (broadcast)
     design = [P for P, _ in getattr(lay, "design_block", [])]
-    forced = kind == "effort" and bool(getattr(lay, "forced", None)) and len(points[0]) > 4
+    forced = kind == "effort" and len(points[0]) > 4  # (knots carry the efforts of force-controlled joints)
     u = ca.SX.sym("u", len(lay.forced)) if forced else None
     fn = ca.Function(f"{kind}_integrand", [q, v, a, ca.vertcat(*fs.values()) if fs else ca.SX(0, 1), *([u] if forced else []),
                                           *design],

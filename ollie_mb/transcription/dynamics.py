@@ -59,41 +59,33 @@ def contact_generalized_force(lay, L, k: int, q) -> ca.SX:
     return tau
 
 
-def applied_efforts(lay, k: int):
-    """The force-controlled joints' efforts at knot ``k`` as an nv column (N, N m; zero elsewhere), or None."""
-    if not lay.forced:
-        return None
-    u = ca.SX.zeros(lay.sym.nv, 1)
+def _forced(lay, base, k: int):
+    """``base`` (an nv column) with the force-controlled joints' entries set to their efforts at knot ``k`` (N)."""
+    out = ca.SX(base)
     for i, j in enumerate(lay.forced):
-        u[j] = lay.U[k][i] * lay.W
-    return u
+        out[j] = lay.U[k][i] * lay.W
+    return out
+
+
+def _inverse_dynamics(lay, L, k: int) -> ca.SX:
+    """``M a + b - sum_c J_c^T f_c`` at knot ``k`` of phase ``L`` (N, N m): what each joint's actuator gives."""
+    q, v, a = lay.Q[k], lay.Vv[k], lay.A[k]
+    return lay.sym.M(q) @ a + lay.sym.b(q, v) - contact_generalized_force(lay, L, k, q)
 
 
 def knot_efforts(lay, L, k: int) -> ca.SX:
     """Every joint's effort (N, N m) at knot ``k`` of phase ``L``: ``M a + b - sum_c J_c^T f_c``, the
     force-controlled joints' their control variables (equal to it where the dynamics rows hold)."""
-    q, v, a = lay.Q[k], lay.Vv[k], lay.A[k]
-    tau = lay.sym.M(q) @ a + lay.sym.b(q, v) - contact_generalized_force(lay, L, k, q)
-    return _with_applied(lay, tau, k)
-
-
-def _with_applied(lay, tau, k: int):
-    if not lay.forced:
-        return tau
-    out = ca.SX(tau)
-    for i, j in enumerate(lay.forced):
-        out[j] = lay.U[k][i] * lay.W
-    return out
+    tau = _inverse_dynamics(lay, L, k)
+    return _forced(lay, tau, k) if lay.forced else tau
 
 
 def dynamics_rows(lay, G, L, k: int) -> ca.SX:
     """Row family *dynamics*: the free joints' rows of ``M a + b = sum_c J_c^T f_c + u`` at knot ``k`` of phase
     ``L`` (``u``: the force-controlled joints' efforts; scaled by ``1/W``); returns every joint's effort there
     (N, N m) for the limits."""
-    q, v, a = lay.Q[k], lay.Vv[k], lay.A[k]
-    tau = lay.sym.M(q) @ a + lay.sym.b(q, v) - contact_generalized_force(lay, L, k, q)
+    tau = _inverse_dynamics(lay, L, k)
+    rows = tau - _forced(lay, ca.SX.zeros(lay.sym.nv, 1), k) if lay.forced else tau
     names = lay.joint_names
-    u = applied_efforts(lay, k)
-    rows = tau if u is None else tau - u
     G.add(rows[lay.free] / lay.W, [f"phase {L.name}, knot {k - L.start}: dynamics of joint {names[j]}" for j in lay.free])
-    return _with_applied(lay, tau, k)
+    return _forced(lay, tau, k) if lay.forced else tau

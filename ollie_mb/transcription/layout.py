@@ -132,13 +132,10 @@ class Layout:
         """Height of contact ``p`` above its surface, along the surface's normal (m), at configuration ``q``
         (a rolling disc's: its centre's less its radius; on a body's surface: ``n0 . R^T (p - p_B)`` less the
         height, in the body's axes)."""
-        s = self.surfaces[p]
-        if s.body:
-            from .surfaces import relative_kinematics
+        from .surfaces import local_position
 
-            R, r, _, _ = relative_kinematics(s, self.sym, self.points[p], q)
-            return s.along_normal(R.T @ r) - self.heights[p]
-        z = s.along_normal(self.sym.position(self.points[p])(q)) - self.heights[p]
+        s = self.surfaces[p]
+        z = s.along_normal(local_position(s, self.sym, self.points[p], q)) - self.heights[p]
         return z - s.radius if s.radius else z
 
     def point_jacobian(self, p: str, q) -> ca.SX:
@@ -148,7 +145,7 @@ class Layout:
 
         s = self.surfaces[p]
         if s.body:
-            return relative_kinematics(s, self.sym, self.points[p], q)[2]
+            return relative_kinematics(s, self.sym, self.points[p], q)[0]
         return point_jacobian(s, self.sym.jacobian(self.points[p])(q))
 
     def point_acceleration(self, p: str, q, v, a) -> ca.SX:
@@ -158,21 +155,17 @@ class Layout:
 
         s = self.surfaces[p]
         if s.body:
-            _, _, J, g = relative_kinematics(s, self.sym, self.points[p], q, v)
+            J, g = relative_kinematics(s, self.sym, self.points[p], q, v)
             return J @ a + g
         return self.point_jacobian(p, q) @ a + point_drift(s, self.sym.drift(self.points[p])(q, v))
 
     def point_along(self, p: str, q) -> ca.SX:
         """Contact ``p``'s coordinate (m) along its surface's first tangent, from the surface frame's origin (the
         world's for a world surface): where on the plane it touches (:attr:`~ollie_mb.problem.Contact.along`)."""
-        s = self.surfaces[p]
-        pos = self.sym.position(self.points[p])(q)
-        if s.body:
-            from .surfaces import relative_kinematics
+        from .surfaces import local_position
 
-            R, r, _, _ = relative_kinematics(s, self.sym, self.points[p], q)
-            return ca.dot(ca.DM(s.first), R.T @ r)
-        return ca.dot(ca.DM(s.first), pos)
+        s = self.surfaces[p]
+        return ca.dot(ca.DM(s.first), local_position(s, self.sym, self.points[p], q))
 
     def rotation_of(self, p: str, q):
         """The rotation of contact ``p``'s surface body at ``q`` (3 x 3), None for a world surface."""

@@ -17,7 +17,7 @@ direction no joint moves would be an unknown no row determines.  With friction (
 For the horizontal ground (``n = +z``) without friction every row is the one it has always been (the z row
 of the point's Jacobian), so a schedule that declares no surface and no friction gives the same NLP.
 
-A surface fixed to a body (a contact between two bodies: a foot on a deck; the contact's ``surface_frame``
+A surface fixed to a body (a contact between two bodies: a foot on a platform; the contact's ``surface_frame``
 ``B``, with rotation ``R`` and origin ``p_B``) is the plane ``n0 . r_B = height`` in ``B``'s axes, ``r_B =
 R^T (p - p_B)`` the point's position relative to ``B``.  The rows then read ``r_B`` and its derivatives:
 the normal and tangents in the world are ``R n0`` and ``R T0``; the point's velocity relative to the
@@ -168,26 +168,29 @@ def force_world(s: Surface, friction, f_n, f_t=None, R=None):
     return n * f_n
 
 
+def local_position(s: Surface, sym, frame: str, q):
+    """The point's position in its surface's axes: ``R^T (p - p_B)`` from the origin of the surface's body
+    (``s.body``, rotation ``R``), or ``p`` in the world for a world surface (CasADi expressions)."""
+    p = sym.position(frame)(q)
+    if not s.body:
+        return p
+    return sym.rotation(s.body)(q).T @ (p - sym.position(s.body)(q))
+
+
 def relative_kinematics(s: Surface, sym, frame: str, q, v=None):
-    """For a surface fixed to a body (``s.body``): ``(R, r, J_rel, g_rel)``, the body's rotation, the point's
-    position relative to the body's origin (world), the relative Jacobian (3 x nv) and, with ``v``, the
-    relative acceleration at zero joint acceleration (the module docstring), as CasADi expressions."""
+    """For a surface fixed to a body (``s.body``): ``(J_rel, g_rel)``, the Jacobian (3 x nv) of the point's
+    velocity relative to the body's material point under it and, with ``v``, that velocity's derivative at zero
+    joint acceleration (the module docstring; None without ``v``), as CasADi expressions."""
     JA, JB = sym.jacobian(frame)(q), sym.jacobian(s.body)(q)
     r = sym.position(frame)(q) - sym.position(s.body)(q)
-    J = JA[:3, :] - JB[:3, :] + skew_sx(r) @ JB[3:, :]
+    J = JA[:3, :] - JB[:3, :] + ca.skew(r) @ JB[3:, :]
     if v is None:
-        return sym.rotation(s.body)(q), r, J, None
+        return J, None
     gA, gB = sym.drift(frame)(q, v), sym.drift(s.body)(q, v)
     w = JB[3:, :] @ v
     dv = (JA[:3, :] - JB[:3, :]) @ v
-    g = gA[:3] - gB[:3] + skew_sx(r) @ gB[3:] - 2 * ca.cross(w, dv) + ca.cross(w, ca.cross(w, r))
-    return sym.rotation(s.body)(q), r, J, g
-
-
-def skew_sx(r):
-    """The matrix of ``r x`` (3 x 3) of a CasADi 3-vector."""
-    z = ca.SX(0) if isinstance(r, ca.SX) else 0.0
-    return ca.vertcat(ca.horzcat(z, -r[2], r[1]), ca.horzcat(r[2], z, -r[0]), ca.horzcat(-r[1], r[0], z))
+    g = gA[:3] - gB[:3] + ca.skew(r) @ gB[3:] - 2 * ca.cross(w, dv) + ca.cross(w, ca.cross(w, r))
+    return J, g
 
 
 def cone_rows(s: Surface, f_n, f_t) -> tuple[ca.SX, int]:
@@ -211,7 +214,7 @@ def numeric_touching(s: Surface, sym, frame: str, q) -> tuple[np.ndarray, np.nda
     (the identity for a world surface)."""
     q = ca.DM(np.asarray(q, float))
     if s.body:
-        R, _, J, _ = relative_kinematics(s, sym, frame, q)
-        return np.asarray(ca.DM(J), float), np.asarray(ca.DM(R), float)
+        J, _ = relative_kinematics(s, sym, frame, q)
+        return np.asarray(ca.DM(J), float), np.asarray(ca.DM(sym.rotation(s.body)(q)), float)
     J = np.asarray(ca.DM(point_jacobian(s, ca.DM(sym.jacobian(frame)(q)))), float).reshape(3, -1)
     return J, np.eye(3)
