@@ -169,6 +169,14 @@ def compile_xacro(path: Path, args: dict | None = None) -> str:
     try:
         subargs = {k: _format_arg(v) for k, v in args.items()}
         text = path.read_text(encoding="utf-8")
+        if "$(find " in text:  # $(find example-robot-data): the folders package:// paths resolve against
+            from xacrodoc import packages
+
+            from .resources import _example_robot_data_dirs
+
+            for d in _example_robot_data_dirs():  # its package.xml names it example_robot_descriptions
+                if (Path(d) / "example-robot-data").is_dir():
+                    packages.update_package_cache({"example-robot-data": str(Path(d) / "example-robot-data")})
         if "$(dirname)" in text:  # xacrodoc compiles text with no file behind it: name this file's folder for it
             from xacrodoc import packages
 

@@ -299,7 +299,10 @@ class Impact:
     """The contact ``touchdown`` reaches the ground at the start of a phase, with an impulse.
 
     ``law="newton"``: its normal velocity after is ``-restitution`` times the one before, by a
-    non-negative normal impulse (N s) there and at every contact that stays down; each
+    non-negative normal impulse (N s) there and at every contact that stays down; ``together``: the
+    points that reach their surfaces at the same instant and stay on them (feet landing at once), each
+    with its own non-negative impulse and zero normal velocity after (plastic: so ``restitution`` is 0
+    when there are any); each
     motion-controlled joint does what ``actuators`` says (joint name -> :class:`ImpactActuator`;
     not named: ``hold``).  ``law="guard"``: the velocity of ``joint`` is multiplied by
     ``-restitution``, every other velocity is unchanged.
@@ -311,12 +314,22 @@ class Impact:
     joint: str | None = None
     actuators: Mapping[str, ImpactActuator] = field(default_factory=dict)
     friction: "Friction | None" = None  # the striking point's, when it strikes and leaves (else the new phase's)
+    together: tuple[str, ...] = ()  # points landing (plastically) at the same instant, and staying
 
     def __post_init__(self):
         acts = {n: ImpactActuator(a) if isinstance(a, str) else a for n, a in dict(self.actuators or {}).items()}
         object.__setattr__(self, "actuators", _frozen_map(acts))
+        object.__setattr__(self, "together", tuple(self.together))
         if isinstance(self.friction, str):
             object.__setattr__(self, "friction", Friction(self.friction))
+        if self.together and (self.law != "newton" or self.restitution != 0):
+            raise ScheduleError(f"impact of '{self.touchdown}' with {', '.join(self.together)} landing together: "
+                                f"expected law newton with restitution 0 (found {self.law}, {self.restitution:g})")
+
+    @property
+    def landing(self) -> tuple[str, ...]:
+        """Every point that reaches its surface at this impact: the striking one, then ``together``."""
+        return (self.touchdown,) + self.together
 
     def actuator(self, joint: str) -> tuple[ImpactActuator, bool]:
         """``(law, declared)`` of a motion-controlled joint at this impact."""
@@ -378,7 +391,7 @@ class DesignBound:
     index: int = 0
 
 
-TermKind = Literal["effort", "torque", "force", "time", "maximize", "minimize", "peak_torque"]
+TermKind = Literal["effort", "torque", "force", "acceleration", "time", "maximize", "minimize", "peak_torque"]
 
 
 @dataclass(frozen=True)
@@ -388,6 +401,8 @@ class Term:
     - ``effort``: integral of the sum of squared controls (accelerations) dt;
     - ``torque``: integral of the sum of squared motion-controlled efforts dt, over (total weight x 1 m)^2;
     - ``force``: integral of the sum of squared contact forces dt, over (total weight)^2;
+    - ``acceleration``: integral of the sum of squared accelerations of the actuated joints (motion- and
+      force-controlled) dt: a regularization where efforts alone leave light limbs' motions nearly free;
     - ``time``: total duration (s);
     - ``peak_torque``: the largest |effort| of the motion-controlled joints over every knot, over (total weight x 1 m);
     - ``maximize`` / ``minimize``: ``quantity`` at knot ``at``, or ``design``: an expression of the design variables.
@@ -565,12 +580,20 @@ class HybridProblem:
                 out.append(f"event: no phase '{ev.phase}'; phases: {', '.join(names)}")
             elif names.index(ev.phase) == 0:
                 out.append(f"event: the first phase '{ev.phase}' has no transition into it")
-            pts = ev.liftoffs + ((ev.impact.touchdown,) if ev.impact else ())
+            pts = ev.liftoffs + (ev.impact.landing if ev.impact else ())
             for c in pts:
                 if c not in self.contacts:
                     out.append(f"event into '{ev.phase}': no contact '{c}'")
         if len({ev.phase for ev in self.events}) != len(self.events):
             out.append("at most one event per phase")
+        for i in range(1, len(self.phases)):  # a contact that starts with a phase lands at its impact
+            new = [c for c in self.phases[i].contacts if c not in self.phases[i - 1].contacts]
+            impact = self.event(i).impact
+            landing = impact.landing if impact is not None else ()
+            for c in new:
+                if c not in landing:
+                    out.append(f"phase '{self.phases[i].name}': contact '{c}' is not in contact in the phase before and "
+                               f"does not land at its impact; expected it as the touchdown or among its together points")
         for al in self.actuator_limits:
             actuated = self.controlled_joints + self.force_controlled_joints
             for n in al.joints:
@@ -602,6 +625,14 @@ class HybridProblem:
         """The event that starts phase number ``phase`` (an empty one when it is entered smoothly)."""
         name = self.phases[phase].name
         return next((ev for ev in self.events if ev.phase == name), Event(name))
+
+    def held_through(self, phase: int) -> list[str]:
+        """The contacts held at zero normal velocity through the impact into phase number ``phase``, beside its
+        striking point: those of the previous phase that stay, then the points that land together with it (in
+        this order everywhere: the impulses' order after the striking point's)."""
+        prev, cur = self.phases[phase - 1].contacts, self.phases[phase].contacts
+        impact = self.event(phase).impact
+        return [c for c in prev if c in cur] + list(impact.together if impact is not None else ())
 
     @property
     def controlled_joints(self) -> list[str]:

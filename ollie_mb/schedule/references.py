@@ -186,8 +186,24 @@ def check_references(spec: ScheduleSpec, model) -> list[str]:
                     if ev.liftoff not in prev or ev.liftoff in cur:
                         problems.append(f"{w}.liftoff: '{ev.liftoff}' must be a contact of phases[{i - 1}] and not of this phase")
                     lifted.add(ev.liftoff)
-            if sum(isinstance(ev, Touchdown) for ev in ph.enter) > 1:
-                problems.append(f"{where}.enter: at most one touchdown per transition")
+            tds = [(j, ev) for j, ev in enumerate(ph.enter) if isinstance(ev, Touchdown)]
+            if len(tds) > 1:  # several points landing at one instant: each plastically, each staying down
+                for j, ev in tds:
+                    w = f"{where}.enter[{j}]"
+                    if ev.law != "newton" or ev.restitution != 0:
+                        problems.append(f"{w}: '{ev.touchdown}' lands together with {len(tds) - 1} other point(s), so "
+                                        f"it must land plastically under Newton's law (law: newton, restitution: 0); "
+                                        f"found law {ev.law}, restitution {ev.restitution:g}")
+                    elif ev.touchdown not in cur:
+                        problems.append(f"{w}.touchdown: '{ev.touchdown}' lands together with other points, so it "
+                                        f"must stay in contact in this phase; expected it in contacts")
+                seen = {}
+                for j, ev in tds:
+                    for jn, a in ev.actuators.items():
+                        if jn in seen and seen[jn][1] != a:
+                            problems.append(f"{where}.enter[{j}].actuators.{jn}: {a!r} differs from "
+                                            f"enter[{seen[jn][0]}]'s {seen[jn][1]!r} at the same impact")
+                        seen.setdefault(jn, (j, a))
             for c in sorted(cur - prev - touched):
                 problems.append(f"{where}.contacts: '{c}' is not in contact in phases[{i - 1}]; declare how it lands: enter: [{{touchdown: {c}}}]")
             for c in sorted(prev - cur - lifted):

@@ -370,7 +370,7 @@ class Term(_Strict):
       of the design variables (e.g. ``"L + 2*w"``, in their units).
     """
 
-    term: Literal["effort", "torque", "force", "time", "maximize", "minimize", "peak_torque"]
+    term: Literal["effort", "torque", "force", "acceleration", "time", "maximize", "minimize", "peak_torque"]
     weight: Number = 1.0
     joint: str | None = None
     derivative: Literal[0, 1] = 0

@@ -46,17 +46,19 @@ def to_problem(schedule):
         phases.append(P.Phase(ph.name, tuple(ph.contacts), ph.knots, ph.step, ph.duration,
                               None if ph.clearance is None else tuple(ph.clearance), dict(ph.guess), friction,
                               {n: tuple(r) for n, r in ph.position.items()}))
-        td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
+        tds = [ev for ev in ph.enter if isinstance(ev, Touchdown)]
+        td = tds[0] if tds else None  # the striking point; the others land with it (plastically)
         lifts = tuple(ev.liftoff for ev in ph.enter if isinstance(ev, Liftoff))
         if td is None and not lifts:
             continue
         impact = None
         if td is not None:
             acts = {n: (P.ImpactActuator(a) if isinstance(a, str) else P.ImpactActuator(a.law, a.duration))
-                    for n, a in td.actuators.items()}
+                    for ev in reversed(tds) for n, a in ev.actuators.items()}
             fr = td.friction
             impact = P.Impact(td.touchdown, td.law, td.restitution, td.joint, acts,
-                              None if fr is None else P.Friction(fr) if isinstance(fr, str) else P.Friction("slide", tuple(fr.slide)))
+                              None if fr is None else P.Friction(fr) if isinstance(fr, str) else P.Friction("slide", tuple(fr.slide)),
+                              together=tuple(ev.touchdown for ev in tds[1:]))
         events.append(P.Event(ph.name, impact, lifts))
     constraints = tuple(P.KnotBound(_quantity_of(c), _knot_of(c.at), *c.bounds(), index=i)
                         for i, c in enumerate(spec.constraints))

@@ -67,12 +67,12 @@ def default_guess(nlp) -> np.ndarray:
     for L in nlp.phases[:-1]:
         ph = problem.phases[L.index]
         impact = problem.event(L.index + 1).impact
-        td = impact.touchdown if impact is not None else None
+        td = list(impact.landing) if impact is not None else []
         hints = dict(ph.guess)
         q = q.copy()
         for n, val in hints.items():
             q[jidx[n]] = val
-        q = project(q, L.contacts + ([td] if td else []), hints)
+        q = project(q, L.contacts + td, hints)
         way[L.start + L.knots - 1] = q
     qf = q.copy()
     for n, val in problem.final.position.items():

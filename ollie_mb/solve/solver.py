@@ -668,6 +668,8 @@ def make_trajectory(nlp: HybridNLP, x: np.ndarray, info: dict) -> Trajectory:
         item = {"phase": problem.phases[tr.phase].name, "knot": k, "t": float(d["t"][k])}
         if tr.touchdown is not None:
             item.update(touchdown=tr.touchdown.touchdown, law=tr.touchdown.law, restitution=tr.touchdown.restitution)
+            if tr.touchdown.together:
+                item["together"] = list(tr.touchdown.together)  # landing at the same instant
             kin = kinetic_energy(sym, d["q"][k], d["v"][k - 1]), kinetic_energy(sym, d["q"][k], d["v"][k])
             item.update(kinetic_energy_before=kin[0], kinetic_energy_after=kin[1], energy_lost=kin[0] - kin[1])
             if imp is not None:

@@ -127,18 +127,19 @@ def physics_summary_lines(i: dict) -> list[str]:
         lines.append(f"friction    {p}: mu {mu:g}, its force uses at most {100 * f['max_cone_use']:.1f} % of the cone "
                      f"(at t = {f['t']:.3f} s)" + ("  ON THE CONE'S EDGE" if f["max_cone_use"] >= 1 - 1e-3 else ""))
     for tr in i.get("transitions") or []:
+        landing = ", ".join([tr.get("touchdown") or ""] + list(tr.get("together") or []))
         for p, c in (tr.get("contacts") or {}).items():
             if c.get("tangential_impulse_Ns") is not None:
                 mu = ((i.get("surfaces") or {}).get(p) or {}).get("mu") or 0.0
                 t_imp = float(np.linalg.norm(c["tangential_impulse_Ns"]))
                 edge = mu and t_imp >= mu * c["impulse_Ns"] * (1 - 1e-3)
-                lines.append(f"impact      {tr['touchdown']} -> {tr['phase']} (t = {tr['t']:.3f} s): {p} normal impulse "
+                lines.append(f"impact      {landing} -> {tr['phase']} (t = {tr['t']:.3f} s): {p} normal impulse "
                              f"{c['impulse_Ns']:.4g} N s, tangential {t_imp:.4g} N s"
                              + (" (on the cone's edge)" if edge else ""))
         for n, a in (tr.get("actuators") or {}).items():
             law = a["law"] + (f" (bound {a['duration_s']:g} s x effort limit)" if a.get("duration_s") and a["law"] == "hold" else "")
             law += "" if a.get("declared", True) else " (default)"
-            lines.append(f"impact      {tr['touchdown']} -> {tr['phase']} (t = {tr['t']:.3f} s): {n} {law}: impulse "
+            lines.append(f"impact      {landing} -> {tr['phase']} (t = {tr['t']:.3f} s): {n} {law}: impulse "
                          f"{a['impulse']:+.4g} {a['impulse_unit']}, work {a['work_J']:+.4g} J")
     return lines
 

@@ -83,6 +83,13 @@ class Plan:
 
             raise InputError(f"tracking reference: expected one of {', '.join(KINDS)}, got {reference!r}")
         spec, model = schedule.spec, schedule.model
+        for ph in spec.phases:  # the plant's impact map takes one striking point (and the contacts that stay)
+            landing = [ev.touchdown for ev in ph.enter if isinstance(ev, Touchdown)]
+            if len(landing) > 1:
+                from ..errors import InputError
+
+                raise InputError(f"{schedule.path}: phase '{ph.name}': enter: {', '.join(landing)} land together; "
+                                 f"ollie-mb track handles one touchdown per impact (solve and verify handle several)")
         self.traj, self.schedule = traj, schedule
         self.names = list(model.joint_names)
         n = self.n = len(self.names)

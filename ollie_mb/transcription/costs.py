@@ -1,6 +1,6 @@
 """Row family *costs*: the objective, the weighted sum of the problem's terms (minimized).
 
-Running terms (``effort``, ``torque``, ``force``) are integrated with the rule's
+Running terms (``effort``, ``torque``, ``force``, ``acceleration``) are integrated with the rule's
 quadrature (:meth:`~ollie_mb.transcription.rules.Rule.weights`: the trapezoidal
 weights ``h/2`` at each end of an interval, or Simpson's ``h/6, 4h/6, h/6`` with the
 midpoint); ``time`` is the sum of the steps (s); ``maximize``/``minimize`` read a
@@ -49,6 +49,9 @@ def _running(lay, kind: str, q, v, a, fs, contacts, u=None):
         return out + ca.sumsqr(u) if u is not None else out
     if kind == "force":
         return sum(fs[c] ** 2 for c in contacts) if contacts else 0
+    if kind == "acceleration":  # the actuated joints' accelerations (rad/s^2 or m/s^2)
+        act = sorted(set(controlled) | set(lay.forced))
+        return ca.sumsqr(a[act]) if act else 0
     tau = dynamics.inverse_dynamics(lay.sym, q, v, a, [lay.points[c] for c in contacts],  # torque
                                     [fs[c] * lay.W for c in contacts])
     return ca.sumsqr(tau[controlled] / lay.W) if controlled else 0

@@ -163,18 +163,18 @@ def transition_rows(lay, G) -> list:
     names = model.joint_names
     transitions = []
     for L in lay.phases[1:]:
-        prev = lay.phases[L.index - 1]
         e, s = L.start - 1, L.start
         ev = problem.event(L.index)
         td, lifts = ev.impact, list(ev.liftoffs)
-        stay = [c for c in prev.contacts if c in L.contacts]
+        stay = problem.held_through(L.index)  # those that stay, then those landing with the striking point
         tr = Transition(L.index, s, td, lifts, stay)
         q, v_minus, v_plus = lay.Q[e], lay.Vv[e], lay.Vv[s]
         where = f"entering phase {L.name}"
         if td is None:
             G.add(v_plus - v_minus, [f"{where}: velocity of {n} continuous" for n in names])
         else:
-            G.add(lay.point_z(td.touchdown, q), f"{where}: {td.touchdown} touches the ground")
+            for c in td.landing:
+                G.add(lay.point_z(c, q), f"{where}: {c} touches the ground")
             tr.actuators = impact_actuators(problem, td, model)
             if td.law == "guard":
                 # (under Newton's law, approaching follows from the impulse being >= 0)

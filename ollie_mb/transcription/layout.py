@@ -342,7 +342,7 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
     # they are held at their height by the transition, not by a clearance row
     for L in lay.phases[1:]:
         ev = problem.event(L.index)
-        lay.touching_at_end[L.index - 1] = {ev.impact.touchdown} if ev.impact is not None else set()
+        lay.touching_at_end[L.index - 1] = set(ev.impact.landing) if ev.impact is not None else set()
     # A contact that lifts off smoothly (no impact at that transition) has zero
     # force at the phase's last knot: fix the variable (a row lambda = 0 beside the
     # bound lambda >= 0 would be degenerate).  One that lifts off at an impact

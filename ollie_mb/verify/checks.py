@@ -306,7 +306,7 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
         event = problem.event(i)
         td = event.impact
         lifts = list(event.liftoffs)
-        stay = [c for c in prev.contacts if c in ph.contacts]
+        stay = problem.held_through(i)  # the contacts that stay, then those landing with the striking point
         item = {"phase": ph.name, "knot": int(s), "t": float(traj.t[s]),
                 "position_jump": {j: float(jump[k]) for k, j in enumerate(names)}}
         for k, j in enumerate(names):
@@ -340,6 +340,10 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
         item.update(touchdown=strike, law=td.law, restitution=td.restitution, strike_height_mm=zs,
                     approach_velocity=vz_minus)
         flag(abs(zs) > tol["penetration_mm"], f"{where}: {strike} is {zs:+.3g} mm from its height at the impact")
+        for c in td.together:  # the points landing with it
+            zc = float(dyn.heights(q, [c])[0] - heights[c]) * 1000
+            item.setdefault("together_height_mm", {})[c] = zc
+            flag(abs(zc) > tol["penetration_mm"], f"{where}: {c} (landing with {strike}) is {zc:+.3g} mm from its height at the impact")
         flag(vz_minus > tol["impact_mm_s"] / 1000, f"{where}: {strike} moves away from the ground before the impact ({vz_minus:+.4g} m/s)")
         from ..problem import impact_friction_of
 

@@ -132,10 +132,29 @@ def _meshcat_geometry(gobj, mg):
     path = getattr(gobj, "meshPath", "") or ""
     suffix = Path(path).suffix.lower()
     loaders = {".obj": mg.ObjMeshGeometry, ".stl": mg.StlMeshGeometry, ".dae": mg.DaeMeshGeometry}
+    if path and suffix == ".dae" and Path(path).is_file():
+        stl = _collada_as_stl(path)  # meshcat 0.3.2's Collada loader stops the page on some (ANYmal's): its geometry
+        if stl is not None:
+            return [(mg.StlMeshGeometry.from_stream(stl), scale)]
     if path and suffix in loaders and Path(path).is_file():
         return [(loaders[suffix].from_file(path), scale)]
     print(f"ollie-mb view: warning: visual '{gobj.name}' ({kind} {path}) cannot be drawn; skipped", file=sys.stderr)
     return []
+
+
+def _collada_as_stl(path: str):
+    """A Collada mesh's geometry as binary STL (a stream), its scene's transforms and unit applied (trimesh, which
+    yourdfpy brings); None where trimesh cannot read it.  Colour comes from the URDF's material, as for every mesh:
+    the file's textures are not drawn."""
+    import io
+
+    try:
+        import trimesh
+
+        mesh = trimesh.load(path, force="mesh")
+        return io.BytesIO(mesh.export(file_type="stl"))
+    except Exception:  # noqa: BLE001 - the Collada loader's own way is the fallback
+        return None
 
 
 class _PlaneGeometry:

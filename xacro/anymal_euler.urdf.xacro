@@ -1,0 +1,36 @@
+<?xml version="1.0"?>
+<!--
+  ANYmal B of example-robot-data (anymal_b_simple_description, included unchanged: its links, inertias,
+  joint limits and meshes) on a base of six one-coordinate joints instead of a free-flyer: the base's
+  position x, y, z (m, world axes) and its orientation as z-y-x Euler angles yaw, pitch, roll (rad,
+  R = Rz(yaw) Ry(pitch) Rx(roll)), through five massless links.  So q = (x, y, z, yaw, pitch, roll,
+  LF_HAA, LF_HFE, LF_KFE, RF_..., LH_..., RH_...) and v = dq/dt (nq = nv = 18), the base's rates being
+  Euler rates: TOWR's parametrisation of a floating base.  It is singular only at pitch = +-pi/2, far
+  from a jump.  (A free-flyer root with a unit quaternion, nq = nv + 1, is not yet supported by the
+  transcription.)  The feet are the frames LF_FOOT, RF_FOOT, LH_FOOT, RH_FOOT, the centres of spheres of
+  radius 0.031 m.
+-->
+<robot name="anymal_euler" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:include filename="$(find example-robot-data)/robots/anymal_b_simple_description/robots/anymal.urdf"/>
+
+  <link name="world"/>
+  <xacro:macro name="base_joint" params="name type axis parent child">
+    <joint name="${name}" type="${type}">
+      <parent link="${parent}"/><child link="${child}"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <axis xyz="${axis}"/>
+      <limit lower="-100" upper="100" effort="0" velocity="1000"/>
+    </joint>
+  </xacro:macro>
+  <link name="base_x"/>
+  <link name="base_xy"/>
+  <link name="base_xyz"/>
+  <link name="base_yaw"/>
+  <link name="base_pitch"/>
+  <xacro:base_joint name="x" type="prismatic" axis="1 0 0" parent="world" child="base_x"/>
+  <xacro:base_joint name="y" type="prismatic" axis="0 1 0" parent="base_x" child="base_xy"/>
+  <xacro:base_joint name="z" type="prismatic" axis="0 0 1" parent="base_xy" child="base_xyz"/>
+  <xacro:base_joint name="yaw" type="revolute" axis="0 0 1" parent="base_xyz" child="base_yaw"/>
+  <xacro:base_joint name="pitch" type="revolute" axis="0 1 0" parent="base_yaw" child="base_pitch"/>
+  <xacro:base_joint name="roll" type="revolute" axis="1 0 0" parent="base_pitch" child="base"/>
+</robot>
