@@ -148,6 +148,11 @@ def test_coarse_codesign_interior_optimum_and_fixed_resolve(tmp_path, repo):
     assert starts["fixed_design_stage"]["used"]
     assert traj.info["objective"] <= starts["fixed_design_stage"]["objective"] + 1e-9
     assert traj.info["objective"] == min(v["objective"] for k, v in starts.items() if k in ("direct", "fixed_first"))
+    # IPOPT's time is all three runs' (it was the chosen one's alone: the others showed as 'guess and result')
+    runs = [starts["direct"], starts["fixed_design_stage"]] + ([starts["fixed_first"]] if "fixed_first" in starts else [])
+    assert all(r["ipopt_time_s"] > 0 for r in runs)
+    assert traj.info["ipopt_time_s"] == pytest.approx(sum(r["ipopt_time_s"] for r in runs), rel=1e-12)
+    assert traj.info["solve_time_s"] - traj.info["ipopt_time_s"] < 0.5 * traj.info["ipopt_time_s"]
     # ollie_max.yaml with w fixed at the optimum (no design): the same objective and height
     fixed = load_schedule(repo / "experiments" / "schedules" / "ollie_max.yaml", {"knots": 20, "w": w})
     assert fixed.model.design is None

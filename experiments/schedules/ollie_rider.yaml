@@ -147,3 +147,8 @@ solver:
   start: coarse          # a coarse grid first (30 knots in the longest phase), the fine grid from its solution:
   coarse_knots: 30       # cold, the fine grid runs out of time (2477 iterations in 300 s, no convergence)
   coarse_max_iter: 3000
+  # MUMPS with the quasi-dense approximate minimum degree ordering (IPOPT's mumps_pivot_order 6) instead of its
+  # automatic choice: the fine grid in 85 iterations to Solve_Succeeded (objective -0.848229), IPOPT 20.0 s,
+  # against 307 iterations stopping at Solved_To_Acceptable_Level (-0.848157), 49.0 s (2 cores, alone;
+  # experiments/rider/README.md)
+  options: {mumps_pivot_order: 6}

@@ -258,7 +258,11 @@ class Solver:
         info = {"warm_start": warm is not None, "start": start or ("warm" if warm is not None else "cold")}
         if staged is not None:
             info["codesign_starts"] = staged
-        return self._result(res, stats, time.perf_counter() - t0 - (self.build_time_s - built), info)
+        traj = self._result(res, stats, time.perf_counter() - t0 - (self.build_time_s - built), info)
+        if staged is not None:  # every start's IPOPT runs, not only the chosen one's (the rest is not guess nor result)
+            traj.info["ipopt_time_s"] = (sum(v["ipopt_time_s"] for k, v in staged.items() if k in ("direct", "fixed_first"))
+                                         + staged["fixed_design_stage"]["ipopt_time_s"])
+        return traj
 
     def _fixed_design_stage(self, x0: np.ndarray) -> tuple[np.ndarray, dict, dict]:
         """Solve first with the design variables held at their start (the same NLP, their bounds
@@ -273,7 +277,7 @@ class Solver:
         res, stats = self._call(self.solver, x0=x0, lbx=lbx, ubx=ubx, stage="co-design, design fixed")
         ok = bool(stats.get("success", False))
         report = {"status": str(stats.get("return_status", "unknown")), "iterations": int(stats.get("iter_count", -1)),
-                  "objective": float(res["f"][0]), "used": ok}
+                  "objective": float(res["f"][0]), "used": ok, "ipopt_time_s": stats.get("t_wall_call", 0.0)}
         if not ok:
             return x0, {}, report
         lam_x = np.array(res["lam_x"])
@@ -297,7 +301,8 @@ class Solver:
             return bool(st.get("success", False)) and bool(np.all(np.isfinite(res["x"])))
 
         report = {k: {"status": str(st.get("return_status")), "iterations": int(st.get("iter_count", -1)),
-                      "objective": float(r["f"][0]), "success": ok((r, st))} for k, (r, st) in runs.items()}
+                      "objective": float(r["f"][0]), "success": ok((r, st)), "ipopt_time_s": st.get("t_wall_call", 0.0)}
+                  for k, (r, st) in runs.items()}
         report["fixed_design_stage"] = stage
         good = [k for k in runs if ok(runs[k])] or list(runs)
         best = min(good, key=lambda k: float(runs[k][0]["f"][0]))
