@@ -144,11 +144,13 @@ transcription:
 solver:
   max_iter: 3000
   tol: 1.0e-8
-  start: coarse          # a coarse grid first (30 knots in the longest phase), the fine grid from its solution:
-  coarse_knots: 30       # cold, the fine grid runs out of time (2477 iterations in 300 s, no convergence)
+  start: coarse          # a coarse grid first (20 knots in the longest phase), the fine grid from its solution:
+  coarse_knots: 20       # cold, the fine grid runs out of time (2477 iterations in 300 s, no convergence).  The
+                         # coarse grid picks the basin: 20 and 30 (and 24) reach 0.8484 m, 16 and 40 a 0.8300 m
+                         # optimum (experiments/rider/README.md); 20 is the fastest of the first
   coarse_max_iter: 3000
   # MUMPS with the quasi-dense approximate minimum degree ordering (IPOPT's mumps_pivot_order 6) instead of its
-  # automatic choice: the fine grid in 85 iterations to Solve_Succeeded (objective -0.848229), IPOPT 20.0 s,
-  # against 307 iterations stopping at Solved_To_Acceptable_Level (-0.848157), 49.0 s (2 cores, alone;
-  # experiments/rider/README.md)
+  # automatic choice: on 30 coarse knots the fine grid took 85 iterations to Solve_Succeeded (objective
+  # -0.848229), IPOPT 20.0 s, against 307 iterations stopping at Solved_To_Acceptable_Level (-0.848157), 49.0 s
+  # (2 cores, alone; experiments/rider/README.md)
   options: {mumps_pivot_order: 6}
