@@ -496,3 +496,43 @@ def test_the_plant_is_physical_by_default(tmp_path):
     mode, words = plant_law(hop, "physical")
     assert mode == pytest.approx(150 * 0.02) and "within 3 (N m s, or N s" in words
     assert plant_law(hop, "ideal")[0] == pytest.approx(3.0)
+
+
+# ------------------------------------------------------------------ what the plant cannot simulate is refused
+SHIPPED = __import__("pathlib").Path(__file__).resolve().parent.parent / "experiments"
+
+
+@pytest.mark.parametrize("path, words", [
+    ("schedules/ollie.yaml", []),
+    ("schedules/ollie_motor.yaml", []),
+    ("schedules/ollie_rider.yaml", ["force-controlled joints (back_leg_x", "another body's surface (back_foot, front_foot)",
+                                    "friction (back_foot, front_foot)"]),
+    ("friction/hopper_forward.yaml", ["friction (foot)"]),
+    ("friction/ollie_wheels.yaml", ["rolling discs (front, back)"]),
+    ("quadruped/anymal_jump.yaml", ["force-controlled joints (LF_HAA", "friction (LF, LH, RF, RH)",
+                                    "landing together into phase 'land' (LF, LH, RF, RH)"]),
+])
+def test_the_plant_names_what_a_schedule_uses_that_it_does_not_simulate(path, words):
+    """The tracking plant holds motion-controlled actuators and frictionless contacts on the horizontal world
+    ground: a plan with force-controlled legs (the rider's legs would get zero effort), friction, a body's
+    surface, a rolling disc or a simultaneous landing would be simulated wrongly, so it is named and refused."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.track.plan import plant_limits
+
+    found = plant_limits(load_schedule(SHIPPED / path).spec)
+    assert bool(found) == bool(words), found
+    for w in words:
+        assert any(w in f for f in found), (w, found)
+
+
+def test_track_refuses_a_plan_with_friction_by_name(tmp_path, capsys):
+    from ollie_mb.cli import main
+
+    out = tmp_path / "hop"
+    assert main(["solve", "--schedule", str(SHIPPED / "friction" / "hopper_forward.yaml"), "--set", "knots=8",
+                 "--no-verify", "--no-plot", "--out", str(out)]) == 0
+    capsys.readouterr()
+    rc = main(["track", str(out), "--runs", "0"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "friction (foot)" in err and "Traceback" not in err, err
+    assert not (out / "tracking.json").exists() and not (out / "gains.npz").exists()

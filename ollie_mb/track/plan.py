@@ -72,6 +72,30 @@ class Stage:
         return float(self.t[-1])
 
 
+def plant_limits(spec) -> list[str]:
+    """What a schedule uses that the tracking plant (:mod:`.dynamics`) does not simulate, in words (empty: none)."""
+    out = []
+    forced = [n for n, js in spec.joints.items() if js.control == "effort"]
+    if forced:
+        out.append(f"force-controlled joints ({', '.join(forced)})")
+    for kind, names in (
+        ("contacts on another body's surface", [n for n, p in spec.points.items() if p.surface_frame]),
+        ("surfaces whose normal is not +z", [n for n, p in spec.points.items()
+                                             if p.normal[0] != 0 or p.normal[1] != 0 or not p.normal[2] > 0]),
+        ("rolling discs", [n for n, p in spec.points.items() if p.radius]),
+        ("friction", sorted({c for ph in spec.phases for c, f in ph.friction.items() if f != "frictionless"}
+                            | {ev.touchdown for ph in spec.phases for ev in ph.enter
+                               if isinstance(ev, Touchdown) and ev.friction not in (None, "frictionless")})),
+    ):
+        if names:
+            out.append(f"{kind} ({', '.join(names)})")
+    for ph in spec.phases:
+        landing = [ev.touchdown for ev in ph.enter if isinstance(ev, Touchdown)]
+        if len(landing) > 1:
+            out.append(f"points landing together into phase '{ph.name}' ({', '.join(landing)})")
+    return out
+
+
 class Plan:
     """A solved trajectory and its schedule, as the tracking controller reads them."""
 
@@ -83,13 +107,14 @@ class Plan:
 
             raise InputError(f"tracking reference: expected one of {', '.join(KINDS)}, got {reference!r}")
         spec, model = schedule.spec, schedule.model
-        for ph in spec.phases:  # the plant's impact map takes one striking point (and the contacts that stay)
-            landing = [ev.touchdown for ev in ph.enter if isinstance(ev, Touchdown)]
-            if len(landing) > 1:
-                from ..errors import InputError
+        unsupported = plant_limits(spec)
+        if unsupported:
+            from ..errors import InputError
 
-                raise InputError(f"{schedule.path}: phase '{ph.name}': enter: {', '.join(landing)} land together; "
-                                 f"ollie-mb track handles one touchdown per impact (solve and verify handle several)")
+            raise InputError(f"{schedule.path}: ollie-mb track's plant simulates motion-controlled actuators and "
+                             f"frictionless point contacts on the world's horizontal ground, one touchdown per impact; "
+                             f"this plan has {'; '.join(unsupported)}, which it would simulate wrongly, so it is not "
+                             f"tracked (solve and verify handle them)")
         self.traj, self.schedule = traj, schedule
         self.names = list(model.joint_names)
         n = self.n = len(self.names)
