@@ -433,6 +433,28 @@ def test_a_bouncing_impact_takes_its_declared_friction(planar):
     assert not om.solve(_bounce(planar, mu, "stick", 2.4, e, T)).success
 
 
+def test_a_sliding_impact_cannot_push_the_point_along_its_slip(planar):
+    """Coulomb's impulse opposes the slip: a block moving along +x that is declared to slide along -x through
+    its bounce would have its friction impulse push it on, to vx0 + mu (1 + e) g T (this solved, and verify passed
+    it, on the ollie's tail: a tail sliding backwards declared sliding forwards).  The striking point's velocity
+    along d must be >= 0 before the impact and after it (it leaves): no solution; and verify flags a plan whose
+    declared direction is against the point's motion."""
+    mu, e, T = 0.5, 0.5, 0.3
+    wrong = om.solve(_bounce(planar, mu, P.Friction("slide", (-1.0, 0.0, 0.0)), 3.0, e, T))
+    assert not wrong.success
+    right = om.solve(_bounce(planar, mu, P.Friction("slide", (1.0, 0.0, 0.0)), 3.0, e, T))
+    assert right.success
+    rep = om.verify(right)
+    assert rep.ok and rep.impacts[0]["sliding_velocity_m_s"]["before"] == pytest.approx(3.0, rel=1e-9)
+    flipped = _bounce(planar, mu, P.Friction("slide", (-1.0, 0.0, 0.0)), 3.0, e, T)
+    from ollie_mb.verify import verify_trajectory
+
+    bad = verify_trajectory(right, problem=flipped)
+    assert not bad.ok
+    assert any("slides against its declared direction [-1.0, 0.0, 0.0] before the impact (-3 m/s)" in p
+               for p in bad.problems), bad.problems
+
+
 def test_a_cart_on_two_rolling_wheels_coasts(tmp_path):
     """A 5 kg board free in x, z and pitch on two wheels (0.1 kg, r = 0.0275 m, turning on the board's axles)
     rolling at 1 m/s: nothing pushes it, so it coasts (x = 1 m after 1 s), its wheels turning at -v / r about
@@ -470,3 +492,28 @@ def test_a_cart_on_two_rolling_wheels_coasts(tmp_path):
                                           velocity={**prob.initial.velocity, "spin_back": 1.0 / r}))
     with pytest.raises(ScheduleError, match="gives point 'back' \\+2 m/s where phase 'roll' holds it at rest along the surface"):
         om.solve(bad)
+
+
+def test_the_motor_ollie_with_friction_at_the_tail_strike():
+    """experiments/friction/ollie_tail_friction.yaml at its defaults (the tail on concrete, mu 0.5, sliding
+    backwards through the strike; no motor impulse): solved and verified, the tail's tangential impulse on the
+    cone's edge (mu times the normal one, along +x against the slip), and the tip moving along -x before and
+    after the strike."""
+    from pathlib import Path
+
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.solve.solver import solve
+    from ollie_mb.verify import verify_trajectory
+
+    sch = load_schedule(Path(__file__).resolve().parent.parent / "experiments" / "friction" / "ollie_tail_friction.yaml")
+    traj = solve(sch)
+    assert traj.info["success"], traj.info["status"]
+    rep = verify_trajectory(traj)
+    assert rep.ok, rep.verdict
+    tr = next(t for t in traj.info["transitions"] if t.get("touchdown") == "tail")
+    pn = tr["impulses"]["tail"]
+    pt = np.asarray(tr["contacts"]["tail"]["tangential_impulse_Ns"])
+    assert pn > 0 and np.linalg.norm(pt) == pytest.approx(0.5 * pn, rel=1e-6)
+    imp = next(i for i in rep.impacts if i["phase"] == "flight")
+    assert imp["sliding_velocity_m_s"]["before"] >= 0 and imp["sliding_velocity_m_s"]["after"] > 0
+    assert all(abs(a["impulse"]) < 1e-9 for t in traj.info["transitions"] for a in (t.get("actuators") or {}).values())

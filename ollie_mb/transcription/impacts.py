@@ -115,7 +115,7 @@ def _law(lay, L, impact, point: str):
     return impact_friction_of(lay.problem.phases[L.index], impact, point)
 
 
-def impact_friction(lay, G, L, tr, pts: list[str], q, v_plus, imp, where: str) -> ca.SX:
+def impact_friction(lay, G, L, tr, pts: list[str], q, v_plus, imp, where: str, v_minus=None) -> ca.SX:
     """Friction at an impact into phase ``L``, by the law each point of ``pts`` (the striking point, then those
     that stay) has in ``L``: the generalized impulse (N m s) beside the normal impulses ``imp`` (/ W x
     IMPULSE_TIME), with its rows.  The law: the new phase's for a point that is one of its contacts, the
@@ -124,7 +124,9 @@ def impact_friction(lay, G, L, tr, pts: list[str], q, v_plus, imp, where: str) -
     stick: tangential impulses (variables, ``tr.tangential_idx[point]``) inside the friction cone of the
     normal impulse, and the point at rest along the surface after (the impact ends its sliding: Coulomb's
     law for an impact that ends in sticking, the tangential impulse what that takes, if the cone allows it).
-    slide: the tangential impulse on the cone's edge against the declared direction, ``-mu P_n d``.
+    slide: the tangential impulse on the cone's edge against the declared direction, ``-mu P_n d``; the striking
+    point's velocity along ``d`` non-negative before the impact and, where it leaves, after (sliding along ``d``
+    throughout: the impulse opposes its slip, never pushes it).
     frictionless (or a horizontal surface's point without friction): none."""
     from .surfaces import cone_rows
 
@@ -145,6 +147,13 @@ def impact_friction(lay, G, L, tr, pts: list[str], q, v_plus, imp, where: str) -
         elif fr.law == "slide":
             d = lay.slide_dir(c, q, fr)
             extra += -s.mu * (J.T @ d) * imp[i] * W * IMPULSE_TIME
+            if c == tr.touchdown.touchdown:  # the striking point slides along d through the impact: before, and
+                # after where no phase row holds it (it leaves); its velocity is linear in the impulse, so both ends
+                # >= 0 keep it sliding along d throughout (else the impulse would push it along its slip)
+                ends = [("before", v_minus)] + ([] if c in lay.phases[L.index].contacts else [("after", v_plus)])
+                for when, vel in ends:
+                    G.add(ca.dot(d, J @ vel), f"{where}: {c} slides along {[float(x) for x in np.round(s.slide_direction(fr.direction), 6)]} "
+                                              f"{when} the impact", 0.0, np.inf)
     return extra
 
 
@@ -190,7 +199,7 @@ def transition_rows(lay, G) -> list:
                 pts = [td.touchdown] + stay
                 plain = all(lay.surfaces[c].vertical and _law(lay, L, td, c).law == "frictionless" for c in pts)
                 normal_rows = None if plain else [lay.normal_jacobian(c, q) for c in pts]
-                extra = None if plain else impact_friction(lay, G, L, tr, pts, q, v_plus, imp, where)
+                extra = None if plain else impact_friction(lay, G, L, tr, pts, q, v_plus, imp, where, v_minus)
                 bal, cont, rest, stays, held_imp = newton_rows(
                     sym, q, v_minus, v_plus, lay.free, lay.controlled, lay.points[td.touchdown],
                     [lay.points[c] for c in stay], imp * W * IMPULSE_TIME, td.restitution, held_rows=held,

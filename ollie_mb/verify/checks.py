@@ -348,6 +348,15 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
         from ..problem import impact_friction_of
 
         keys = [dyn.key(c, impact_friction_of(ph, td, c)) for c in [strike] + stay]  # their laws at the impact
+        fr_strike = impact_friction_of(ph, td, strike)
+        if fr_strike.law == "slide":  # sliding along d through the impact: its velocity along d >= 0 at both ends
+            d = dyn.surfaces[strike].slide_direction(fr_strike.direction)
+            ends = {"before": dyn.slide_velocity(q, vm, strike, d), "after": dyn.slide_velocity(q, vp, strike, d)}
+            item["sliding_velocity_m_s"] = ends
+            for when, vt in ends.items():
+                flag(vt < -tol["velocity_mm_s"] / 1000,
+                     f"{where}: {strike} slides against its declared direction {[float(x) for x in np.round(d, 6)]} {when} the "
+                     f"impact ({vt:+.4g} m/s): its friction impulse would push it along its slip")
         if td.law == "guard":
             jg = model.joint_index(td.joint)
             v_law = np.array(vm, float).copy()
