@@ -18,21 +18,6 @@ import casadi as ca
 RULES = ("euler", "trapezoidal", "hermite_simpson")  # the rules' names (each rule: ollie_mb.transcription.rules)
 
 
-def defects(rule: str, h, q0, v0, a0, q1, v1, a1) -> tuple[ca.SX, ca.SX]:
-    """Position and velocity defects of one interval (both must vanish): :mod:`ollie_mb.transcription.rules`.
-
-    ``hermite_simpson`` needs the interval's midpoint: see
-    :func:`ollie_mb.transcription.hermite_simpson.defects`.
-    """
-    from .rules import get_rule
-
-    r = get_rule(rule)
-    if r.midpoint:
-        raise ValueError(f"rule {rule!r} has midpoint defects (hermite_simpson.defects)")
-    (_, dq), (_, dv) = r.defects(h, q0, v0, a0, q1, v1, a1)
-    return dq, dv
-
-
 def generalized_force(sym, q, contacts: list[str], forces) -> ca.SX:
     """``sum_c J_c(q)^T (0, 0, f_c)``: vertical point forces (N) at the contact frames."""
     tau = ca.SX.zeros(sym.nv, 1)
