@@ -124,3 +124,17 @@ def test_the_page_draws_anymals_collada_meshes_as_stl(jump, tmp_path):
     visual_meshes = len(re.findall(r"<visual>(?:(?!</visual>).)*<mesh ", source.read_text(), re.DOTALL))
     assert visual_meshes == 17 and len(meshes) == visual_meshes  # the base, and each leg's hip, thigh, shank and foot
     assert {g["format"] for g in meshes} == {"stl"}
+
+
+def test_the_same_schedule_jumps_another_robot():
+    """solo12_jump.yaml: the schedule for Solo-12 (2.5 kg, another URDF of example-robot-data, another joint and
+    frame naming) solves on a coarse grid with its four feet landing together, the base at its asked rise."""
+    sch = load_schedule(ROOT / "experiments" / "quadruped" / "solo12_jump.yaml",
+                        {"knots_push": 11, "knots_flight": 11, "knots_land": 11})
+    assert sum(i.mass for i in sch.model.pinocchio.inertias) == pytest.approx(2.5, abs=1e-4)
+    traj = solve(sch)
+    assert traj.info["success"], (traj.info["status"], traj.info.get("worst_constraint"))
+    tr = next(t for t in traj.info["transitions"] if t["phase"] == "land")
+    assert [tr["touchdown"]] + tr["together"] == ["FL", "HL", "FR", "HR"]
+    sl = traj.phase_slice("flight")
+    assert traj.q[sl.start + (sl.stop - sl.start) // 2, 2] == pytest.approx(0.235 + 0.15, abs=1e-7)
