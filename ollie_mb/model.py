@@ -76,7 +76,7 @@ def _included(path: Path, root, depth: int = 0) -> list[Path]:
         raise ModelError(f"{path}: xacro:include nested more than 8 deep (an include cycle?)")
     out = []
     for el in root.iter(f"{{{_XACRO_NS}}}include"):
-        name = el.get("filename", "").replace("$(dirname)", str(path.parent))
+        name = el.get("filename", "").replace("$(dirname)", str(path.parent.resolve()))
         if name and "$(" not in name:
             out.append((path.parent / name).resolve())
     return out
@@ -151,7 +151,7 @@ def compile_xacro(path: Path, args: dict | None = None) -> str:
     Raises :class:`ModelError` naming the file for an argument the file does not
     declare, or when xacro fails.
     """
-    from xacrodoc import XacroDoc
+    from xacrodoc import XacroDoc, packages
 
     path = Path(path)
     declared = xacro_arguments(path)
@@ -169,17 +169,13 @@ def compile_xacro(path: Path, args: dict | None = None) -> str:
     try:
         subargs = {k: _format_arg(v) for k, v in args.items()}
         text = path.read_text(encoding="utf-8")
-        if "$(find " in text:  # $(find example-robot-data): the folders package:// paths resolve against
-            from xacrodoc import packages
+        if "$(find " in text:  # $(find example-robot-data): its package.xml names it example_robot_descriptions
+            from .resources import example_robot_data_root
 
-            from .resources import _example_robot_data_dirs
-
-            for d in _example_robot_data_dirs():  # its package.xml names it example_robot_descriptions
-                if (Path(d) / "example-robot-data").is_dir():
-                    packages.update_package_cache({"example-robot-data": str(Path(d) / "example-robot-data")})
+            root = example_robot_data_root()
+            if root is not None:
+                packages.update_package_cache({"example-robot-data": str(root)})
         if "$(dirname)" in text:  # xacrodoc compiles text with no file behind it: name this file's folder for it
-            from xacrodoc import packages
-
             packages.walk_up_from(path)
             doc = XacroDoc.from_string(text.replace("$(dirname)", str(path.parent.resolve())), subargs=subargs,
                                        rootdir=path.parent)

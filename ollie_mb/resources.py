@@ -97,6 +97,15 @@ def package_dirs(model_path: str | Path) -> list[str]:
     return list(dict.fromkeys(out))
 
 
+def example_robot_data_root() -> Path | None:
+    """The ``example-robot-data`` package folder (holding ``robots/``), what ``$(find example-robot-data)`` names
+    in a xacro; None when it is not installed."""
+    for d in _example_robot_data_dirs():
+        if (Path(d) / "example-robot-data").is_dir():
+            return Path(d) / "example-robot-data"
+    return None
+
+
 def _example_robot_data_dirs() -> list[str]:
     """Folders holding ``example-robot-data/robots/...`` (its URDFs say ``package://example-robot-data/robots/...``)."""
     out = []

@@ -213,3 +213,14 @@ def test_the_urdf_checks_accept_what_yourdfpy_accepts():
             impossible.append(Path(f).name)
     assert checked > 20 and len(impossible) < checked / 10, impossible
     validate_urdf(load_model(default_model(), {}).urdf, "skateboard")
+
+
+def test_a_xacro_named_by_a_relative_path_finds_its_includes(repo, monkeypatch):
+    """``$(dirname)/...`` includes resolve beside the including file whatever the working directory (a relative
+    path once looked for xacro/xacro/skateboard.urdf.xacro); the quadrupeds' bases come from one shared macro."""
+    monkeypatch.chdir(repo)
+    wheels = compile_xacro(Path("xacro/skateboard_wheels.urdf.xacro"))
+    assert wheels == compile_xacro((repo / "xacro" / "skateboard_wheels.urdf.xacro").resolve())
+    for name, root in (("anymal_euler", "base"), ("solo12_euler", "base_link")):
+        text = compile_xacro(Path(f"xacro/{name}.urdf.xacro"))
+        assert text.count('type="prismatic"') >= 3 and f'<child link="{root}"/>' in text

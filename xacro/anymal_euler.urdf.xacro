@@ -13,24 +13,6 @@
 <robot name="anymal_euler" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:include filename="$(find example-robot-data)/robots/anymal_b_simple_description/robots/anymal.urdf"/>
 
-  <link name="world"/>
-  <xacro:macro name="base_joint" params="name type axis parent child">
-    <joint name="${name}" type="${type}">
-      <parent link="${parent}"/><child link="${child}"/>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <axis xyz="${axis}"/>
-      <limit lower="-100" upper="100" effort="0" velocity="1000"/>
-    </joint>
-  </xacro:macro>
-  <link name="base_x"/>
-  <link name="base_xy"/>
-  <link name="base_xyz"/>
-  <link name="base_yaw"/>
-  <link name="base_pitch"/>
-  <xacro:base_joint name="x" type="prismatic" axis="1 0 0" parent="world" child="base_x"/>
-  <xacro:base_joint name="y" type="prismatic" axis="0 1 0" parent="base_x" child="base_xy"/>
-  <xacro:base_joint name="z" type="prismatic" axis="0 0 1" parent="base_xy" child="base_xyz"/>
-  <xacro:base_joint name="yaw" type="revolute" axis="0 0 1" parent="base_xyz" child="base_yaw"/>
-  <xacro:base_joint name="pitch" type="revolute" axis="0 1 0" parent="base_yaw" child="base_pitch"/>
-  <xacro:base_joint name="roll" type="revolute" axis="1 0 0" parent="base_pitch" child="base"/>
+  <xacro:include filename="$(dirname)/euler_base.xacro"/>
+  <xacro:euler_base root="base"/>
 </robot>

@@ -115,7 +115,7 @@ def _law(lay, L, impact, point: str):
     return impact_friction_of(lay.problem.phases[L.index], impact, point)
 
 
-def impact_friction(lay, G, L, tr, pts: list[str], q, v_plus, imp, where: str, v_minus=None) -> ca.SX:
+def impact_friction(lay, G, L, tr, pts: list[str], q, v_minus, v_plus, imp, where: str) -> ca.SX:
     """Friction at an impact into phase ``L``, by the law each point of ``pts`` (the striking point, then those
     that stay) has in ``L``: the generalized impulse (N m s) beside the normal impulses ``imp`` (/ W x
     IMPULSE_TIME), with its rows.  The law: the new phase's for a point that is one of its contacts, the
@@ -199,7 +199,7 @@ def transition_rows(lay, G) -> list:
                 pts = [td.touchdown] + stay
                 plain = all(lay.surfaces[c].vertical and _law(lay, L, td, c).law == "frictionless" for c in pts)
                 normal_rows = None if plain else [lay.normal_jacobian(c, q) for c in pts]
-                extra = None if plain else impact_friction(lay, G, L, tr, pts, q, v_plus, imp, where, v_minus)
+                extra = None if plain else impact_friction(lay, G, L, tr, pts, q, v_minus, v_plus, imp, where)
                 bal, cont, rest, stays, held_imp = newton_rows(
                     sym, q, v_minus, v_plus, lay.free, lay.controlled, lay.points[td.touchdown],
                     [lay.points[c] for c in stay], imp * W * IMPULSE_TIME, td.restitution, held_rows=held,

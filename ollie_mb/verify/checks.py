@@ -347,8 +347,9 @@ def verify_trajectory(traj, problem=None, tolerances: dict | None = None, shadow
         flag(vz_minus > tol["impact_mm_s"] / 1000, f"{where}: {strike} moves away from the ground before the impact ({vz_minus:+.4g} m/s)")
         from ..problem import impact_friction_of
 
-        keys = [dyn.key(c, impact_friction_of(ph, td, c)) for c in [strike] + stay]  # their laws at the impact
-        fr_strike = impact_friction_of(ph, td, strike)
+        laws = {c: impact_friction_of(ph, td, c) for c in [strike] + stay}  # their laws at the impact
+        keys = [dyn.key(c, laws[c]) for c in [strike] + stay]
+        fr_strike = laws[strike]
         if fr_strike.law == "slide":  # sliding along d through the impact: its velocity along d >= 0 at both ends
             d = dyn.surfaces[strike].slide_direction(fr_strike.direction)
             ends = {"before": dyn.slide_velocity(q, vm, strike, d), "after": dyn.slide_velocity(q, vp, strike, d)}

@@ -30,6 +30,7 @@ Drawing conventions (SI units, Meshcat world = URDF world, z up):
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from dataclasses import dataclass, field
@@ -148,11 +149,18 @@ def _collada_as_stl(path: str):
     the file's textures are not drawn."""
     import io
 
+    data = _collada_stl_bytes(str(Path(path).resolve()))
+    return None if data is None else io.BytesIO(data)
+
+
+@functools.lru_cache(maxsize=32)
+def _collada_stl_bytes(path: str) -> bytes | None:
+    """The conversion of :func:`_collada_as_stl`, once per file (a robot's legs share their meshes: ANYmal's 17
+    visuals are 7 files, its base 125,000 faces)."""
     try:
         import trimesh
 
-        mesh = trimesh.load(path, force="mesh")
-        return io.BytesIO(mesh.export(file_type="stl"))
+        return trimesh.load(path, force="mesh").export(file_type="stl")
     except Exception:  # noqa: BLE001 - the Collada loader's own way is the fallback
         return None
 
