@@ -39,7 +39,8 @@ from ollie_mb.model import total_weight
 from ollie_mb.schedule import load_schedule, resolve_knot
 from ollie_mb.solve.solver import Solver
 from ollie_mb.verify.checks import _force_at
-from ollie_mb.verify.simulate import _joint_units, resimulate
+from ollie_mb.numeric import joint_units
+from ollie_mb.verify.simulate import resimulate
 
 RESULTS = Path(__file__).resolve().parent / "results" / "accuracy"
 HEIGHTS = (0.3, 0.5)
@@ -62,7 +63,7 @@ def measure(traj, sch) -> dict:
     apex_err = (R["q"][k_apex, iy] - R["q_written"][k_apex, iy]) * 1000
     sl = traj.phase_slice("flight")
     k_td = sl.stop - 1
-    units = _joint_units(model.pinocchio)
+    units = joint_units(model.pinocchio)
     dq = (R["q"][k_td] - R["q_written"][k_td]) * 1000
     dv = (R["v"][k_td] - R["v_written"][k_td]) * 1000
     lin = [i for i, u in enumerate(units) if u == "mm"]

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ModelError, did_you_mean
+from .finite import non_finite
 from .urdf_checks import validate_urdf
 
 POSITION_UNIT = {"prismatic": "m", "revolute": "rad"}
@@ -164,7 +165,7 @@ def compile_xacro(path: Path, args: dict | None = None) -> str:
             + f"; declared: {', '.join(declared) or 'none'}"
         )
     for k, v in args.items():
-        if not isinstance(v, (int, float, str, bool)) or _non_finite(v):
+        if not isinstance(v, (int, float, str, bool)) or non_finite(v):
             raise ModelError(f"{path}: xacro argument {k}: expected a finite number (or a word); found {v!r}")
     try:
         subargs = {k: _format_arg(v) for k, v in args.items()}
@@ -184,17 +185,6 @@ def compile_xacro(path: Path, args: dict | None = None) -> str:
         return doc.to_urdf_string()
     except Exception as exc:  # xacro raises many kinds
         raise ModelError(f"{path}: xacro could not compile the model: {exc}") from None
-
-
-def _non_finite(v) -> bool:
-    if isinstance(v, float):
-        return not math.isfinite(v)
-    if isinstance(v, str):
-        try:
-            return not math.isfinite(float(v))
-        except ValueError:
-            return v.strip().lower().lstrip("+-") in (".nan", ".inf")
-    return False
 
 
 def _check_robot_xml(text: str, source: str) -> None:

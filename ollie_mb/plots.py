@@ -16,7 +16,7 @@ from .schedule_report import marked_times, requested_values
 _PHASE_COLOURS = ["#e8f0fe", "#fef3e0", "#e6f4ea", "#fce8e6", "#f3e8fd", "#e0f7fa"]
 
 
-def _mpl():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -86,7 +86,7 @@ def plot_trajectory(traj, path: str | Path, title: str | None = None, model=None
     the model recorded in ``solution.json`` is loaded (joints of an unknown
     type are labelled rad).
     """
-    plt = _mpl()
+    plt = pyplot()
     model = model if model is not None else _model_of(traj)
     units = joint_units(model, traj.joints) if model is not None else {n: ("rad", "N m") for n in traj.joints}
     panels = [("joint", n) for n in traj.joints]
@@ -139,7 +139,7 @@ def plot_trajectory(traj, path: str | Path, title: str | None = None, model=None
 
 def _save(fig, path: Path) -> None:
     """Save ``fig`` to ``path`` through a temporary file and a rename; no temporary file survives an exception."""
-    plt = _mpl()
+    plt = pyplot()
     tmp = path.with_name(f".{path.name}.tmp.png")
     try:
         fig.savefig(tmp, dpi=110)
@@ -158,7 +158,7 @@ def plot_family(trajs, joint: str, path: str | Path, unit: str, label_key: str |
     schedule's first requested figure); the times the schedule's ``figures`` mark (``mark: true``) are
     dotted lines.
     """
-    plt = _mpl()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.5))
     cmap = plt.get_cmap("viridis")
     marked = []

@@ -244,7 +244,7 @@ class Trajectory:
             atomic_write(folder / FRICTION_NAME, buf.getvalue())
         else:
             (folder / FRICTION_NAME).unlink(missing_ok=True)
-        atomic_write(folder / JSON_NAME, json.dumps(_jsonable(self.info), indent=2) + "\n")
+        atomic_write(folder / JSON_NAME, json.dumps(jsonable(self.info), indent=2) + "\n")
 
     @classmethod
     def read(cls, folder: str | Path) -> "Trajectory":
@@ -408,13 +408,13 @@ def _numbers(path: Path, rows: list[list[str]], skip_column: int) -> np.ndarray:
     return out
 
 
-def _jsonable(x):
+def jsonable(x):
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
+        return jsonable(x.tolist())
     if isinstance(x, (np.floating,)):
         x = float(x)
     if isinstance(x, (np.integer,)):

@@ -89,9 +89,9 @@ def test_phase_names_that_would_overlap_are_raised_a_line():
     overlapped it (issue 29)."""
     import numpy as np
 
-    from ollie_mb.plots import _mpl, shade_phases
+    from ollie_mb.plots import pyplot, shade_phases
 
-    plt = _mpl()
+    plt = pyplot()
     # the default ollie's phases (s): both_down 0.70, back_only 0.53, flight 0.37, front_only 0.36, both_down_end 0.01
     spans = {"both_down": 0.70, "back_only": 0.53, "flight": 0.37, "front_only": 0.36, "both_down_end": 0.01}
     names, t, t0 = [], [], 0.0

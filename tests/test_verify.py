@@ -26,7 +26,7 @@ from ollie_mb.schedule import load_schedule
 from ollie_mb.solve.solver import Solver, solve
 from ollie_mb.trajectory import Trajectory
 from ollie_mb.verify import schedule_of, verify_trajectory
-from ollie_mb.verify.simulate import _Dynamics
+from ollie_mb.numeric import NumericModel
 
 KNOTS = 40
 
@@ -63,7 +63,7 @@ def dynamics():
     sch = load_schedule(None, {"knots": 5})
     spec, model = sch.spec, sch.model
     controlled = [model.joint_index(n) for n, js in spec.joints.items() if js.control == "acceleration"]
-    dyn = _Dynamics(model.pinocchio, {n: p.frame for n, p in spec.points.items()}, controlled)
+    dyn = NumericModel(model.pinocchio, {n: p.frame for n, p in spec.points.items()}, controlled)
     return dyn, model.pinocchio, sch
 
 

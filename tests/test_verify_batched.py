@@ -10,18 +10,18 @@ import pytest
 
 def _dyn_and_phase(coarse_ollie):
     from ollie_mb.verify.source import problem_of
-    from ollie_mb.verify.simulate import _Dynamics
+    from ollie_mb.numeric import NumericModel
 
     sch, traj = coarse_ollie
     prob = problem_of(traj)
     controlled, _ = prob.controlled_split()
-    dyn = _Dynamics(prob.model.pinocchio, {p: c.frame for p, c in prob.contacts.items()}, controlled)
+    dyn = NumericModel(prob.model.pinocchio, {p: c.frame for p, c in prob.contacts.items()}, controlled)
     return prob, traj, dyn, controlled
 
 
 def _phase(prob, traj, dyn, controlled, ph):
     """The re-simulation of phase ``ph`` and its written knot states (K x 2n), in the model's joint order."""
-    from ollie_mb.verify.simulate import _PhaseSim
+    from ollie_mb.verify.simulate import PhaseSimulation
 
     names = list(prob.model.joint_names)
     order = [names.index(j) for j in traj.joints]
@@ -31,7 +31,7 @@ def _phase(prob, traj, dyn, controlled, ph):
     q[:, order], v[:, order], a[:, order] = traj.q, traj.v, traj.a
     sl = traj.phase_slice(ph.name)
     ks = np.arange(sl.start, sl.stop)
-    sim = _PhaseSim(dyn, traj.t[ks], a[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(prob.contacts),
+    sim = PhaseSimulation(dyn, traj.t[ks], a[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(prob.contacts),
                     vc=v[np.ix_(ks, controlled)])
     return sim, np.hstack([q[ks], v[ks]])
 

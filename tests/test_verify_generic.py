@@ -24,7 +24,7 @@ from ollie_mb.schedule import load_schedule
 from ollie_mb.solve.solver import solve
 from ollie_mb.trajectory import Trajectory
 from ollie_mb.verify import schedule_of, verify_trajectory
-from ollie_mb.verify.simulate import _accel_fn
+from ollie_mb.verify.simulate import controlled_acceleration
 
 SWING_UP = """
 name: swing
@@ -141,7 +141,7 @@ def test_controlled_interpolants_meet_the_rules_defects(rule):
         am = rng.normal() * 10
         v1 = v0 + h * (a0 + 4 * am + a1) / 6
         q1 = q0 + h * (v0 + v1) / 2 + h * h * (a0 - a1) / 12
-    acc = _accel_fn(rule, 1.0, 1.0 + h, np.array([a0]), np.array([a1]), np.array([v0]), np.array([v1]))
+    acc = controlled_acceleration(rule, 1.0, 1.0 + h, np.array([a0]), np.array([a1]), np.array([v0]), np.array([v1]))
     s = np.linspace(0.0, h, 2001)
     a = np.array([acc(1.0 + x)[0] for x in s])
     w = np.ones_like(s)

@@ -15,7 +15,7 @@ from pathlib import Path
 from ..errors import InputError, OllieError
 
 
-def _overrides(pairs: list[str] | None) -> dict:
+def parse_overrides(pairs: list[str] | None) -> dict:
     from ..schedule import parse_override
 
     out = {}
@@ -25,7 +25,7 @@ def _overrides(pairs: list[str] | None) -> dict:
     return out
 
 
-def _check_writable(out: Path) -> None:
+def check_writable(out: Path) -> None:
     p = out
     while not p.exists() and p != p.parent:
         p = p.parent
@@ -37,7 +37,7 @@ def _check_writable(out: Path) -> None:
         raise InputError(f"{out}: the output folder cannot be written ({p} is not a writable folder)")
 
 
-def _check_file_writable(path: Path, option: str) -> None:
+def check_file_writable(path: Path, option: str) -> None:
     """``path`` can be written: its folder exists and takes a new file."""
     import tempfile
 
@@ -73,7 +73,7 @@ def _signal_handlers(make):
 
 
 @contextlib.contextmanager
-def _exit_at_once_on_signals():
+def exit_at_once_on_signals():
     """Within: SIGTERM exits 143 and Ctrl-C 130 at once, with a message.
 
     Inside IPOPT, CasADi catches the exception a Python signal handler raises:
@@ -95,7 +95,7 @@ def _exit_at_once_on_signals():
 
 
 @contextlib.contextmanager
-def _signals_after_writing():
+def signals_after_writing():
     """Within: SIGTERM and Ctrl-C wait until the block ends, then exit 143 / 130.
 
     The block writes the result files (each through a temporary file and a
@@ -119,7 +119,7 @@ def _signals_after_writing():
         raise SystemExit(code)
 
 
-def _finite(unit: str):
+def finite_type(unit: str):
     def parse(text: str) -> float:
         try:
             v = float(text)
@@ -131,7 +131,7 @@ def _finite(unit: str):
     return parse
 
 
-def _count(lo: int, hi: int, what: str):
+def count_type(lo: int, hi: int, what: str):
     """An argparse type: an integer in ``[lo, hi]`` (``what`` names its unit in the message): a count large enough
     to run for ever, or a negative one, is refused before any work."""
     def parse(text: str) -> int:
@@ -162,7 +162,7 @@ EXIT_INTERNAL = 70  # sysexits.h EX_SOFTWARE: an exception no check anticipated
 # (the units in --help come from the files: the schedule's figures: section and the xacro's <ollie:range unit>)
 
 
-def _defaults_text(argv: list[str] | None = None) -> tuple[str, str]:
+def defaults_text(argv: list[str] | None = None) -> tuple[str, str]:
     """``name=default (unit)`` lists of the shipped schedule's parameters and the model's xacro arguments, for
     ``--help``: empty when ``argv`` (the command line) asks for no help (reading the files costs a solve ~0.07 s)."""
     if not {"-h", "--help"} & set(sys.argv[1:] if argv is None else argv):

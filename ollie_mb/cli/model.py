@@ -6,12 +6,12 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import SIGNAL_AND_BUG_EXITS, _check_file_writable, _defaults_text, _overrides
+from .common import SIGNAL_AND_BUG_EXITS, check_file_writable, defaults_text, parse_overrides
 
 
 def add_command(subparsers, argv: list[str] | None = None) -> None:
     """Register ``ollie-mb model``."""
-    _, args_text = _defaults_text(argv)
+    _, args_text = defaults_text(argv)
     m = subparsers.add_parser("model", help="compile the xacro model to URDF, or print a model summary",
                        description="Compile a xacro model to URDF (default: the skateboard to urdf/skateboard.urdf), "
                                    "or print its bodies, masses (kg), frames (m) and kick-off angle (rad) with --info.",
@@ -41,7 +41,7 @@ def cmd_model(args) -> int:
     if not src.is_file():
         raise InputError(f"{src}: model file not found (expected a .urdf.xacro, or a .urdf with --info)"
                          if not src.exists() else f"{src}: expected a model file, found a folder")
-    over = _overrides(args.set)
+    over = parse_overrides(args.set)
     if args.info:
         model = load_model(src, over)
         print_model_info(model)
@@ -59,7 +59,7 @@ def cmd_model(args) -> int:
             out.parent.mkdir()  # ./urdf/ for an installed package
         except OSError as exc:
             raise InputError(f"{out.parent}: cannot create the folder for the URDF: {exc.strerror or exc}") from None
-    _check_file_writable(out, "--out")
+    check_file_writable(out, "--out")
     try:
         atomic_write(out, text)
     except OSError as exc:

@@ -13,14 +13,14 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..solve.summary import failure_text, mark_rejected, optimal_design_schedule, summary_lines
-from .common import (EXIT_CODES, _check_file_writable, _check_writable, _defaults_text, _exit_at_once_on_signals, _finite,
-                     _overrides, _signals_after_writing)
+from .common import (EXIT_CODES, check_file_writable, check_writable, defaults_text, exit_at_once_on_signals, finite_type,
+                     parse_overrides, signals_after_writing)
 
 
 def _load(args):
     from ..schedule import load_schedule
 
-    over = _overrides(args.set)
+    over = parse_overrides(args.set)
     for dest, parameter in (getattr(args, "aliases", None) or {}).items():  # the schedule's aliases: (--height)
         if getattr(args, dest, None) is not None:
             over[parameter] = getattr(args, dest)
@@ -46,8 +46,8 @@ def cmd_solve(args) -> int:
     out = Path(args.out)
     warm = Trajectory.read(args.warm) if args.warm else None  # before --out is cleared: it may be the same folder
     if args.html:
-        _check_file_writable(Path(args.html), "--html")
-    _check_writable(out)
+        check_file_writable(Path(args.html), "--html")
+    check_writable(out)
     if args.verbose:
         sch = sch.with_solver(print_level=max(5, sch.spec.solver.print_level))
     opts = sch.spec.solver
@@ -60,7 +60,7 @@ def _solve_verify_write(args, sch, rule, out, warm, opts, t_start: float) -> int
     """``cmd_solve`` after the checks: build, solve, verify, write the files and the figure, print the summary."""
     from ..solve.solver import Solver
 
-    with _exit_at_once_on_signals():
+    with exit_at_once_on_signals():
         print("  building the NLP ...", end="", flush=True)
         t0 = time.perf_counter()
         timing = {"load": t0 - t_start}
@@ -92,7 +92,7 @@ def _solve_verify_write(args, sch, rule, out, warm, opts, t_start: float) -> int
             rejected = rep["verdict"]
             mark_rejected(traj.info, rejected)
     t0 = time.perf_counter()
-    with _signals_after_writing():
+    with signals_after_writing():
         if not args.no_plot:  # before the result files: solution.json is the last file written
             from ..plots import plot_trajectory
 
@@ -126,7 +126,7 @@ def _prepare_out(out: Path) -> None:
 
     from ..trajectory import CSV_NAME, JSON_NAME
 
-    _check_writable(out)
+    check_writable(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
         fd, probe = tempfile.mkstemp(dir=out, prefix=".ollie-mb-write-test.")
@@ -161,7 +161,7 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
     """Register ``ollie-mb solve``, with the options the schedule named in ``argv`` (or the default) declares."""
     from ..resources import default_schedule
 
-    params_text, args_text = _defaults_text(argv)
+    params_text, args_text = defaults_text(argv)
     s = subparsers.add_parser("solve", help="solve a contact schedule (default: the paper's ollie)",
                        description="Transcribe a contact schedule into one NLP and solve it with IPOPT. Writes "
                                    "trajectory.csv, effort.csv, solution.json and trajectory.png into --out "
@@ -223,7 +223,7 @@ def add_aliases(s, path: Path | None, reserved: set[str]) -> None:
             f" for the shipped {raw.get('name')}" if shipped and raw.get("name") else "")
         unit = f", {a.unit}" if a.unit else ""
         dest = "alias_" + name.replace("-", "_")
-        s.add_argument(option, type=_finite(a.unit or "the parameter's unit"), metavar=a.metavar or name.upper(),
+        s.add_argument(option, type=finite_type(a.unit or "the parameter's unit"), metavar=a.metavar or name.upper(),
                        dest=dest, help=f"{a.help or 'sets ' + a.parameter}{unit} (sets the parameter {a.parameter}{default})")
         table[dest] = a.parameter
     s.set_defaults(aliases=table)

@@ -12,7 +12,7 @@ from ..sweep.values import format_value, parse_values
 
 
 def cmd_sweep(args) -> int:
-    from .common import _overrides
+    from .common import parse_overrides
     from ..sweep.core import run_sweep
 
     params = list(args.param)
@@ -22,7 +22,7 @@ def cmd_sweep(args) -> int:
                          f"--values after each --param (e.g. --param L --values 0.35:0.6:0.05 --param w --values "
                          f"0.10:0.22:0.02)")
     values = [parse_values(s) for s in specs]
-    sets = _overrides(args.set)
+    sets = parse_overrides(args.set)
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs {args.jobs}: expected at least 1 process")
     plot = [p.strip() for p in args.plot.split(",") if p.strip()] if args.plot else None

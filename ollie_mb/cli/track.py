@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import _count
+from .common import count_type
 
 MAX_RUNS = 10_000  # a Monte Carlo of more runs (about 5 s each on one core) would take longer than a day
 
@@ -116,11 +116,11 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
                    help="override --plant: the motion-controlled joints through every impact: hold, free, or an "
                         "impulse bound N m s")
     m = p.add_argument_group("Monte Carlo")
-    m.add_argument("--runs", type=_count(0, MAX_RUNS, "runs"), default=0, metavar="N",
+    m.add_argument("--runs", type=count_type(0, MAX_RUNS, "runs"), default=0, metavar="N",
                    help=f"perturbed runs, at most {MAX_RUNS} (default 0: the unperturbed runs only)")
-    m.add_argument("--seed", type=_count(0, 2**32 - 1 - MAX_RUNS, "(a seed)"), default=0,
+    m.add_argument("--seed", type=count_type(0, 2**32 - 1 - MAX_RUNS, "(a seed)"), default=0,
                    help="first seed (default 0; run i uses seed + i)")
-    m.add_argument("--jobs", type=_count(1, 256, "processes"), default=1, metavar="N",
+    m.add_argument("--jobs", type=count_type(1, 256, "processes"), default=1, metavar="N",
                    help="perturbed runs in N processes at once (default 1); the results do not depend on it")
     m.add_argument("--progress", action=argparse.BooleanOptionalAction, default=sys.stderr.isatty(),
                    help="a progress bar of the runs on standard error: done, completed, failed (default: on a terminal)")
@@ -196,27 +196,27 @@ class _Bar:
 
 
 def _units(plan):
-    from ..verify.simulate import _joint_units
+    from ..numeric import joint_units
 
-    return _joint_units(plan.schedule.model.pinocchio)
+    return joint_units(plan.schedule.model.pinocchio)
 
 
 def cmd_track(args) -> int:
     import time
 
-    from ..trajectory import Trajectory, _jsonable, atomic_write
+    from ..trajectory import Trajectory, jsonable, atomic_write
     from ..verify.source import schedule_of
     from ..track import robustness as rb
     from ..track.lqr import tvlqr
     from ..track.plan import Plan
     from ..track.simulate import simulate
 
-    from .common import _check_file_writable
+    from .common import check_file_writable
 
     if args.html:  # before the work: a page that cannot be written must not cost the runs, nor replace tracking.json
-        _check_file_writable(Path(args.html), "--html")
+        check_file_writable(Path(args.html), "--html")
     traj = Trajectory.read(args.folder)
-    _check_file_writable(Path(args.folder) / "tracking.json", "DIR")  # the report goes beside the plan
+    check_file_writable(Path(args.folder) / "tracking.json", "DIR")  # the report goes beside the plan
     sch = schedule_of(traj, args.schedule)
     t0 = time.perf_counter()
     plan = Plan(traj, sch, reference=args.reference)
@@ -281,7 +281,7 @@ def cmd_track(args) -> int:
                   f"runs {dev} [{s['wall_s']:.0f} s, {args.jobs} process(es)]")
         if "closed loop" in results:
             shown += [(f"seed {r['seed']}", r) for r in results["closed loop"]]
-    clean = _jsonable({k: v for k, v in report.items()})
+    clean = jsonable({k: v for k, v in report.items()})
 
     def strip(x):
         if isinstance(x, dict):
@@ -290,7 +290,7 @@ def cmd_track(args) -> int:
             return [strip(v) for v in x]
         return x
 
-    atomic_write(Path(args.folder) / "tracking.json", json.dumps(strip(_jsonable(report)), indent=2) + "\n")
+    atomic_write(Path(args.folder) / "tracking.json", json.dumps(strip(jsonable(report)), indent=2) + "\n")
     plot_runs = [r for _, r in shown if _ != "unperturbed open loop"] if results else [r for _, r in shown]
     rb.plot(plan, plot_runs, Path(args.folder) / "tracking.png", title=f"{args.folder}: the plan and its runs")
     print(f"wrote {Path(args.folder) / 'tracking.json'}, {Path(args.folder) / 'tracking.png'}")

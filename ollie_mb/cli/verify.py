@@ -7,8 +7,9 @@ import math
 from pathlib import Path
 
 from ..errors import InputError
-from ..verify.checks import DEFAULT_TOLERANCES, verify_trajectory
+from ..verify.checks import verify_trajectory
 from ..verify.source import problem_of
+from ..verify.tolerances import DEFAULT_TOLERANCES
 
 
 def _nonneg(text: str) -> float:
@@ -21,7 +22,7 @@ def _nonneg(text: str) -> float:
     return v
 
 
-# option, key of DEFAULT_TOLERANCES, metavar, what it bounds (units in the metavar)
+# option, field of Tolerances, metavar, what it bounds (units in the metavar)
 TOLERANCE_OPTIONS = (
     ("--tol-position", "position_mm", "MM", "re-simulated length error and position jumps, mm"),
     ("--tol-angle", "angle_mrad", "MRAD", "re-simulated angle error, mrad"),
@@ -50,8 +51,8 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
     p.add_argument("--schedule", metavar="FILE", help="the schedule file to use instead of the one recorded in solution.json "
                                                       "(its sha256 must still match the recorded one)")
     for flag, key, metavar, what in TOLERANCE_OPTIONS:
-        p.add_argument(flag, type=_nonneg, metavar=metavar, default=d[key], dest=_dest(key),
-                       help=f"{what} (default {d[key]:g})")
+        p.add_argument(flag, type=_nonneg, metavar=metavar, default=getattr(d, key), dest=_dest(key),
+                       help=f"{what} (default {getattr(d, key):g})")
     p.add_argument("--no-shadow", action="store_true",
                    help="judge every phase by its open-loop re-simulation from the first knot only (no shadowing correction "
                         "of the first knot for open-loop unstable phases)")
@@ -62,12 +63,11 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
 def cmd_verify(args) -> int:
     import json
 
-    from ..trajectory import Trajectory, _jsonable, atomic_write
-
-    from .common import _check_file_writable
+    from ..trajectory import Trajectory, atomic_write, jsonable
+    from .common import check_file_writable
 
     if args.json:  # before the re-simulation: a report that cannot be written must not cost it
-        _check_file_writable(Path(args.json), "--json")
+        check_file_writable(Path(args.json), "--json")
     traj = Trajectory.read(args.folder)
     prob = problem_of(traj, args.schedule)  # a folder: the recorded schedule, as a problem
     tol = {key: getattr(args, _dest(key)) for _, key, _, _ in TOLERANCE_OPTIONS}
@@ -78,7 +78,7 @@ def cmd_verify(args) -> int:
     print(rep.format(title))
     if args.json:
         try:
-            atomic_write(Path(args.json), json.dumps(_jsonable(rep.to_json()), indent=2) + "\n")
+            atomic_write(Path(args.json), json.dumps(jsonable(rep.to_json()), indent=2) + "\n")
         except OSError as exc:
             raise InputError(f"{args.json}: cannot write the report: {exc.strerror or exc}") from None
     return 0 if rep.ok else 1

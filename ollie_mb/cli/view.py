@@ -18,9 +18,9 @@ def _names(dirs: list[str]) -> list[str]:
 
 
 def cmd_view(args) -> int:
-    from ..view.export import _check_speed, check_frames, check_start_time
+    from ..view.export import check_frames, check_speed, check_start_time
 
-    speed = _check_speed(args.speed)
+    speed = check_speed(args.speed)
     if args.at is not None and not args.html:
         raise InputError("--at: only with --html (the live viewer plays from the start)")
     trajs = read_trajectories(args.dirs)

@@ -21,7 +21,7 @@ found.  References (frames, joints, points) are checked against the model.
 - :mod:`.to_problem`: :func:`to_problem`, the schedule as a HybridProblem.
 """
 
-from .expressions import MAX_EXPRESSION, RESERVED_NAMES, _non_finite, parse_override  # noqa: F401
+from .expressions import MAX_EXPRESSION, RESERVED_NAMES, parse_override  # noqa: F401
 from .loader import Schedule, load_schedule  # noqa: F401
 from .messages import field_path  # noqa: F401
 from .references import (  # noqa: F401

@@ -9,7 +9,8 @@ from typing import Any
 import yaml
 
 from ..errors import InputError, ScheduleError, did_you_mean
-from .messages import _short, field_path
+from ..finite import non_finite
+from .messages import field_path, shorten
 
 
 class _TooLarge(ArithmeticError):
@@ -96,7 +97,7 @@ def _evaluate(expr: str, names: dict, where: str, path: Path):
     except Exception as exc:
         raise ScheduleError(f"{path}: {where}: cannot evaluate '${{{expr}}}': {exc}") from None
     if isinstance(value, float) and not math.isfinite(value):
-        raise ScheduleError(f"{path}: {where}: expected a finite number; found {_short(value)} (written '${{{expr}}}')")
+        raise ScheduleError(f"{path}: {where}: expected a finite number; found {shorten(value)} (written '${{{expr}}}')")
     try:
         check_int(value, f"{path}: {where}")
     except InputError as exc:
@@ -104,33 +105,16 @@ def _evaluate(expr: str, names: dict, where: str, path: Path):
     return value
 
 
-def _substitute(node, names: dict, loc: tuple, path: Path):
+def substitute_names(node, names: dict, loc: tuple, path: Path):
     if isinstance(node, dict):
-        return {k: _substitute(v, names, loc + (k,), path) for k, v in node.items()}
+        return {k: substitute_names(v, names, loc + (k,), path) for k, v in node.items()}
     if isinstance(node, list):
-        return [_substitute(v, names, loc + (i,), path) for i, v in enumerate(node)]
+        return [substitute_names(v, names, loc + (i,), path) for i, v in enumerate(node)]
     if isinstance(node, str):
         s = node.strip()
         if s.startswith("${") and s.endswith("}"):
             return _evaluate(s[2:-1], names, field_path(loc), path)
     return node
-
-
-def _non_finite(value) -> bool:
-    """True for a float (or a text spelling one: ``nan``, ``inf``, ``.inf``) that is not finite."""
-    if isinstance(value, bool):
-        return False
-    if isinstance(value, float):
-        return not math.isfinite(value)
-    if isinstance(value, str):
-        text = value.strip().lower().lstrip("+-")
-        if text in (".nan", ".inf"):
-            return True
-        try:
-            return not math.isfinite(float(value))
-        except ValueError:
-            return False
-    return False
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -150,6 +134,6 @@ def parse_override(text: str) -> tuple[str, Any]:
     except yaml.YAMLError:
         value = raw
     check_int(value, f"--set {name}")
-    if _non_finite(value):
+    if non_finite(value):
         raise ScheduleError(f"--set {name}: expected a finite number; found {raw.strip()!r}")
     return name, value

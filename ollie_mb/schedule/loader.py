@@ -17,8 +17,9 @@ from pydantic import ValidationError
 
 from ..errors import InputError, ScheduleError, did_you_mean
 from ..resources import default_schedule
-from .expressions import RESERVED_NAMES, _non_finite, _substitute
-from .messages import _short, _validation_problems, field_path
+from ..finite import non_finite
+from .expressions import RESERVED_NAMES, substitute_names
+from .messages import shorten, validation_problems, field_path
 from .references import check_references, check_requirements
 from .spec import DesignVar, ScheduleSpec
 
@@ -149,30 +150,30 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     if not isinstance(raw, dict):
         raise ScheduleError(
             f"{path}: expected a mapping of schedule fields at the top level (name:, model:, phases:, ...), "
-            f"found {'an empty file' if raw is None else _short(raw)}"
+            f"found {'an empty file' if raw is None else shorten(raw)}"
         )
     bad_keys = [k for k in raw if not isinstance(k, str)]
     if bad_keys:
-        raise ScheduleError(f"{path}: expected field names (text) at the top level, found {_short(bad_keys[0])}")
+        raise ScheduleError(f"{path}: expected field names (text) at the top level, found {shorten(bad_keys[0])}")
 
     params = raw.get("parameters", {})
     params = {} if params is None else params
     if not isinstance(params, dict):
-        raise ScheduleError(f"{path}: parameters: expected a mapping of NAME: value, found {_short(params)}")
+        raise ScheduleError(f"{path}: parameters: expected a mapping of NAME: value, found {shorten(params)}")
     for k, v in params.items():
         if not isinstance(k, str) or not k.isidentifier():
-            raise ScheduleError(f"{path}: parameters: expected a name (letters, digits, _); found {_short(k)}")
+            raise ScheduleError(f"{path}: parameters: expected a name (letters, digits, _); found {shorten(k)}")
         if k in RESERVED_NAMES:
             raise ScheduleError(f"{path}: parameters.{k}: '{k}' is {RESERVED_NAMES[k]} in every expression and cannot "
-                                f"be redefined; found {_short(v)}. Expected another name")
-        if _non_finite(v):
-            raise ScheduleError(f"{path}: parameters.{k}: expected a finite number; found {_short(v)}")
+                                f"be redefined; found {shorten(v)}. Expected another name")
+        if non_finite(v):
+            raise ScheduleError(f"{path}: parameters.{k}: expected a finite number; found {shorten(v)}")
         if not isinstance(v, (int, float, str, bool)):
-            raise ScheduleError(f"{path}: parameters.{k}: expected a number, a word or '${{...}}'; found {_short(v)}")
+            raise ScheduleError(f"{path}: parameters.{k}: expected a number, a word or '${{...}}'; found {shorten(v)}")
     model_raw = raw.get("model")
     if not isinstance(model_raw, dict) or not isinstance(model_raw.get("path"), str):
         found = "nothing" if model_raw is None else (
-            _short(model_raw.get("path")) if isinstance(model_raw, dict) else _short(model_raw))
+            shorten(model_raw.get("path")) if isinstance(model_raw, dict) else shorten(model_raw))
         raise ScheduleError(
             f"{path}: model.path: expected the model file (a .urdf or .urdf.xacro), e.g. "
             f"model: {{path: skateboard.urdf.xacro}}; found {found}"
@@ -212,14 +213,14 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     # parameters may refer to earlier parameters
     resolved_params: dict[str, Any] = {}
     for k, v in params.items():
-        resolved_params[k] = _substitute(v, {**names, **resolved_params}, ("parameters", k), path)
+        resolved_params[k] = substitute_names(v, {**names, **resolved_params}, ("parameters", k), path)
     names.update(resolved_params)
 
     model_args_raw = model_raw.get("args", {})
     model_args_raw = {} if model_args_raw is None else model_args_raw
     if not isinstance(model_args_raw, dict):
-        raise ScheduleError(f"{path}: model.args: expected a mapping of xacro argument values, found {_short(model_args_raw)}")
-    model_args = {k: _substitute(v, names, ("model", "args", k), path) for k, v in model_args_raw.items()}
+        raise ScheduleError(f"{path}: model.args: expected a mapping of xacro argument values, found {shorten(model_args_raw)}")
+    model_args = {k: substitute_names(v, names, ("model", "args", k), path) for k, v in model_args_raw.items()}
     for k, v in overrides.items():
         if k in declared and k not in params:
             default = model_args.get(k, declared[k])
@@ -234,9 +235,9 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
             + f"; it declares: {', '.join(declared) or 'none'}"
         )
     for k, v in model_args.items():
-        if _non_finite(v) or not isinstance(v, (int, float, str, bool)):
+        if non_finite(v) or not isinstance(v, (int, float, str, bool)):
             via = " (from --set)" if k in overrides else ""
-            raise ScheduleError(f"{path}: model.args.{k}: expected a finite number (or a word){via}; found {_short(v)}")
+            raise ScheduleError(f"{path}: model.args.{k}: expected a finite number (or a word){via}; found {shorten(v)}")
     design_vars = _design_variables(design_raw, names, overrides, model_args, declared, is_xacro(model_file), path,
                                     model_file)
     try:
@@ -264,7 +265,7 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
             names.setdefault(k, v)
 
     written = {k: v for k, v in raw.items() if k != "parameters"}
-    body = _substitute(written, names, (), path)
+    body = substitute_names(written, names, (), path)
     body["parameters"] = resolved_params
     body["model"] = {**{k: v for k, v in model_raw.items() if k not in ("path", "args")},
                      "path": str(model_file), "args": model_args}
@@ -272,7 +273,7 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     try:
         spec = ScheduleSpec.model_validate(body)
     except ValidationError as exc:
-        raise _problems_error(path, _validation_problems(exc, body, written, overrides)) from None
+        raise _problems_error(path, validation_problems(exc, body, written, overrides)) from None
 
     problems = check_references(spec, model)
     if problems:
@@ -294,7 +295,7 @@ def _design_variables(design_raw, names: dict, overrides: dict, model_args: dict
 
     if not design_raw or not isinstance(design_raw, dict):
         return None
-    body = _substitute(design_raw, names, ("design",), path)
+    body = substitute_names(design_raw, names, ("design",), path)
     try:
         specs = {k: DesignVar.model_validate(v) for k, v in body.items()}
     except ValidationError:
@@ -308,7 +309,7 @@ def _design_variables(design_raw, names: dict, overrides: dict, model_args: dict
             try:
                 start = float(overrides[name])
             except (TypeError, ValueError):
-                raise ScheduleError(f"{where}: --set {name}: expected a number; found {_short(overrides[name])}") from None
+                raise ScheduleError(f"{where}: --set {name}: expected a number; found {shorten(overrides[name])}") from None
         loc = None
         if xacro:
             if d.urdf is not None:
@@ -329,7 +330,7 @@ def _design_variables(design_raw, names: dict, overrides: dict, model_args: dict
                 try:
                     start = float(given)
                 except (TypeError, ValueError):
-                    raise ScheduleError(f"{where}: the argument's value {_short(given)} is not a number") from None
+                    raise ScheduleError(f"{where}: the argument's value {shorten(given)} is not a number") from None
             model_args[name] = start
         else:
             if d.urdf is None:

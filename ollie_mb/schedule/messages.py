@@ -27,12 +27,12 @@ def field_path(loc) -> str:
     return out or "(top level)"
 
 
-def _short(value, limit: int = 80) -> str:
+def shorten(value, limit: int = 80) -> str:
     """A value as the user wrote it (YAML-ish), cut to ``limit`` characters."""
     if isinstance(value, dict):
-        text = "{" + ", ".join(f"{k}: {_short(v, limit)}" for k, v in value.items()) + "}"
+        text = "{" + ", ".join(f"{k}: {shorten(v, limit)}" for k, v in value.items()) + "}"
     elif isinstance(value, (list, tuple)):
-        text = "[" + ", ".join(_short(v, limit) for v in value) + "]"
+        text = "[" + ", ".join(shorten(v, limit) for v in value) + "]"
     elif isinstance(value, float):
         text = {math.inf: ".inf", -math.inf: "-.inf"}.get(value, ".nan" if value != value else f"{value:g}")
     elif isinstance(value, bool):
@@ -222,7 +222,7 @@ def _expected(err, t) -> str:
     return err["msg"][:1].lower() + err["msg"][1:]
 
 
-def _validation_problems(exc: ValidationError, body: dict, written: dict, overrides: dict) -> list[str]:
+def validation_problems(exc: ValidationError, body: dict, written: dict, overrides: dict) -> list[str]:
     """One line per problem: the field path, what was expected, what was found (and how it was written)."""
     errors = []
     for err in exc.errors():
@@ -283,7 +283,7 @@ def _validation_problems(exc: ValidationError, body: dict, written: dict, overri
             problems.append((field_path(clean), what))
             continue
         if e["type"] == "missing" and typing.get_origin(parent) is tuple:  # [lo] for [lo, hi]
-            problems.append((field_path(clean[:-1]), f"expected a pair [lower, upper]; found {_short(_lookup(body, clean[:-1]))}"))
+            problems.append((field_path(clean[:-1]), f"expected a pair [lower, upper]; found {shorten(_lookup(body, clean[:-1]))}"))
             continue
         if e["type"] == "missing":
             key = clean[-1]
@@ -292,18 +292,18 @@ def _validation_problems(exc: ValidationError, body: dict, written: dict, overri
             problems.append((field_path(clean), "required field is missing"))
             continue
         if e["type"] == "union":
-            text = f"expected {_describe_type(e['union'])}; found {_short(e['input'])}"
+            text = f"expected {_describe_type(e['union'])}; found {shorten(e['input'])}"
         elif e["type"] in ("union_tag_not_found", "union_tag_invalid"):  # a discriminated union: no branch fits
-            text = f"expected {_describe_type(t)}; found {_short(value if value is not _MISSING else e.get('input'))}"
+            text = f"expected {_describe_type(t)}; found {shorten(value if value is not _MISSING else e.get('input'))}"
         elif e["type"] in ("value_error", "assertion_error"):
             msg = str((e.get("ctx") or {}).get("error") or e["msg"])
-            text = f"{msg}; found {_short(value if value is not _MISSING else e.get('input'))}"
+            text = f"{msg}; found {shorten(value if value is not _MISSING else e.get('input'))}"
         elif clean and clean[-1] == "[key]":
             clean = clean[:-1]
-            text = f"expected names (text) as keys; found {_short(e.get('input'))}"
+            text = f"expected names (text) as keys; found {shorten(e.get('input'))}"
         else:
             found = value if value is not _MISSING else e.get("input")
-            text = f"expected {_expected(e, t)}; found {_short(found)}"
+            text = f"expected {_expected(e, t)}; found {shorten(found)}"
         text += _written_as(written, body, clean, overrides)
         problems.append((field_path(clean), text))
 
@@ -322,9 +322,9 @@ def _clean_loc(loc) -> tuple:
 def _written_as(written: dict, body: dict, loc: tuple, overrides: dict) -> str:
     """`` (written '${knots}', --set knots=1)`` when the value came from an expression."""
     raw = _lookup(written, loc)
-    if raw is _MISSING or _short(raw) == _short(_lookup(body, loc)):
+    if raw is _MISSING or shorten(raw) == shorten(_lookup(body, loc)):
         return ""
-    text = f" (written {_short(raw)}"
+    text = f" (written {shorten(raw)}"
     used = set(re.findall(r"[A-Za-z_]\w*", str(raw)))
-    sets = [f"--set {k}={_short(v)}" for k, v in overrides.items() if k in used]
+    sets = [f"--set {k}={shorten(v)}" for k, v in overrides.items() if k in used]
     return text + (", " + ", ".join(sets) if sets else "") + ")"

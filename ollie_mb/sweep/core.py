@@ -59,7 +59,7 @@ from pathlib import Path
 from ..errors import InputError, did_you_mean
 from .grid import Item, make_points, pick, scaled_coords, seeds
 from .results import error_row, reusable, summary_csv, summary_row
-from .values import _numeric, format_value, point_name
+from .values import format_value, is_number, point_name
 
 SUMMARY_NAME = "summary.csv"
 HTML_NAME = "sweep.html"
@@ -490,4 +490,4 @@ def _html(items, out: Path, say) -> Path | None:
 
 
 __all__ = ["run_sweep", "plan", "SweepResult", "check_param", "with_solver_options", "known_names", "joint_unit",
-           "SUMMARY_NAME", "HTML_NAME", "_numeric"]
+           "SUMMARY_NAME", "HTML_NAME", "is_number"]

@@ -18,7 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import InputError
-from .values import _numeric, format_value
+from .values import format_value, is_number
 
 
 def solved_trajectories(items):
@@ -103,9 +103,9 @@ def _map(items, params, name, out: Path, sch) -> Path | None:
     """Heat map of report figure ``name`` over a 2-D grid; failures hatched and crossed."""
     import numpy as np
 
-    from ..plots import _mpl
+    from ..plots import pyplot
 
-    plt = _mpl()
+    plt = pyplot()
     px, py = params
     xs = list(dict.fromkeys(it.point[px] for it in items))
     ys = list(dict.fromkeys(it.point[py] for it in items))
@@ -159,10 +159,10 @@ def _map(items, params, name, out: Path, sch) -> Path | None:
 
 def _report_line(items, params, name, out: Path, sch) -> Path | None:
     """Report figure ``name`` against the value (one parameter) or the point's number; failures marked."""
-    from ..plots import _mpl
+    from ..plots import pyplot
 
-    plt = _mpl()
-    one = len(params) == 1 and all(_numeric(it.point[params[0]]) for it in items)
+    plt = pyplot()
+    one = len(params) == 1 and all(is_number(it.point[params[0]]) for it in items)
     xs = [float(it.point[params[0]]) if one else it.index for it in items]
     ok = [(x, _value(it.row, name)) for x, it in zip(xs, items) if it.success and _value(it.row, name) is not None]
     bad = [x for x, it in zip(xs, items) if not it.success]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
-from .values import _numeric, format_value, point_name
+from .values import format_value, is_number, point_name
 
 
 @dataclass
@@ -54,7 +54,7 @@ class Item:
 
 
 def _sorted(values: list) -> list:
-    return sorted(values) if all(_numeric(v) for v in values) else list(values)
+    return sorted(values) if all(is_number(v) for v in values) else list(values)
 
 
 def make_points(params: list[str], values: list[list], zipped: bool = False) -> list[dict]:
@@ -78,8 +78,8 @@ def make_points(params: list[str], values: list[list], zipped: bool = False) -> 
             raise InputError("--zip: the --values lists have different lengths ("
                              + ", ".join(f"{p}: {n}" for p, n in lengths.items()) + "); expected equal lengths")
         points = [dict(zip(params, combo)) for combo in zip(*values)]
-        if len(params) == 1 or all(_numeric(v) for v in values[0]):
-            points.sort(key=lambda pt: [pt[p] if _numeric(pt[p]) else 0 for p in params])
+        if len(params) == 1 or all(is_number(v) for v in values[0]):
+            points.sort(key=lambda pt: [pt[p] if is_number(pt[p]) else 0 for p in params])
     else:
         points = [dict(zip(params, combo)) for combo in itertools.product(*(_sorted(v) for v in values))]
     names = [point_name(p) for p in points]
@@ -102,7 +102,7 @@ def scaled_coords(points: list[dict]) -> list[tuple]:
     out = [[] for _ in points]
     for p in params:
         col = [pt[p] for pt in points]
-        if all(_numeric(v) for v in col):
+        if all(is_number(v) for v in col):
             lo, hi = min(col), max(col)
             span = float(hi - lo) or 1.0
             scaled = [(float(v) - float(lo)) / span for v in col]
@@ -134,8 +134,8 @@ def seeds(items: list[Item], jobs: int, anchor: dict | None = None) -> list[Item
     k = max(1, min(jobs // 2, len(pending)))
     first = None
     anchor = anchor or {}
-    axes = [i for i, p in enumerate(pending[0].point) if _numeric(anchor.get(p))
-            and all(_numeric(it.point[p]) for it in pending)]
+    axes = [i for i, p in enumerate(pending[0].point) if is_number(anchor.get(p))
+            and all(is_number(it.point[p]) for it in pending)]
     if axes:
         names = list(pending[0].point)
 

@@ -17,9 +17,9 @@ from pathlib import Path
 # --------------------------------------------------------------------------- reuse
 def _same(a, b) -> bool:
     """Equal after a JSON round trip (what solution.json holds)."""
-    from ..trajectory import _jsonable
+    from ..trajectory import jsonable
 
-    return json.loads(json.dumps(_jsonable(a))) == json.loads(json.dumps(_jsonable(b)))
+    return json.loads(json.dumps(jsonable(a))) == json.loads(json.dumps(jsonable(b)))
 
 
 def reusable(folder: Path, sch, solver: dict | None = None) -> dict | None:

@@ -17,7 +17,7 @@ def parse_values(spec: str) -> list:
     """
     import yaml
 
-    from ..schedule import _non_finite
+    from ..finite import non_finite
 
     text = str(spec).strip()
     if not text:
@@ -59,7 +59,7 @@ def parse_values(spec: str) -> list:
             v = item
         if isinstance(v, bool) or not isinstance(v, (int, float, str)):
             v = item
-        if _non_finite(v) or _non_finite(item):
+        if non_finite(v) or non_finite(item):
             raise InputError(f"--values {spec!r}: {item!r} is not a finite number")
         out.append(v)
     return out
@@ -85,7 +85,7 @@ def folder_name(param: str, value) -> str:
     return "".join("_" if c in '/\\\0' else c for c in text)
 
 
-def _numeric(v) -> bool:
+def is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 

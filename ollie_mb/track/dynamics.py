@@ -1,6 +1,6 @@
 """Numeric dynamics for the tracking simulation: effort-driven forward dynamics and the impact map.
 
-Extends :class:`ollie_mb.verify.simulate._Dynamics` (numeric Pinocchio: ``crba``, ``nonLinearEffects``,
+Extends :class:`ollie_mb.numeric.NumericModel` (numeric Pinocchio: ``crba``, ``nonLinearEffects``,
 the vertical rows of the frames' ``LOCAL_WORLD_ALIGNED`` Jacobians) with
 
 - :meth:`PlantDynamics.forward`: the accelerations and contact forces when the
@@ -30,12 +30,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..verify.simulate import SimulationFailure, _Dynamics
+from ..numeric import NumericModel, SimulationFailure
 
 IMPULSE_TOL = 1e-6  # x total weight x 0.1 s: a staying contact's impulse below -IMPULSE_TOL (N s, scaled) pulls and is released
 
 
-class PlantDynamics(_Dynamics):
+class PlantDynamics(NumericModel):
     """Constrained dynamics of one model (see the module docstring)."""
 
     def gamma(self, q, v, points):

@@ -4,7 +4,7 @@ State ``x = (q, v)`` (all joints, the model's order; SI), input ``u`` = the
 motion-controlled joints' accelerations (rad/s^2 or m/s^2).  In each phase the
 dynamics are the phase's *constrained* dynamics ``x' = f(x, u) = (v, a(q, v, u))``
 with ``a`` from numeric Pinocchio's KKT system (the active contacts held at
-acceleration level, :meth:`ollie_mb.verify.simulate._Dynamics.solve`).
+acceleration level, :meth:`ollie_mb.numeric.NumericModel.solve`).
 
 *Coordinates.*  The LQR works in the full state with the constraint-consistent
 linearization: ``A = df/dx``, ``B = df/du`` by central finite differences of the
@@ -137,7 +137,7 @@ def plan_dynamics(plan, model=None) -> PlantDynamics:
 
 def weights(plan, overrides: dict | None = None):
     """``(Q, R, Qf, scales)`` from the schedule's ``tracking`` section, then ``overrides`` (non-None values)."""
-    from ..verify.simulate import _joint_units
+    from ..numeric import joint_units
 
     sc = dict(DEFAULT_SCALES)
     tr = plan.schedule.spec.tracking
@@ -151,7 +151,7 @@ def weights(plan, overrides: dict | None = None):
             if not np.isfinite(v) or v <= 0:
                 raise InputError(f"tracking weight {k}: expected a number > 0, got {v}")
             sc[k] = v
-    units = _joint_units(plan.schedule.model.pinocchio)
+    units = joint_units(plan.schedule.model.pinocchio)
     qs = [sc["position"] if u == "mm" else sc["angle"] for u in units]
     vs = [sc["velocity"] if u == "mm" else sc["angular_velocity"] for u in units]
     Q = np.diag(1.0 / np.square(qs + vs))

@@ -6,10 +6,10 @@ knots it is an interpolation.  :class:`ModelMotion` replaces it by a motion of t
 itself, phase by phase: the re-simulation of :func:`ollie_mb.verify.simulate.resimulate`
 (numeric Pinocchio, SciPy DOP853, rtol 1e-10; the motion-controlled joints'
 accelerations as the transcription rule defines them between two knots,
-:func:`~ollie_mb.verify.simulate._accel_fn`: for ``trapezoidal`` the interval's mean
+:func:`~ollie_mb.verify.simulate.controlled_acceleration`: for ``trapezoidal`` the interval's mean
 ``(a_k + a_k+1) / 2``), from the phase's first written knot, or from verify's
 *shadowing* start where the phase is open-loop unstable enough to leave verify's
-tolerances (:data:`~ollie_mb.verify.DEFAULT_TOLERANCES`).  The reference state between
+tolerances (:class:`~ollie_mb.verify.tolerances.Tolerances`).  The reference state between
 knots is that integration's dense output (the same integrator from the same start: the
 same knot states as verify's), the reference control the rule's acceleration of the
 interval.  A phase whose re-simulation stays outside the tolerances even shadowed (or
@@ -58,14 +58,10 @@ GUARD_SEARCH = 0.01  # s: how far past (or before) a phase's last knot its motio
 
 def verify_weights(model, tolerances=None) -> np.ndarray:
     """1 / tolerance per state coordinate (SI) from verify's tolerances (position mm / angle mrad, velocities)."""
-    from ..verify import DEFAULT_TOLERANCES
-    from ..verify.simulate import _joint_units
+    from ..numeric import joint_units
+    from ..verify.tolerances import Tolerances
 
-    tol = {**DEFAULT_TOLERANCES, **(tolerances or {})}
-    units = _joint_units(model.pinocchio)
-    pos = [tol["position_mm"] if u == "mm" else tol["angle_mrad"] for u in units]
-    vel = [tol["velocity_mm_s"] if u == "mm" else tol["angular_mrad_s"] for u in units]
-    return 1.0 / np.maximum(np.array(pos + vel) / 1000.0, 1e-15)
+    return Tolerances.of(tolerances).weights(joint_units(model.pinocchio))
 
 
 def cyclic_coordinates(plan, dyn, eps: float = 1e-6, tol: float = 1e-9) -> list[int]:
@@ -94,7 +90,7 @@ def cyclic_coordinates(plan, dyn, eps: float = 1e-6, tol: float = 1e-9) -> list[
 
 
 class _Conserving:
-    """A :class:`~ollie_mb.verify.simulate._PhaseSim` whose shadowing corrections keep the cyclic coordinates'
+    """A :class:`~ollie_mb.verify.simulate.PhaseSimulation` whose shadowing corrections keep the cyclic coordinates'
     generalized momenta (a correction along them would be an error no internal motor can undo)."""
 
     def __init__(self, sim, cyclic):
@@ -125,7 +121,7 @@ class _Conserving:
 
 def end_shadow(sim, Sw, weights, free, contact_heights, factor: float = END_WEIGHT, iterations: int = 4):
     """A start (tangent to the phase's contacts, on the free coordinates) whose re-simulation follows the written
-    knots and meets the last one: verify's shadowing (:func:`~ollie_mb.verify.simulate._shadow`: the linearization
+    knots and meets the last one: verify's shadowing (:func:`~ollie_mb.verify.simulate.shadowing`: the linearization
     about the written knots, ``sim.jacobians``, ``sim.tangent``, then chord iterations on the real re-simulation)
     with the last knot's rows weighted ``factor`` times more.  ``{"s0", "states", "error", "end_error",
     "correction"}`` (weighted: 1 = the tolerance) of the best start, or None when a re-simulation fails."""
@@ -166,8 +162,9 @@ class ModelMotion:
     """Per phase of ``plan``'s schedule: the exact motion of the model that verify's re-simulation finds (dense)."""
 
     def __init__(self, plan, tolerances=None):
+        from ..numeric import SimulationFailure
         from ..problem import as_problem
-        from ..verify.simulate import SimulationFailure, _PhaseSim, _shadow, resimulate
+        from ..verify.simulate import PhaseSimulation, resimulate, shadowing
 
         traj = plan.traj
         problem = as_problem(plan.schedule)
@@ -194,7 +191,7 @@ class ModelMotion:
             Sw = Sw_all[ks]
             S = res["accepted"]
             ok = res["failure"] is None and np.all(np.isfinite(S)) and float(np.max(np.abs((S - Sw) * w))) <= 1.0
-            sim = _PhaseSim(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(R["points"]),
+            sim = PhaseSimulation(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(R["points"]),
                             vc=v_w[np.ix_(ks, controlled)])
             judged = res["judged_by"] if ok else "knots"
             start = S[0] if ok else None
@@ -211,7 +208,7 @@ class ModelMotion:
                         S2[0] = chained
                         ends = sim.one_step(S2)
                         try:
-                            sh = _shadow(_Conserving(sim, self._cyclic), S2, ends, ends - S2[1:], w, R["free"],
+                            sh = shadowing(_Conserving(sim, self._cyclic), S2, ends, ends - S2[1:], w, R["free"],
                                          np.array([plan.heights[c] for c in ph.contacts]))
                         except (SimulationFailure, np.linalg.LinAlgError):
                             sh = None

@@ -63,9 +63,9 @@ def draw(plan, rng, seed, offset_position=0.0, offset_angle=0.0, vary=None, effo
     """One seeded perturbation: uniform offsets in [-size, size] of every position coordinate (lengths / angles,
     velocities unperturbed: the trick starts at rest), each ``vary`` xacro argument scaled by 1 + U(-f, f), effort
     noise, and the ground under the plan's first striking point lowered by U(0, strike_depth) (a delayed strike)."""
-    from ..verify.simulate import _joint_units
+    from ..numeric import joint_units
 
-    units = _joint_units(plan.schedule.model.pinocchio)
+    units = joint_units(plan.schedule.model.pinocchio)
     n = plan.n
     off = np.zeros(2 * n)
     for j, u in enumerate(units):
@@ -84,9 +84,9 @@ def draw(plan, rng, seed, offset_position=0.0, offset_angle=0.0, vary=None, effo
 
 def evaluate(plan, run, samples: int = 1500) -> dict:
     """The outcome of one run (see the module docstring)."""
-    from ..verify.simulate import _joint_units
+    from ..numeric import joint_units
 
-    units = _joint_units(plan.schedule.model.pinocchio)
+    units = joint_units(plan.schedule.model.pinocchio)
     last = plan.stages[-1]
     reasons = []
     if run.status != "completed":
@@ -220,9 +220,9 @@ def plot(plan, results: list, path, title: str = "") -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..verify.simulate import _joint_units
+    from ..numeric import joint_units
 
-    units = ["m" if u == "mm" else "rad" for u in _joint_units(plan.schedule.model.pinocchio)]
+    units = ["m" if u == "mm" else "rad" for u in joint_units(plan.schedule.model.pinocchio)]
     n = plan.n
     n_ok = sum(bool(r["success"]) for r in results)
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.0 * n), sharex=True)

@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..verify.simulate import SimulationFailure
+from ..numeric import SimulationFailure
 from .dynamics import PlantDynamics
 
 RTOL, ATOL = 1e-8, 1e-10

@@ -9,7 +9,7 @@ converted with ``to_problem()``) and, with numeric Pinocchio and SciPy only:
 1. **Re-simulates every phase** from the phase's first written knot with
    ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10, atol 1e-12), interval by
    interval.  The motion-controlled joints follow the written accelerations as the
-   transcription's rule defines their motion between two knots (:func:`_accel_fn`:
+   transcription's rule defines their motion between two knots (:func:`controlled_acceleration`:
    ``trapezoidal`` the interval's mean ``(a_k + a_{k+1}) / 2``; ``hermite_simpson``
    the quadratic through ``a_k``, the midpoint acceleration Simpson's defect gives,
    and ``a_{k+1}``; ``euler`` the linear acceleration that meets both of its
@@ -27,7 +27,7 @@ converted with ``to_problem()``) and, with numeric Pinocchio and SciPy only:
    points' normal accelerations are zero, their forces vertical, frictionless).  On a
    tilted surface the rows are along its normal; with friction a sticking point's rows
    also hold its tangential acceleration at zero (its tangential forces multipliers
-   too) and a sliding point is pushed along ``n - mu d`` (``simulate._Dynamics``);
+   too) and a sliding point is pushed along ``n - mu d`` (``ollie_mb.numeric.NumericModel``);
    a stuck point's re-simulated force must stay in the cone, a sliding point's velocity
    along its direction >= 0, an impact into sticking needs its tangential impulse inside
    the cone of its normal one.
@@ -99,12 +99,14 @@ schedule a folder was solved from); the command ``ollie-mb verify`` is
 from __future__ import annotations
 
 from .._callable import make_callable
-from .checks import DEFAULT_TOLERANCES, verify_trajectory
+from ..numeric import SimulationFailure
+from .checks import verify_trajectory
 from .report import VerifyReport, format_report
-from .simulate import SimulationFailure, resimulate
+from .simulate import resimulate
 from .source import problem_of, schedule_of
+from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ["verify_trajectory", "VerifyReport", "format_report", "problem_of", "schedule_of", "resimulate",
-           "SimulationFailure", "DEFAULT_TOLERANCES"]
+           "SimulationFailure", "DEFAULT_TOLERANCES", "Tolerances"]
 
 make_callable(__name__, "verify_trajectory")

@@ -272,7 +272,7 @@ def write_html(trajs, path, schedule=None, speed: float = 1.0, *, overlay: bool 
         raise TypeError(f"write_html: expected a Trajectory or a non-empty list of them; found "
                         f"{type(trajs).__name__}" + (f" of {', '.join(sorted({type(t).__name__ for t in trajs}))}"
                                                      if isinstance(trajs, (list, tuple)) and trajs else ""))
-    speed = _check_speed(speed)
+    speed = check_speed(speed)
     path = Path(path)
     if not path.parent.is_dir():
         raise InputError(f"{path}: cannot write the page: the folder {path.parent} does not exist")
@@ -309,7 +309,7 @@ MIN_SPEED, MAX_SPEED = 1e-3, 1e3  # playback speed factors (a 2 s trick then pla
 MAX_FRAMES = 36_000  # frames of one HTML animation (10 min at 60 frames per second)
 
 
-def _check_speed(speed) -> float:
+def check_speed(speed) -> float:
     try:
         speed = float(speed)
     except (TypeError, ValueError):

@@ -53,10 +53,10 @@ def play(vis, trajs, speed: float = 1.0, loop: bool = False, *, scene=None, sche
     interrupted (or ``max_loops`` times).  ``clock`` and ``sleep`` can be replaced
     to play without waiting (tests).
     """
-    from .export import _check_speed
+    from .export import check_speed
     from .scene import Scene
 
-    speed = _check_speed(speed)
+    speed = check_speed(speed)
     if scene is None:
         scene = Scene(trajs, schedule=schedule, overlay=overlay, names=names)
         scene.setup(vis)
