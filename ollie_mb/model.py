@@ -290,12 +290,6 @@ class Model:
             self.require_frame(f)
         return SymbolicModel(self.urdf, frames=tuple(frames), source=str(self.path), design=self.design)
 
-    def at_design(self, values: dict) -> "Model":
-        """This model with the design variables at ``values`` (name -> value; a fixed model, no design)."""
-        from .design import model_at
-
-        return model_at(self, values)
-
     # --- numeric helpers -------------------------------------------------
     def frame_position(self, frame: str, q) -> np.ndarray:
         """World position (m) of ``frame`` at configuration ``q``."""

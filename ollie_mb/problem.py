@@ -23,7 +23,6 @@ and the problem's own contact and phase names.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Literal, Mapping, Union
@@ -728,14 +727,10 @@ def knot_index(phases, index, phase: str | None = None) -> int:
 
 
 def as_problem(obj) -> HybridProblem:
-    """``obj`` itself when it is a :class:`HybridProblem`, else ``obj.to_problem()`` (a schedule); a path (str or
-    Path) is a schedule file, loaded."""
+    """``obj`` itself when it is a :class:`HybridProblem`, else ``obj.to_problem()`` (a schedule: the front ends,
+    ``ollie_mb.solve`` and the CLI, read a schedule file into one)."""
     if isinstance(obj, HybridProblem):
         return obj
-    if isinstance(obj, (str, os.PathLike)):
-        from .schedule import load_schedule
-
-        return load_schedule(obj).to_problem()
     to_problem = getattr(obj, "to_problem", None)
     if to_problem is None:
         raise TypeError(f"expected a HybridProblem, a Schedule (ollie_mb.load_schedule) or a schedule file's path; "

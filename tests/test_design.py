@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ollie_mb.design import DesignVariable, parse_locator, read_urdf_number, with_design
+from ollie_mb.design import DesignVariable, model_at, parse_locator, read_urdf_number, with_design
 from ollie_mb.errors import ModelError
 from ollie_mb.model import load_model
 
@@ -31,7 +31,7 @@ def _compare(model_d, frames, rng, n_designs=3, n_states=3):
     worst = 0.0
     for _ in range(n_designs):
         p = rng.uniform(dm.lower, dm.upper)
-        num = model_d.at_design(dict(zip(dm.names, p))).pinocchio
+        num = model_at(model_d, dict(zip(dm.names, p))).pinocchio
         sb = sym.bind(ca.DM(p))
         for _ in range(n_states):
             q = rng.uniform(-1.5, 1.5, num.nq)

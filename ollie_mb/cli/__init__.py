@@ -33,9 +33,8 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-import time
 
-STARTED = time.perf_counter()  # the command's start (before its imports): what a summary's total counts from
+from .clock import STARTED  # noqa: F401 - first: the command's start, before the imports below
 
 from . import model, schedule, solve, sweep, track, verify, view
 from ..errors import OllieError

@@ -39,7 +39,7 @@ def cmd_solve(args) -> int:
     from ..solve.solver import check_ipopt_options
     from ..trajectory import Trajectory
 
-    from . import STARTED
+    from .clock import STARTED
 
     t0 = STARTED if STARTED <= time.perf_counter() else time.perf_counter()
     sch, rule = _load(args)

@@ -11,6 +11,7 @@ iterations, the largest violated constraint named in words), never an exception.
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -590,7 +591,11 @@ def solve(schedule, rule: str | None = None, warm: Trajectory | None = None, *, 
     (what ``ollie-mb solve`` prints); ``ipopt``: IPOPT options by IPOPT's names (``{"tol": 1e-10,
     "mu_strategy": "monotone"}``), over the problem's ``solver:`` options; ``max_iter``: IPOPT's iteration
     limit.  The result's ``info["history"]`` holds every IPOPT run's per-iteration objective and
-    infeasibilities."""
+    infeasibilities.  ``schedule`` may also be a schedule file's path (str or Path), loaded."""
+    if isinstance(schedule, (str, os.PathLike)):
+        from ..schedule import load_schedule
+
+        schedule = load_schedule(schedule)
     problem = as_problem(schedule)
     opts = problem.solver
     changes = {}

@@ -100,7 +100,9 @@ def optimal_design_schedule(sch, traj):
     values = (traj.info.get("design") or {}).get("values")
     if not values:
         return sch
-    model = sch.model.at_design(values)
+    from ..design import model_at
+
+    model = model_at(sch.model, values)
     return sch.replace(model_args=model.args, model=model)
 
 

@@ -59,7 +59,8 @@ from pathlib import Path
 from ..errors import InputError, did_you_mean
 from .grid import Item, make_points, pick, scaled_coords, seeds
 from .results import error_row, reusable, summary_csv, summary_row
-from .values import format_value, is_number, point_name
+from .values import format_value, is_number, joint_unit, point_name
+from .worker import with_solver_options
 
 SUMMARY_NAME = "summary.csv"
 HTML_NAME = "sweep.html"
@@ -104,23 +105,6 @@ def check_param(sch, param: str, sets: dict) -> None:
             f"{', '.join(params) or 'none'}; model arguments: {', '.join(args) or 'none'}")
     if param in sets:
         raise InputError(f"--set {param}=...: '{param}' is the swept parameter (--param); give it only in --values")
-
-
-def with_solver_options(sch, options: dict | None):
-    """``sch`` with some of its IPOPT settings (``solver:`` of the schedule) replaced; raises InputError."""
-    if not options:
-        return sch
-    from pydantic import ValidationError
-
-    from ..schedule import Solver as SolverSpec
-
-    spec = sch.spec
-    try:
-        solver = SolverSpec.model_validate({**spec.solver.model_dump(), **options})
-    except ValidationError as exc:
-        raise InputError("solver options: " + "; ".join(
-            f"{'.'.join(str(x) for x in e['loc'])}: {e['msg']}" for e in exc.errors())) from None
-    return sch.replace(spec=spec.model_copy(update={"solver": solver}))
 
 
 def plan(schedule_path, params: list[str], values: list[list], sets: dict, out: Path, solver: dict | None = None,
@@ -464,13 +448,6 @@ def _plot_joints(sch, joints: list[str] | None) -> list[str]:
     out += [n for n, js in spec.joints.items() if js.control is not None]
     out = [j for j in dict.fromkeys(out) if j in names]
     return out or names[:1]
-
-
-def joint_unit(model, joint: str) -> str:
-    """``m`` or ``rad`` by the joint's type (``""`` for a name the model does not have)."""
-    from ..model import POSITION_UNIT
-
-    return POSITION_UNIT[model.joint_kind(joint)] if joint in model.joint_names else ""
 
 
 def _html(items, out: Path, say) -> Path | None:

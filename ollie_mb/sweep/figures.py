@@ -188,7 +188,7 @@ def _report_line(items, params, name, out: Path, sch) -> Path | None:
 
 def _families(items, param, joints, out: Path, sch) -> list[Path]:
     from ..plots import plot_family
-    from .core import joint_unit
+    from .values import joint_unit
 
     solved = solved_trajectories(items)
     paths = []

@@ -92,3 +92,10 @@ def is_number(v) -> bool:
 def point_name(point: dict) -> str:
     """The folder name of a grid point: ``NAME=VALUE`` for one parameter, ``L=0.4,w=0.12`` for several."""
     return ",".join(folder_name(k, v) for k, v in point.items())
+
+
+def joint_unit(model, joint: str) -> str:
+    """``m`` or ``rad`` by the joint's type (``""`` for a name the model does not have)."""
+    from ..model import POSITION_UNIT
+
+    return POSITION_UNIT[model.joint_kind(joint)] if joint in model.joint_names else ""

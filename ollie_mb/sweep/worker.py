@@ -91,7 +91,6 @@ def solve_point(task: dict) -> dict:
     same solver; the better of the two is kept.  A solver failure is a result, not an exception.
     """
     from ..schedule import load_schedule
-    from .core import with_solver_options
 
     t0 = time.perf_counter()
     path = _schedule_path(task)
@@ -153,4 +152,21 @@ def read_warm(folder) -> object | None:
         return None
 
 
-__all__ = ["solve_point", "cached_solver", "cache_stats", "read_warm"]
+def with_solver_options(sch, options: dict | None):
+    """``sch`` with some of its IPOPT settings (``solver:`` of the schedule) replaced; raises InputError."""
+    if not options:
+        return sch
+    from pydantic import ValidationError
+
+    from ..schedule import Solver as SolverSpec
+
+    spec = sch.spec
+    try:
+        solver = SolverSpec.model_validate({**spec.solver.model_dump(), **options})
+    except ValidationError as exc:
+        raise InputError("solver options: " + "; ".join(
+            f"{'.'.join(str(x) for x in e['loc'])}: {e['msg']}" for e in exc.errors())) from None
+    return sch.replace(spec=spec.model_copy(update={"solver": solver}))
+
+
+__all__ = ["solve_point", "cached_solver", "cache_stats", "read_warm", "with_solver_options"]

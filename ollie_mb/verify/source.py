@@ -83,4 +83,6 @@ def at_solution_design(problem, traj):
     values = ((traj.info or {}).get("design") or {}).get("values")
     if not values or getattr(problem.model, "design", None) is None:
         return problem
-    return problem.replace(model=problem.model.at_design(values))
+    from ..design import model_at
+
+    return problem.replace(model=model_at(problem.model, values))

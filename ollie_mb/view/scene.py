@@ -560,9 +560,10 @@ def _model_for(traj, schedule, cache: dict):
         if design and not is_xacro(found):
             # a plain URDF's design variables are numbers in the file, not arguments: the model as the schedule
             # that solved it loads it, at the solution's design (as verify and track do)
+            from ..design import model_at
             from ..verify.source import schedule_of
 
-            cache[key] = schedule_of(traj).model.at_design(design)
+            cache[key] = model_at(schedule_of(traj).model, design)
         else:
             cache[key] = load_model(found, args)
     return cache[key]
