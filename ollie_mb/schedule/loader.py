@@ -120,9 +120,47 @@ def _shipped_if_bare(path: Path) -> Path:
 
 
 def _load_schedule(path: Path, overrides: dict) -> Schedule:
-    from ..errors import ModelError
-    from ..model import is_xacro, load_model, xacro_arguments
-    from ..resources import find_model_file, folder
+    """Read ``path``, substitute its parameters (with ``overrides``) into every field, load its model, validate
+    the result against the schema and its names against the model; a problem raises a ScheduleError (or a
+    ModelError) naming the file and the field."""
+    from ..model import is_xacro
+
+    raw_bytes, raw = _read_yaml(path)
+    params = _parameters(path, raw)
+    model_raw, model_file, declared = _model_file(path, raw)
+    design_raw = raw.get("design")
+    design_names = [k for k in design_raw if isinstance(k, str)] if isinstance(design_raw, dict) else []
+    _check_overrides(path, overrides, params, declared, design_names)
+    changed = {k: {"value": v, "default": params[k]} for k, v in overrides.items() if k in params and v != params[k]}
+    params = {**params, **{k: v for k, v in overrides.items() if k in params}}
+    names: dict[str, Any] = {"pi": math.pi}
+    resolved_params: dict[str, Any] = {}  # parameters may refer to earlier parameters
+    for k, v in params.items():
+        resolved_params[k] = substitute_names(v, {**names, **resolved_params}, ("parameters", k), path)
+    names.update(resolved_params)
+    model_args = _model_args(path, model_raw, model_file, declared, names, overrides, params, changed)
+    design_vars = _design_variables(design_raw, names, overrides, model_args, declared, is_xacro(model_file), path,
+                                    model_file)
+    model = _model(path, model_file, model_args, design_vars)
+    if design_vars:
+        used = _design_references(raw, {v.name for v in design_vars}, ())
+        if used:
+            raise _problems_error(path, used)
+    for k, v in model.args.items():
+        if isinstance(v, float):
+            names.setdefault(k, v)
+    spec = _spec(path, raw, names, resolved_params, model_raw, model_file, model_args, overrides)
+    problems = check_references(spec, model)
+    if problems:
+        raise _problems_error(path, problems)
+    check_requirements(spec, path, raw.get("requires"))
+    return Schedule(spec, path.resolve(), hashlib.sha256(raw_bytes).hexdigest(), resolved_params, model.args, model,
+                    changed)
+
+
+def _read_yaml(path: Path) -> tuple[bytes, dict]:
+    """The file's bytes and its YAML: a mapping of field names (text) at the top level."""
+    from ..safe_yaml import YAMLInputError, load as load_yaml
 
     try:
         raw_bytes = path.read_bytes()
@@ -133,8 +171,6 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
         raise ScheduleError(f"{path}: expected a schedule file (YAML), found a folder") from None
     except OSError as exc:
         raise ScheduleError(f"{path}: cannot read the schedule: {exc.strerror or exc}") from None
-    from ..safe_yaml import YAMLInputError, load as load_yaml
-
     try:
         raw = load_yaml(raw_bytes.decode("utf-8"), str(path))
     except YAMLInputError as exc:
@@ -155,7 +191,11 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
     bad_keys = [k for k in raw if not isinstance(k, str)]
     if bad_keys:
         raise ScheduleError(f"{path}: expected field names (text) at the top level, found {shorten(bad_keys[0])}")
+    return raw_bytes, raw
 
+
+def _parameters(path: Path, raw: dict) -> dict:
+    """``parameters:`` as written: names (not reserved) of finite numbers, words or expressions."""
     params = raw.get("parameters", {})
     params = {} if params is None else params
     if not isinstance(params, dict):
@@ -170,6 +210,15 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
             raise ScheduleError(f"{path}: parameters.{k}: expected a finite number; found {shorten(v)}")
         if not isinstance(v, (int, float, str, bool)):
             raise ScheduleError(f"{path}: parameters.{k}: expected a number, a word or '${{...}}'; found {shorten(v)}")
+    return params
+
+
+def _model_file(path: Path, raw: dict):
+    """``(model:, the model file found, its declared xacro arguments)``."""
+    from ..errors import ModelError
+    from ..model import is_xacro, xacro_arguments
+    from ..resources import find_model_file, folder
+
     model_raw = raw.get("model")
     if not isinstance(model_raw, dict) or not isinstance(model_raw.get("path"), str):
         found = "nothing" if model_raw is None else (
@@ -189,12 +238,15 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
         declared = xacro_arguments(model_file) if is_xacro(model_file) else {}
     except ModelError as exc:
         raise ModelError(f"{path}: model.path: {exc}") from None
+    return model_raw, model_file, declared
 
-    design_raw = raw.get("design")
-    design_names = [k for k in design_raw if isinstance(k, str)] if isinstance(design_raw, dict) else []
+
+def _check_overrides(path: Path, overrides: dict, params: dict, declared: dict, design_names: list) -> None:
+    """The library's overrides (a sweep's values) as --set's: integers of a sane size, each a schedule
+    parameter, a model argument or a design variable."""
     from ..safe_yaml import check_int
 
-    for k, v in overrides.items():  # the library's overrides (a sweep's values) as --set's
+    for k, v in overrides.items():
         try:
             check_int(v, f"override {k}")
         except InputError as exc:
@@ -207,15 +259,12 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
             + ", ".join(f"'{k}'{did_you_mean(k, known)}" for k in unknown)
             + f"; schedule parameters: {', '.join(params) or 'none'}; model arguments: {', '.join(declared) or 'none'}"
         )
-    changed = {k: {"value": v, "default": params[k]} for k, v in overrides.items() if k in params and v != params[k]}
-    params = {**params, **{k: v for k, v in overrides.items() if k in params}}
-    names: dict[str, Any] = {"pi": math.pi}
-    # parameters may refer to earlier parameters
-    resolved_params: dict[str, Any] = {}
-    for k, v in params.items():
-        resolved_params[k] = substitute_names(v, {**names, **resolved_params}, ("parameters", k), path)
-    names.update(resolved_params)
 
+
+def _model_args(path: Path, model_raw: dict, model_file: Path, declared: dict, names: dict, overrides: dict,
+                params: dict, changed: dict) -> dict:
+    """``model.args`` substituted, with the overrides of model arguments (recorded in ``changed``); each one
+    the model declares, a finite number or a word."""
     model_args_raw = model_raw.get("args", {})
     model_args_raw = {} if model_args_raw is None else model_args_raw
     if not isinstance(model_args_raw, dict):
@@ -238,8 +287,14 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
         if non_finite(v) or not isinstance(v, (int, float, str, bool)):
             via = " (from --set)" if k in overrides else ""
             raise ScheduleError(f"{path}: model.args.{k}: expected a finite number (or a word){via}; found {shorten(v)}")
-    design_vars = _design_variables(design_raw, names, overrides, model_args, declared, is_xacro(model_file), path,
-                                    model_file)
+    return model_args
+
+
+def _model(path: Path, model_file: Path, model_args: dict, design_vars):
+    """The model at ``model_args``, with its design variables (a URDF's start values read from the file)."""
+    from ..errors import ModelError
+    from ..model import is_xacro, load_model
+
     try:
         model = load_model(model_file, model_args)
         if design_vars is not None:
@@ -256,14 +311,13 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
             model = with_design(model, design_vars)
     except ModelError as exc:
         raise ModelError(f"{path}: model: {exc}") from None
-    if design_vars:
-        used = _design_references(raw, {v.name for v in design_vars}, ())
-        if used:
-            raise _problems_error(path, used)
-    for k, v in model.args.items():
-        if isinstance(v, float):
-            names.setdefault(k, v)
+    return model
 
+
+def _spec(path: Path, raw: dict, names: dict, resolved_params: dict, model_raw: dict, model_file: Path,
+          model_args: dict, overrides: dict) -> ScheduleSpec:
+    """Every field but the parameters substituted, then validated by the schema (its problems named as
+    written)."""
     written = {k: v for k, v in raw.items() if k != "parameters"}
     body = substitute_names(written, names, (), path)
     body["parameters"] = resolved_params
@@ -271,16 +325,9 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
                      "path": str(model_file), "args": model_args}
     written["parameters"] = raw.get("parameters")
     try:
-        spec = ScheduleSpec.model_validate(body)
+        return ScheduleSpec.model_validate(body)
     except ValidationError as exc:
         raise _problems_error(path, validation_problems(exc, body, written, overrides)) from None
-
-    problems = check_references(spec, model)
-    if problems:
-        raise _problems_error(path, problems)
-    check_requirements(spec, path, raw.get("requires"))
-    return Schedule(spec, path.resolve(), hashlib.sha256(raw_bytes).hexdigest(), resolved_params, model.args, model,
-                    changed)
 
 
 def _design_variables(design_raw, names: dict, overrides: dict, model_args: dict, declared: dict, xacro: bool, path: Path,
