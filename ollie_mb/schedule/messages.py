@@ -229,13 +229,23 @@ def validation_problems(exc: ValidationError, body: dict, written: dict, overrid
         loc = tuple(err["loc"])
         tags, at = _walk(loc)
         errors.append({**err, "loc": loc, "tags": list(tags), "alltags": tags, "at": at})
+    errors, synthetic = _resolve_unions(errors, body)
+    for e in errors:
+        e["clean"] = _clean(e["loc"], e["alltags"])
+    extras = {}
+    for e in errors:
+        if e["type"] == "extra_forbidden":
+            extras.setdefault(e["clean"][:-1], []).append(e)
+    problems = [_problem(e, body, written, overrides, extras) for e in errors + synthetic]
+    return [f"{where}: {text}" for where, text in (x for x in problems if x is not None)]
 
-    # The branch of each union the value was meant to be.  The unions of models (an
-    # event, an impact actuator, a knot reference) are discriminated by the value's
-    # shape (spec.py): their errors carry one branch's tag.  A plain union of scalars
-    # (a number or a word) has errors from every branch: the one branch whose errors
-    # are about the value's content (a number that is not finite) is kept; when none
-    # or several are, one message names every branch.
+
+def _resolve_unions(errors: list[dict], body: dict) -> tuple[list[dict], list[dict]]:
+    """The branch of each union the value was meant to be.  The unions of models (an event, an impact
+    actuator, a knot reference) are discriminated by the value's shape (spec.py): their errors carry one
+    branch's tag.  A plain union of scalars (a number or a word) has errors from every branch: the one branch
+    whose errors are about the value's content (a number that is not finite) is kept; when none or several
+    are, one synthetic error names every branch.  Returns the kept errors and the synthetic ones."""
     synthetic = []
     for _ in range(8):  # nesting depth of unions in the schema
         pending = [e for e in errors if e["tags"]]
@@ -260,54 +270,43 @@ def validation_problems(exc: ValidationError, body: dict, written: dict, overrid
                 synthetic.append({"type": "union", "clean": clean, "at": first["at"][: len(site) + 1],
                                   "input": _lookup(body, clean), "union": first["at"][len(site)]})
         errors = [e for e in errors if not e.get("drop")]
-    for e in errors:
-        e["clean"] = _clean(e["loc"], e["alltags"])
+    return errors, synthetic
 
-    extras = {}
-    for e in errors:
-        if e["type"] == "extra_forbidden":
-            extras.setdefault(e["clean"][:-1], []).append(e)
-    problems: list[tuple[str, str]] = []
-    for e in errors + synthetic:
-        clean = e["clean"]
-        t = e["at"][-1]
-        parent = e["at"][-2] if len(e["at"]) > 1 else None
-        value = _lookup(body, clean)
-        if e["type"] == "extra_forbidden":
-            key = clean[-1]
-            fields = list(parent.model_fields) if _is_model(parent) else []
-            hint = did_you_mean(str(key), fields)
-            what = f"unknown field '{key}'{hint}"
-            if fields:
-                what += f"; expected one of: {', '.join(fields)}"
-            problems.append((field_path(clean), what))
-            continue
-        if e["type"] == "missing" and typing.get_origin(parent) is tuple:  # [lo] for [lo, hi]
-            problems.append((field_path(clean[:-1]), f"expected a pair [lower, upper]; found {shorten(_lookup(body, clean[:-1]))}"))
-            continue
-        if e["type"] == "missing":
-            key = clean[-1]
-            if any(did_you_mean(str(x["clean"][-1]), [key]) for x in extras.get(clean[:-1], [])):
-                continue  # reported as the misspelt field
-            problems.append((field_path(clean), "required field is missing"))
-            continue
-        if e["type"] == "union":
-            text = f"expected {_describe_type(e['union'])}; found {shorten(e['input'])}"
-        elif e["type"] in ("union_tag_not_found", "union_tag_invalid"):  # a discriminated union: no branch fits
-            text = f"expected {_describe_type(t)}; found {shorten(value if value is not _MISSING else e.get('input'))}"
-        elif e["type"] in ("value_error", "assertion_error"):
-            msg = str((e.get("ctx") or {}).get("error") or e["msg"])
-            text = f"{msg}; found {shorten(value if value is not _MISSING else e.get('input'))}"
-        elif clean and clean[-1] == "[key]":
-            clean = clean[:-1]
-            text = f"expected names (text) as keys; found {shorten(e.get('input'))}"
-        else:
-            found = value if value is not _MISSING else e.get("input")
-            text = f"expected {_expected(e, t)}; found {shorten(found)}"
-        text += _written_as(written, body, clean, overrides)
-        problems.append((field_path(clean), text))
 
-    return [f"{where}: {text}" for where, text in problems]
+def _problem(e: dict, body: dict, written: dict, overrides: dict, extras: dict) -> tuple[str, str] | None:
+    """``(field path, what was expected and found)`` of one error; None for a missing field reported as the
+    misspelt one beside it."""
+    clean = e["clean"]
+    t = e["at"][-1]
+    parent = e["at"][-2] if len(e["at"]) > 1 else None
+    value = _lookup(body, clean)
+    if e["type"] == "extra_forbidden":
+        key = clean[-1]
+        fields = list(parent.model_fields) if _is_model(parent) else []
+        what = f"unknown field '{key}'{did_you_mean(str(key), fields)}"
+        if fields:
+            what += f"; expected one of: {', '.join(fields)}"
+        return field_path(clean), what
+    if e["type"] == "missing" and typing.get_origin(parent) is tuple:  # [lo] for [lo, hi]
+        return field_path(clean[:-1]), f"expected a pair [lower, upper]; found {shorten(_lookup(body, clean[:-1]))}"
+    if e["type"] == "missing":
+        if any(did_you_mean(str(x["clean"][-1]), [clean[-1]]) for x in extras.get(clean[:-1], [])):
+            return None  # reported as the misspelt field
+        return field_path(clean), "required field is missing"
+    if e["type"] == "union":
+        text = f"expected {_describe_type(e['union'])}; found {shorten(e['input'])}"
+    elif e["type"] in ("union_tag_not_found", "union_tag_invalid"):  # a discriminated union: no branch fits
+        text = f"expected {_describe_type(t)}; found {shorten(value if value is not _MISSING else e.get('input'))}"
+    elif e["type"] in ("value_error", "assertion_error"):
+        msg = str((e.get("ctx") or {}).get("error") or e["msg"])
+        text = f"{msg}; found {shorten(value if value is not _MISSING else e.get('input'))}"
+    elif clean and clean[-1] == "[key]":
+        clean = clean[:-1]
+        text = f"expected names (text) as keys; found {shorten(e.get('input'))}"
+    else:
+        found = value if value is not _MISSING else e.get("input")
+        text = f"expected {_expected(e, t)}; found {shorten(found)}"
+    return field_path(clean), text + _written_as(written, body, clean, overrides)
 
 
 def _clean(loc, tags) -> tuple:

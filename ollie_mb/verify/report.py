@@ -86,10 +86,8 @@ def _g(x, fmt=".3g") -> str:
 
 def format_report(rep: dict, title: str = "") -> str:
     """A readable multi-line text of a :func:`verify_trajectory` result."""
-    out = []
+    out = [title] if title else []
     tol = rep["tolerances"]
-    if title:
-        out.append(title)
     out.append(f"tolerances: position {tol['position_mm']:g} mm, angle {tol['angle_mrad']:g} mrad, velocity "
                f"{tol['velocity_mm_s']:g} mm/s, {tol['angular_mrad_s']:g} mrad/s, force {100 * tol['force_rel']:g}% of the weight "
                f"({rep['weight_N']:.1f} N), penetration {tol['penetration_mm']:g} mm, bounds {tol['bounds']:g}, impact "
@@ -97,9 +95,28 @@ def format_report(rep: dict, title: str = "") -> str:
     phases = rep["phases"]
     if not phases:
         return "\n".join(out + [f"verdict: {rep['verdict']}"])
+    out += _motion_tables(rep)
+    out += _forces_table(phases)
+    if rep["impacts"] or rep["transitions"]:
+        out += ["", "transitions"] + _transition_lines(rep)
+    if rep.get("report"):
+        out.append("")
+        for k, r in rep["report"].items():
+            out.append(f"report {k} (knot {r['knot']}): written {r['written']:.6g}, re-simulated {r['resim']:.6g} "
+                       f"(error {r['error']:+.3g})")
+    if rep["problems"]:
+        out += ["", f"problems ({len(rep['problems'])}):"]
+        out += [f"  - {p}" for p in rep["problems"]]
+    out += ["", f"verdict: {rep['verdict']}"]
+    return "\n".join(out)
+
+
+def _motion_tables(rep: dict) -> list[str]:
+    """The state, velocity and one-step errors per phase and joint, and the shadowing of sensitive phases."""
+    phases = rep["phases"]
     units = phases[0]["units"]
     joints = list(units)
-    out += ["", f"re-simulation from each phase's first knot ({rep['rule']} rule): error at the phase's end (max over the phase)"]
+    out = ["", f"re-simulation from each phase's first knot ({rep['rule']} rule): error at the phase's end (max over the phase)"]
     rows = []
     for p in phases:
         judged = p["judged_by"]
@@ -128,7 +145,11 @@ def format_report(rep: dict, title: str = "") -> str:
         out += ["", "open-loop sensitive phases: the start within the tolerances that keeps the re-simulation closest (shadowing)"]
         out += _table(["phase", "amplification", f"start correction [{'/'.join(sorted(set(units.values())))}]",
                        "max error / tol", "shadowed"], sh_rows)
-    out += ["", "contact forces (re-simulated against written), geometry and bounds"]
+    return out
+
+
+def _forces_table(phases: list) -> list[str]:
+    """Per phase: the force errors, the smallest forces needed, the contact gaps, clearances and bounds."""
     rows = []
     for p in phases:
         fe = ", ".join(f"{c} {p['force_error_max_N'][c]:.3g} N ({100 * p['force_error_rel'][c]:.2g}%)" for c in p["force_error_max_N"]) or "-"
@@ -136,39 +157,31 @@ def format_report(rep: dict, title: str = "") -> str:
         gp = ", ".join(f"{c} {max(p['contact_gap_written_mm'][c], p['contact_gap_resim_mm'][c]):.2g}" for c in p["contact_gap_written_mm"]) or "-"
         cl = ", ".join(f"{c} {v:.3g}" for c, v in p["clearance_min_mm"].items()) or "-"
         rows.append([p["name"], fe, fm, gp, cl, f"{p['bound_violation_max']:.2g}"])
-    out += _table(["phase", "force error max (% weight)", "min force needed [N]", "contact gap [mm]", "min clearance [mm]",
-                   "bounds"], rows)
-    if rep["impacts"] or rep["transitions"]:
-        out += ["", "transitions"]
-        for it in rep["transitions"]:
-            mxj = max(abs(v) for v in it["velocity_jump"].values())
-            lo = ", ".join(f"{c} force {d['force_written_N']:.3g} N (the written state needs {d['force_needed_N']:.3g} N)"
-                           for c, d in it.get("liftoff", {}).items())
-            out.append(f"  entering {it['phase']} (knot {it['knot']}, t = {it['t']:.4f} s), no impact: velocity jump "
-                       f"{mxj:.3g} mm/s|mrad/s; lift-off: {lo or '-'}")
-        for it in rep["impacts"]:
-            imp = ", ".join(f"{p} {v:.4g}" for p, v in it["impulses_Ns"].items())
-            wr = it.get("impulses_written_Ns")
-            wrs = (" (written " + ", ".join(f"{p} {v:.4g}" for p, v in wr.items()) + ")") if wr else ""
-            extra = f", unproducible momentum {it['unproducible_momentum_Ns']:.3g} N s" if "unproducible_momentum_Ns" in it else ""
-            out.append(f"  entering {it['phase']} (knot {it['knot']}, t = {it['t']:.4f} s): {it['touchdown']} strikes "
-                       f"({it['law']}, e = {it['restitution']:g}) at {it['strike_height_mm']:+.2g} mm, approaching at "
-                       f"{it['approach_velocity']:+.3f} m/s")
-            lo = ", ".join(f"{c} (force before {d['force_written_N']:.3g} N, the written state needs {d['force_needed_N']:.3g} N; "
-                           f"leaves at {d.get('velocity_after', float('nan')):+.3f} m/s)" for c, d in it.get("liftoff", {}).items())
-            out.append(f"      v+ against the law: max {it['velocity_error_max']:.3g} mm/s|mrad/s; impulse needed [N s] "
-                       f"{imp}{wrs}{extra}" + (f"; lift-off: {lo}" if lo else ""))
-            out.append(f"      kinetic energy {it['kinetic_energy_before']:.4g} -> {it['kinetic_energy_after']:.4g} J "
-                       f"(ground work {it['contact_work']:+.4g} J, motor work {it['motor_work']:+.4g} J)")
-    if rep.get("report"):
-        out.append("")
-        for k, r in rep["report"].items():
-            out.append(f"report {k} (knot {r['knot']}): written {r['written']:.6g}, re-simulated {r['resim']:.6g} "
-                       f"(error {r['error']:+.3g})")
-    if rep["problems"]:
-        out += ["", f"problems ({len(rep['problems'])}):"]
-        out += [f"  - {p}" for p in rep["problems"]]
-    out += ["", f"verdict: {rep['verdict']}"]
-    return "\n".join(out)
+    return ["", "contact forces (re-simulated against written), geometry and bounds"] + _table(
+        ["phase", "force error max (% weight)", "min force needed [N]", "contact gap [mm]", "min clearance [mm]", "bounds"], rows)
 
 
+def _transition_lines(rep: dict) -> list[str]:
+    """One line per smooth transition; three per impact (the strike, the law and impulses, the energy)."""
+    out = []
+    for it in rep["transitions"]:
+        mxj = max(abs(v) for v in it["velocity_jump"].values())
+        lo = ", ".join(f"{c} force {d['force_written_N']:.3g} N (the written state needs {d['force_needed_N']:.3g} N)"
+                       for c, d in it.get("liftoff", {}).items())
+        out.append(f"  entering {it['phase']} (knot {it['knot']}, t = {it['t']:.4f} s), no impact: velocity jump "
+                   f"{mxj:.3g} mm/s|mrad/s; lift-off: {lo or '-'}")
+    for it in rep["impacts"]:
+        imp = ", ".join(f"{p} {v:.4g}" for p, v in it["impulses_Ns"].items())
+        wr = it.get("impulses_written_Ns")
+        wrs = (" (written " + ", ".join(f"{p} {v:.4g}" for p, v in wr.items()) + ")") if wr else ""
+        extra = f", unproducible momentum {it['unproducible_momentum_Ns']:.3g} N s" if "unproducible_momentum_Ns" in it else ""
+        out.append(f"  entering {it['phase']} (knot {it['knot']}, t = {it['t']:.4f} s): {it['touchdown']} strikes "
+                   f"({it['law']}, e = {it['restitution']:g}) at {it['strike_height_mm']:+.2g} mm, approaching at "
+                   f"{it['approach_velocity']:+.3f} m/s")
+        lo = ", ".join(f"{c} (force before {d['force_written_N']:.3g} N, the written state needs {d['force_needed_N']:.3g} N; "
+                       f"leaves at {d.get('velocity_after', float('nan')):+.3f} m/s)" for c, d in it.get("liftoff", {}).items())
+        out.append(f"      v+ against the law: max {it['velocity_error_max']:.3g} mm/s|mrad/s; impulse needed [N s] "
+                   f"{imp}{wrs}{extra}" + (f"; lift-off: {lo}" if lo else ""))
+        out.append(f"      kinetic energy {it['kinetic_energy_before']:.4g} -> {it['kinetic_energy_after']:.4g} J "
+                   f"(ground work {it['contact_work']:+.4g} J, motor work {it['motor_work']:+.4g} J)")
+    return out

@@ -268,77 +268,85 @@ def resimulate(traj, problem, weights=None, shadow=True, only=None, one_step=Tru
     the one-step errors (and with them the shadowing).
     """
     from ..problem import as_problem
+    from ..transcription.surfaces import surfaces
 
     problem = as_problem(problem)
     model = problem.model
     m = model.pinocchio
-    names = list(model.joint_names)
     controlled, free = problem.controlled_split()
     points = {n: p.frame for n, p in problem.contacts.items()}
-    heights = {n: float(p.height) for n, p in problem.contacts.items()}
-    from ..transcription.surfaces import surfaces
-
     forced_names = problem.force_controlled_joints
     dyn = NumericModel(m, points, controlled, surfaces(problem), forced=[model.joint_index(j) for j in forced_names])
-    n = m.nv
-    T = len(traj.t)
+    n, T = m.nv, len(traj.t)
     # the force-controlled joints' written efforts (their controls), T x len(forced)
     u_w = np.column_stack([np.asarray(traj.efforts[j], float) for j in forced_names]) if forced_names else np.zeros((T, 0))
-    order = [names.index(j) for j in traj.joints]
-    q_w = np.zeros((T, n))
-    v_w = np.zeros((T, n))
-    a_w = np.zeros((T, n))
+    order = [list(model.joint_names).index(j) for j in traj.joints]
+    q_w, v_w, a_w = np.zeros((T, n)), np.zeros((T, n)), np.zeros((T, n))
     q_w[:, order], v_w[:, order], a_w[:, order] = traj.q, traj.v, traj.a
-    Sw_all = np.hstack([q_w, v_w])
-    Q, V = q_w.copy(), v_w.copy()
-    forces = {p: np.zeros(T) for p in points}
-    tangential = {p: np.zeros((T, dyn.surfaces[p].tangents.shape[1])) for p in points
-                  if any(p in ph.friction for ph in problem.phases)}
-    tau = np.zeros((T, n))
-    pnames = list(points)
-    phases = []
+    out = dict(q=q_w.copy(), v=v_w.copy(), q_written=q_w, v_written=v_w, a_written=a_w, u_written=u_w,
+               forces={p: np.zeros(T) for p in points}, tau=np.zeros((T, n)), phases=[], points=list(points),
+               controlled=controlled, free=free, dyn=dyn,
+               tangential={p: np.zeros((T, dyn.surfaces[p].tangents.shape[1])) for p in points
+                           if any(p in ph.friction for ph in problem.phases)})
     for ph in problem.phases:
         if only is not None and ph.name not in only:
             continue
-        sl = traj.phase_slice(ph.name)
-        ks = np.arange(sl.start, sl.stop)
-        keys = phase_keys(dyn, ph)
-        sim = PhaseSimulation(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], keys, traj.rule, pnames,
-                        vc=v_w[np.ix_(ks, controlled)], uc=u_w[ks])
-        Sw = Sw_all[ks]
-        plain, z_plain = sim.run(Sw[0], samples=True)
-        ends = sim.one_step(Sw) if one_step else np.full((len(ks) - 1, 2 * n), np.nan)
-        defects = ends - Sw[1:]
-        res = {"name": ph.name, "knots": ks, "plain": plain, "defects": defects, "samples": z_plain,
-               "accepted": plain, "judged_by": "open-loop", "shadow": None, "failure": sim.failure}
-        if shadow and weights is not None and len(ks) > 1 and np.all(np.isfinite(ends)):
-            err_plain = float(np.max(np.abs((plain - Sw) * weights))) if sim.failure is None else np.inf
-            if err_plain > 1.0:
-                try:
-                    res["shadow"] = sh = shadowing(sim, Sw, ends, defects, weights, free,
-                                                 np.array([heights[c] for c in ph.contacts]))
-                except (SimulationFailure, np.linalg.LinAlgError):
-                    sh = None
-                if sh is not None and sh["error"] <= 1.0 and sh["correction"] <= 1.0:
-                    # the shadowing search's own re-simulation from that start (no second run)
-                    res["accepted"], res["samples"] = sh.pop("states"), sh.pop("samples")
-                    res["judged_by"] = "shadowed"
-        S = res["accepted"]
-        for i, k in enumerate(ks):
-            Q[k], V[k] = S[i, :n], S[i, n:]
+        res = _phase(traj, problem, ph, out, weights if shadow else None, one_step)
+        _record_forces(out, ph, res)
+        out["phases"].append(res)
+    return out
+
+
+def _phase(traj, problem, ph, out: dict, weights, one_step: bool) -> dict:
+    """One phase re-simulated from its first written knot (``plain``), its one-step ``defects`` and, with
+    ``weights`` and the plain re-simulation outside the tolerances, the shadowing start (``accepted``: the
+    re-simulation judged)."""
+    dyn, controlled, n = out["dyn"], out["controlled"], out["dyn"].nv
+    sl = traj.phase_slice(ph.name)
+    ks = np.arange(sl.start, sl.stop)
+    keys = phase_keys(dyn, ph)
+    sim = PhaseSimulation(dyn, traj.t[ks], out["a_written"][np.ix_(ks, controlled)], keys, traj.rule, out["points"],
+                          vc=out["v_written"][np.ix_(ks, controlled)], uc=out["u_written"][ks])
+    Sw = np.hstack([out["q_written"], out["v_written"]])[ks]
+    plain, z_plain = sim.run(Sw[0], samples=True)
+    ends = sim.one_step(Sw) if one_step else np.full((len(ks) - 1, 2 * n), np.nan)
+    defects = ends - Sw[1:]
+    res = {"name": ph.name, "knots": ks, "plain": plain, "defects": defects, "samples": z_plain,
+           "accepted": plain, "judged_by": "open-loop", "shadow": None, "failure": sim.failure}
+    if weights is not None and len(ks) > 1 and np.all(np.isfinite(ends)):
+        err_plain = float(np.max(np.abs((plain - Sw) * weights))) if sim.failure is None else np.inf
+        if err_plain > 1.0:
+            heights = np.array([float(problem.contacts[c].height) for c in ph.contacts])
             try:
-                _, lam, tk = dyn.solve(Q[k], V[k], np.concatenate([a_w[k, controlled], u_w[k]]), keys)
-            except SimulationFailure:
-                lam, tk = np.full(sum(dyn.rows(x) for x in keys), np.nan), np.full(n, np.nan)
-            for p, block in dyn.blocks(lam, keys).items():
-                forces[p][k] = block[0]
-                if p in tangential:
-                    tangential[p][k] = tangential_of(dyn, ph, p, block)
-            tau[k] = tk
-        res["evaluations"] = sim.evaluations
-        phases.append(res)
-    return dict(q=Q, v=V, q_written=q_w, v_written=v_w, a_written=a_w, u_written=u_w, forces=forces, tau=tau, phases=phases,
-                points=pnames, controlled=controlled, free=free, dyn=dyn, tangential=tangential)
+                res["shadow"] = sh = shadowing(sim, Sw, ends, defects, weights, out["free"], heights)
+            except (SimulationFailure, np.linalg.LinAlgError):
+                sh = None
+            if sh is not None and sh["error"] <= 1.0 and sh["correction"] <= 1.0:
+                # the shadowing search's own re-simulation from that start (no second run)
+                res["accepted"], res["samples"] = sh.pop("states"), sh.pop("samples")
+                res["judged_by"] = "shadowed"
+    res["keys"] = keys
+    res["evaluations"] = sim.evaluations
+    return res
+
+
+def _record_forces(out: dict, ph, res: dict) -> None:
+    """The accepted re-simulation's states, contact forces (N; tangential too where friction acts) and joint
+    efforts at the phase's knots, into ``out``'s whole-trajectory arrays."""
+    dyn, n, keys = out["dyn"], out["dyn"].nv, res.pop("keys")
+    a_w, u_w, controlled = out["a_written"], out["u_written"], out["controlled"]
+    S = res["accepted"]
+    for i, k in enumerate(res["knots"]):
+        out["q"][k], out["v"][k] = S[i, :n], S[i, n:]
+        try:
+            _, lam, tk = dyn.solve(out["q"][k], out["v"][k], np.concatenate([a_w[k, controlled], u_w[k]]), keys)
+        except SimulationFailure:
+            lam, tk = np.full(sum(dyn.rows(x) for x in keys), np.nan), np.full(n, np.nan)
+        for p, block in dyn.blocks(lam, keys).items():
+            out["forces"][p][k] = block[0]
+            if p in out["tangential"]:
+                out["tangential"][p][k] = tangential_of(dyn, ph, p, block)
+        out["tau"][k] = tk
 
 
 def phase_keys(dyn: NumericModel, ph) -> list[str]:
