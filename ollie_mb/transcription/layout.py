@@ -102,6 +102,7 @@ class Layout:
     U: list = field(default_factory=list)  # per knot: the force-controlled joints' efforts / W (in ``forced`` order)
     u_idx: list = field(default_factory=list)
     forced: list = field(default_factory=list)  # velocity indices of the force-controlled joints
+    u_bounds: tuple = ()  # the force-controlled joints' effort bounds / W: (lower, upper) arrays
     ft_idx: list = field(default_factory=list)
     surfaces: dict = field(default_factory=dict)  # contact -> its Surface (normal, tangents, mu)
     H: list = field(default_factory=list)
@@ -240,7 +241,6 @@ def joint_bounds(problem, jidx: dict, nv: int) -> tuple:
 def lay_out(problem, sym, rule: Rule) -> Layout:
     """Add every knot's variables with their bounds; the :class:`Layout` of ``problem`` (see the module)."""
     model = problem.model
-    nv = model.nv
     jidx = {n: model.joint_index(n) for n in model.joint_names}
     controlled, free = problem.controlled_split()
     V = VariableSet()
@@ -250,25 +250,49 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
                  jidx=jidx, controlled=controlled, free=free, phases=[], V=V,
                  joint_names=list(model.joint_names))
     if getattr(sym, "design_size", 0):
-        dm = sym.design
-        P, lay.design_idx = V.add("design", dm.size, dm.lower, dm.upper, x0=dm.start)
-        V._labels[-dm.size:] = [f"design {n}" for n in dm.names]
-        lay.design_syms = {n: P[i] for i, n in enumerate(dm.names)}
-        lay.design_block = [(P, lay.design_idx)]
-        lay.sym = sym.bind(P)
-
+        _add_design(lay, sym)
     start = 0
     for i, ph in enumerate(problem.phases):
         clearance = ph.clearance if ph.clearance is not None else [p for p in lay.points if p not in ph.contacts]
         lay.phases.append(PhaseLayout(ph.name, i, start, ph.knots, list(ph.contacts), list(clearance)))
         start += ph.knots
-    T = start
-    (qlb, qub), (vlb, vub), (alb, aub) = joint_bounds(problem, jidx, nv)
+    _check_projection(problem, rule)
+    _allocate(lay, start)
+    bounds = joint_bounds(problem, jidx, model.nv)
+    # One time step per interval, held equal along the phase by rows h[i+1] = h[i]:
+    # a single step variable per phase would couple every knot of the phase and
+    # fill the KKT factorization; the chain keeps it banded.
+    for L in lay.phases:
+        step_bounds = problem.phases[L.index].step_bounds()
+        for k in range(L.start, L.start + L.knots):
+            _knot_variables(lay, L, k, step_bounds, bounds)
+    _phase_positions(lay)
+    # Integration defects are divided by a nominal step (a constant): in units of
+    # velocity and acceleration their gradients are O(1) in q, v and a alike,
+    # instead of O(h) in v and a, which conditions the KKT system.
+    lay.h_nominal = {L.index: nominal_step(*problem.phases[L.index].step_bounds()) for L in lay.phases}
+    _boundary_conditions(lay, start - 1)
+    _phase_ends(lay)
+    lay.lbx, lay.ubx = V.lb, V.ub
+    # the largest |effort| of the controlled joints (over W x 1 m), when an objective term asks for it
+    if any(t.kind == "peak_torque" and t.weight != 0 for t in problem.terms) and controlled:
+        lay.peak, _ = V.add("peak_torque", 1, 0.0, np.inf, x0=0.0)
+    return lay
 
-    lay.Q, lay.Vv, lay.A, lay.H, lay.mids = [None] * T, [None] * T, [None] * T, [None] * T, [None] * T
-    lay.projections = [None] * T
-    projected = bool(getattr(problem, "contact_projection", False))
-    if projected and rule.name != "trapezoidal":
+
+def _add_design(lay: Layout, sym) -> None:
+    """The design variables first (one block shared by all knots); the symbolic model bound to them."""
+    dm, V = sym.design, lay.V
+    P, lay.design_idx = V.add("design", dm.size, dm.lower, dm.upper, x0=dm.start)
+    V._labels[-dm.size:] = [f"design {n}" for n in dm.names]
+    lay.design_syms = {n: P[i] for i, n in enumerate(dm.names)}
+    lay.design_block = [(P, lay.design_idx)]
+    lay.sym = sym.bind(P)
+
+
+def _check_projection(problem, rule: Rule) -> None:
+    """Contact projection is made for the trapezoidal rule's two defects only."""
+    if bool(getattr(problem, "contact_projection", False)) and rule.name != "trapezoidal":
         from ..errors import ScheduleError
 
         source = problem.source[0] if problem.source else f"problem '{problem.name}'"
@@ -276,86 +300,92 @@ def lay_out(problem, sym, rule: Rule) -> Layout:
                             f"{rule.name}: the projection is made for the trapezoidal rule's two defects (euler holds "
                             f"contacts at position level already; hermite_simpson's midpoints drift at fourth order). "
                             f"Expected contact_projection: false or rule: trapezoidal")
+
+
+def _allocate(lay: Layout, T: int) -> None:
+    """Empty per-knot slots for ``T`` knots; the force-controlled joints' effort bounds (over the weight)."""
+    problem, nv = lay.problem, lay.problem.model.nv
+    lay.Q, lay.Vv, lay.A, lay.H, lay.mids = [None] * T, [None] * T, [None] * T, [None] * T, [None] * T
+    lay.projections = [None] * T
     lay.q_idx, lay.v_idx, lay.a_idx = (np.zeros((T, nv), int) for _ in range(3))
     lay.F, lay.f_idx = [dict() for _ in range(T)], [dict() for _ in range(T)]
     lay.Ft, lay.ft_idx = [dict() for _ in range(T)], [dict() for _ in range(T)]
     forced_names = problem.force_controlled_joints
-    lay.forced = [jidx[n] for n in forced_names]
+    lay.forced = [lay.jidx[n] for n in forced_names]
     lay.U, lay.u_idx = [None] * T, [np.zeros(0, int)] * T
-    u_lo = np.array([(problem.joints[n].effort or (-np.inf, np.inf))[0] for n in forced_names], float) / lay.W
-    u_hi = np.array([(problem.joints[n].effort or (-np.inf, np.inf))[1] for n in forced_names], float) / lay.W
+    lay.u_bounds = (np.array([(problem.joints[n].effort or (-np.inf, np.inf))[0] for n in forced_names], float) / lay.W,
+                    np.array([(problem.joints[n].effort or (-np.inf, np.inf))[1] for n in forced_names], float) / lay.W)
     from .surfaces import surfaces
 
     lay.surfaces = surfaces(problem)
-    # One time step per interval, held equal along the phase by rows h[i+1] = h[i]:
-    # a single step variable per phase would couple every knot of the phase and
-    # fill the KKT factorization; the chain keeps it banded.
+
+
+def _knot_variables(lay: Layout, L: PhaseLayout, k: int, step_bounds, bounds) -> None:
+    """Knot ``k``'s variables, in their order: its step (not at a phase's last knot), ``q`` (a phase's first
+    knot shares the previous phase's last), ``v``, ``a``, the efforts of force-controlled joints, each contact's
+    normal force (and tangential force where it sticks), the rule's midpoint and the contact projection."""
+    problem, V, rule, nv = lay.problem, lay.V, lay.rule, lay.problem.model.nv
+    (qlb, qub), (vlb, vub), (alb, aub) = bounds
+    if k < L.end:
+        lay.H[k], idx = V.add(f"h[{L.name}][{k - L.start}]", 1, *step_bounds)
+        L.h_all.append(int(idx[0]))
+    if k == L.start and L.index > 0:
+        lay.Q[k], lay.q_idx[k] = lay.Q[k - 1], lay.q_idx[k - 1]  # shared with the previous phase's last knot
+    else:
+        lay.Q[k], lay.q_idx[k] = V.add(f"q[{k}]", nv, qlb, qub)
+    lay.Vv[k], lay.v_idx[k] = V.add(f"v[{k}]", nv, vlb, vub)
+    lay.A[k], lay.a_idx[k] = V.add(f"a[{k}]", nv, alb, aub)
+    if lay.forced:
+        lay.U[k], lay.u_idx[k] = V.add(f"u[{k}]", len(lay.forced), *lay.u_bounds, x0=0.0)
+    for c in L.contacts:
+        lo = -np.inf if problem.contacts[c].bilateral else 0.0  # a bilateral contact may pull
+        s, i = V.add(f"f[{k}][{c}]", 1, lo, np.inf, x0=1.0 / max(len(L.contacts), 1))
+        lay.F[k][c], lay.f_idx[k][c] = s, int(i[0])
+        m = lay.surfaces[c].tangents.shape[1]
+        if problem.phases[L.index].friction_of(c).law == "stick" and m:
+            lay.Ft[k][c], lay.ft_idx[k][c] = V.add(f"f_t[{k}][{c}]", m, x0=0.0)
+    if rule.midpoint and k < L.end:
+        lay.mids[k] = hermite_simpson.add_variables(V, f"{k}+1/2", nv, (qlb, qub), (vlb, vub), (alb, aub), L.contacts)
+    if bool(getattr(problem, "contact_projection", False)) and L.contacts and k < L.end:
+        gamma, _ = V.add(f"projection of q[{L.name}][{k - L.start}]", len(L.contacts))
+        mu, _ = V.add(f"projection of v[{L.name}][{k - L.start}]", len(L.contacts))
+        lay.projections[k] = (gamma, mu)
+
+
+def _phase_positions(lay: Layout) -> None:
+    """A phase's own position bounds, at each of its knots (a shared first knot: with the previous phase's too)."""
+    V = lay.V
     for L in lay.phases:
-        step_bounds = problem.phases[L.index].step_bounds()
-        for k in range(L.start, L.start + L.knots):
-            if k < L.end:
-                lay.H[k], idx = V.add(f"h[{L.name}][{k - L.start}]", 1, *step_bounds)
-                L.h_all.append(int(idx[0]))
-            if k == L.start and L.index > 0:
-                lay.Q[k], lay.q_idx[k] = lay.Q[k - 1], lay.q_idx[k - 1]  # shared with the previous phase's last knot
-            else:
-                lay.Q[k], lay.q_idx[k] = V.add(f"q[{k}]", nv, qlb, qub)
-            lay.Vv[k], lay.v_idx[k] = V.add(f"v[{k}]", nv, vlb, vub)
-            lay.A[k], lay.a_idx[k] = V.add(f"a[{k}]", nv, alb, aub)
-            if lay.forced:
-                lay.U[k], lay.u_idx[k] = V.add(f"u[{k}]", len(lay.forced), u_lo, u_hi, x0=0.0)
-            for c in L.contacts:
-                lo = -np.inf if problem.contacts[c].bilateral else 0.0  # a bilateral contact may pull
-                s, i = V.add(f"f[{k}][{c}]", 1, lo, np.inf, x0=1.0 / max(len(L.contacts), 1))
-                lay.F[k][c], lay.f_idx[k][c] = s, int(i[0])
-                m = lay.surfaces[c].tangents.shape[1]
-                if problem.phases[L.index].friction_of(c).law == "stick" and m:
-                    lay.Ft[k][c], lay.ft_idx[k][c] = V.add(f"f_t[{k}][{c}]", m, x0=0.0)
-            if rule.midpoint and k < L.end:
-                lay.mids[k] = hermite_simpson.add_variables(V, f"{k}+1/2", nv, (qlb, qub), (vlb, vub), (alb, aub), L.contacts)
-            if projected and L.contacts and k < L.end:
-                gamma, _ = V.add(f"projection of q[{L.name}][{k - L.start}]", len(L.contacts))
-                mu, _ = V.add(f"projection of v[{L.name}][{k - L.start}]", len(L.contacts))
-                lay.projections[k] = (gamma, mu)
-    # a phase's own position bounds, at each of its knots (a shared first knot: with the previous phase's too)
-    for L in lay.phases:
-        for n, (lo, hi) in problem.phases[L.index].position.items():
-            j = jidx[n]
+        for n, (lo, hi) in lay.problem.phases[L.index].position.items():
+            j = lay.jidx[n]
             for k in range(L.start, L.start + L.knots):
                 i = lay.q_idx[k][j]
                 V.set_bounds(i, max(lo, V.lb[i]), min(hi, V.ub[i]))
-    # Integration defects are divided by a nominal step (a constant): in units of
-    # velocity and acceleration their gradients are O(1) in q, v and a alike,
-    # instead of O(h) in v and a, which conditions the KKT system.
-    lay.h_nominal = {L.index: nominal_step(*problem.phases[L.index].step_bounds()) for L in lay.phases}
 
-    # initial and final conditions (bounds)
-    for knot, b in ((0, problem.initial), (T - 1, problem.final)):
+
+def _boundary_conditions(lay: Layout, last: int) -> None:
+    """The initial and final conditions, as bounds of the first and ``last`` knot's variables."""
+    for knot, b in ((0, lay.problem.initial), (last, lay.problem.final)):
         for n, val in b.position.items():
-            V.set_bounds(lay.q_idx[knot][jidx[n]], val, val)
+            lay.V.set_bounds(lay.q_idx[knot][lay.jidx[n]], val, val)
         for n, val in b.velocity.items():
-            V.set_bounds(lay.v_idx[knot][jidx[n]], val, val)
+            lay.V.set_bounds(lay.v_idx[knot][lay.jidx[n]], val, val)
         for n, val in b.acceleration.items():
-            V.set_bounds(lay.a_idx[knot][jidx[n]], val, val)
+            lay.V.set_bounds(lay.a_idx[knot][lay.jidx[n]], val, val)
 
-    # points that touch down when the next phase starts: at the phase's last knot
-    # they are held at their height by the transition, not by a clearance row
+
+def _phase_ends(lay: Layout) -> None:
+    """What a phase's last knot owes the next transition.  Points that touch down when the next phase starts
+    are held at their height by the transition, not by a clearance row.  A contact that lifts off smoothly
+    (no impact at that transition) has zero force there: the variable is fixed (a row lambda = 0 beside the
+    bound lambda >= 0 would be degenerate); one that lifts off at an impact leaves by the impulse, its force
+    before the impact whatever it is."""
     for L in lay.phases[1:]:
-        ev = problem.event(L.index)
+        ev = lay.problem.event(L.index)
         lay.touching_at_end[L.index - 1] = set(ev.impact.landing) if ev.impact is not None else set()
-    # A contact that lifts off smoothly (no impact at that transition) has zero
-    # force at the phase's last knot: fix the variable (a row lambda = 0 beside the
-    # bound lambda >= 0 would be degenerate).  One that lifts off at an impact
-    # leaves by the impulse; its force before the impact is whatever it is.
     for L in lay.phases[1:]:
-        ev = problem.event(L.index)
+        ev = lay.problem.event(L.index)
         if ev.impact is None:
             for c in ev.liftoffs:
-                V.set_bounds(lay.f_idx[L.start - 1][c], 0.0, 0.0)
+                lay.V.set_bounds(lay.f_idx[L.start - 1][c], 0.0, 0.0)
                 lay.zero_force_at_end.setdefault(L.index - 1, set()).add(c)
-    lay.lbx, lay.ubx = V.lb, V.ub
-
-    # the largest |effort| of the controlled joints (over W x 1 m), when an objective term asks for it
-    if any(t.kind == "peak_torque" and t.weight != 0 for t in problem.terms) and controlled:
-        lay.peak, _ = V.add("peak_torque", 1, 0.0, np.inf, x0=0.0)
-    return lay
