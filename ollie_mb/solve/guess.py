@@ -31,60 +31,70 @@ from ..transcription.layout import nominal_step
 def default_guess(nlp) -> np.ndarray:
     """An initial point ``x0`` for ``nlp`` (a :class:`~ollie_mb.transcription.formulation.HybridNLP`), from its
     problem alone (see the module docstring)."""
-    problem = nlp.problem
-    model = problem.model
-    nv = model.nv
-    names = list(model.joint_names)
-    jidx = {n: i for i, n in enumerate(names)}
-    heights = {n: p.height for n, p in problem.contacts.items()}
-    free_joints = [names[i] for i in nlp.free]
-    T = nlp.total_knots
+    Q = _positions(nlp, _waypoints(nlp))
+    # 2. project each knot onto its phase's contacts
+    for L in nlp.phases:
+        for k in range(L.start, L.start + L.knots):
+            Q[k] = _project(nlp, Q[k], L.contacts, {})
+    return _motion(nlp, Q)
 
+
+def _project(nlp, q, on_ground: list[str], keep: dict[str, float]):
+    """``q`` moved (by its free joints, those in ``keep`` held if possible) until the points ``on_ground``
+    are at their heights; ``q`` itself when no such configuration is found."""
+    model = nlp.problem.model
+    targets = {nlp.points[p]: nlp.problem.contacts[p].height for p in on_ground}
+    if not targets:
+        return q
+    free_joints = [model.joint_names[i] for i in nlp.free]
+    movable = [n for n in free_joints if n not in keep]
+    for free in (movable, free_joints):
+        try:
+            return solve_configuration(model, q, targets, free, fixed=keep if free is movable else None)
+        except ModelError:
+            continue
+    return q
+
+
+def _waypoints(nlp) -> dict[int, np.ndarray]:
+    """1. Waypoints ``{knot: q}``: the first knot within its bounds at the initial positions, each phase's
+    last knot at its hints on the contacts it ends with, the last knot at the final positions."""
+    problem = nlp.problem
+    nv, jidx = problem.model.nv, {n: i for i, n in enumerate(problem.model.joint_names)}
     q0 = np.zeros(nv)
-    lbx0 = nlp.lbx[nlp.q_idx[0]]
-    ubx0 = nlp.ubx[nlp.q_idx[0]]
+    lbx0, ubx0 = nlp.lbx[nlp.q_idx[0]], nlp.ubx[nlp.q_idx[0]]
     for j in range(nv):
         lo, hi = lbx0[j], ubx0[j]
         q0[j] = lo if lo == hi else (0.5 * (lo + hi) if np.isfinite(lo) and np.isfinite(hi) else np.clip(0.0, lo, hi))
     for n, val in problem.initial.position.items():
         q0[jidx[n]] = val
-
-    def project(q, on_ground: list[str], keep: dict[str, float]):
-        targets = {nlp.points[p]: heights[p] for p in on_ground}
-        if not targets:
-            return q
-        movable = [n for n in free_joints if n not in keep]
-        for free in (movable, free_joints):
-            try:
-                return solve_configuration(model, q, targets, free, fixed=keep if free is movable else None)
-            except ModelError:
-                continue
-        return q
-
-    # 1. waypoints per joint: {knot: value}
     way: dict[int, np.ndarray] = {0: q0}
     q = q0.copy()
     for L in nlp.phases[:-1]:
-        ph = problem.phases[L.index]
         impact = problem.event(L.index + 1).impact
         td = list(impact.landing) if impact is not None else []
-        hints = dict(ph.guess)
+        hints = dict(problem.phases[L.index].guess)
         q = q.copy()
         for n, val in hints.items():
             q[jidx[n]] = val
-        q = project(q, L.contacts + td, hints)
+        q = _project(nlp, q, L.contacts + td, hints)
         way[L.start + L.knots - 1] = q
     qf = q.copy()
     for n, val in problem.final.position.items():
         qf[jidx[n]] = val
-    qf = project(qf, nlp.phases[-1].contacts, dict(problem.final.position))
-    way[T - 1] = qf
+    way[nlp.total_knots - 1] = _project(nlp, qf, nlp.phases[-1].contacts, dict(problem.final.position))
+    return way
 
+
+def _positions(nlp, way: dict) -> np.ndarray:
+    """Every knot's positions, smooth through the waypoints; a knot constraint on a joint's position is a
+    waypoint of that joint only."""
+    problem, T = nlp.problem, nlp.total_knots
+    jidx = {n: i for i, n in enumerate(problem.model.joint_names)}
     knots = sorted(way)
-    Q = np.zeros((T, nv))
-    for j in range(nv):
+    Q = np.zeros((T, problem.model.nv))
+    for j in range(problem.model.nv):
         Q[:, j] = _smooth(np.arange(T), knots, [way[k][j] for k in knots])
-    # knot constraints on joint positions become waypoints of that joint only
     for c in problem.constraints:
         jn = c.quantity.joint
         if jn is not None and not c.quantity.derivative:
@@ -93,14 +103,14 @@ def default_guess(nlp) -> np.ndarray:
             ks = sorted(set(knots) | {k})
             vals = [target if kk == k else Q[kk, jidx[jn]] for kk in ks]
             Q[:, jidx[jn]] = _smooth(np.arange(T), ks, vals)
+    return Q
 
-    # 2. project each knot onto its phase's contacts
-    for L in nlp.phases:
-        for k in range(L.start, L.start + L.knots):
-            Q[k] = project(Q[k], L.contacts, {})
 
-    # 3. times, velocities, accelerations, forces
+def _motion(nlp, Q) -> np.ndarray:
+    """3. Per phase, the step (among candidates within its bounds) whose velocities, accelerations, forces and
+    efforts best satisfy the phase's dynamics along the positions ``Q``; the packed initial point."""
     sym = nlp.numeric_sym()  # at the start design, if any (the model's numbers are at it too)
+    T = nlp.total_knots
     h, Vel, Acc, forces = [], np.zeros_like(Q), np.zeros_like(Q), {p: np.zeros(T) for p in nlp.contact_points}
     efforts = np.zeros((T, len(nlp.forced)))
     for L in nlp.phases:
