@@ -3,7 +3,7 @@
     OMP_NUM_THREADS=1 taskset -c 0 python experiments/fine_start_variants.py MODES HEIGHTS [--tw 10] [--rows]
 
 ``MODES``: comma-separated, each a combination of
-``base`` (the shipped start, :func:`ollie_mb.solve.solver.warm_start_point`: ``q, v, a`` and the forces
+``base`` (the shipped start, :func:`ollie_mb.solve.guess.warm_start_point`: ``q, v, a`` and the forces
 linear in the phase's fraction, the free joints' accelerations by differencing the velocities, the
 impulses zero), ``imp`` (the coarse solution's impulses carried over), ``quad`` (``q, v`` by the rule's
 interpolant of the coarse knots), ``acoarse`` (every joint's acceleration linear from the coarse NLP's),

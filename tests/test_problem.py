@@ -21,7 +21,8 @@ from ollie_mb import problem as P
 from ollie_mb.errors import ScheduleError
 from nlp_compare import same_function
 from ollie_mb.schedule import load_schedule
-from ollie_mb.solve.solver import Solver, solve, warm_start_point
+from ollie_mb.solve.guess import warm_start_point
+from ollie_mb.solve.solver import Solver, solve
 from ollie_mb.trajectory import Trajectory
 from ollie_mb.transcription.formulation import build_nlp, transcribe
 

@@ -36,7 +36,7 @@ EXIT_VERIFY_FAILED = 3  # solved, but the independent re-simulation rejects the 
 
 
 def cmd_solve(args) -> int:
-    from ..solve.solver import check_ipopt_options
+    from ..solve.options import check_ipopt_options
     from ..trajectory import Trajectory
 
     from .clock import STARTED

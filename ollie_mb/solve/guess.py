@@ -21,11 +21,17 @@ lines, so that the accelerations the differences give are finite and smooth.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..errors import ModelError
 from ..model import solve_configuration
 from ..transcription.layout import nominal_step
+
+if TYPE_CHECKING:
+    from ..trajectory import Trajectory
+    from ..transcription.formulation import HybridNLP
 
 
 def default_guess(nlp) -> np.ndarray:
@@ -176,7 +182,9 @@ class _PhaseTerms:
     each evaluated once for all knots (one mapped call, not one call per knot and candidate step)."""
 
     def __init__(self, nlp, sym, L, Qp: np.ndarray):
-        from ..symbolic import mapped  # here: the symbolic module loads the compiled bridge
+        from ..symbolic import (
+            mapped,  # here: the symbolic module loads the compiled bridge
+        )
 
         self.nlp, self.L, self.Qp = nlp, L, Qp
         K, nv = Qp.shape
@@ -212,3 +220,51 @@ class _PhaseTerms:
                 rhs = rhs - J @ np.concatenate([lam, eff[i]])
             res += float(rhs @ rhs)
         return vel, acc, frc, eff, np.sqrt(res / K)
+
+
+def warm_start_point(nlp: HybridNLP, warm: Trajectory) -> np.ndarray:
+    """Resample ``warm`` onto ``nlp``'s knots, phase by phase (by fraction of the phase's duration)."""
+    T = nlp.total_knots
+    nv = len(warm.joints)
+    Q, V, A = np.zeros((T, nv)), np.zeros((T, nv)), np.zeros((T, nv))
+    forces = {p: np.zeros(T) for p in nlp.contact_points}
+    h = []
+    for L in nlp.phases:
+        if L.name not in warm.phase:
+            return default_guess(nlp)
+        sl = warm.phase_slice(L.name)
+        tw = warm.t[sl]
+        dur = tw[-1] - tw[0]
+        s_old = (tw - tw[0]) / dur if dur > 0 else np.linspace(0, 1, len(tw))
+        s_new = np.linspace(0, 1, L.knots)
+        for j in range(nv):
+            Q[L.start : L.start + L.knots, j] = np.interp(s_new, s_old, warm.q[sl, j])
+            V[L.start : L.start + L.knots, j] = np.interp(s_new, s_old, warm.v[sl, j])
+            A[L.start : L.start + L.knots, j] = np.interp(s_new, s_old, warm.a[sl, j])
+        for p in forces:
+            if p in warm.forces:
+                forces[p][L.start : L.start + L.knots] = np.interp(s_new, s_old, warm.forces[p][sl])
+        h.append(dur / (L.knots - 1) if dur > 0 else nlp.lbx[L.h_idx])
+    # free joints' accelerations are not in the CSV: recover them by differencing the velocities
+    for L, hv in zip(nlp.phases, h):
+        sl = slice(L.start, L.start + L.knots)
+        if hv > 0:
+            acc = np.gradient(V[sl], hv, axis=0)
+            A[sl][:, nlp.free] = acc[:, nlp.free]
+    design = None
+    if nlp.design_names:
+        wd = ((warm.info or {}).get("design") or {}).get("values") or {}
+        design = {n: float(wd.get(n, s)) for n, s in zip(nlp.design_names, nlp.sym.design.start)}
+    efforts = None
+    if nlp.forced:  # the force-controlled joints' efforts, interpolated as the states
+        names = list(nlp.problem.model.joint_names)
+        efforts = np.zeros((T, len(nlp.forced)))
+        for L in nlp.phases:
+            sl = warm.phase_slice(L.name)
+            tw = warm.t[sl]
+            s_old = (tw - tw[0]) / (tw[-1] - tw[0]) if tw[-1] > tw[0] else np.linspace(0, 1, len(tw))
+            for i, j in enumerate(nlp.forced):
+                if names[j] in warm.efforts:
+                    efforts[L.start:L.start + L.knots, i] = np.interp(np.linspace(0, 1, L.knots), s_old,
+                                                                     warm.efforts[names[j]][sl])
+    return nlp.pack(Q, V, A, forces, h, design=design, efforts=efforts)
