@@ -234,41 +234,55 @@ def fit_design(generate, names, lower, upper, start, source: str = "<model>", se
     """
     names = tuple(names)
     lo, hi, p0 = (np.asarray(a, float) for a in (lower, upper, start))
-    n = len(names)
     c = 0.5 * (lo + hi)
     s = np.where(hi > lo, 0.5 * (hi - lo), 1.0)
-    rng = np.random.default_rng(seed)
-
-    def sample(U):
-        rows = []
-        for u in U:
-            rows.append(model_quantities(generate(c + s * u)))
-        return np.array(rows)
-
     m0 = generate(p0)
     y0 = model_quantities(m0)
-    words = _quantity_names(m0)
-    # one-at-a-time points: which argument moves which quantity (for the error messages)
+
+    def sample(U):  # the quantities at scaled design points U (rows in [-1, 1]^n)
+        return np.array([model_quantities(generate(c + s * u)) for u in U])
+
+    U_all, Y_all, moved_by = _one_at_a_time(sample, names, (p0 - c) / s, y0)
+    if Y_all.shape[1] != y0.size:
+        raise ModelError(f"{source}: the model's structure changes with the design arguments")
+    coeffs, degrees, max_err = _fit(sample, U_all, Y_all, y0, names, _quantity_names(m0), moved_by,
+                                    np.random.default_rng(seed), source, max_degree)
+    p = ca.SX.sym("p", len(names))
+    flat = ca.vertcat(*_polynomials(coeffs, y0, (p - c) / s))
+    nj, nf = m0.njoints, len(m0.frames)
+    J = ca.reshape(flat[: 12 * nj], 12, nj)
+    inertia = ca.reshape(flat[12 * nj : 22 * nj], 10, nj)
+    F = ca.reshape(flat[22 * nj :], 12, nf)
+    fn = ca.Function("design", [p], [J, inertia, F], ["p"], ["joints", "inertias", "frames"], {"cse": True})
+    return DesignMap(names, lo, hi, p0, fn, degrees, max_err)
+
+
+def _one_at_a_time(sample, names, u0, y0):
+    """The start (scaled ``u0``) and each argument at either end of its range, the others at the start:
+    ``(U, Y, moved_by)``, ``moved_by[k]`` the arguments that move quantity ``k`` (for the error messages)."""
+    n = len(names)
     U_oat, moved_by = [], [set() for _ in y0]
     for i in range(n):
         for side in (-1.0, 1.0):
-            u = (p0 - c) / s
+            u = u0.copy()
             u[i] = side
             U_oat.append(u)
     Y_oat = sample(U_oat) if n else np.zeros((0, len(y0)))
-    for r, u in enumerate(U_oat):
+    for r in range(len(U_oat)):
         for k in np.nonzero(Y_oat[r] != y0)[0]:
             moved_by[k].add(names[r // 2])
-    U_all = np.vstack([((p0 - c) / s)[None, :], np.array(U_oat).reshape(-1, n)])
-    Y_all = np.vstack([y0[None, :], Y_oat])
-    if Y_all.shape[1] != y0.size:
-        raise ModelError(f"{source}: the model's structure changes with the design arguments")
+    return (np.vstack([u0[None, :], np.array(U_oat).reshape(-1, n)]), np.vstack([y0[None, :], Y_oat]), moved_by)
+
+
+def _fit(sample, U_all, Y_all, y0, names, words, moved_by, rng, source: str, max_degree: int):
+    """Each varying quantity's polynomial of the lowest degree that reproduces fresh random points to
+    :data:`REL_TOL`: ``(coeffs {k: (exponents, coefficients)}, degrees {quantity name: degree}, max error)``."""
+    n = len(names)
     varying = [k for k in range(len(y0)) if np.any(Y_all[:, k] != y0[k])]
     noise_floor = 1e-6 * float(np.max(np.abs(Y_all))) if Y_all.size else 0.0
     coeffs: dict[int, tuple[list, np.ndarray]] = {}
     degrees: dict[str, int] = {}
-    pending = list(varying)
-    max_err = 0.0
+    pending, max_err = list(varying), 0.0
     for deg in range(1, max_degree + 1):
         if not pending:
             break
@@ -312,9 +326,11 @@ def fit_design(generate, names, lower, upper, start, source: str = "<model>", se
                 f"degree <= {max_degree} represents exactly (relative error {err:.2g} > {REL_TOL:g}); "
                 f"design variables must enter the model's numbers polynomially (lengths, masses, inertias)"
             )
+    return coeffs, degrees, max_err
 
-    p = ca.SX.sym("p", n)
-    u = (p - c) / s
+
+def _polynomials(coeffs: dict, y0, u) -> list:
+    """Each quantity as a CasADi expression of the scaled design ``u``: its polynomial, or its constant."""
     out = []
     for k in range(len(y0)):
         if k not in coeffs:
@@ -329,13 +345,7 @@ def fit_design(generate, names, lower, upper, start, source: str = "<model>", se
                     term = term * u[i] ** ei if ei > 1 else term * u[i]
             expr = expr + term
         out.append(expr)
-    nj, nf = m0.njoints, len(m0.frames)
-    flat = ca.vertcat(*out)
-    J = ca.reshape(flat[: 12 * nj], 12, nj)
-    inertia = ca.reshape(flat[12 * nj : 22 * nj], 10, nj)
-    F = ca.reshape(flat[22 * nj :], 12, nf)
-    fn = ca.Function("design", [p], [J, inertia, F], ["p"], ["joints", "inertias", "frames"], {"cse": True})
-    return DesignMap(names, lo, hi, p0, fn, degrees, max_err)
+    return out
 
 
 # ---------------------------------------------------------------------------
