@@ -513,107 +513,11 @@ class HybridProblem:
 
     # --- checks ------------------------------------------------------------
     def problems(self) -> list[str]:
-        """What makes the problem inconsistent (names that do not exist, events that do not match)."""
-        out = []
-        names = [p.name for p in self.phases]
-        if not self.phases:
-            out.append("expected at least one phase")
-        if len(set(names)) != len(names):
-            out.append(f"phase names must be unique; found {', '.join(names)}")
-        for ph in self.phases:
-            for c in ph.contacts + (ph.clearance or ()):
-                if c not in self.contacts:
-                    out.append(f"phase '{ph.name}': no contact '{c}'; contacts: {', '.join(self.contacts) or 'none'}")
-            if ph.knots < 2:
-                out.append(f"phase '{ph.name}': expected at least 2 knots; found {ph.knots}")
-            for n, (lo, hi) in ph.position.items():
-                if n not in self.model.joint_names:
-                    out.append(f"phase '{ph.name}': position.{n}: the model has no joint '{n}'")
-                elif not lo <= hi:
-                    out.append(f"phase '{ph.name}': position.{n}: expected [lower, upper]; found [{lo:g}, {hi:g}]")
-            for c, fr in ph.friction.items():
-                where = f"phase '{ph.name}': friction.{c}"
-                if c not in ph.contacts:
-                    out.append(f"{where}: '{c}' is not an active contact of the phase ({', '.join(ph.contacts) or 'none'})")
-                    continue
-                if self.contacts[c].mu is None:
-                    out.append(f"{where}: {fr.law} needs the contact's friction coefficient; give contact '{c}' a mu")
-                if fr.direction is not None:
-                    n = self.contacts[c].normal
-                    d = fr.direction
-                    along = sum(a * b for a, b in zip(n, d))
-                    if math.sqrt(max(sum(x * x for x in d) - along * along, 0.0)) < 1e-9 * math.sqrt(sum(x * x for x in d)):
-                        out.append(f"{where}: direction {list(d)} is along the surface's normal; expected a direction "
-                                   f"along the surface")
-                if self.rule != "trapezoidal" or self.contact_projection:
-                    out.append(f"{where}: friction is transcribed for the trapezoidal rule without contact_projection "
-                               f"(found rule {self.rule}" + (", contact_projection" if self.contact_projection else "")
-                               + "); expected rule trapezoidal")
-        for ev in self.events:
-            imp = ev.impact
-            if imp is not None and imp.friction is not None and imp.friction.law != "frictionless":
-                where = f"event into '{ev.phase}': friction"
-                if imp.law != "newton":
-                    out.append(f"{where}: friction at an impact is transcribed for law 'newton' (found '{imp.law}')")
-                if imp.touchdown in self.contacts and self.contacts[imp.touchdown].mu is None:
-                    out.append(f"{where}: {imp.friction.law} needs the contact's friction coefficient; give contact "
-                               f"'{imp.touchdown}' a mu")
-                if self.rule != "trapezoidal" or self.contact_projection:
-                    out.append(f"{where}: friction is transcribed for the trapezoidal rule without contact_projection")
-        plain = (all(c.vertical for c in self.contacts.values()) and not any(ph.friction for ph in self.phases)
-                 and not any(ev.impact is not None and ev.impact.friction is not None
-                             and ev.impact.friction.law != "frictionless" for ev in self.events))
-        if not plain and any(t.kind == "torque" and t.weight != 0 for t in self.terms):
-            out.append("objective: the torque term is transcribed for frictionless contacts on horizontal ground; "
-                       "expected the effort term (accelerations) where a contact has friction or a tilted surface")
-        if self.force_controlled_joints and self.rule == "hermite_simpson":
-            out.append(f"joints {', '.join(self.force_controlled_joints)}: control effort is transcribed for the "
-                       f"trapezoidal and euler rules; expected rule trapezoidal (found hermite_simpson)")
-        if self.rule == "hermite_simpson":
-            tilted = [n for n, c in self.contacts.items() if not c.vertical]
-            if tilted:
-                out.append(f"contacts {', '.join(tilted)}: a surface whose normal is not +z is transcribed for the "
-                           f"trapezoidal and euler rules; expected rule trapezoidal (found hermite_simpson)")
-        for ev in self.events:
-            if ev.phase not in names:
-                out.append(f"event: no phase '{ev.phase}'; phases: {', '.join(names)}")
-            elif names.index(ev.phase) == 0:
-                out.append(f"event: the first phase '{ev.phase}' has no transition into it")
-            pts = ev.liftoffs + (ev.impact.landing if ev.impact else ())
-            for c in pts:
-                if c not in self.contacts:
-                    out.append(f"event into '{ev.phase}': no contact '{c}'")
-        if len({ev.phase for ev in self.events}) != len(self.events):
-            out.append("at most one event per phase")
-        for i in range(1, len(self.phases)):  # a contact that starts with a phase lands at its impact
-            new = [c for c in self.phases[i].contacts if c not in self.phases[i - 1].contacts]
-            impact = self.event(i).impact
-            landing = impact.landing if impact is not None else ()
-            for c in new:
-                if c not in landing:
-                    out.append(f"phase '{self.phases[i].name}': contact '{c}' is not in contact in the phase before and "
-                               f"does not land at its impact; expected it as the touchdown or among its together points")
-        for al in self.actuator_limits:
-            actuated = self.controlled_joints + self.force_controlled_joints
-            for n in al.joints:
-                if n not in actuated:
-                    out.append(f"actuator limit '{al.name}': joint '{n}' has no actuator (its effort is zero); "
-                               f"expected a joint with control: acceleration or effort; actuated: "
-                               f"{', '.join(actuated) or 'none'}")
-            for pn in al.phases:
-                if pn not in names:
-                    out.append(f"actuator limit '{al.name}': no phase '{pn}'; phases: {', '.join(names)}")
-        for ev in self.events:  # an effort-limited joint cannot give an unbounded impulse
-            if ev.impact is None:
-                continue
-            for n in self.controlled_joints:
-                js, (act, _) = self.joints[n], ev.impact.actuator(n)
-                limited = js.effort is not None or js.torque_speed is not None
-                if limited and act.law == "hold" and (act.duration is None or ev.impact.law == "guard"):
-                    out.append(f"event into '{ev.phase}': joint '{n}' is effort-limited, so it cannot hold through "
-                               f"the impact by an unbounded impulse; expected ImpactActuator('free') or "
-                               f"ImpactActuator('hold', duration=S) under law 'newton'")
-        return out
+        """What makes the problem inconsistent (names that do not exist, events that do not match, laws
+        transcribed only for some rules), one line each (:mod:`ollie_mb.problem_checks`)."""
+        from .problem_checks import consistency
+
+        return consistency(self)
 
     # --- reading it ----------------------------------------------------------
     @property
