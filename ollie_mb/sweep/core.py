@@ -163,10 +163,6 @@ def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, j
     a 2-D sweep (default: all).  Returns a :class:`SweepResult`; raises
     :class:`InputError` for bad input before anything is solved.
     """
-    from ..trajectory import atomic_write
-    from .executors import make_executor
-    from .figures import figures
-
     t_start = time.perf_counter()
     sets = dict(sets or {})
     jobs = int(jobs or os.cpu_count() or 1)
@@ -187,32 +183,51 @@ def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, j
         warm = warm_by_default(sch0)
     plot_joints = _plot_joints(sch0, plot_joints)
     maps = _check_maps(sch0, maps)
-    summary = out / SUMMARY_NAME
     say = log or (lambda text: None)
-    name = ",".join(params)
+    if reuse:
+        _reuse(items, solver, retry_failed)
+    n_reused = sum(it.state == "done" for it in items)
+    todo = [it for it in items if it.state == "pending"]
+    where, figs, page = _run(items, todo, out, early, scheduler, jobs, say, progress, n_reused, params, warm,
+                             schedule_path, sets, solver, sch0, plot_joints, maps, zipped, html)
+    rows = [it.row for it in items]
+    return SweepResult(",".join(params), rows, out, out / SUMMARY_NAME, figs, page, time.perf_counter() - t_start,
+                       params, where, len(todo))
 
+
+def _reuse(items, solver, retry_failed: bool) -> None:
+    """Mark done the points whose folder already holds a result of the same problem (a failed one only
+    without ``retry_failed``)."""
     for it in items:
-        info = reusable(it.folder, it.schedule, solver) if reuse else None
+        info = reusable(it.folder, it.schedule, solver)
         if info is not None and (info.get("success") or not retry_failed):
             it.row = summary_row(info, it.folder, reused=True, point=it.point)
             it.success, it.state = bool(info.get("success")), "done"
 
+
+def _run(items, todo, out: Path, early, scheduler, jobs: int, say, progress, n_reused: int, params, warm: bool,
+         schedule_path, sets, solver, sch0, plot_joints, maps, zipped: bool, html: bool):
+    """Solve the pending points (``todo``) on the executor, then write the summary, the figures and the page:
+    ``(where the points were solved, figures, page)``.  The executor is connected before ``out`` is made (an
+    unreachable scheduler is bad input and leaves no folder behind) and closed before this returns."""
+    from ..trajectory import atomic_write
+    from .executors import make_executor
+    from .figures import figures
+
+    summary = out / SUMMARY_NAME
+
     def write_summary():
         atomic_write(summary, summary_csv([it.row for it in items if it.row is not None]))
 
-    n_reused = sum(it.state == "done" for it in items)
-    todo = [it for it in items if it.state == "pending"]
-    # connect first: an unreachable scheduler is bad input, and leaves no folder behind
     if early is not None:
         ex = early.result() if todo else _discard(early)
     else:
         ex = make_executor(scheduler, min(jobs, len(todo)), say) if todo else None
     out.mkdir(parents=True, exist_ok=True)
-    bar = _progress(len(items), n_reused, name, progress)
+    bar = _progress(len(items), n_reused, ",".join(params), progress)
     if n_reused:
         say(f"reusing {n_reused} of {len(items)} solved point(s) in {out}/")
-    where = ""
-    closing = None
+    where, closing, page = "", None, None
     if ex is not None:
         anchor = _base_values(schedule_path, sets, params)
         where = _solve_all(items, ex, warm, bar, say, write_summary, anchor, solver, sch0)
@@ -224,15 +239,12 @@ def run_sweep(schedule_path, param, values: list, sets: dict | None = None, *, j
             bar.close()
         write_summary()
         figs = figures(items, params, plot_joints, out, sch0, maps, zipped)
-        page = None
         if html:
             page = _html(items, out, say)
     finally:
         if closing is not None:
             closing.join()
-    rows = [it.row for it in items]
-    return SweepResult(name, rows, out, summary, figs, page, time.perf_counter() - t_start, params, where,
-                       len(todo))
+    return where, figs, page
 
 
 def _start_local_cluster(scheduler, jobs: int, value_lists, zipped: bool, log):
