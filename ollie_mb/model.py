@@ -146,6 +146,14 @@ def _format_arg(value) -> str:
     return str(value)
 
 
+def argument_problems(args: dict, declared: dict) -> tuple[str, str | None]:
+    """``(the names of args the model does not declare, each with a did-you-mean hint; the first argument whose
+    value is not a finite number or a word)``: empty and None when the arguments are fine."""
+    unknown = ", ".join(f"'{k}'{did_you_mean(k, declared)}" for k in args if k not in declared)
+    bad = next((k for k, v in args.items() if not isinstance(v, (int, float, str, bool)) or non_finite(v)), None)
+    return unknown, bad
+
+
 def compile_xacro(path: Path, args: dict | None = None) -> str:
     """Compile a xacro file to URDF text with argument overrides.
 
@@ -157,16 +165,12 @@ def compile_xacro(path: Path, args: dict | None = None) -> str:
     path = Path(path)
     declared = xacro_arguments(path)
     args = dict(args or {})
-    unknown = [k for k in args if k not in declared]
+    unknown, bad = argument_problems(args, declared)
     if unknown:
-        raise ModelError(
-            f"{path}: xacro argument(s) not declared by the model: "
-            + ", ".join(f"'{k}'{did_you_mean(k, declared)}" for k in unknown)
-            + f"; declared: {', '.join(declared) or 'none'}"
-        )
-    for k, v in args.items():
-        if not isinstance(v, (int, float, str, bool)) or non_finite(v):
-            raise ModelError(f"{path}: xacro argument {k}: expected a finite number (or a word); found {v!r}")
+        raise ModelError(f"{path}: xacro argument(s) not declared by the model: {unknown}; declared: "
+                         f"{', '.join(declared) or 'none'}")
+    if bad is not None:
+        raise ModelError(f"{path}: xacro argument {bad}: expected a finite number (or a word); found {args[bad]!r}")
     try:
         subargs = {k: _format_arg(v) for k, v in args.items()}
         text = path.read_text(encoding="utf-8")
@@ -299,50 +303,32 @@ class Model:
         pin.framesForwardKinematics(m, data, np.asarray(q, float))
         return data.oMf[m.getFrameId(frame)].translation.copy()
 
-    def bodies(self) -> list[dict]:
-        """Links with their mass (kg), CoM (m, link frame) and inertia (kg m^2), via yourdfpy."""
+    def _yourdfpy(self):
+        """The URDF read by yourdfpy (no meshes, no scene graph), for the tables of links and joints."""
         import logging
 
         import yourdfpy
 
         logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
-        urdf = yourdfpy.URDF.load(io.BytesIO(self.urdf.encode()), load_meshes=False, build_scene_graph=False)
-        out = []
-        for link in urdf.robot.links:
-            inert = link.inertial
-            out.append(
-                {
-                    "name": link.name,
-                    "mass": float(inert.mass) if inert is not None and inert.mass is not None else 0.0,
-                    "com": (list(map(float, inert.origin[:3, 3])) if inert is not None and inert.origin is not None else [0.0, 0.0, 0.0]),
-                    "inertia": (np.asarray(inert.inertia).tolist() if inert is not None and inert.inertia is not None else None),
-                    "visuals": len(link.visuals),
-                }
-            )
-        return out
+        return yourdfpy.URDF.load(io.BytesIO(self.urdf.encode()), load_meshes=False, build_scene_graph=False)
+
+    def bodies(self) -> list[dict]:
+        """Links with their mass (kg), CoM (m, link frame) and inertia (kg m^2), via yourdfpy."""
+        def row(link):
+            i = link.inertial
+            has = (lambda name: i is not None and getattr(i, name) is not None)
+            return {"name": link.name, "mass": float(i.mass) if has("mass") else 0.0,
+                    "com": list(map(float, i.origin[:3, 3])) if has("origin") else [0.0, 0.0, 0.0],
+                    "inertia": np.asarray(i.inertia).tolist() if has("inertia") else None, "visuals": len(link.visuals)}
+
+        return [row(link) for link in self._yourdfpy().robot.links]
 
     def joints(self) -> list[dict]:
         """Joints with type, parent, child, axis and limits, via yourdfpy."""
-        import logging
-
-        import yourdfpy
-
-        logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
-        urdf = yourdfpy.URDF.load(io.BytesIO(self.urdf.encode()), load_meshes=False, build_scene_graph=False)
-        out = []
-        for j in urdf.robot.joints:
-            lim = j.limit
-            out.append(
-                {
-                    "name": j.name,
-                    "type": j.type,
-                    "parent": j.parent,
-                    "child": j.child,
-                    "axis": None if j.axis is None else list(map(float, j.axis)),
-                    "limits": None if lim is None or lim.lower is None else [float(lim.lower), float(lim.upper)],
-                }
-            )
-        return out
+        return [{"name": j.name, "type": j.type, "parent": j.parent, "child": j.child,
+                 "axis": None if j.axis is None else list(map(float, j.axis)),
+                 "limits": None if j.limit is None or j.limit.lower is None else [float(j.limit.lower), float(j.limit.upper)]}
+                for j in self._yourdfpy().robot.joints]
 
 
 def _parse_value(text: str):

@@ -337,18 +337,26 @@ def _read_tangential(path: Path, knots: int) -> dict:
     return {p: np.stack(cols, axis=1) for p, cols in out.items()}
 
 
+def _read_text(path: Path, kind: str, missing: str) -> str:
+    """The UTF-8 text of ``path``; an InputError naming it when it is missing (``missing`` says what was
+    expected), binary, a folder or unreadable."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: missing ({missing})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: expected {kind} text, found binary data") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: expected a file, found a folder") from None
+    except OSError as exc:
+        raise InputError(f"{path}: unreadable: {exc.strerror or exc}") from None
+
+
 def _read_info(json_path: Path) -> dict:
     """``solution.json`` as a dict, its nested records checked for type."""
+    text = _read_text(json_path, "JSON", "not a trajectory folder, or an incomplete one?")
     try:
-        info = json.loads(json_path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{json_path}: missing (not a trajectory folder, or an incomplete one?)") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{json_path}: expected JSON text, found binary data") from None
-    except IsADirectoryError:
-        raise InputError(f"{json_path}: expected a file, found a folder") from None
-    except OSError as exc:
-        raise InputError(f"{json_path}: unreadable: {exc.strerror or exc}") from None
+        info = json.loads(text)
     except (ValueError, RecursionError) as exc:
         raise InputError(f"{json_path}: not valid JSON: {str(exc)[:200]}") from None
     if not isinstance(info, dict):
@@ -369,14 +377,7 @@ def _read_info(json_path: Path) -> dict:
 
 def _read_table(path: Path, layout: str) -> tuple[list[str], list[list[str]]]:
     """Header and rows of a CSV file; every row as long as the header."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{path}: missing (expected a CSV file {layout})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: expected CSV text, found binary data") from None
-    except OSError as exc:
-        raise InputError(f"{path}: unreadable: {exc.strerror or exc}") from None
+    text = _read_text(path, "CSV", f"expected a CSV file {layout}")
     try:
         rows = list(csv.reader(io.StringIO(text)))
     except csv.Error as exc:

@@ -54,6 +54,17 @@ def check_file_writable(path: Path, option: str) -> None:
         raise InputError(f"{option} {path}: the folder {folder} cannot be written ({exc.strerror or exc})") from None
 
 
+def write_file(path: Path, text: str, failure: str) -> None:
+    """Write ``text`` to ``path`` atomically (:func:`~ollie_mb.trajectory.atomic_write`); an OSError as the
+    InputError ``failure: why``."""
+    from ..trajectory import atomic_write
+
+    try:
+        atomic_write(path, text)
+    except OSError as exc:
+        raise InputError(f"{failure}: {exc.strerror or exc}") from None
+
+
 @contextlib.contextmanager
 def _signal_handlers(make):
     """Within: SIGTERM handled by ``make(143, "terminated")`` and Ctrl-C by ``make(130, "interrupted")``

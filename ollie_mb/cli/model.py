@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import SIGNAL_AND_BUG_EXITS, check_file_writable, defaults_text, parse_overrides
+from .common import SIGNAL_AND_BUG_EXITS, check_file_writable, defaults_text, parse_overrides, write_file
 
 
 def add_command(subparsers, argv: list[str] | None = None) -> None:
@@ -35,7 +35,6 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
 def cmd_model(args) -> int:
     from ..model import compile_xacro, is_xacro, load_model
     from ..resources import default_model, default_model_output
-    from ..trajectory import atomic_write
 
     src = Path(args.source) if args.source else default_model()
     if not src.is_file():
@@ -60,10 +59,7 @@ def cmd_model(args) -> int:
         except OSError as exc:
             raise InputError(f"{out.parent}: cannot create the folder for the URDF: {exc.strerror or exc}") from None
     check_file_writable(out, "--out")
-    try:
-        atomic_write(out, text)
-    except OSError as exc:
-        raise InputError(f"{out}: cannot write the URDF: {exc.strerror or exc}") from None
+    write_file(out, text, f"{out}: cannot write the URDF")
     print(f"wrote {out.resolve()}")
     return 0
 

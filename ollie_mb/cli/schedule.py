@@ -13,6 +13,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import InputError
+from .common import write_file
 
 
 def shipped_schedules() -> dict[str, Path]:
@@ -43,7 +44,6 @@ def describe(path: Path, width: int = 100) -> str:
 
 def cmd_schedule(args) -> int:
     from ..errors import did_you_mean
-    from ..trajectory import atomic_write
 
     ships = shipped_schedules()
     if args.list:
@@ -65,10 +65,7 @@ def cmd_schedule(args) -> int:
             raise InputError(f"--copy {dst}: the file exists; expected a new file name (nothing is overwritten)")
         if not dst.parent.is_dir():
             raise InputError(f"--copy {dst}: the folder {dst.parent} does not exist (create it first)")
-        try:
-            atomic_write(dst, text)
-        except OSError as exc:
-            raise InputError(f"--copy {dst}: cannot write: {exc.strerror or exc}") from None
+        write_file(dst, text, f"--copy {dst}: cannot write")
         print(f"wrote {dst.resolve()} (a copy of {src}); solve it with: ollie-mb solve --schedule {dst}")
         return 0
     print(text, end="" if text.endswith("\n") else "\n")

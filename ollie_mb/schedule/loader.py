@@ -276,17 +276,16 @@ def _model_args(path: Path, model_raw: dict, model_file: Path, declared: dict, n
             if str(v) != str(default):
                 changed[k] = {"value": v, "default": default}
             model_args[k] = v
-    bad_args = [k for k in model_args if k not in declared]
-    if bad_args:
-        raise ScheduleError(
-            f"{path}: model.args: the model {model_file.name} declares no xacro argument "
-            + ", ".join(f"'{k}'{did_you_mean(k, declared)}" for k in bad_args)
-            + f"; it declares: {', '.join(declared) or 'none'}"
-        )
-    for k, v in model_args.items():
-        if non_finite(v) or not isinstance(v, (int, float, str, bool)):
-            via = " (from --set)" if k in overrides else ""
-            raise ScheduleError(f"{path}: model.args.{k}: expected a finite number (or a word){via}; found {shorten(v)}")
+    from ..model import argument_problems
+
+    unknown, bad = argument_problems(model_args, declared)
+    if unknown:
+        raise ScheduleError(f"{path}: model.args: the model {model_file.name} declares no xacro argument {unknown}; "
+                            f"it declares: {', '.join(declared) or 'none'}")
+    if bad is not None:
+        via = " (from --set)" if bad in overrides else ""
+        raise ScheduleError(f"{path}: model.args.{bad}: expected a finite number (or a word){via}; found "
+                            f"{shorten(model_args[bad])}")
     return model_args
 
 

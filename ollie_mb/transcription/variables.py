@@ -22,12 +22,26 @@ def _column(value, n: int) -> np.ndarray:
 
 
 @dataclass
-class VariableSet:
+class _Bounded:
+    """Blocks of rows (variables or constraints) with lower and upper bounds, stacked in the order added."""
+
+    _lb: list = field(default_factory=list)
+    _ub: list = field(default_factory=list)
+
+    @property
+    def lb(self) -> np.ndarray:
+        return np.concatenate(self._lb) if self._lb else np.zeros(0)
+
+    @property
+    def ub(self) -> np.ndarray:
+        return np.concatenate(self._ub) if self._ub else np.zeros(0)
+
+
+@dataclass
+class VariableSet(_Bounded):
     """Blocks of decision variables, stacked in the order they are added."""
 
     _syms: list = field(default_factory=list)
-    _lb: list = field(default_factory=list)
-    _ub: list = field(default_factory=list)
     _x0: list = field(default_factory=list)
     _labels: list = field(default_factory=list)
     size: int = 0
@@ -59,14 +73,6 @@ class VariableSet:
         return ca.vertcat(*self._syms)
 
     @property
-    def lb(self) -> np.ndarray:
-        return np.concatenate(self._lb) if self._lb else np.zeros(0)
-
-    @property
-    def ub(self) -> np.ndarray:
-        return np.concatenate(self._ub) if self._ub else np.zeros(0)
-
-    @property
     def x0(self) -> np.ndarray:
         return np.concatenate(self._x0) if self._x0 else np.zeros(0)
 
@@ -76,12 +82,10 @@ class VariableSet:
 
 
 @dataclass
-class ConstraintSet:
+class ConstraintSet(_Bounded):
     """Rows ``lb <= g(x) <= ub``, each with a label in words."""
 
     _exprs: list = field(default_factory=list)
-    _lb: list = field(default_factory=list)
-    _ub: list = field(default_factory=list)
     labels: list = field(default_factory=list)
 
     def add(self, expr, label: str | list[str], lb=0.0, ub=0.0) -> None:
@@ -124,11 +128,3 @@ class ConstraintSet:
         from .assembly import Assembly
 
         return Assembly(x, f, self._exprs)
-
-    @property
-    def lb(self) -> np.ndarray:
-        return np.concatenate(self._lb) if self._lb else np.zeros(0)
-
-    @property
-    def ub(self) -> np.ndarray:
-        return np.concatenate(self._ub) if self._ub else np.zeros(0)
