@@ -13,7 +13,9 @@ The schema is enforced by pydantic; every problem is reported with the file, the
 path of the field (``phases[2].contacts[0]``), what was expected and what was
 found.  References (frames, joints, points) are checked against the model.
 
-- :mod:`.spec`: the schema (pydantic models, discriminated unions);
+- :mod:`.spec`: the schema of the problem's sections (pydantic models, discriminated unions), on
+  :mod:`.base` (a finite number, a range, the strict base model);
+- :mod:`.method`: the schema of the method's sections (``transcription:``, ``solver:``, ``tracking:``);
 - :mod:`.expressions`: ``${...}`` expressions and ``--set`` overrides;
 - :mod:`.loader`: :func:`load_schedule` and :class:`Schedule`;
 - :mod:`.messages`: pydantic's errors in words;
@@ -28,9 +30,11 @@ from .references import (  # noqa: F401
     RequestRefused, check_references, check_requirements, duplicate_problems, impact_actuator_problems,
     resolve_knot, torque_limited,
 )
+from .base import Number, Range  # noqa: F401
+from .method import Solver, Tracking, Transcription  # noqa: F401
 from .spec import (  # noqa: F401
     DEFAULT_ACTUATOR, MAX_KNOTS, Boundary, DesignConstraint, DesignVar, ImpactActuator, JointSpec, KnotConstraint,
-    KnotRef, Liftoff, ModelRef, Number, Phase, PhaseKnot, Point, Quantity, Range, ReportItem, Requirement,
-    ScheduleSpec, Solver, Term, TorqueSpeed, Tracking, Transcription, Touchdown,
+    KnotRef, Liftoff, ModelRef, Phase, PhaseKnot, Point, Quantity, ReportItem, Requirement, ScheduleSpec, Term,
+    TorqueSpeed, Touchdown,
 )
 from .to_problem import to_problem  # noqa: F401

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
-
 import hashlib
 import math
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,10 +15,10 @@ import yaml
 from pydantic import ValidationError
 
 from ..errors import InputError, ScheduleError, did_you_mean
-from ..resources import default_schedule
 from ..finite import non_finite
+from ..resources import default_schedule
 from .expressions import RESERVED_NAMES, substitute_names
-from .messages import shorten, validation_problems, field_path
+from .messages import field_path, shorten, validation_problems
 from .references import check_references, check_requirements
 from .spec import DesignVar, ScheduleSpec
 
@@ -160,7 +159,8 @@ def _load_schedule(path: Path, overrides: dict) -> Schedule:
 
 def _read_yaml(path: Path) -> tuple[bytes, dict]:
     """The file's bytes and its YAML: a mapping of field names (text) at the top level."""
-    from ..safe_yaml import YAMLInputError, load as load_yaml
+    from ..safe_yaml import YAMLInputError
+    from ..safe_yaml import load as load_yaml
 
     try:
         raw_bytes = path.read_bytes()

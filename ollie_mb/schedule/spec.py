@@ -10,14 +10,23 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    Discriminator,
+    Field,
+    Tag,
+    field_validator,
+    model_validator,
+)
 
-from ..schedule_report import Alias, Figure  # the figures/aliases sections (schedule_report.py)
+from ..schedule_report import (  # the figures/aliases sections (schedule_report.py)
+    Alias,
+    Figure,
+)
+from .base import Number, Range, Strict
+from .method import Solver, Tracking, Transcription
 
-
-Number = Annotated[float, Field(allow_inf_nan=False)]
 MAX_KNOTS = 100_000  # knots per phase: a bound against a typo's endless build (5 phases x 100 knots is the ollie)
-Range = tuple[Number, Number]
 
 
 KNOT_WORDS = ("start", "middle", "end")
@@ -64,9 +73,6 @@ def _index_tag(value) -> str | None:
     return None
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
 
 def _check_range(v: Range | None) -> Range | None:
     if v is not None and v[0] > v[1]:
@@ -74,14 +80,14 @@ def _check_range(v: Range | None) -> Range | None:
     return v
 
 
-class ModelRef(_Strict):
+class ModelRef(Strict):
     """The model file (``.urdf`` or ``.urdf.xacro``) and its xacro argument values."""
 
     path: str
     args: dict[str, Union[Number, str]] = {}
 
 
-class JointSpec(_Strict):
+class JointSpec(Strict):
     """Bounds of one joint; ``control: acceleration`` makes it motion-controlled, ``control: effort``
     force-controlled (its effort is the control, bounded by ``effort``; it never gives an impulse).
 
@@ -110,7 +116,7 @@ class JointSpec(_Strict):
         return self
 
 
-class TorqueSpeed(_Strict):
+class TorqueSpeed(Strict):
     """Motor line ``|effort| <= stall * (1 - |velocity| / free_speed)`` (N m, rad/s)."""
 
     stall: Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -120,7 +126,7 @@ class TorqueSpeed(_Strict):
 JointSpec.model_rebuild()
 
 
-class ActuatorLimitSpec(_Strict):
+class ActuatorLimitSpec(Strict):
     """Limits on motion-controlled joints taken together (a muscle group, a drive): ``effort``, the sum of
     their efforts (N or N m); ``rate``, its rate of change (N/s or N m/s); ``power``, the sum of effort x joint
     velocity (W); at the knots of ``phases`` (default: every phase)."""
@@ -135,7 +141,7 @@ class ActuatorLimitSpec(_Strict):
     _ranges = field_validator("effort", "rate", "power")(_check_range)
 
 
-class Point(_Strict):
+class Point(Strict):
     """A named model frame and the surface it touches: the plane ``normal . p = height`` (world frame; the
     default normal [0, 0, 1] makes ``height`` the ground's z, m); ``mu``, the friction coefficient between the
     point and the surface (needed for a phase's friction: stick or slide); ``facets``, the faces of the
@@ -165,7 +171,7 @@ class Point(_Strict):
         return v
 
 
-class Slide(_Strict):
+class Slide(Strict):
     """A contact sliding along ``slide`` (a world vector, projected onto the surface), its tangential force on
     the friction cone's edge against it."""
 
@@ -179,7 +185,7 @@ class Slide(_Strict):
         return v
 
 
-class ImpactActuator(_Strict):
+class ImpactActuator(Strict):
     """What a motion-controlled joint's actuator does during an impact (which takes no time).
 
     ``law: hold`` — the joint is locked: its velocity is continuous through the
@@ -206,7 +212,7 @@ ActuatorRef = Annotated[
 DEFAULT_ACTUATOR = ImpactActuator(law="hold")  # a joint without an effort limit that a touchdown does not name
 
 
-class Touchdown(_Strict):
+class Touchdown(Strict):
     """A point reaches the ground at the start of a phase, with an impact.
 
     ``law: newton`` — Newton's restitution at the point: its normal velocity after
@@ -249,7 +255,7 @@ class Touchdown(_Strict):
         return self
 
 
-class Liftoff(_Strict):
+class Liftoff(Strict):
     """A contact of the previous phase leaves the ground: its force is 0 at the phase's last knot."""
 
     liftoff: str
@@ -259,7 +265,7 @@ Event = Annotated[Union[Annotated[Touchdown, Tag("touchdown")], Annotated[Liftof
                   Discriminator(_event_tag)]
 
 
-class Phase(_Strict):
+class Phase(Strict):
     """One contact mode: the active contacts, the knots, the time-step bounds (s)."""
 
     name: str
@@ -290,7 +296,7 @@ class Phase(_Strict):
         return v
 
 
-class Boundary(_Strict):
+class Boundary(Strict):
     """Joint positions, velocities and accelerations imposed at the first or last knot."""
 
     position: dict[str, Number] = {}
@@ -304,14 +310,14 @@ KnotRef = Annotated[Union[Annotated[int, Tag("index")], Annotated[Literal["start
                           Annotated["PhaseKnot", Tag("phase knot")]], Discriminator(_knot_tag)]
 
 
-class PhaseKnot(_Strict):
+class PhaseKnot(Strict):
     """A knot of one phase: an index from 0 (negative from the end) or start/middle/end."""
 
     phase: str
     knot: KnotIndex = "start"
 
 
-class Quantity(_Strict):
+class Quantity(Strict):
     """What a knot constraint or objective term reads: a joint coordinate (or its
     velocity with ``derivative: 1``) or one world coordinate of a frame (m)."""
 
@@ -327,7 +333,7 @@ class Quantity(_Strict):
         return self
 
 
-class _Bounded(_Strict):
+class _Bounded(Strict):
     """A value that ``equals`` a number or lies within ``[min, max]`` (either side may be open)."""
 
     equals: Number | None = None
@@ -357,7 +363,7 @@ class KnotConstraint(Quantity, _Bounded):
     at: KnotRef
 
 
-class Term(_Strict):
+class Term(Strict):
     """One weighted objective term.
 
     - ``effort``: integral of the sum of squared controls (accelerations) dt;
@@ -390,7 +396,7 @@ class Term(_Strict):
         return self
 
 
-class DesignVar(_Strict):
+class DesignVar(Strict):
     """A design variable (a decision variable of the NLP that changes the model).
 
     For a xacro model its name is a declared xacro argument; for a plain URDF,
@@ -416,7 +422,7 @@ class DesignConstraint(_Bounded):
     expr: str
 
 
-class ReportItem(_Strict):
+class ReportItem(Strict):
     """A figure to report in ``solution.json`` and the summary: a quantity at a
     knot (``joint``/``frame`` with ``at``), or the time a phase starts (``phase_start``)."""
 
@@ -434,61 +440,7 @@ class ReportItem(_Strict):
         return self
 
 
-class Transcription(_Strict):
-    """The integration rule between knots: ``euler`` (semi-implicit, first order), ``trapezoidal`` (second order)
-    or ``hermite_simpson`` (separated form with a midpoint per interval, fourth order).
-
-    ``contact_projection`` (``trapezoidal`` only, default false): the active contacts held at position and velocity
-    level at every knot as well as at acceleration level, each interval's position and velocity update given a
-    slack along the contacts' normal Jacobian (Posa, Kuindersma & Tedrake 2016), so that the knots do not drift
-    off the contacts (:mod:`ollie_mb.transcription.contacts`)."""
-
-    rule: Literal["euler", "trapezoidal", "hermite_simpson"] = "trapezoidal"
-    contact_projection: bool = False
-
-    @model_validator(mode="after")
-    def _projection_needs_acceleration_level(self):
-        if self.contact_projection and self.rule != "trapezoidal":
-            raise ValueError(f"contact_projection: true is for the trapezoidal rule, not {self.rule}: the projection "
-                             f"is made for the trapezoidal rule's two defects (euler holds contacts at position level "
-                             f"already; hermite_simpson's midpoints drift at fourth order). Expected "
-                             f"contact_projection: false or rule: trapezoidal")
-        return self
-
-
-class Solver(_Strict):
-    """IPOPT options; ``options`` passes any other IPOPT option through."""
-
-    max_iter: Annotated[int, Field(gt=0, lt=2**31)] = 1000  # IPOPT's int
-    tol: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 1e-8
-    linear_solver: str = "mumps"
-    print_level: Annotated[int, Field(ge=0, le=12)] = 0
-    max_wall_time: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 300.0
-    options: dict[str, Union[Number, str, int]] = {}
-    # how a cold solve starts: "cold" from the default guess on the schedule's grid;
-    # "coarse" from the solution (primal and multipliers) of the same schedule on a
-    # grid of ``coarse_knots`` knots in its longest phase (ollie_mb.solve.coarse)
-    start: Literal["cold", "coarse"] = "cold"
-    coarse_knots: Annotated[int, Field(ge=3)] = 20
-    coarse_max_iter: Annotated[int, Field(gt=0)] = 200  # the coarse grid's iteration limit
-    # iteration budget of the fine solve when the coarse one did not succeed: a request
-    # the coarse grid cannot meet ends after this many fine iterations instead of max_iter;
-    # 0: no fine try (the coarse grid's verdict is the answer)
-    coarse_fail_iter: Annotated[int, Field(ge=0)] = 150
-    # a second, finer coarse grid (knots in the longest phase) solved when the first fails,
-    # before the verdict or the fine try; 0: none
-    coarse_retry_knots: Annotated[int, Field(ge=0)] = 0
-    # where that retry grid starts: "first_grid" (the first grid's last iterate, resampled; primal point
-    # only) or "guess" (the default guess, as the first grid)
-    coarse_retry_from: Literal["first_grid", "guess"] = "first_grid"
-    # with a retry grid: the first grid gives way to it at this iteration when its largest violation
-    # (the NLP's units, as the progress lines) is still above coarse_retry_violation, instead of running
-    # to coarse_max_iter; 0: never (the first grid runs to its verdict)
-    coarse_retry_after: Annotated[int, Field(ge=0)] = 0
-    coarse_retry_violation: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.5
-
-
-class Requirement(_Strict):
+class Requirement(Strict):
     """A precondition of the request, checked before anything is built: ``value`` within
     ``[min, max]``; ``message`` says why in the field's words."""
 
@@ -498,20 +450,7 @@ class Requirement(_Strict):
     message: str
 
 
-class Tracking(_Strict):
-    """Weights of the tracking controller (``ollie-mb track``), as Bryson scales: the error of each kind that
-    costs as much as the control ``control`` (default: the magnitude of each controlled joint's acceleration
-    bound); ``terminal`` multiplies the state weight at the plan's end."""
-
-    position: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.01  # m
-    angle: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.02  # rad
-    velocity: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.1  # m/s
-    angular_velocity: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.2  # rad/s
-    control: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None  # rad/s^2 or m/s^2
-    terminal: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 10.0
-
-
-class ScheduleSpec(_Strict):
+class ScheduleSpec(Strict):
     """The whole schedule file, after parameters are substituted."""
 
     name: str = "schedule"
