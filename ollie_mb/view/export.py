@@ -260,9 +260,8 @@ def write_html(trajs, path, schedule=None, speed: float = 1.0, *, overlay: bool 
     """
     import meshcat
 
-    from .scene import Scene
-
     from ..trajectory import Trajectory
+    from .scene import Scene
 
     if isinstance(trajs, Trajectory):
         trajs = [trajs]  # one trajectory: a list of one

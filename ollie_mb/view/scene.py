@@ -30,15 +30,24 @@ Drawing conventions (SI units, Meshcat world = URDF world, z up):
 
 from __future__ import annotations
 
-import functools
 import math
-import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, OllieError
+from ..errors import InputError
+from .shapes import (
+    Y_TO_Z,
+    color_hex,
+    color_int,
+    meshcat_geometry,
+    rot_x,
+    rot_z,
+    text_label,
+    tinted,
+    translation,
+)
+from .sources import default_names, model_for, points_for, surfaces_for
 
 FORCE_SCALE = 0.5e-3  # m of arrow per N of contact force (1000 N -> 0.5 m)
 FORCE_MIN = 1.0  # N: smaller forces are not drawn
@@ -58,46 +67,9 @@ TINTS = [  # RGB in [0, 1]; trajectory i of several is tinted with TINTS[i % len
     (0.55, 0.45, 0.20),  # brown
     (0.45, 0.45, 0.45),  # grey
 ]
-TINT_WEIGHT = 0.55  # share of the tint in a tinted colour
 CAMERA_FOV = 40.0  # deg, vertical
 CAMERA_AZIMUTH = 20.0  # deg: the camera looks from -y (the model's side), turned this much toward +x
 CAMERA_ELEVATION = 6.0  # deg above the horizontal
-
-
-def _rot_x(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    m = np.eye(4)
-    m[1:3, 1:3] = [[c, -s], [s, c]]
-    return m
-
-
-def _rot_z(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    m = np.eye(4)
-    m[:2, :2] = [[c, -s], [s, c]]
-    return m
-
-
-def _translation(p) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, 3] = p
-    return m
-
-
-_Y_TO_Z = _rot_x(math.pi / 2)  # three.js cylinders run along y; URDF/coal ones along z
-
-
-def color_int(rgb) -> int:
-    r, g, b = (int(round(255 * min(max(float(c), 0.0), 1.0))) for c in rgb[:3])
-    return (r << 16) | (g << 8) | b
-
-
-def color_hex(rgb) -> str:
-    return f"#{color_int(rgb):06x}"
-
-
-def tinted(rgb, tint, weight: float = TINT_WEIGHT):
-    return tuple((1 - weight) * float(c) + weight * float(t) for c, t in zip(rgb[:3], tint))
 
 
 def _segment(t: np.ndarray, time: float) -> tuple[int, float]:
@@ -112,88 +84,8 @@ def _segment(t: np.ndarray, time: float) -> tuple[int, float]:
 
 
 # ----------------------------------------------------------------------------- meshcat objects
-def _meshcat_geometry(gobj, mg):
-    """(list of (meshcat geometry, local 4x4 transform)) for a Pinocchio visual, or [] with a warning."""
-    geom = gobj.geometry
-    kind = type(geom).__name__
-    scale = np.diag(list(np.asarray(gobj.meshScale, float)) + [1.0])
-    if kind == "Box":
-        return [(mg.Box(list(2.0 * np.asarray(geom.halfSide, float))), np.eye(4))]
-    if kind == "Sphere":
-        return [(mg.Sphere(float(geom.radius)), np.eye(4))]
-    if kind == "Ellipsoid":
-        return [(mg.Ellipsoid(list(np.asarray(geom.radii, float))), np.eye(4))]
-    if kind == "Cylinder":
-        return [(mg.Cylinder(2.0 * float(geom.halfLength), float(geom.radius)), _Y_TO_Z)]
-    if kind == "Cone":
-        return [(mg.Cylinder(2.0 * float(geom.halfLength), radiusTop=0.0, radiusBottom=float(geom.radius)), _Y_TO_Z)]
-    if kind == "Capsule":
-        hl, r = float(geom.halfLength), float(geom.radius)
-        return [(mg.Cylinder(2.0 * hl, r), _Y_TO_Z), (mg.Sphere(r), _translation([0, 0, hl])), (mg.Sphere(r), _translation([0, 0, -hl]))]
-    path = getattr(gobj, "meshPath", "") or ""
-    suffix = Path(path).suffix.lower()
-    loaders = {".obj": mg.ObjMeshGeometry, ".stl": mg.StlMeshGeometry, ".dae": mg.DaeMeshGeometry}
-    if path and suffix == ".dae" and Path(path).is_file():
-        stl = _collada_as_stl(path)  # meshcat 0.3.2's Collada loader stops the page on some (ANYmal's): its geometry
-        if stl is not None:
-            return [(mg.StlMeshGeometry.from_stream(stl), scale)]
-    if path and suffix in loaders and Path(path).is_file():
-        return [(loaders[suffix].from_file(path), scale)]
-    print(f"ollie-mb view: warning: visual '{gobj.name}' ({kind} {path}) cannot be drawn; skipped", file=sys.stderr)
-    return []
 
 
-def _collada_as_stl(path: str):
-    """A Collada mesh's geometry as binary STL (a stream), its scene's transforms and unit applied (trimesh, which
-    yourdfpy brings); None where trimesh cannot read it.  Colour comes from the URDF's material, as for every mesh:
-    the file's textures are not drawn."""
-    import io
-
-    data = _collada_stl_bytes(str(Path(path).resolve()))
-    return None if data is None else io.BytesIO(data)
-
-
-@functools.lru_cache(maxsize=32)
-def _collada_stl_bytes(path: str) -> bytes | None:
-    """The conversion of :func:`_collada_as_stl`, once per file (a robot's legs share their meshes: ANYmal's 17
-    visuals are 7 files, its base 125,000 faces)."""
-    try:
-        import trimesh
-
-        return trimesh.load(path, force="mesh").export(file_type="stl")
-    except Exception:  # noqa: BLE001 - the Collada loader's own way is the fallback
-        return None
-
-
-class _PlaneGeometry:
-    """A three.js PlaneGeometry (meshcat 0.3.2 has no plane); built lazily so that importing needs no meshcat."""
-
-    @staticmethod
-    def make(width: float, height: float):
-        import meshcat.geometry as mg
-
-        class Plane(mg.Geometry):
-            def __init__(self, w, h):
-                super().__init__()
-                self.w, self.h = w, h
-
-            def lower(self, object_data):
-                return {"uuid": self.uuid, "type": "PlaneGeometry", "width": self.w, "height": self.h,
-                        "widthSegments": 1, "heightSegments": 1}
-
-        return Plane(width, height)
-
-
-def text_label(text: str, size: float, font_size: int = 36):
-    """A square plane of ``size`` m showing ``text`` (the viewer's ``_text`` canvas texture, black on clear)."""
-    import meshcat.geometry as mg
-
-    tex = mg.GenericTexture({"type": "_text", "text": text, "font_size": font_size, "font_face": "sans-serif"})
-    mat = mg.MeshBasicMaterial(color=0xFFFFFF, map=tex, transparent=True, alphaTest=0.3)
-    return mg.Mesh(_PlaneGeometry.make(size, size), mat)
-
-
-# ----------------------------------------------------------------------------- one trajectory
 @dataclass
 class _Lane:
     """One trajectory as drawn: its model, geometry, points, offset, colours and labels."""
@@ -310,15 +202,15 @@ class Scene:
             raise InputError("no trajectory to show")
         self.overlay = bool(overlay)
         multi = len(trajs) > 1
-        names = list(names) if names is not None else _default_names(trajs)
+        names = list(names) if names is not None else default_names(trajs)
         models: dict = {}
         self.lanes: list[_Lane] = []
         for i, tr in enumerate(trajs):
-            model = _model_for(tr, schedule, models)
-            points = _points_for(tr, model, schedule)
+            model = model_for(tr, schedule, models)
+            points = points_for(tr, model, schedule)
             tint = TINTS[i % len(TINTS)] if multi else None
             self.lanes.append(_Lane(traj=tr, model=model, name=names[i] if i < len(names) else f"#{i + 1}",
-                                    index=i, tint=tint, points=points, surfaces=_surfaces_for(tr, points)))
+                                    index=i, tint=tint, points=points, surfaces=surfaces_for(tr, points)))
         self.duration = max(l.duration for l in self.lanes)
         self._layout()
 
@@ -387,16 +279,16 @@ class Scene:
         vis["/Cameras/default/rotated/<object>"].set_property("position", [float(c[0]), float(c[2]), float(-c[1])])
         root = vis[ROOT]
         root.delete()
-        root.set_transform(_translation(-self.center))
+        root.set_transform(translation(-self.center))
         self._ground(root, mg)
         for lane in self.lanes:
             node = vis[lane.path]
-            node.set_transform(_translation(lane.offset))
+            node.set_transform(translation(lane.offset))
             for j, jname, g in lane.visuals:
                 rgba = np.asarray(g.meshColor, float)
                 col = lane.color(rgba)
                 mat = mg.MeshPhongMaterial(color=color_int(col), opacity=float(rgba[3]) if len(rgba) > 3 else 1.0)
-                for k, (geo, local) in enumerate(_meshcat_geometry(g, mg)):
+                for k, (geo, local) in enumerate(meshcat_geometry(g, mg)):
                     gnode = node[f"links/{jname}/{_node_name(g.name)}" + (f"_{k}" if k else "")]
                     gnode.set_object(geo, mat)
                     gnode.set_transform(g.placement.homogeneous @ local)
@@ -407,15 +299,15 @@ class Scene:
             for p in lane.points:
                 arrow = node[f"force/{_node_name(p)}"]
                 arrow["shaft/body"].set_object(mg.Cylinder(1.0, 0.012), mg.MeshPhongMaterial(color=ARROW_COLOR))
-                arrow["shaft/body"].set_transform(_translation([0, 0, 0.5]) @ _Y_TO_Z)
+                arrow["shaft/body"].set_transform(translation([0, 0, 0.5]) @ Y_TO_Z)
                 arrow["head/body"].set_object(mg.Cylinder(0.07, radiusTop=0.0, radiusBottom=0.032), mg.MeshPhongMaterial(color=ARROW_COLOR))
-                arrow["head/body"].set_transform(_translation([0, 0, 0.035]) @ _Y_TO_Z)
+                arrow["head/body"].set_transform(translation([0, 0, 0.035]) @ Y_TO_Z)
             for k, ph in enumerate(lane.phases):
                 text = f"{lane.index + 1}: {ph}" if len(self.lanes) > 1 else ph
                 lab = node[f"label/{k}"]
                 lab.set_object(text_label(text, self.label_size))
                 z = self.label_z + (LABEL_SPACING * lane.index if self.overlay else 0.0)
-                lab.set_transform(_translation([self.lane_x[lane.index] - lane.offset[0], 0.0, z]) @ _rot_x(math.pi / 2))
+                lab.set_transform(translation([self.lane_x[lane.index] - lane.offset[0], 0.0, z]) @ rot_x(math.pi / 2))
 
     def _ground(self, root, mg) -> None:
         lo, hi = self.bounds
@@ -426,7 +318,7 @@ class Scene:
         # translucent: a model that hangs below z = 0 (a pendulum, an arm) stays visible through it
         root["ground"].set_object(mg.Box([size, size, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOR, opacity=GROUND_OPACITY,
                                                                                      transparent=True, depthWrite=False))
-        root["ground"].set_transform(_translation([cx, cy, -0.0115]))
+        root["ground"].set_transform(translation([cx, cy, -0.0115]))
         step = 0.25
         pts = []
         for x in np.arange(math.floor(x0 / step) * step, x1 + 1e-9, step):
@@ -467,7 +359,7 @@ class Scene:
                 joint, _, local = lane.shadow
                 m = data.oMi[joint].homogeneous @ local
                 yaw = math.atan2(m[1, 0], m[0, 0])
-                out.append((f"{lane.path}/shadow", "transform", _translation([m[0, 3], m[1, 3], 0.0008]) @ _rot_z(yaw)))
+                out.append((f"{lane.path}/shadow", "transform", translation([m[0, 3], m[1, 3], 0.0008]) @ rot_z(yaw)))
                 # the stretch goes on a child: a transform sent to the node itself resets its scale
                 out.append((f"{lane.path}/shadow/body", "scale", [float(max(math.hypot(m[0, 0], m[1, 0]), 0.05)), 1.0, 1.0]))
             k = lane.phase_at(tt)
@@ -526,62 +418,6 @@ def _deck_rgb(lane: _Lane):
     return None if g is None else np.asarray(g.meshColor, float)
 
 
-def _default_names(trajs) -> list[str]:
-    """``h = 0.3 m`` by the first requested figure of each (its ``symbol`` from the schedule's ``figures``),
-    when that tells the trajectories apart; else ``#1, #2, ...``."""
-    from ..schedule_report import requested_values
-
-    firsts = [next(iter(requested_values(tr.info)), None) for tr in trajs]
-    if all(f is not None for f in firsts) and len({(n, v) for n, _, v in firsts}) == len(firsts):
-        return [f"{f.get('symbol') or n} = {v:g} {f['unit']}".rstrip() for n, f, v in firsts]
-    return [f"#{i + 1}" for i in range(len(trajs))]
-
-
-def _model_for(traj, schedule, cache: dict):
-    """The model a trajectory was solved on: the schedule's, else the one named in its solution.json."""
-    from ..model import load_model
-    from ..resources import find_model_file
-
-    info = traj.info.get("model") or {}
-    if schedule is not None and (not info.get("path") or Path(info["path"]) == Path(schedule.model.path)):
-        return schedule.model
-    path = info.get("path")
-    if not path:
-        raise InputError("solution.json has no model.path: cannot tell which model to draw")
-    args = {k: v for k, v in (info.get("args") or {}).items()}
-    found = find_model_file(path) or find_model_file(Path(path).name)
-    if found is None:
-        raise InputError(f"the model file the trajectory was solved on is gone: {path}")
-    key = (str(found), repr(sorted(args.items())))
-    if key not in cache:
-        from ..model import is_xacro
-
-        design = (traj.info.get("design") or {}).get("values")
-        if design and not is_xacro(found):
-            # a plain URDF's design variables are numbers in the file, not arguments: the model as the schedule
-            # that solved it loads it, at the solution's design (as verify and track do)
-            from ..design import model_at
-            from ..verify.source import schedule_of
-
-            cache[key] = model_at(schedule_of(traj).model, design)
-        else:
-            cache[key] = load_model(found, args)
-    return cache[key]
-
-
-def _surfaces_for(traj, points: dict) -> dict:
-    """``{point: (normal, radius, tangents, surface frame or None)}`` of the contacts ``solution.json`` records under ``surfaces`` (a
-    tilted surface, a rolling disc or friction); the others are drawn as vertical arrows."""
-    out = {}
-    for p, rec in ((traj.info or {}).get("surfaces") or {}).items():
-        if p in points:
-            n = np.asarray(rec.get("normal", (0.0, 0.0, 1.0)), float)
-            T = np.asarray(rec.get("tangents") or np.zeros((0, 3)), float).reshape(-1, 3).T
-            # (a contact between bodies: its directions are in its surface frame's axes, and turn with it)
-            out[p] = (n / np.linalg.norm(n), float(rec.get("radius", 0.0) or 0.0), T, rec.get("surface_frame"))
-    return out
-
-
 def _arrow_items(lane, p, fid, height, data, tt) -> list:
     """The arrow of contact ``p``'s whole force: from where the point touches (its frame less a rolling disc's
     radius along the normal, then lowered by its surface's height along the normal, as the vertical arrows
@@ -605,37 +441,3 @@ def _arrow_items(lane, p, fid, height, data, tt) -> list:
     return [(path, "transform", M), (path, "visible", bool(size >= FORCE_MIN)),
             (f"{path}/shaft", "scale", [1.0, 1.0, float(max(length, 1e-4))]),
             (f"{path}/head", "position", [0.0, 0.0, float(length)])]
-
-
-def _points_for(traj, model, schedule) -> dict:
-    """Contact point -> (frame id, contact height) for the trajectory's force columns, from the schedule."""
-    spec_points = None
-    if schedule is not None:
-        spec_points = schedule.spec.points
-    else:
-        path = (traj.info.get("schedule") or {}).get("path")
-        if path and Path(path).is_file():
-            from ..schedule import load_schedule
-
-            over = {k: v for k, v in model.args.items()}
-            try:
-                spec_points = load_schedule(path, over).spec.points
-            except OllieError as exc:
-                print(f"ollie-mb view: warning: cannot read the schedule {path} for the contact frames: "
-                      f"{str(exc).splitlines()[0]}", file=sys.stderr)
-    m = model.pinocchio
-    out = {}
-    for p in traj.forces:
-        frame, height = (None, 0.0)
-        recorded = ((traj.info or {}).get("surfaces") or {}).get(p) or {}
-        if spec_points is not None and p in spec_points:
-            frame, height = spec_points[p].frame, float(spec_points[p].height)
-        elif recorded.get("frame"):  # a problem built in Python: solution.json names its frame and surface
-            frame, height = recorded["frame"], float(recorded.get("height", 0.0))
-        elif m.existFrame(p):
-            frame = p
-        if frame is None or not m.existFrame(frame):
-            print(f"ollie-mb view: warning: no frame for the force of point '{p}'; its arrow is not drawn", file=sys.stderr)
-            continue
-        out[p] = (m.getFrameId(frame), height)
-    return out
