@@ -59,12 +59,11 @@ def _init(folder, kw, reference="consistent", strict_graze=False):
     from ollie_mb.track.lqr import tvlqr
     from ollie_mb.track.plan import Plan
     from ollie_mb.trajectory import Trajectory
-    from ollie_mb.verify import schedule_of
 
     track_plan.REFERENCE = "dynamics" if reference == "consistent" else reference
     track_simulate.GRAZE_INTO_RESTING = not strict_graze
     traj = Trajectory.read(folder)
-    _W["plan"] = plan = Plan(traj, schedule_of(traj), reference="consistent" if reference == "consistent" else "knots")
+    _W["plan"] = plan = Plan(traj, traj.load_schedule(), reference="consistent" if reference == "consistent" else "knots")
     _W["gains"] = tvlqr(plan, **kw)
 
 

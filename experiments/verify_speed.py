@@ -30,9 +30,13 @@ INPROC = """
 import json, sys, time
 from ollie_mb.trajectory import Trajectory
 try:
-    from ollie_mb.verify import schedule_of, verify_trajectory  # the package, or the older module ollie_mb/verify.py
-except ImportError:  # the checkouts in between: ollie_mb/verification.py
-    from ollie_mb.verification import schedule_of, verify_trajectory
+    from ollie_mb.verify import verify_trajectory
+    schedule_of = Trajectory.load_schedule  # since the house round: the one way back from a folder
+except (ImportError, AttributeError):
+    try:
+        from ollie_mb.verify import schedule_of, verify_trajectory  # the package, or the older module ollie_mb/verify.py
+    except ImportError:  # the checkouts in between: ollie_mb/verification.py
+        from ollie_mb.verification import schedule_of, verify_trajectory
 t = Trajectory.read(sys.argv[1]); s = schedule_of(t)
 w, c = time.perf_counter(), time.process_time()
 r = verify_trajectory(t, s)

@@ -111,8 +111,8 @@ class Trajectory:
     ``controlled`` names the motion-controlled joints.  ``info`` is the content of
     ``solution.json``.  ``problem``: the :class:`~ollie_mb.problem.HybridProblem` the
     solver solved (attached by the solver; never written to the files nor pickled,
-    so a trajectory read from a folder has None and :func:`ollie_mb.verify.problem_of`
-    rebuilds it from the schedule ``solution.json`` records).
+    so a trajectory read from a folder has None and :meth:`load_problem` rebuilds it from the schedule
+    ``solution.json`` records).
     """
 
     joints: list[str]
@@ -128,6 +128,30 @@ class Trajectory:
     rule: str = "trapezoidal"
     problem: object = field(default=None, compare=False, repr=False)
     tangential: dict[str, np.ndarray] = field(default_factory=dict)  # point -> T x m tangential force (N), friction
+
+    def load_schedule(self, path: str | Path | None = None):
+        """The :class:`~ollie_mb.schedule.Schedule` that produced this trajectory: ``solution.json``'s
+        ``schedule.path`` (or ``path``), its sha256 checked against the recorded one, loaded with the recorded
+        values of the schedule's parameters and the model's arguments.  Raises
+        :class:`~ollie_mb.errors.InputError` naming the file when it is missing, has changed since the solve, or
+        the model file has."""
+        from .schedule.recorded import recorded_schedule
+
+        return recorded_schedule(self, path)
+
+    def load_problem(self, path: str | Path | None = None):
+        """The :class:`~ollie_mb.problem.HybridProblem` this trajectory solves: :attr:`problem` (attached by the
+        solver) when there is one and no ``path`` is given, its model at the solution's design
+        (``info["design"]["values"]``) when it has design variables; otherwise :meth:`load_schedule`'s, converted
+        with ``to_problem()`` (its model already at the recorded design)."""
+        if self.problem is None or path is not None:
+            return self.load_schedule(path).to_problem()
+        values = (self.info.get("design") or {}).get("values")
+        if not values or getattr(self.problem.model, "design", None) is None:
+            return self.problem
+        from .design import model_at
+
+        return self.problem.replace(model=model_at(self.problem.model, values))
 
     def __getstate__(self) -> dict:
         """Pickled (a sweep's worker returns its result) without ``problem``: it is this process's object (its

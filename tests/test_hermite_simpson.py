@@ -20,7 +20,7 @@ from test_transcription import _pendulum_urdf, numeric_free_accelerations
 from ollie_mb.schedule import load_schedule
 from ollie_mb.solve.solver import Solver, solve
 from ollie_mb.trajectory import Trajectory
-from ollie_mb.verify import schedule_of, verify_trajectory
+from ollie_mb.verify import verify_trajectory
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +173,7 @@ def test_verify_passes_on_a_hermite_simpson_solve(tmp_path):
     assert traj.success, traj.info
     traj.write(tmp_path / "hs")
     written = Trajectory.read(tmp_path / "hs")
-    rep = verify_trajectory(written, schedule_of(written))
+    rep = verify_trajectory(written, written.load_schedule())
     assert rep["ok"], rep["verdict"]
     assert rep["rule"] == "hermite_simpson"
     assert [it["touchdown"] for it in rep["impacts"]] == ["tail", "front", "back"]

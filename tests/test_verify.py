@@ -25,7 +25,7 @@ from ollie_mb.cli import main
 from ollie_mb.schedule import load_schedule
 from ollie_mb.solve.solver import Solver, solve
 from ollie_mb.trajectory import Trajectory
-from ollie_mb.verify import schedule_of, verify_trajectory
+from ollie_mb.verify import verify_trajectory
 from ollie_mb.numeric import NumericModel
 
 KNOTS = 40
@@ -47,7 +47,7 @@ def fine(tmp_path_factory):
 def fine_report(fine):
     folder, _ = fine
     traj = Trajectory.read(folder)
-    return verify_trajectory(traj, schedule_of(traj))
+    return verify_trajectory(traj, traj.load_schedule())
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def baseline_open_loop(fine):
     """Problems of the unperturbed folder under --no-shadow (the perturbation tests use it too)."""
     folder, _ = fine
     traj = Trajectory.read(folder)
-    return verify_trajectory(traj, schedule_of(traj), shadow=False)["problems"]
+    return verify_trajectory(traj, traj.load_schedule(), shadow=False)["problems"]
 
 
 @pytest.fixture(scope="module")
@@ -187,7 +187,7 @@ def test_alternating_forces_are_named_a_checkerboard(fine, tmp_path):
     force check, and the problem says so (the pattern the trapezoidal rule leaves nearly free)."""
     folder = _copy(fine[0], tmp_path / "f")
     traj0 = Trajectory.read(folder)
-    weight = verify_trajectory(traj0, schedule_of(traj0))["weight_N"]
+    weight = verify_trajectory(traj0, traj0.load_schedule())["weight_N"]
     sl = traj0.phase_slice("both_down")
 
     def alternate(header, rows):
@@ -197,7 +197,7 @@ def test_alternating_forces_are_named_a_checkerboard(fine, tmp_path):
 
     _edit_csv(folder, alternate)
     traj = Trajectory.read(folder)
-    rep = verify_trajectory(traj, schedule_of(traj))
+    rep = verify_trajectory(traj, traj.load_schedule())
     both = next(ph for ph in rep["phases"] if ph["name"] == "both_down")
     assert not rep["ok"]
     assert both["force_error_rel"]["back"] == pytest.approx(0.1, abs=0.01)  # the knot error is the alternation
@@ -286,7 +286,7 @@ def test_changed_schedule_exit_2(fine, tmp_path, capsys):
     info["schedule"]["path"] = str(copy)
     (folder / "solution.json").write_text(json.dumps(info))
     traj = Trajectory.read(folder)
-    assert schedule_of(traj).total_knots == 5 * KNOTS  # the recorded knots, not the file's default
+    assert traj.load_schedule().total_knots == 5 * KNOTS  # the recorded knots, not the file's default
     copy.write_text(copy.read_text() + "\n# edited after the solve\n")
     code, _, err = _run(capsys, folder)
     assert code == 2 and str(copy) in err and "changed" in err

@@ -9,11 +9,10 @@ import pytest
 
 
 def _dyn_and_phase(coarse_ollie):
-    from ollie_mb.verify.source import problem_of
     from ollie_mb.numeric import NumericModel
 
     sch, traj = coarse_ollie
-    prob = problem_of(traj)
+    prob = traj.load_problem()
     controlled, _ = prob.controlled_split()
     dyn = NumericModel(prob.model.pinocchio, {p: c.frame for p, c in prob.contacts.items()}, controlled)
     return prob, traj, dyn, controlled

@@ -23,7 +23,7 @@ from test_transcription import _pendulum_urdf
 from ollie_mb.schedule import load_schedule
 from ollie_mb.solve.solver import solve
 from ollie_mb.trajectory import Trajectory
-from ollie_mb.verify import schedule_of, verify_trajectory
+from ollie_mb.verify import verify_trajectory
 from ollie_mb.verify.simulate import controlled_acceleration
 
 SWING_UP = """
@@ -113,7 +113,7 @@ def test_uncoupled_controlled_joint_is_resimulated_as_the_rule_defines_it(rule, 
     written = Trajectory.read(tmp_path / "out")
     # the wheel really is driven hard on this coarse grid (the accelerations vary by ~100 rad/s^2)
     assert np.ptp(written.a[:, written.joints.index("wheel")]) > 50
-    rep = verify_trajectory(written, schedule_of(written))
+    rep = verify_trajectory(written, written.load_schedule())
     ph = rep["phases"][0]
     assert ph["state_error_max"]["wheel"] < 1e-3, ph["state_error_max"]  # mrad
     assert ph["velocity_error_max"]["wheel"] < 1e-3, ph["velocity_error_max"]  # mrad/s

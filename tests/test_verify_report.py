@@ -64,13 +64,11 @@ def test_cli_json_is_the_report(coarse_ollie, tmp_path, capsys):
     """``ollie-mb verify DIR --json FILE`` writes ``to_json()`` of the report the library returns."""
     from ollie_mb.cli import main
     from ollie_mb.trajectory import Trajectory
-    from ollie_mb.verify import schedule_of
-
     sch, traj = coarse_ollie
     folder = traj.write(tmp_path / "run")
     rc = main(["verify", str(folder), "--json", str(tmp_path / "v.json")])
     out = capsys.readouterr().out
-    rep = verify_trajectory(Trajectory.read(folder), schedule_of(Trajectory.read(folder)))
+    rep = verify_trajectory(Trajectory.read(folder), Trajectory.read(folder).load_schedule())
     assert rc == (0 if rep.ok else 1)
     assert json.loads((tmp_path / "v.json").read_text()) == json.loads(json.dumps(rep.to_json()))
     assert out.rstrip().endswith(f"verdict: {rep.verdict}")

@@ -205,7 +205,6 @@ def cmd_track(args) -> int:
     import time
 
     from ..trajectory import Trajectory, jsonable, atomic_write
-    from ..verify.source import schedule_of
     from ..track import robustness as rb
     from ..track.lqr import tvlqr
     from ..track.plan import Plan
@@ -217,7 +216,7 @@ def cmd_track(args) -> int:
         check_file_writable(Path(args.html), "--html")
     traj = Trajectory.read(args.folder)
     check_file_writable(Path(args.folder) / "tracking.json", "DIR")  # the report goes beside the plan
-    sch = schedule_of(traj, args.schedule)
+    sch = traj.load_schedule(args.schedule)
     t0 = time.perf_counter()
     plan = Plan(traj, sch, reference=args.reference)
     print(_reference_line(plan) + f" [{time.perf_counter() - t0:.1f} s]")

@@ -8,7 +8,6 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..verify.checks import verify_trajectory
-from ..verify.source import problem_of
 from ..verify.tolerances import DEFAULT_TOLERANCES
 
 
@@ -69,7 +68,7 @@ def cmd_verify(args) -> int:
     if args.json:  # before the re-simulation: a report that cannot be written must not cost it
         check_file_writable(Path(args.json), "--json")
     traj = Trajectory.read(args.folder)
-    prob = problem_of(traj, args.schedule)  # a folder: the recorded schedule, as a problem
+    prob = traj.load_problem(args.schedule)  # a folder: the recorded schedule, as a problem
     tol = {key: getattr(args, _dest(key)) for _, key, _, _ in TOLERANCE_OPTIONS}
     rep = verify_trajectory(traj, prob, tol, shadow=not args.no_shadow)
     i = traj.info

@@ -2,9 +2,9 @@
 
 ``ollie-mb verify DIR`` (and :func:`verify_trajectory`) never calls the optimizer
 nor the project's CasADi functions.  It checks the trajectory against its
-:class:`~ollie_mb.problem.HybridProblem` (:func:`problem_of`: the one the solver
-attached to the trajectory, or, for a folder, the schedule that produced it,
-converted with ``to_problem()``) and, with numeric Pinocchio and SciPy only:
+:class:`~ollie_mb.problem.HybridProblem` (:meth:`Trajectory.load_problem
+<ollie_mb.trajectory.Trajectory.load_problem>`: the one the solver attached to the trajectory, or, for a
+folder, the schedule that produced it, converted with ``to_problem()``) and, with numeric Pinocchio and SciPy only:
 
 1. **Re-simulates every phase** from the phase's first written knot with
    ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10, atol 1e-12), interval by
@@ -87,11 +87,11 @@ bounds              1e-6     bound / constraint violation (SI; forces x weight,
 impact_mm_s         1.0      post-impact velocity against the law (mm/s, mrad/s)
 ==================  =======  ==============================================
 
-The package: ``simulate.py`` (numeric dynamics, re-simulation, shadowing),
-``checks.py`` (the verdicts and tolerances: :func:`verify_trajectory`),
-``report.py`` (:class:`VerifyReport`: ``to_json()``, ``format()``), ``source.py``
-(:func:`problem_of`: the problem a trajectory is checked against; :func:`schedule_of`: the
-schedule a folder was solved from); the command ``ollie-mb verify`` is
+The package: ``simulate.py`` (re-simulation on :class:`~ollie_mb.numeric.NumericModel`, shadowing), the
+checks (``motion.py``, ``forces.py``, ``geometry.py``, ``bounds.py``, ``impacts.py``, ``conditions.py``, each
+reading an ``Evidence``, ``evidence.py``), ``checks.py`` (:func:`verify_trajectory`: the checks in order, the
+verdict), ``tolerances.py`` (:class:`Tolerances`), ``report.py`` (:class:`VerifyReport`: ``to_json()``,
+``format()``); the command ``ollie-mb verify`` is
 :mod:`ollie_mb.cli.verify`.  ``ollie_mb.verify(traj)`` (or ``ollie_mb.verify(traj, problem)``) is
 :func:`verify_trajectory` (this package's module calls it, see :mod:`ollie_mb._callable`).
 """
@@ -103,10 +103,9 @@ from ..numeric import SimulationFailure
 from .checks import verify_trajectory
 from .report import VerifyReport, format_report
 from .simulate import resimulate
-from .source import problem_of, schedule_of
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 
-__all__ = ["verify_trajectory", "VerifyReport", "format_report", "problem_of", "schedule_of", "resimulate",
+__all__ = ["verify_trajectory", "VerifyReport", "format_report", "resimulate",
            "SimulationFailure", "DEFAULT_TOLERANCES", "Tolerances"]
 
 make_callable(__name__, "verify_trajectory")

@@ -25,8 +25,9 @@ def verify_trajectory(traj, problem=None, tolerances=None, shadow: bool = True) 
     """Check ``traj`` against ``problem`` by re-simulation (the method: :mod:`ollie_mb.verify`).
 
     ``problem``: the :class:`~ollie_mb.problem.HybridProblem` (with its Model) ``traj`` solves (a
-    Schedule is converted with ``to_problem()``); None: the one :func:`~ollie_mb.verify.source.problem_of`
-    gives (``traj.problem``, attached by the solver, else the schedule ``solution.json`` records).
+    Schedule is converted with ``to_problem()``); None: :meth:`Trajectory.load_problem
+    <ollie_mb.trajectory.Trajectory.load_problem>`'s (``traj.problem``, attached by the solver, else the schedule
+    ``solution.json`` records).
     ``tolerances``: a :class:`~ollie_mb.verify.tolerances.Tolerances` or a mapping of some of its fields.
 
     Returns a :class:`~ollie_mb.verify.report.VerifyReport`: ``ok``, ``verdict`` (one
@@ -38,7 +39,6 @@ def verify_trajectory(traj, problem=None, tolerances=None, shadow: bool = True) 
     from ..model import total_weight
     from ..problem import as_problem
     from ..trajectory import Trajectory
-    from .source import problem_of
 
     if isinstance(traj, (str, os.PathLike)):  # a written result's folder
         traj = Trajectory.read(traj)
@@ -46,7 +46,7 @@ def verify_trajectory(traj, problem=None, tolerances=None, shadow: bool = True) 
         raise TypeError(f"verify: expected a Trajectory (what ollie_mb.solve returns, or Trajectory.read(folder)) or a "
                         f"result folder's path; found {type(traj).__name__}")
     tol = Tolerances.of(tolerances)
-    problem = problem_of(traj) if problem is None else as_problem(problem)
+    problem = traj.load_problem() if problem is None else as_problem(problem)
     _check_match(traj, problem)
     W = total_weight(problem.model)
     arrays = [traj.t, traj.q, traj.v, traj.a] + list(traj.forces.values())

@@ -46,9 +46,8 @@ def model_for(traj, schedule, cache: dict):
             # a plain URDF's design variables are numbers in the file, not arguments: the model as the schedule
             # that solved it loads it, at the solution's design (as verify and track do)
             from ..design import model_at
-            from ..verify.source import schedule_of
 
-            cache[key] = model_at(schedule_of(traj).model, design)
+            cache[key] = model_at(traj.load_schedule().model, design)
         else:
             cache[key] = load_model(found, args)
     return cache[key]

@@ -1,16 +1,18 @@
-"""The problem a trajectory is verified against: the one the solver attached to it, or, for a
-trajectory read from a folder, the schedule recorded in its ``solution.json`` converted with
-``to_problem()`` (the one place verify meets a schedule file)."""
+"""The schedule a written result records: ``solution.json``'s ``schedule.path`` and ``sha256``, loaded with
+the recorded parameter values and model arguments (the one way from a result folder back to what solved it:
+:meth:`ollie_mb.trajectory.Trajectory.load_schedule` and :meth:`~ollie_mb.trajectory.Trajectory.load_problem`)."""
 
 from __future__ import annotations
 
 import hashlib
 from pathlib import Path
 
+from .. import safe_yaml
 from ..errors import InputError
+from .loader import load_schedule
 
 
-def schedule_of(traj, path: str | Path | None = None):
+def recorded_schedule(traj, path: str | Path | None = None):
     """Rebuild the :class:`~ollie_mb.schedule.Schedule` that produced ``traj``.
 
     Uses ``solution.json``'s ``schedule.path`` (or ``path``), checks the file's
@@ -19,8 +21,6 @@ def schedule_of(traj, path: str | Path | None = None):
     :class:`~ollie_mb.errors.InputError` naming the file when it is missing, has
     changed since the solve, or the model file has.
     """
-    from ..schedule import load_schedule
-
     info = traj.info or {}
     rec = info.get("schedule") or {}
     p = path if path is not None else rec.get("path")
@@ -38,8 +38,6 @@ def schedule_of(traj, path: str | Path | None = None):
         raise InputError(
             f"{p}: the schedule has changed since the solve (sha256 {sha[:12]}..., solution.json records {rec['sha256'][:12]}...)"
         )
-    from .. import safe_yaml
-
     try:
         raw = safe_yaml.load(raw_bytes.decode("utf-8"), str(p)) or {}
     except InputError:
@@ -61,28 +59,3 @@ def schedule_of(traj, path: str | Path | None = None):
             f"solution.json records {msha[:12]}...)"
         )
     return sch
-
-
-def problem_of(traj, path: str | Path | None = None):
-    """The :class:`~ollie_mb.problem.HybridProblem` to verify ``traj`` against.
-
-    ``traj.problem`` (attached by the solver) when there is one and no ``path`` is given, its
-    model at the solution's design (``solution.json``'s ``design.values``) when it has design
-    variables; otherwise the schedule of :func:`schedule_of` (``path`` or the recorded one),
-    converted with ``to_problem()`` (its model already at the recorded design).
-    """
-    prob = getattr(traj, "problem", None)
-    if prob is None or path is not None:
-        return schedule_of(traj, path).to_problem()
-    return at_solution_design(prob, traj)
-
-
-def at_solution_design(problem, traj):
-    """``problem`` with its model at ``traj``'s optimal design (a fixed model), or ``problem`` itself
-    when the solution has no design."""
-    values = ((traj.info or {}).get("design") or {}).get("values")
-    if not values or getattr(problem.model, "design", None) is None:
-        return problem
-    from ..design import model_at
-
-    return problem.replace(model=model_at(problem.model, values))
