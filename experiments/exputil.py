@@ -253,6 +253,28 @@ def read_folder(path):
     return Trajectory.read(path)
 
 
+def verdict(folder) -> str:
+    """``ollie-mb verify``'s verdict on a written result, short: ``PASS 0.06 mm / 0.07 mrad`` (the largest
+    re-simulation errors of lengths and angles) or ``FAIL: <the first problem>``; ``not solved: no plan`` for a
+    solve that did not converge; ``-`` without a folder."""
+    from ollie_mb.errors import OllieError
+    from ollie_mb.verify import verify_trajectory
+
+    if not folder or not (Path(folder) / "solution.json").is_file():
+        return "-"
+    info = json.loads((Path(folder) / "solution.json").read_text())
+    if not info.get("success") and not info.get("solver_success"):
+        return "not solved: no plan"  # an unconverged iterate (perhaps on a coarse grid) is no plan to check
+    try:
+        rep = verify_trajectory(read_folder(folder))
+    except OllieError as exc:
+        return f"not checked: {str(exc).splitlines()[0][:80]}"
+    if rep["ok"]:
+        s = rep["summary"]
+        return "PASS " + s[len("re-simulation error "):s.index(" (tol")] if s.startswith("re-simulation error ") else "PASS"
+    return "FAIL: " + rep["problems"][0].split(" [open-loop")[0][:90]
+
+
 # --------------------------------------------------------------------------- solving outside a sweep
 def solve_folder(schedule, overrides: dict, folder: Path, warm=None, reuse: bool = True):
     """Solve ``schedule`` with ``overrides`` (warm-started from the Trajectory ``warm``), write ``folder``.

@@ -185,12 +185,14 @@ def main(argv=None) -> int:
             + "".join(f" --set {k}={v}" for k, v in sets.items()) + f" --out experiments/{U.rel(sweep_dir)}` "
             f"({res.wall_time_s:.0f} s in this run; values already solved there are reused).")
     rows_sweep = res.rows
+    for r in rows_sweep:  # every row's plan checked by verify (an unconverged iterate fails it, as it must)
+        r["verify"] = U.verdict(r.get("folder"))
     rec.add(U.md_table(rows_sweep, [("value", "jump height (m)"), ("status", "IPOPT status"), ("start", "start"),
                                     ("iterations", "iterations", "d"), ("total_time_s", "time (s)", ".1f"),
                                     ("report:apex", "apex y(T/2) (m)", ".4f"), ("report:kickoff", "kick-off (s)", ".3f"),
                                     ("duration_s", "duration (s)", ".3f"), ("peak_force_back_N", "peak R_back (N)", ".0f"),
                                     ("peak_force_front_N", "peak R_front (N)", ".0f"),
-                                    ("peak_effort_theta", "peak motor effort (N m)", ".0f")]))
+                                    ("peak_effort_theta", "peak motor effort (N m)", ".0f"), ("verify", "verify")]))
     failed = [r for r in rows_sweep if not r.get("success")]
     for r in failed:
         rec.add(f"- {r['value']} m not solved: {r['why']}")
@@ -217,6 +219,7 @@ def main(argv=None) -> int:
                          f"theta_ddot(t) (the control's acceleration, bound +-{lim:g} rad/s^2)", derivative=2)
     claims_figure(rows, out / "claims.png", lim)
 
+    rec.add("The tables below analyse the solved heights' plans, each verified (the column verify above).")
     rec.add("Apex at the middle knot, lift-off and kick-off:")
     rec.add(U.md_table(rows, [("jump_height", "requested (m)", ".2f"), ("y_mid", "y(T/2) (m)", ".5f"),
                               ("y_mid_err_mm", "error (mm)", ".1e"), ("y_max", "max y over the knots (m)", ".4f"),
