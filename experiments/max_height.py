@@ -52,7 +52,8 @@ def main(argv=None) -> int:
                      "apex": tr.info["report"]["apex"], "y_max": float(np.max(tr.joint("y"))),
                      "iterations": tr.info["iterations"], "time": tr.info.get("total_time_s"),
                      "effort": _effort(tr), "kickoff": tr.info["report"]["kickoff"],
-                     "peak_effort": tr.info["peak_effort"].get("theta"), "coarse_apex": trs[0].info["report"]["apex"]})
+                     "peak_effort": tr.info["peak_effort"].get("theta"), "coarse_apex": trs[0].info["report"]["apex"],
+                     "verify": U.verdict(out / f"default_effort={w:g}" / f"knots={fine if fine != 20 else 20}")})
         if abs(w - 1e-4) < 1e-12:
             best = tr
     rec.add(f"### 1. Maximum at theta_ddot_max = 25 rad/s^2 ({fine} knots per phase; 20 first)")
@@ -61,7 +62,7 @@ def main(argv=None) -> int:
                               ("apex", f"max y(T/2), {fine} knots/phase (m)", ".4f"), ("y_max", "max y over the motion (m)", ".4f"),
                               ("effort", "integral theta_ddot^2 dt", ".0f"), ("kickoff", "kick-off (s)", ".3f"),
                               ("peak_effort", "peak motor effort (N m)", ".0f"), ("iterations", "iterations", "d"),
-                              ("time", "time (s)", ".1f")]))
+                              ("time", "time (s)", ".1f"), ("verify", f"verify, {fine} knots/phase")]))
     h_max = best.info["report"]["apex"]
 
     # 2. the feasibility boundary of the paper's schedule around it
@@ -71,9 +72,11 @@ def main(argv=None) -> int:
                     log=print, plot_joints=["y"], progress=False)
     rec.add(f"### 2. Feasibility boundary of ollie.yaml around it (`ollie-mb sweep --param jump_height --values {vals}"
             + "".join(f" --set {k}={v}" for k, v in sets.items()) + f" --out experiments/{U.rel(out / 'boundary')}`)")
+    for r in res.rows:
+        r["verify"] = U.verdict(r.get("folder"))
     rec.add(U.md_table(res.rows, [("value", "jump height (m)"), ("status", "IPOPT status"), ("start", "start"),
                                   ("iterations", "iterations", "d"), ("total_time_s", "time (s)", ".1f"),
-                                  ("report:apex", "y(T/2) (m)", ".4f")]))
+                                  ("report:apex", "y(T/2) (m)", ".4f"), ("verify", "verify")]))
     ok = [r["value"] for r in res.rows if r.get("success")]
     bad = [r["value"] for r in res.rows if not r.get("success")]
     rec.add(f"Maximum found directly (effort weight 1e-4): {h_max:.4f} m. Sweep: solved up to "
@@ -96,8 +99,9 @@ def main(argv=None) -> int:
                       "flight_s": _flight(r["folder"]) if r.get("success") else None,
                       "h_tmax2": by2[r["value"]].get("report:apex") if by2[r["value"]].get("success") else None,
                       "status_tmax2": by2[r["value"]]["status"],
-                      "flight_s_tmax2": _flight(by2[r["value"]]["folder"]) if by2[r["value"]].get("success") else None})
-    checks = [25.0, 100.0] if not args.quick else [25.0]
+                      "flight_s_tmax2": _flight(by2[r["value"]]["folder"]) if by2[r["value"]].get("success") else None,
+                      "verify": U.verdict(r.get("folder")), "verify_tmax2": U.verdict(by2[r["value"]].get("folder"))})
+    checks = [c["theta_ddot_max"] for c in curve if c["success"]] if not args.quick else [25.0]  # each on the fine grid too
     for c in curve:
         if c["theta_ddot_max"] in checks and c["success"] and fine != coarse:
             warm = U.read_folder(out / f"curve_knots={coarse}" / f"theta_ddot_max={c['theta_ddot_max']:g}")
@@ -105,6 +109,7 @@ def main(argv=None) -> int:
                                 out / f"check_knots={fine}" / f"theta_ddot_max={c['theta_ddot_max']:g}", warm=warm)
             c["h_fine"] = tr.info["report"]["apex"] if tr.success else None
             c["fine_status"] = tr.info["status"]
+            c["verify_fine"] = U.verdict(out / f"check_knots={fine}" / f"theta_ddot_max={c['theta_ddot_max']:g}")
     U.write_csv(out / "curve.csv", curve)
     rec.add(f"### 3. Maximum height against theta_ddot_max ({coarse} knots per phase; "
             f"{fine} knots per phase where given)")
@@ -116,7 +121,9 @@ def main(argv=None) -> int:
                                ("iterations", "iterations", "d"), ("time", "time (s)", ".1f"),
                                ("status_tmax2", "IPOPT status, t_max = 2 s"),
                                ("h_tmax2", f"max height, t_max = 2 s, {coarse} knots/phase (m)", ".4f"),
-                               ("flight_s_tmax2", "flight, t_max = 2 s (s)", ".3f")]))
+                               ("flight_s_tmax2", "flight, t_max = 2 s (s)", ".3f"),
+                               ("verify", f"verify, {coarse} knots/phase"), ("verify_fine", f"verify, {fine} knots/phase"),
+                               ("verify_tmax2", "verify, t_max = 2 s")]))
     _figure(curve, coarse, fine, out / "curve.png", h_max)
     rec.add(f"Figures: {U.rel(out / 'curve.png')}, {U.rel(out / f'curve_knots={coarse}' / 'family_y.png')}.")
     rec.write({"h_max": h_max})

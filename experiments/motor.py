@@ -60,7 +60,7 @@ def main(argv=None) -> int:
                          "h": r.get("report:apex") if r.get("success") else None,
                          "peak_effort": r.get("peak_effort_theta") if r.get("success") else None,
                          "iterations": r.get("iterations"), "time": r.get("total_time_s"), "folder": r["folder"],
-                         "success": r.get("success")})
+                         "success": r.get("success"), "verify": U.verdict(r["folder"])})
     for r in rows:
         if r["success"]:
             tr = U.read_folder(r["folder"])
@@ -84,7 +84,7 @@ def main(argv=None) -> int:
                               ("flight_s", "flight (s)", ".3f"), ("front_only_s", "front wheel only (s)", ".3f"),
                               ("binds", "also binding"),
                               ("work_motor", "motor impulse work at the strike (J)", ".0f"),
-                              ("iterations", "iterations", "d"), ("time", "time (s)", ".1f")]))
+                              ("iterations", "iterations", "d"), ("time", "time (s)", ".1f"), ("verify", "verify")]))
     # the named motors
     named = []
     for name, stall, w0 in MOTORS:
@@ -93,7 +93,7 @@ def main(argv=None) -> int:
             continue
         named.append({"motor": name, "stall": stall, "free_speed": w0, "status": r["status"], "h": r["h"],
                       "peak_effort": r["peak_effort"], "peak_theta_dot": r.get("peak_theta_dot"),
-                      "folder": r["folder"], "success": r["success"]})
+                      "folder": r["folder"], "success": r["success"], "verify": r["verify"]})
     # the named motors at 100 knots per phase, warm-started from the coarse solution (cold when that fails)
     if not args.quick:
         tasks = [{"stall": m["stall"], "free_speed": m["free_speed"], "warm": m["folder"] if m["success"] else None,
@@ -103,6 +103,7 @@ def main(argv=None) -> int:
             for m, res in zip(named, pool.map(_fine, tasks)):
                 m.update(res)
                 print(f"{m['motor']}: 100 knots per phase: {res['status_100']} ({res['time_100']:.1f} s)", flush=True)
+                m["verify_100"] = U.verdict(res.get("folder_100"))
     rec.add("### Named (assumed) motors")
     rec.add(U.md_table(named, [("motor", "motor"), ("stall", "stall (N m)"), ("free_speed", "no-load speed (rad/s)"),
                                ("status", "IPOPT status"), ("h", f"max height, {knots} knots/phase (m)", ".4f"),
@@ -110,7 +111,8 @@ def main(argv=None) -> int:
                                ("h_100", "max height, 100 knots/phase (m)", ".4f"),
                                ("front_only_100", "front wheel only, 100 knots/phase (s)", ".3f"),
                                ("binds_100", "also binding"),
-                               ("peak_effort", "peak abs tau (N m)", ".0f"), ("peak_theta_dot", "peak abs theta_dot (rad/s)", ".2f")]))
+                               ("peak_effort", "peak abs tau (N m)", ".0f"), ("peak_theta_dot", "peak abs theta_dot (rad/s)", ".2f"),
+                               ("verify", f"verify, {knots} knots/phase"), ("verify_100", "verify, 100 knots/phase")]))
     _figures(rows, named, speeds, out)
     rec.add(f"Figures: {U.rel(out / 'height_vs_stall.png')}, {U.rel(out / 'torque_speed.png')}.")
     rec.write()
