@@ -19,7 +19,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "experiments" / "speed.md"]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "experiments" / "speed.md",
+        ROOT / "experiments" / "README.md", *sorted((ROOT / "experiments" / "studies").glob("*.md")),
+        *sorted((ROOT / "experiments").glob("*/README.md"))]
 SHELL = {"bash", "sh", "shell", "console"}
 
 _FENCE = re.compile(r"^(?P<indent>[ \t]*)(?P<fence>```+|~~~+)[ \t]*(?P<lang>[\w+-]*)[^\n]*$")

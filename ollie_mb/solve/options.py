@@ -26,7 +26,7 @@ FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted as "meets the sc
 # at 1e-9 the fine grid of the default ollie (paper's objective) takes 17/18/17/21/19/46 iterations
 # at 0.25-0.5 m instead of 18/22/19/22/20/47, the maximum height 20 instead of 24; the same optimum
 # within 2e-8 relative (8e-7 for the maximum height), tol and constr_viol_tol unchanged
-# (experiments/README.md, "Speed, round 4").
+# (experiments/studies/speed_history.md, "Speed, round 4").
 WARM_START_OPTIONS = {
     "warm_start_init_point": "yes",
     "mu_init": 1e-6,
@@ -42,14 +42,14 @@ WARM_START_OPTIONS = {
 # same names are kept): IPOPT's ``fast_step_computation`` (no residual check and iterative refinement of
 # each step's linear solve; started from a converged coarse solution the fine stage's systems needed no
 # inertia correction) and, with MUMPS, its approximate minimum degree ordering (``mumps_pivot_order`` 0
-# instead of MUMPS's automatic choice 7).  Measured on the shipped schedules (experiments/README.md, "Speed,
+# instead of MUMPS's automatic choice 7).  Measured on the shipped schedules (experiments/studies/speed_history.md, "Speed,
 # round 6"): the same optima with 15-29 % less time per fine iteration and up to 5 fine iterations more.
 # Not on the coarse grids: there AMD made a failing grid's iterations 3x dearer (round 4) and the fast step
 # led a request near the feasibility boundary to another optimum.
 # The resampled start is pushed 1e-4 (relative, as IPOPT's bound_push) inside the bounds of its variables and
 # inequality slacks instead of 1e-9: the coarse solution's active bounds and the resampling's primal error
 # (the velocity updates, the impulses) otherwise let the fraction-to-the-boundary rule cut the first fine
-# steps to a few per cent.  The bound multipliers keep their push (1e-9).  Measured (experiments/README.md,
+# steps to a few per cent.  The bound multipliers keep their push (1e-9).  Measured (experiments/studies/speed_history.md,
 # "Speed, round 7"): fewer fine iterations in total over the shipped coarse-started schedules and heights,
 # the same optima but one (another local optimum of the projected-contact schedule at 0.5 m).
 FINE_STAGE_OPTIONS = {"fast_step_computation": "yes",

@@ -7,7 +7,7 @@ largest distance of ``g`` and ``x`` from their bounds, in the NLP's units) and
 passes it to the sink of the running solve (``Solver.progress``), or does
 nothing when there is none.  :func:`line_printer` makes the sink the CLI uses:
 one line every ``every`` iterations on a stream.  Measured overhead: see
-experiments/README.md, "Benchmark" (the figures are computed only for the
+experiments/studies/speed_history.md, "Benchmark" (the figures are computed only for the
 iterations that print).
 
 A solve may also carry a checkpoint (``begin(..., checkpoint=(N, limit))``): at iteration ``N`` the

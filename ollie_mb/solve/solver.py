@@ -213,7 +213,7 @@ class Solver:
         closed); the co-design then starts from that motion and its multipliers with IPOPT's warm
         start (small barrier), so it improves on the start design's optimum.  From the default
         guess directly, the free design steers IPOPT into poorer basins of this nonconvex problem
-        (experiments/README.md, "Co-design").  Returns (initial point, warm-start arguments, report)."""
+        (experiments/studies/08_codesign.md).  Returns (initial point, warm-start arguments, report)."""
         nlp = self.nlp
         di = nlp.design_idx
         lbx, ubx = nlp.lbx.copy(), nlp.ubx.copy()
@@ -232,7 +232,7 @@ class Solver:
         """A co-design from the default guess, two ways, keeping the better solved one:
         ``direct`` (design free from the start) and ``fixed_first`` (the start design's optimum
         first, then the design freed under IPOPT's warm start).  The problem is nonconvex and
-        neither way finds the better local optimum every time (experiments/README.md, "Co-design").
+        neither way finds the better local optimum every time (experiments/studies/08_codesign.md).
         Returns (IPOPT result, its stats, what each way gave)."""
         runs = {"direct": self._call(self.solver, x0=x0, stage="co-design, direct")}
         x1, extra, stage = self._fixed_design_stage(x0)

@@ -281,7 +281,7 @@ def warm_by_default(sch) -> bool:
     default ollie (Fig. 5 sweep, 0.25-0.5 m), a warm start from the neighbour's motion (primal
     point only, IPOPT's cold barrier) took 30-134 fine iterations, the coarse-to-fine start
     18-47 fine iterations after a coarse solve that costs about a fifth of a fine iteration per
-    iteration (experiments/README.md, "Speed"); and cold points need not wait for neighbours,
+    iteration (experiments/studies/speed_history.md, "Speed"); and cold points need not wait for neighbours,
     so the workers start at once."""
     so = sch.spec.solver
     coarsens = so.start == "coarse" and max(ph.knots for ph in sch.spec.phases) > so.coarse_knots

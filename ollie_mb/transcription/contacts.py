@@ -31,7 +31,7 @@ motion-controlled joints remain the rule's integral of their accelerations (what
 along its normal, as they must for the forces to be determined at all).  Two new rows
 and two new variables per contact and knot: the rows stay consistent, and the slacks
 come out at the size of the rule's truncation error (measured on the shipped schedule:
-experiments/README.md, tracking, "Round five").
+experiments/studies/tracking.md, "Round five").
 """
 
 from __future__ import annotations
@@ -160,7 +160,7 @@ def project_defects(lay, L, k: int, dq, dv) -> tuple:
     docstring); unchanged without a projection on that interval.
 
     (Along ``M_ff^-1 J_f^T`` instead, a normal impulse, for either slack or both: measured and not kept,
-    experiments/README.md, tracking, "Round five".)"""
+    experiments/studies/tracking.md, "Round five".)"""
     proj = lay.projections[k] if lay.projections else None
     if proj is None:
         return dq, dv
