@@ -86,10 +86,12 @@ def main(argv=None) -> int:
     rows = []
     for h, rn, rg in zip(heights, newton.rows, guard.rows):
         row = {"h": h, "newton_status": rn["status"], "guard_status": rg["status"], "guard_start": rg["start"],
-               "guard_iter": rg.get("iterations"), "guard_time": rg.get("total_time_s")}
+               "guard_iter": rg.get("iterations"), "guard_time": rg.get("total_time_s"),
+               "newton_verify": U.verdict(rn.get("folder")), "guard_verify": U.verdict(rg.get("folder"))}
         fn = from_newton.get(h)
         if fn:
-            row.update(gn_status=fn["status"], gn_iter=fn["iterations"], gn_time=fn["time"], gn_start=fn["start"])
+            row.update(gn_status=fn["status"], gn_iter=fn["iterations"], gn_time=fn["time"], gn_start=fn["start"],
+                       gn_verify=U.verdict(fn["folder"]))
         if rn.get("success"):
             a = U.impact_analysis(U.read_folder(rn["folder"]))
             row.update(n_ke_before=a["ke_before"], n_ke_after=a["ke_after"], n_lost=a["energy_lost"], n_P=a["impulse"],
@@ -113,7 +115,9 @@ def main(argv=None) -> int:
     rec.add(U.md_table(rows, [("h", "jump height (m)"), ("newton_status", "Newton"),
                               ("guard_status", "guard: own sweep"), ("guard_start", "start"), ("guard_iter", "iterations", "d"),
                               ("guard_time", "time (s)", ".1f"), ("gn_status", "guard: warm from Newton"),
-                              ("gn_start", "start"), ("gn_iter", "iterations", "d"), ("gn_time", "time (s)", ".1f")]))
+                              ("gn_start", "start"), ("gn_iter", "iterations", "d"), ("gn_time", "time (s)", ".1f"),
+                              ("newton_verify", "verify: Newton"), ("guard_verify", "verify: guard, own sweep"),
+                              ("gn_verify", "verify: guard from Newton")]))
     rec.add("### The tail strike under Newton's law (impulse from the least-squares fit, equal to the solver's)")
     rec.add(U.md_table(rows, [("h", "jump height (m)"), ("n_phidot_before", "phi_dot before (rad/s)", ".3f"),
                               ("n_phidot_after", "phi_dot after (rad/s)", ".3f"), ("n_ke_before", "KE before (J)", ".1f"),
@@ -138,18 +142,22 @@ def main(argv=None) -> int:
         for tr in trs:
             best.append({"law": law, "knots": tr.info["knots"] // 5, "status": tr.info["status"], "start": tr.info.get("start", "reused"),
                          "h": tr.info["report"]["apex"], "success": tr.success, "violation": tr.info["max_violation"],
-                         "iterations": tr.info["iterations"], "time": tr.info.get("total_time_s")})
+                         "iterations": tr.info["iterations"], "time": tr.info.get("total_time_s"),
+                         "verify": U.verdict(out / f"max_{law}" / f"knots={tr.info['knots'] // 5}")})
     bnd = run_sweep(OLLIE, "jump_height", parse_values("0.26,0.27,0.28"), {"knots": 20, "impact_law": "guard", "time_weight": 0.0},
                     jobs=args.jobs, out=out / "guard_boundary_knots=20", log=print, progress=False, plot_joints=["y"])
     rec.add("### Maximum height under each law (`ollie_max.yaml --set impact_law=...`; each grid warm-started from the previous)")
     rec.add(U.md_table(best, [("law", "impact law"), ("knots", "knots per phase", "d"), ("status", "IPOPT status"),
                               ("start", "start"), ("success", "meets the schedule"), ("h", "max y(T/2) (m)", ".4f"),
                               ("violation", "max violation", ".1e"), ("iterations", "iterations", "d"),
-                              ("time", "time (s)", ".1f")]))
+                              ("time", "time (s)", ".1f"), ("verify", "verify")]))
+    for r in bnd.rows:
+        r["verify"] = U.verdict(r.get("folder"))
     rec.add("Guard, feasibility boundary on 20 knots per phase (`ollie-mb sweep --param jump_height --values 0.26,0.27,0.28 "
             "--set knots=20 --set impact_law=guard`):")
     rec.add(U.md_table(bnd.rows, [("value", "jump height (m)"), ("status", "IPOPT status"), ("start", "start"),
-                                  ("iterations", "iterations", "d"), ("total_time_s", "time (s)", ".1f")]))
+                                  ("iterations", "iterations", "d"), ("total_time_s", "time (s)", ".1f"),
+                                  ("verify", "verify")]))
     _figures(rows, out)
     rec.add(f"Figures: {U.rel(out / 'impact_law.png')}, {U.rel(out / 'y_newton_vs_guard.png')}.")
     rec.write()
