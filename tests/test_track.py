@@ -536,3 +536,29 @@ def test_track_refuses_a_plan_with_friction_by_name(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and "friction (foot)" in err and "Traceback" not in err, err
     assert not (out / "tracking.json").exists() and not (out / "gains.npz").exists()
+
+
+def test_the_force_safe_correction_lifts_no_wheel(coarse_ollie):
+    """``force_safe_command`` scales a feedback correction that would pull a wheel so that the wheel keeps the
+    margin (the forces are affine in the controls: exact), and passes a harmless correction unchanged."""
+    from ollie_mb.track.lqr import plan_dynamics
+    from ollie_mb.track.plan import Plan
+    from ollie_mb.track.simulate import force_safe_command
+
+    sch, traj = coarse_ollie
+    plan = Plan(traj, sch)
+    dyn = plan_dynamics(plan)
+    n = plan.n
+    st = plan.stages[0]
+    x, C, u_ff = st.X[0], list(st.contacts), st.U[0]
+    assert np.all(dyn.solve(x[:n], x[n:], u_ff, C)[1] > 5.0)
+    for du in (1e3, -1e3):  # a pole acceleration that lifts one wheel or the other
+        u = u_ff + du
+        assert np.min(dyn.solve(x[:n], x[n:], u, C)[1]) < 0
+        us = force_safe_command(dyn, x[:n], x[n:], C, u_ff, u, margin=5.0)
+        lam = dyn.solve(x[:n], x[n:], us, C)[1]
+        assert np.min(lam) == pytest.approx(5.0, abs=1e-6)
+        assert 0.0 < float((us - u_ff)[0] / du) < 1.0
+    u = u_ff + 1e-3
+    assert force_safe_command(dyn, x[:n], x[n:], C, u_ff, u, margin=5.0) is u
+    assert force_safe_command(dyn, x[:n], x[n:], [], u_ff, u + 1e3) is not None

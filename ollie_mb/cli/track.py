@@ -135,6 +135,10 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
     m.add_argument("--servo", action="store_true",
                    help="the motor an acceleration servo (effort from the plant's model) instead of computed torque "
                         "from the plan's model (they differ under --vary only)")
+    p.add_argument("--force-margin", type=_pos, default=None, metavar="FRAC",
+                   help="limit the feedback correction so that it leaves every sensed contact that the plan's command "
+                        "presses at least FRAC x the weight (in the controller's model): the correction does not lift "
+                        "a wheel (default: not limited; 0.01 measured on ollie_motor)")
     p.add_argument("--rtol", type=_pos, default=1e-7, help="integrator relative tolerance (default 1e-7)")
     p.add_argument("--html", metavar="FILE", help="Meshcat page of the plan and up to 8 runs, overlaid")
     p.set_defaults(func=cmd_track)
@@ -240,12 +244,14 @@ def cmd_track(args) -> int:
     print(f"gains: {path} ({len(gains.t)} knots, {gains.K.shape[1]} input(s) x {gains.K.shape[2]} states) in "
           f"{time.perf_counter() - t0:.1f} s; coordinates: " + "; ".join(
               f"{k} eliminates {', '.join(v['eliminated']) or 'none'}" for k, v in gains.info["coordinates"].items()))
-    report = {"plant": {"law": args.hold, "what": plant}, "reference": plan.reference_summary, "gains": gains.info,
+    report = {"plant": {"law": args.hold, "what": plant}, "force_margin": args.force_margin,
+              "reference": plan.reference_summary, "gains": gains.info,
               "nominal": {}, "monte_carlo": {}}
     shown = []
     for name, g in (("closed loop", gains), ("open loop", None)):
         t1 = time.perf_counter()
-        res = rb.evaluate(plan, simulate(plan, g, rtol=args.rtol, atol=args.rtol * 1e-2, hold=args.hold))
+        res = rb.evaluate(plan, simulate(plan, g, rtol=args.rtol, atol=args.rtol * 1e-2, hold=args.hold,
+                                         force_margin=args.force_margin))
         res["perturbation"] = {"model_args": {}}
         res["wall_s"] = time.perf_counter() - t1
         print(_line(f"unperturbed {name}", res) + f" [{res['wall_s']:.1f} s]")
@@ -261,7 +267,8 @@ def cmd_track(args) -> int:
             bar = _bar(args.runs, name, args.progress)
             try:
                 results[name] = rb.monte_carlo(plan, g, args.runs, seed=args.seed, rtol=args.rtol, hold=args.hold,
-                                               servo=args.servo, jobs=args.jobs, progress=bar, **sizes)
+                                               servo=args.servo, jobs=args.jobs, progress=bar,
+                                               force_margin=args.force_margin, **sizes)
             finally:
                 if bar is not None:
                     bar.close()

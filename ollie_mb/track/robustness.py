@@ -141,12 +141,12 @@ def deviation_at_knots(plan, run) -> dict:
 
 
 def monte_carlo(plan, gains, runs: int, seed: int = 0, rtol: float = 1e-7, hold="hold", progress=None, servo=False,
-                jobs: int = 1, **sizes) -> list:
+                jobs: int = 1, force_margin=None, **sizes) -> list:
     """``runs`` seeded perturbed runs (seeds ``seed .. seed + runs - 1``), in seed order; ``sizes`` as :func:`draw`;
-    ``servo`` as :func:`~ollie_mb.track.simulate.simulate`.  ``jobs`` > 1: that many processes (forked from this
+    ``servo`` and ``force_margin`` as :func:`~ollie_mb.track.simulate.simulate`.  ``jobs`` > 1: that many processes (forked from this
     one, so that the plan and the gains are theirs without pickling; ended before this returns, also on an
     error or Ctrl-C).  ``progress(done, result)`` after each run, in the order they end."""
-    args = (plan, gains, seed, rtol, hold, servo, sizes)
+    args = (plan, gains, seed, rtol, hold, servo, sizes, force_margin)
     if jobs <= 1 or runs <= 1:
         out = []
         for i in range(runs):
@@ -178,7 +178,7 @@ def monte_carlo(plan, gains, runs: int, seed: int = 0, rtol: float = 1e-7, hold=
     return out
 
 
-_SHARED_RUN = None  # (plan, gains, seed, rtol, hold, servo, sizes) of the running Monte Carlo, for forked workers
+_SHARED_RUN = None  # (plan, gains, seed, rtol, hold, servo, sizes, force_margin) of the running Monte Carlo, for forked workers
 
 
 def _forked_run(i: int) -> dict:
@@ -187,10 +187,10 @@ def _forked_run(i: int) -> dict:
 
 def _one_run(args, i: int) -> dict:
     """Run ``i`` of a Monte Carlo (its seed ``seed + i``)."""
-    plan, gains, seed, rtol, hold, servo, sizes = args
+    plan, gains, seed, rtol, hold, servo, sizes, force_margin = args
     rng = np.random.default_rng(seed + i)
     pert = draw(plan, rng, seed + i, **sizes)
-    run = simulate(plan, gains, pert, rtol=rtol, atol=rtol * 1e-2, hold=hold, servo=servo)
+    run = simulate(plan, gains, pert, rtol=rtol, atol=rtol * 1e-2, hold=hold, servo=servo, force_margin=force_margin)
     res = evaluate(plan, run)
     res["seed"] = seed + i
     res["perturbation"] = {"offset": pert.offset.tolist(), "model_args": pert.model_args, "ground": pert.ground,

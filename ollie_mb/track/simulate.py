@@ -72,6 +72,8 @@ TOUCH_MARGIN = 1e-9  # m: or, one that starts a segment deeper (a held contact d
 GRAZE_INTO_RESTING = True  # an early lift-off into a resting stage is a graze, as one within it (robustness._hop)
 KEEP_PRESSED = True  # a lift-off that switches the controller: the point stays if the new command presses it again
 BLEND = 0.0  # s: bumpless transfer at a switch on a lift-off event (0: none)
+FORCE_MARGIN = None  # x the controller model's weight: the force the feedback correction leaves every pressed sensed
+# contact at least (force_safe_command); None: the correction is not limited (the default)
 
 
 @dataclass
@@ -146,6 +148,29 @@ class Controller:
             u = u + self.blend[1] * max(0.0, 1.0 - (t - self.blend[0]) / BLEND)
         return np.clip(u, self.plan.u_min, self.plan.u_max)
 
+    def feedforward(self, t: float) -> np.ndarray:
+        """The reference's control at ``t`` (no feedback), saturated as :meth:`command`."""
+        return np.clip(self.plan.reference(self.stage, self.clock(t))[1], self.plan.u_min, self.plan.u_max)
+
+
+def force_safe_command(dyn, q, v, contacts, u_ff, u, margin: float = 0.0):
+    """``u`` with its feedback part ``u - u_ff`` scaled by the largest factor in [0, 1] under which no sensed contact
+    that the feedforward ``u_ff`` presses (force >= 0 in ``dyn``, the controller's model) is pulled (force < 0): the
+    correction may unload a contact to zero but not lift it.  The forces are affine in the controls (the
+    motion-controlled joints' accelerations prescribed), so two solves give them for every factor.  ``u`` itself
+    when no contact limits it.  ``margin`` (N): the correction keeps each pressed force at least ``min(margin, its
+    feedforward force)`` (a margin against the model's error: under model mismatch the plant's forces differ)."""
+    if not contacts:
+        return u
+    _, l0, _ = dyn.solve(q, v, u_ff, list(contacts))
+    _, l1, _ = dyn.solve(q, v, u, list(contacts))
+    a = 1.0
+    for f0, f1 in zip(l0, l1):
+        floor = min(margin, f0)
+        if f0 >= 0.0 and f1 < floor:
+            a = min(a, (f0 - floor) / (f0 - f1))
+    return u if a >= 1.0 else u_ff + a * (u - u_ff)
+
 
 @dataclass
 class Segment:
@@ -203,12 +228,16 @@ def project_initial(plan, model, x0, contacts, heights):
 
 
 def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle: float = 0.5, hold="hold",
-             rtol: float = RTOL, atol: float = ATOL, plant_model=None, x0=None, servo: bool = False) -> Run:
+             rtol: float = RTOL, atol: float = ATOL, plant_model=None, x0=None, servo: bool = False,
+             force_margin: float | None = None) -> Run:
     """Simulate ``plan`` under ``gains`` (None: open loop) from the plan's first knot (plus the perturbation's
     offset) to the plan's end plus ``settle`` s.  ``plant_model``: the plant's :class:`~ollie_mb.model.Model`
     (default: the plan's with the perturbation's model arguments).  ``servo``: the motor is an acceleration servo
     (its effort is what the *plant* needs for the commanded acceleration, then limits and noise), instead of the
-    default computed torque from the controller's (the plan's) model; the two differ only under model mismatch."""
+    default computed torque from the controller's (the plan's) model; the two differ only under model mismatch.
+    ``force_margin`` (a fraction of the weight; default ``FORCE_MARGIN``, None: off): the feedback correction scaled
+    so that it leaves every sensed contact that the feedforward presses at least that force in the controller's model
+    (:func:`force_safe_command`): the correction does not lift a wheel."""
     from scipy.integrate import solve_ivp
 
     from ..model import load_model
@@ -220,6 +249,9 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
     plant = PlantDynamics(plant_model.pinocchio, plan.points, plan.controlled)
     ctrl_dyn = plant if plant_model is nominal else PlantDynamics(nominal.pinocchio, plan.points, plan.controlled)
     ctrl = Controller(plan, gains)
+    fm = FORCE_MARGIN if force_margin is None else force_margin
+    safe = fm is not None and gains is not None
+    margin = float(fm or 0.0) * ctrl_dyn.weight
     n = plan.n
     heights = {p: h + float(pert.ground.get(p, 0.0)) for p, h in plan.heights.items()}
     limited = any(e is not None or ts is not None for e, ts in plan.effort_bounds)
@@ -256,6 +288,8 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
             raise SimulationFailure(f"more than {MAX_EVALUATIONS} evaluations")
         q, v = y[:n], y[n:]
         u = ctrl.command(t, y)
+        if safe and C:
+            u = force_safe_command(ctrl_dyn, q, v, C, ctrl.feedforward(t), u, margin)
         if exact:
             a, lam, _ = plant.solve(q, v, u, list(C))
         else:
