@@ -562,3 +562,18 @@ def test_the_force_safe_correction_lifts_no_wheel(coarse_ollie):
     u = u_ff + 1e-3
     assert force_safe_command(dyn, x[:n], x[n:], C, u_ff, u, margin=5.0) is u
     assert force_safe_command(dyn, x[:n], x[n:], [], u_ff, u + 1e3) is not None
+
+
+def test_the_reference_jump_at_an_impact_is_measured_through_the_plan_s_own_actuator_law():
+    """The reference's transitions take each impact through the plan's law of the motion-controlled joints (a free
+    pole at ollie_motor's impacts; a hold on the default ollie), not always through a hold."""
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.track.reference import _plan_law
+
+    ollie = load_schedule(None, {"knots": 4}).to_problem()
+    free = load_schedule(None, {"knots": 4, "pole_at_impact": "free", "pole_at_landing": "free"}).to_problem()
+    impacts = [i for i in range(1, len(ollie.phases)) if ollie.event(i).impact is not None]
+    assert impacts
+    assert all(_plan_law(ollie, ollie.event(i)) == "hold" for i in impacts)
+    assert all(_plan_law(free, free.event(i)) == "free" for i in impacts)
+    assert _plan_law(ollie, ollie.event(1) if ollie.event(1).impact is None else ollie.event(0)) == "hold"

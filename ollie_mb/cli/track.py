@@ -39,21 +39,13 @@ def plant_law(problem, kind: str) -> tuple[object, str]:
     ``physical``: a finite actuator gives no impulse in an impact that takes no time, so an unbounded hold is
     ``free``; a hold with a declared duration gives at most the effort limit times it.  Where the impacts
     differ, the plant takes the most restrictive (physical) or holds (ideal), and says so."""
-    from ..transcription.impacts import impulse_bounds
+    from ..track.dynamics import impact_laws
 
     laws = set()
     for ev in problem.events:
         if ev.impact is None or ev.impact.law != "newton":
             continue
-        for n in problem.controlled_joints:
-            act, _ = ev.impact.actuator(n)
-            if act.law == "free":
-                laws.add("free")
-            elif act.duration is None or (problem.joints[n].effort is None and problem.joints[n].torque_speed is None):
-                laws.add("hold" if kind == "ideal" else "free")
-            else:
-                lo, hi = impulse_bounds(problem.joints[n], act)
-                laws.add(float(min(abs(lo), abs(hi))))
+        laws |= impact_laws(problem, ev, kind)
     if not laws:
         return "hold", f"{kind}: no Newton impact with a motion-controlled joint"
     if kind == "physical":

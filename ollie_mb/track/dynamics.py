@@ -35,6 +35,26 @@ from ..numeric import NumericModel, SimulationFailure
 IMPULSE_TOL = 1e-6  # x total weight x 0.1 s: a staying contact's impulse below -IMPULSE_TOL (N s, scaled) pulls and is released
 
 
+def impact_laws(problem, ev, kind: str = "ideal") -> set:
+    """The motion-controlled joints' laws through impact ``ev`` (a :class:`~ollie_mb.problem.Event` with a Newton
+    impact) as :meth:`PlantDynamics.impact`'s ``hold``: ``"free"``, ``"hold"`` or an impulse bound (N m s).
+    ``ideal``: the plan's own law (an unbounded hold where it holds without a bound); ``physical``: an unbounded
+    hold is ``"free"`` (a finite actuator gives no impulse in an impact that takes no time)."""
+    from ..transcription.impacts import impulse_bounds
+
+    laws = set()
+    for n in problem.controlled_joints:
+        act, _ = ev.impact.actuator(n)
+        if act.law == "free":
+            laws.add("free")
+        elif act.duration is None or (problem.joints[n].effort is None and problem.joints[n].torque_speed is None):
+            laws.add("hold" if kind == "ideal" else "free")
+        else:
+            lo, hi = impulse_bounds(problem.joints[n], act)
+            laws.add(float(min(abs(lo), abs(hi))))
+    return laws
+
+
 class PlantDynamics(NumericModel):
     """Constrained dynamics of one model (see the module docstring)."""
 

@@ -56,6 +56,19 @@ END_WEIGHT = 100.0  # a phase that ends on an impact: its last knot weighs this 
 GUARD_SEARCH = 0.01  # s: how far past (or before) a phase's last knot its motion may reach the next impact's guard
 
 
+def _plan_law(problem, ev):
+    """The plan's own law of the motion-controlled joints through impact ``ev`` (``hold`` for
+    :meth:`~ollie_mb.track.dynamics.PlantDynamics.impact`; ``"hold"`` where the joints' laws differ or it is no Newton
+    impact): the jump of the reference at an impact is measured against it (before, always against a hold: on
+    ``ollie_motor``, whose pole is free at the impacts, a 12.5 rad/s "jump" that the plan's own law has)."""
+    from .dynamics import impact_laws
+
+    if ev.impact is None or ev.impact.law != "newton":
+        return "hold"
+    laws = impact_laws(problem, ev, "ideal")
+    return laws.pop() if len(laws) == 1 else "hold"
+
+
 def verify_weights(model, tolerances=None) -> np.ndarray:
     """1 / tolerance per state coordinate (SI) from verify's tolerances (position mm / angle mrad, velocities)."""
     from ..numeric import joint_units
@@ -325,14 +338,15 @@ class ModelMotion:
         out = []
         phs = list(problem.phases)
         spec = {p.name: p for p in plan.schedule.spec.phases}
-        for prev, ph in zip(phs[:-1], phs[1:]):
+        for i, (prev, ph) in enumerate(zip(phs[:-1], phs[1:]), start=1):
             P = self.phases[prev.name]
             xm = self._at(P, P["t_end"])[0] if P["sols"] else P["X"][-1]
             xp = self.phases[ph.name]["X"][0]
             td = next((ev for ev in spec[ph.name].enter if isinstance(ev, Touchdown)), None)
             if td is not None:
                 stay = [c for c in prev.contacts if c in ph.contacts]
-                vp, _, _ = dyn.impact(xm[:n], xm[n:], td.touchdown, stay, float(td.restitution))
+                vp, _, _ = dyn.impact(xm[:n], xm[n:], td.touchdown, stay, float(td.restitution),
+                                      _plan_law(problem, problem.event(i)))
                 xm = np.concatenate([xm[:n], vp])
             out.append({"into": ph.name, "impact": td is not None, "jump": self._units(plan, np.abs(xp - xm))})
         return out
