@@ -577,3 +577,34 @@ def test_the_reference_jump_at_an_impact_is_measured_through_the_plan_s_own_actu
     assert all(_plan_law(ollie, ollie.event(i)) == "hold" for i in impacts)
     assert all(_plan_law(free, free.event(i)) == "free" for i in impacts)
     assert _plan_law(ollie, ollie.event(1) if ollie.event(1).impact is None else ollie.event(0)) == "hold"
+
+
+def test_the_schedule_s_tracking_section_sets_the_weights_and_the_force_margin(tmp_path, capsys):
+    """ollie_motor.yaml's ``tracking:`` (control 25 rad/s^2, force_margin 0.01) is what ``ollie-mb track`` uses when
+    no option is given (tracking.json records the margin); a margin outside [0, 1] is refused naming the field."""
+    import json
+
+    from conftest import run_cli
+    from ollie_mb.errors import ScheduleError
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.track.lqr import weights
+    from ollie_mb.track.plan import Plan
+
+    motor = SHIPPED / "schedules" / "ollie_motor.yaml"
+    sch = load_schedule(motor, {"knots": 12})
+    assert sch.spec.tracking.control == 25 and sch.spec.tracking.force_margin == 0.01
+    folder = tmp_path / "plan"
+    rc, _, err = run_cli(capsys, "solve", "--schedule", str(motor), "--set", "knots=12", "--no-verify", "--no-plot",
+                         "--out", str(folder))
+    assert rc == 0, err
+    from ollie_mb.trajectory import Trajectory
+
+    _, R, _, sc = weights(Plan(Trajectory.read(folder), sch))
+    assert sc["control"] == 25 and R[0, 0] == pytest.approx(1 / 25 ** 2) and "force_margin" not in sc
+    rc, out, err = run_cli(capsys, "track", str(folder))
+    assert rc == 0, err
+    assert json.loads((folder / "tracking.json").read_text())["force_margin"] == 0.01
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(motor.read_text().replace("force_margin: 0.01", "force_margin: 2"))
+    with pytest.raises(ScheduleError, match=r"tracking\.force_margin"):
+        load_schedule(bad)

@@ -160,3 +160,10 @@ solver:
   max_iter: 1000
   tol: 1.0e-8
   start: coarse          # solve a coarse grid first, then start the fine grid from it (ollie_mb/solve/coarse.py)
+
+tracking:                # ollie-mb track's controller (docs/schedule.md: tracking)
+  # the control's Bryson scale: the default ollie's 25 rad/s^2 (the default, the acceleration bound, is
+  # widened to 200 here, which makes the gains 8 times larger and saturates the motor at the first offset)
+  control: 25
+  # the feedback never lifts a wheel the plan presses: each keeps 1 % of the weight in the controller's model
+  force_margin: 0.01

@@ -130,7 +130,7 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
     p.add_argument("--force-margin", type=_pos, default=None, metavar="FRAC",
                    help="limit the feedback correction so that it leaves every sensed contact that the plan's command "
                         "presses at least FRAC x the weight (in the controller's model): the correction does not lift "
-                        "a wheel (default: not limited; 0.01 measured on ollie_motor)")
+                        "a wheel (default: the schedule's tracking.force_margin, else not limited)")
     p.add_argument("--rtol", type=_pos, default=1e-7, help="integrator relative tolerance (default 1e-7)")
     p.add_argument("--html", metavar="FILE", help="Meshcat page of the plan and up to 8 runs, overlaid")
     p.set_defaults(func=cmd_track)
@@ -215,6 +215,8 @@ def cmd_track(args) -> int:
     sch = traj.load_schedule(args.schedule)
     t0 = time.perf_counter()
     plan = Plan(traj, sch, reference=args.reference)
+    if args.force_margin is None and sch.spec.tracking is not None:
+        args.force_margin = sch.spec.tracking.force_margin  # the schedule's, as its weights
     print(_reference_line(plan) + f" [{time.perf_counter() - t0:.1f} s]")
     for k, _ in args.vary or []:
         if k not in sch.model.args:

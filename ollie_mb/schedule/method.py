@@ -68,7 +68,8 @@ class Solver(Strict):
 class Tracking(Strict):
     """Weights of the tracking controller (``ollie-mb track``), as Bryson scales: the error of each kind that
     costs as much as the control ``control`` (default: the magnitude of each controlled joint's acceleration
-    bound); ``terminal`` multiplies the state weight at the plan's end."""
+    bound); ``terminal`` multiplies the state weight at the plan's end; ``force_margin`` (a share of the weight, or
+    None) limits the feedback so that it lifts no contact the plan presses (``ollie-mb track --force-margin``)."""
 
     position: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.01  # m
     angle: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.02  # rad
@@ -76,3 +77,6 @@ class Tracking(Strict):
     angular_velocity: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.2  # rad/s
     control: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None  # rad/s^2 or m/s^2
     terminal: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 10.0
+    # the feedback correction limited so that it leaves every sensed contact the plan's command presses at least
+    # this share of the weight (the correction does not lift a wheel); None: not limited
+    force_margin: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] | None = None

@@ -142,7 +142,7 @@ def weights(plan, overrides: dict | None = None):
     sc = dict(DEFAULT_SCALES)
     tr = plan.schedule.spec.tracking
     if tr is not None:
-        sc.update({k: v for k, v in tr.model_dump().items() if v is not None})
+        sc.update({k: v for k, v in tr.model_dump(exclude={"force_margin"}).items() if v is not None})
     for k, v in (overrides or {}).items():
         if k not in sc:
             raise InputError(f"unknown tracking weight '{k}'; known: {', '.join(sc)}")
