@@ -238,39 +238,51 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
     ``force_margin`` (a fraction of the weight; default ``FORCE_MARGIN``, None: off): the feedback correction scaled
     so that it leaves every sensed contact that the feedforward presses at least that force in the controller's model
     (:func:`force_safe_command`): the correction does not lift a wheel."""
-    from scipy.integrate import solve_ivp
+    return _Simulation(plan, gains, perturbation or Perturbation(), settle, hold, rtol, atol, plant_model, x0, servo,
+                       force_margin).run()
 
-    from ..model import load_model
 
-    pert = perturbation or Perturbation()
-    nominal = plan.schedule.model
-    if plant_model is None:
-        plant_model = nominal if pert.nominal_model else load_model(nominal.path, {**nominal.args, **pert.model_args})
-    plant = PlantDynamics(plant_model.pinocchio, plan.points, plan.controlled)
-    ctrl_dyn = plant if plant_model is nominal else PlantDynamics(nominal.pinocchio, plan.points, plan.controlled)
-    ctrl = Controller(plan, gains)
-    fm = FORCE_MARGIN if force_margin is None else force_margin
-    safe = fm is not None and gains is not None
-    margin = float(fm or 0.0) * ctrl_dyn.weight
-    n = plan.n
-    heights = {p: h + float(pert.ground.get(p, 0.0)) for p, h in plan.heights.items()}
-    limited = any(e is not None or ts is not None for e, ts in plan.effort_bounds)
-    exact = (plant_model is nominal or servo) and pert.effort_noise == 0 and not limited
-    t_end = plan.t_end + settle
-    rng = np.random.default_rng(pert.seed)
-    if pert.effort_noise > 0:
-        nt = np.arange(plan.t_start, t_end + 2.0 / pert.noise_rate, 1.0 / pert.noise_rate)
-        nw = rng.normal(0.0, pert.effort_noise, size=(len(nt), len(plan.controlled)))
-    stage0 = plan.stages[0]
-    contacts = tuple(stage0.contacts)
-    if x0 is None:
-        x0 = plan.X[0] + (pert.offset if pert.offset is not None else 0.0)
-        x0 = project_initial(plan, plant_model, x0, contacts, heights)
-    x = np.array(x0, float)
-    count = [0]
+class _Simulation:
+    """One closed- (or open-) loop run of :func:`simulate`: the plant and the controller's model, the state, the
+    contacts held, and the segments and events so far."""
 
-    def effort(t, q, v, u, C):
-        _, _, tau = (plant if servo else ctrl_dyn).solve(q, v, u, list(C))
+    def __init__(self, plan, gains, pert, settle, hold, rtol, atol, plant_model, x0, servo, force_margin):
+        from ..model import load_model
+
+        self.plan, self.pert, self.hold, self.rtol, self.atol, self.servo = plan, pert, hold, rtol, atol, servo
+        nominal = plan.schedule.model
+        if plant_model is None:
+            plant_model = nominal if pert.nominal_model else load_model(nominal.path, {**nominal.args, **pert.model_args})
+        self.plant = PlantDynamics(plant_model.pinocchio, plan.points, plan.controlled)
+        self.ctrl_dyn = self.plant if plant_model is nominal else PlantDynamics(nominal.pinocchio, plan.points,
+                                                                                 plan.controlled)
+        self.ctrl = Controller(plan, gains)
+        fm = FORCE_MARGIN if force_margin is None else force_margin
+        self.safe = fm is not None and gains is not None
+        self.margin = float(fm or 0.0) * self.ctrl_dyn.weight
+        self.n = plan.n
+        self.heights = {p: h + float(pert.ground.get(p, 0.0)) for p, h in plan.heights.items()}
+        limited = any(e is not None or ts is not None for e, ts in plan.effort_bounds)
+        self.exact = (plant_model is nominal or servo) and pert.effort_noise == 0 and not limited
+        self.t_end = plan.t_end + settle
+        rng = np.random.default_rng(pert.seed)
+        if pert.effort_noise > 0:
+            self.nt = np.arange(plan.t_start, self.t_end + 2.0 / pert.noise_rate, 1.0 / pert.noise_rate)
+            self.nw = rng.normal(0.0, pert.effort_noise, size=(len(self.nt), len(plan.controlled)))
+        self.contacts = tuple(plan.stages[0].contacts)
+        if x0 is None:
+            x0 = plan.X[0] + (pert.offset if pert.offset is not None else 0.0)
+            x0 = project_initial(plan, plant_model, x0, self.contacts, self.heights)
+        self.x = np.array(x0, float)
+        self.count = 0
+        self.segments, self.events, self.status, self.t = [], [], "completed", plan.t_start
+
+    # --- the model of the machine ------------------------------------------------------------
+    def effort(self, t, q, v, u, C):
+        """The motor's effort (N m) for the commanded accelerations ``u``: from the controller's model (or the
+        plant's, as a servo), within the effort bounds and the torque-speed line, plus the effort noise."""
+        plan, pert = self.plan, self.pert
+        _, _, tau = (self.plant if self.servo else self.ctrl_dyn).solve(q, v, u, list(C))
         tc = tau[plan.controlled]
         for i, (rng_e, ts) in enumerate(plan.effort_bounds):
             if rng_e is not None:
@@ -279,54 +291,60 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
                 lim = max(0.0, ts.stall * (1 - abs(v[plan.controlled[i]]) / ts.free_speed))
                 tc[i] = min(max(tc[i], -lim), lim)
         if pert.effort_noise > 0:
-            tc = tc + np.array([np.interp(t, nt, nw[:, i]) for i in range(len(tc))])
+            tc = tc + np.array([np.interp(t, self.nt, self.nw[:, i]) for i in range(len(tc))])
         return tc
 
-    def dynamics(t, y, C):
-        count[0] += 1
-        if count[0] > MAX_EVALUATIONS:
+    def dynamics(self, t, y, C):
+        """``(a, lambda)``: the plant's accelerations and contact forces under the controller's command."""
+        self.count += 1
+        if self.count > MAX_EVALUATIONS:
             raise SimulationFailure(f"more than {MAX_EVALUATIONS} evaluations")
-        q, v = y[:n], y[n:]
-        u = ctrl.command(t, y)
-        if safe and C:
-            u = force_safe_command(ctrl_dyn, q, v, C, ctrl.feedforward(t), u, margin)
-        if exact:
-            a, lam, _ = plant.solve(q, v, u, list(C))
+        q, v = y[:self.n], y[self.n:]
+        u = self.ctrl.command(t, y)
+        if self.safe and C:
+            u = force_safe_command(self.ctrl_dyn, q, v, C, self.ctrl.feedforward(t), u, self.margin)
+        if self.exact:
+            a, lam, _ = self.plant.solve(q, v, u, list(C))
         else:
-            a, lam = plant.forward(q, v, effort(t, q, v, u, C), list(C))
+            a, lam = self.plant.forward(q, v, self.effort(t, q, v, u, C), list(C))
         return a, lam
 
-    segments, events = [], []
-    status = "completed"
-    t = plan.t_start
-    while t < t_end - 1e-12:
-        C = contacts
-        # a contact whose force would pull at the start of a mode leaves at once
-        try:
-            for _ in range(len(C) + 1):
-                _, lam = dynamics(t, x, C)
-                neg = [c for c, l in zip(C, lam) if l < 0]
-                if not neg:
-                    break
-                c = C[int(np.argmin(lam))]
-                C = tuple(p for p in C if p != c)
-                ev = _event(t, "liftoff", c, ctrl, False, note="force negative at a mode start")
-                _advance(plan, ctrl, ev, C, t, x)
-                events.append(ev)
-        except SimulationFailure as exc:
-            status = f"failed: {exc}"
-            break
-        contacts = C
-        others = [p for p in plan.points if p not in C]
+    # --- the run ----------------------------------------------------------------------------------
+    def run(self) -> Run:
+        """Segment after segment until the end time, a failure or too many events."""
+        while self.t < self.t_end - 1e-12:
+            if not self._segment():
+                break
+        return Run(segments=self.segments, events=self.events, status=self.status, x_end=self.x,
+                   contacts_end=tuple(self.contacts), stage_end=self.ctrl.stage, t_end=self.t, evaluations=self.count)
 
-        def rhs(tt, y, C=C):
-            a, _ = dynamics(tt, y, C)
-            return np.concatenate([y[n:], a])
+    def _fail(self, why: str) -> bool:
+        self.status = f"failed: {why}"
+        return False
 
+    def _release_pulling(self):
+        """The contacts held at the start of a mode, less those whose force would pull (they leave at once)."""
+        C = self.contacts
+        for _ in range(len(C) + 1):
+            _, lam = self.dynamics(self.t, self.x, C)
+            neg = [c for c, l in zip(C, lam) if l < 0]
+            if not neg:
+                break
+            c = C[int(np.argmin(lam))]
+            C = tuple(p for p in C if p != c)
+            ev = _event(self.t, "liftoff", c, self.ctrl, False, note="force negative at a mode start")
+            _advance(self.plan, self.ctrl, ev, C, self.t, self.x)
+            self.events.append(ev)
+        return C
+
+    def _event_functions(self, C, others):
+        """The integration's terminal events: each held contact's force reaching zero, each other point reaching
+        its surface, then the handover at a phase end the controller leaves by a lift-off; ``(events, n_phys)``."""
+        plan, ctrl, plant = self.plan, self.ctrl, self.plant
         evs = []
         for i, c in enumerate(C):
             def lift(tt, y, i=i, C=C):
-                return dynamics(tt, y, C)[1][i]
+                return self.dynamics(tt, y, C)[1][i]
             lift.terminal, lift.direction = True, -1
             evs.append(lift)
         handover = None
@@ -338,71 +356,92 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
                 return ctrl.clock(tt) - end
             handover.terminal, handover.direction = True, 1
         for p in others:
-            floor = min(-TOUCH_TOL, plant.heights(x[:n], [p])[0] - heights[p] - TOUCH_MARGIN)
+            floor = min(-TOUCH_TOL, plant.heights(self.x[:self.n], [p])[0] - self.heights[p] - TOUCH_MARGIN)
 
             def touch(tt, y, p=p, floor=floor):
-                return plant.heights(y[:n], [p])[0] - heights[p] - floor
+                return plant.heights(y[:self.n], [p])[0] - self.heights[p] - floor
             touch.terminal, touch.direction = True, -1
             evs.append(touch)
         n_phys = len(evs)
-        if handover is not None and ctrl.clock(t) < plan.stages[ctrl.stage].t1:
+        if handover is not None and ctrl.clock(self.t) < plan.stages[ctrl.stage].t1:
             evs.append(handover)
+        return evs, n_phys
+
+    def _segment(self) -> bool:
+        """Integrate one contact mode to its first event and handle the event; False when the run ends."""
+        from scipy.integrate import solve_ivp
+
+        plan, n = self.plan, self.n
         try:
-            sol = _integrate(solve_ivp, rhs, (t, t_end), x, rtol, atol, evs)
+            C = self._release_pulling()
         except SimulationFailure as exc:
-            status = f"failed: {exc}"
-            break
+            return self._fail(exc)
+        self.contacts = C
+        others = [p for p in plan.points if p not in C]
+
+        def rhs(tt, y, C=C):
+            a, _ = self.dynamics(tt, y, C)
+            return np.concatenate([y[n:], a])
+
+        evs, n_phys = self._event_functions(C, others)
+        try:
+            sol = _integrate(solve_ivp, rhs, (self.t, self.t_end), self.x, self.rtol, self.atol, evs)
+        except SimulationFailure as exc:
+            return self._fail(exc)
         if sol.status == -1:
-            status = f"failed: {sol.message}"
-            break
-        segments.append(Segment(t, float(sol.t[-1]), sol.sol, C, ctrl.stage, ctrl.t_switch))
-        x = sol.y[:, -1].copy()
-        t = float(sol.t[-1])
+            return self._fail(sol.message)
+        self.segments.append(Segment(self.t, float(sol.t[-1]), sol.sol, C, self.ctrl.stage, self.ctrl.t_switch))
+        self.x = sol.y[:, -1].copy()
+        self.t = float(sol.t[-1])
         if sol.status == 0:
-            break
-        # which event
-        fired = [i for i, te in enumerate(sol.t_events) if len(te)]
-        i = fired[0]
-        if len(events) > MAX_EVENTS:
-            status = f"failed: more than {MAX_EVENTS} contact events"
-            break
+            return False
+        i = [k for k, te in enumerate(sol.t_events) if len(te)][0]  # which event
+        if len(self.events) > MAX_EVENTS:
+            return self._fail(f"more than {MAX_EVENTS} contact events")
         if i >= n_phys:  # the plan's clock reached the end of a phase the controller leaves by a lift-off
-            ev = _event(t, "handover", None, ctrl, True)
-            ctrl.switch(ctrl.stage + 1, t, keep_clock=True)
-            ctrl.handed_over = True
-            ev["stage"] = ctrl.stage
-            events.append(ev)
-            continue
+            ev = _event(self.t, "handover", None, self.ctrl, True)
+            self.ctrl.switch(self.ctrl.stage + 1, self.t, keep_clock=True)
+            self.ctrl.handed_over = True
+            ev["stage"] = self.ctrl.stage
+            self.events.append(ev)
+            return True
         if i < len(C):
-            c = C[i]
-            contacts = tuple(p for p in C if p != c)
-            ev = _event(t, "liftoff", c, ctrl, False)
-            stage_before = ctrl.stage
-            _advance(plan, ctrl, ev, contacts, t, x)
-            if ctrl.stage != stage_before and KEEP_PRESSED:
-                # the lift-off switched the controller; if the new stage's command presses the point again (its held
-                # force >= 0: zero gap, zero normal velocity, a non-negative force) it stays: no lift-off
-                try:
-                    lam = dynamics(t, x, C)[1]
-                except SimulationFailure:
-                    lam = None
-                if lam is not None and lam[i] >= 0.0:
-                    contacts = C
-                    ev = {**ev, "kind": "handover", "point": None, "scheduled": True, "kept": c}
-            events.append(ev)
-            continue
-        p = others[i - len(C)]
+            self._liftoff(C, i)
+            return True
+        return self._touchdown(C, others[i - len(C)])
+
+    def _liftoff(self, C, i: int) -> None:
+        """Held contact ``C[i]`` lifts off; if the lift-off switched the controller and the new stage's command
+        presses the point again (its held force >= 0: zero gap, zero normal velocity) it stays."""
+        c = C[i]
+        self.contacts = tuple(p for p in C if p != c)
+        ev = _event(self.t, "liftoff", c, self.ctrl, False)
+        stage_before = self.ctrl.stage
+        _advance(self.plan, self.ctrl, ev, self.contacts, self.t, self.x)
+        if self.ctrl.stage != stage_before and KEEP_PRESSED:
+            try:
+                lam = self.dynamics(self.t, self.x, C)[1]
+            except SimulationFailure:
+                lam = None
+            if lam is not None and lam[i] >= 0.0:
+                self.contacts = C
+                ev = {**ev, "kind": "handover", "point": None, "scheduled": True, "kept": c}
+        self.events.append(ev)
+
+    def _touchdown(self, C, p: str) -> bool:
+        """Point ``p`` reaches its surface: the plant's impact map (its restitution, the actuators' law through the
+        impact), then ``p`` held if it lands to stay (plastic, or slower than ``REST_SPEED``)."""
+        plan, plant, n, hold = self.plan, self.plant, self.n, self.hold
         if p not in plan.restitution:
-            events.append(_event(t, "touchdown", p, ctrl, False, note="a point the schedule never lets touch the ground"))
-            status = f"failed: {p} touched the ground at t = {t:.4f} s"
-            break
+            self.events.append(_event(self.t, "touchdown", p, self.ctrl, False,
+                                      note="a point the schedule never lets touch the ground"))
+            return self._fail(f"{p} touched the ground at t = {self.t:.4f} s")
         e = plan.restitution[p]
-        q, vm = x[:n], x[n:]
+        q, vm = self.x[:n], self.x[n:]
         try:
             vp, P, released = plant.impact(q, vm, p, list(C), e, hold)
         except SimulationFailure as exc:
-            status = f"failed: {exc}"
-            break
+            return self._fail(exc)
         vn = float(plant.normal_velocity(q, vp, [p])[0])
         new = [c for c in C if c not in released]
         if p in plan.contact_points and (e == 0 or vn < REST_SPEED):
@@ -410,14 +449,14 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
             if e > 0:
                 vp, P, released = plant.impact(q, vm, p, list(C), 0.0, hold)
                 new = [c for c in C if c not in released] + [p]
-        x = np.concatenate([q, vp])
-        contacts = tuple(new)
-        ev = _event(t, "touchdown", p, ctrl, False, impulses=P, released=released, approach=float(plant.normal_velocity(q, vm, [p])[0]),
+        self.x = np.concatenate([q, vp])
+        self.contacts = tuple(new)
+        ev = _event(self.t, "touchdown", p, self.ctrl, False, impulses=P, released=released,
+                    approach=float(plant.normal_velocity(q, vm, [p])[0]),
                     kinetic_before=plant.kinetic(q, vm), kinetic_after=plant.kinetic(q, vp))
-        _advance(plan, ctrl, ev, contacts, t)
-        events.append(ev)
-    return Run(segments=segments, events=events, status=status, x_end=x, contacts_end=tuple(contacts),
-               stage_end=ctrl.stage, t_end=t, evaluations=count[0])
+        _advance(plan, self.ctrl, ev, self.contacts, self.t)
+        self.events.append(ev)
+        return True
 
 
 def _integrate(solve_ivp, rhs, span, x, rtol, atol, evs):
