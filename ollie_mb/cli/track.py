@@ -198,20 +198,33 @@ def _units(plan):
 
 
 def cmd_track(args) -> int:
-    import time
-
-    from ..trajectory import Trajectory, jsonable, atomic_write
-    from ..track import robustness as rb
-    from ..track.lqr import tvlqr
-    from ..track.plan import Plan
-    from ..track.simulate import simulate
-
+    """parse -> plan, gains, unperturbed runs, Monte Carlo -> tracking.json, tracking.png (and --html)."""
+    from ..trajectory import Trajectory
     from .common import check_file_writable
 
     if args.html:  # before the work: a page that cannot be written must not cost the runs, nor replace tracking.json
         check_file_writable(Path(args.html), "--html")
     traj = Trajectory.read(args.folder)
     check_file_writable(Path(args.folder) / "tracking.json", "DIR")  # the report goes beside the plan
+    plan, plant = _plan(args, traj)
+    gains = _gains(args, plan)
+    report = {"plant": {"law": args.hold, "what": plant}, "force_margin": args.force_margin,
+              "reference": plan.reference_summary, "gains": gains.info,
+              "nominal": {}, "monte_carlo": {}}
+    shown = _unperturbed(args, plan, gains, report)
+    results = _monte_carlo(args, plan, gains, report) if args.runs > 0 else {}
+    if "closed loop" in results:
+        shown += [(f"seed {r['seed']}", r) for r in results["closed loop"]]
+    _write(args, traj, plan, report, shown, bool(results))
+    return 0
+
+
+def _plan(args, traj):
+    """The plan (the schedule's tracking section filling what the options leave), the plant's law and its name."""
+    import time
+
+    from ..track.plan import Plan
+
     sch = traj.load_schedule(args.schedule)
     t0 = time.perf_counter()
     plan = Plan(traj, sch, reference=args.reference)
@@ -229,6 +242,15 @@ def cmd_track(args) -> int:
         args.hold, plant = plant_law(problem, args.plant)
     print(f"plant: {plant}" + (" (--plant ideal simulates the plan's own law)" if args.plant == "physical"
                                 and args.hold != plant_law(problem, "ideal")[0] else ""))
+    return plan, plant
+
+
+def _gains(args, plan):
+    """The time-varying LQR along the plan, written as DIR/gains.npz."""
+    import time
+
+    from ..track.lqr import tvlqr
+
     over = {"position": args.position, "angle": args.angle, "velocity": args.velocity,
             "angular_velocity": args.angular_velocity, "control": args.control, "terminal": args.terminal}
     t0 = time.perf_counter()
@@ -238,9 +260,16 @@ def cmd_track(args) -> int:
     print(f"gains: {path} ({len(gains.t)} knots, {gains.K.shape[1]} input(s) x {gains.K.shape[2]} states) in "
           f"{time.perf_counter() - t0:.1f} s; coordinates: " + "; ".join(
               f"{k} eliminates {', '.join(v['eliminated']) or 'none'}" for k, v in gains.info["coordinates"].items()))
-    report = {"plant": {"law": args.hold, "what": plant}, "force_margin": args.force_margin,
-              "reference": plan.reference_summary, "gains": gains.info,
-              "nominal": {}, "monte_carlo": {}}
+    return gains
+
+
+def _unperturbed(args, plan, gains, report) -> list:
+    """The unperturbed closed and open loop: printed, recorded in ``report``; ``[(name, result)]``."""
+    import time
+
+    from ..track import robustness as rb
+    from ..track.simulate import simulate
+
     shown = []
     for name, g in (("closed loop", gains), ("open loop", None)):
         t1 = time.perf_counter()
@@ -251,37 +280,49 @@ def cmd_track(args) -> int:
         print(_line(f"unperturbed {name}", res) + f" [{res['wall_s']:.1f} s]")
         report["nominal"][name] = res
         shown.append((f"unperturbed {name}", res))
+    return shown
+
+
+def _monte_carlo(args, plan, gains, report) -> dict:
+    """The seeded perturbed runs, closed loop (and open loop with --open-loop): a line each, recorded in ``report``."""
+    import time
+
+    from ..track import robustness as rb
+
     results = {}
-    if args.runs > 0:
-        sizes = dict(offset_position=args.offset_position, offset_angle=args.offset_angle, vary=dict(args.vary or []),
-                     effort_noise=args.effort_noise, strike_depth=args.strike_depth)
-        modes = [("closed loop", gains)] + ([("open loop", None)] if args.open_loop else [])
-        for name, g in modes:
-            t1 = time.perf_counter()
-            bar = _bar(args.runs, name, args.progress)
-            try:
-                results[name] = rb.monte_carlo(plan, g, args.runs, seed=args.seed, rtol=args.rtol, hold=args.hold,
-                                               servo=args.servo, jobs=args.jobs, progress=bar,
-                                               force_margin=args.force_margin, **sizes)
-            finally:
-                if bar is not None:
-                    bar.close()
-            s = rb.summary(results[name])
-            s["wall_s"] = time.perf_counter() - t1
-            s["sizes"] = sizes
-            s["jobs"] = args.jobs
-            report["monte_carlo"][name] = {"summary": s, "runs": results[name]}
-            if s["worst_deviation_completed"] is None:
-                dev = "none: no run completed"
-            else:
-                dev = ", ".join(f"{j} {v:.3g}" for j, v in s["worst_deviation_completed"].items()) + " (mm / mrad)"
-            print(f"{name}: {s['completed']} of {s['runs']} runs complete the trick ({100 * s['fraction']:.0f} %); apex "
-                  f"{s['apex_min'] if s['apex_min'] is None else round(s['apex_min'], 4)} .. "
-                  f"{s['apex_max'] if s['apex_max'] is None else round(s['apex_max'], 4)} m; worst deviation of the completed "
-                  f"runs {dev} [{s['wall_s']:.0f} s, {args.jobs} process(es)]")
-        if "closed loop" in results:
-            shown += [(f"seed {r['seed']}", r) for r in results["closed loop"]]
-    clean = jsonable({k: v for k, v in report.items()})
+    sizes = dict(offset_position=args.offset_position, offset_angle=args.offset_angle, vary=dict(args.vary or []),
+                 effort_noise=args.effort_noise, strike_depth=args.strike_depth)
+    modes = [("closed loop", gains)] + ([("open loop", None)] if args.open_loop else [])
+    for name, g in modes:
+        t1 = time.perf_counter()
+        bar = _bar(args.runs, name, args.progress)
+        try:
+            results[name] = rb.monte_carlo(plan, g, args.runs, seed=args.seed, rtol=args.rtol, hold=args.hold,
+                                           servo=args.servo, jobs=args.jobs, progress=bar,
+                                           force_margin=args.force_margin, **sizes)
+        finally:
+            if bar is not None:
+                bar.close()
+        s = rb.summary(results[name])
+        s["wall_s"] = time.perf_counter() - t1
+        s["sizes"] = sizes
+        s["jobs"] = args.jobs
+        report["monte_carlo"][name] = {"summary": s, "runs": results[name]}
+        if s["worst_deviation_completed"] is None:
+            dev = "none: no run completed"
+        else:
+            dev = ", ".join(f"{j} {v:.3g}" for j, v in s["worst_deviation_completed"].items()) + " (mm / mrad)"
+        print(f"{name}: {s['completed']} of {s['runs']} runs complete the trick ({100 * s['fraction']:.0f} %); apex "
+              f"{s['apex_min'] if s['apex_min'] is None else round(s['apex_min'], 4)} .. "
+              f"{s['apex_max'] if s['apex_max'] is None else round(s['apex_max'], 4)} m; worst deviation of the completed "
+              f"runs {dev} [{s['wall_s']:.0f} s, {args.jobs} process(es)]")
+    return results
+
+
+def _write(args, traj, plan, report, shown, perturbed: bool) -> None:
+    """DIR/tracking.json (its private fields left out), DIR/tracking.png and, with --html, the Meshcat page."""
+    from ..track import robustness as rb
+    from ..trajectory import atomic_write, jsonable
 
     def strip(x):
         if isinstance(x, dict):
@@ -291,10 +332,9 @@ def cmd_track(args) -> int:
         return x
 
     atomic_write(Path(args.folder) / "tracking.json", json.dumps(strip(jsonable(report)), indent=2) + "\n")
-    plot_runs = [r for _, r in shown if _ != "unperturbed open loop"] if results else [r for _, r in shown]
+    plot_runs = [r for n, r in shown if n != "unperturbed open loop"] if perturbed else [r for _, r in shown]
     rb.plot(plan, plot_runs, Path(args.folder) / "tracking.png", title=f"{args.folder}: the plan and its runs")
     print(f"wrote {Path(args.folder) / 'tracking.json'}, {Path(args.folder) / 'tracking.png'}")
-    del clean
     if args.html:
         from ..view import write_html
 
@@ -302,4 +342,3 @@ def cmd_track(args) -> int:
         names = ["plan"] + [n for n, _ in shown[:9]]
         write_html(trajs, Path(args.html), overlay=True, names=names)
         print(f"wrote {args.html}")
-    return 0

@@ -1,112 +1,7 @@
-"""Time-varying LQR along a solved hybrid trajectory, phase by phase.
-
-State ``x = (q, v)`` (all joints, the model's order; SI), input ``u`` = the
-motion-controlled joints' accelerations (rad/s^2 or m/s^2).  In each phase the
-dynamics are the phase's *constrained* dynamics ``x' = f(x, u) = (v, a(q, v, u))``
-with ``a`` from numeric Pinocchio's KKT system (the active contacts held at
-acceleration level, :meth:`ollie_mb.numeric.NumericModel.solve`).
-
-*Coordinates.*  The LQR works in the full state with the constraint-consistent
-linearization: ``A = df/dx``, ``B = df/du`` by central finite differences of the
-constrained dynamics at each knot of the plan (step 1e-6).  Because the contacts
-are held at acceleration level, an error that leaves the contact manifold (a gap
-or a normal velocity at an active contact) evolves as a double integrator that no
-input can reach and the tangent errors do not drive it; in the simulation the
-state stays on the manifold (the plant holds the same contacts), so the gains'
-columns along those directions multiply zero.  The Riccati equation stays bounded
-on each finite phase in spite of these uncontrollable directions (and of the
-horizontal centre of mass, which no internal motor can move on frictionless
-ground): no infinite-horizon (algebraic) Riccati solution exists for this system,
-so the phases end on a terminal cost instead (below).
-
-*Gain schedule.*  ``Gains.K`` holds the gains at the knots (the file); the controller
-(``Gains.parts``) uses them on a finer grid: the knots and the Riccati integrator's own
-steps, each in quarters (``fine``, default), linear between.  After a large terminal cost
-``P`` falls within milliseconds at a phase's end, and gains linear between knots 5 ms
-apart were wrong there by orders of magnitude.
-
-*Symmetries.*  A joint coordinate that no phase's linearized dynamics and no point's
-height depend on (cyclic: the horizontal position on flat frictionless ground, where
-no internal motor can move the centre of mass) gets zero weight: an error along it is
-a shifted copy of the plan, not an error, and the gains ignore it (its gain columns are
-set to zero).  "Depend" within ``SYMMETRY_TOL`` (1e-6, relative): the central differences'
-round-off is about 1e-9, so a tolerance at that level found no symmetry on the default
-ollie, and the gains then traded the pole angle against the unreachable horizontal
-position (13 mrad of pole error left at the lift-off from 18 mrad offsets).
-
-*Riccati.*  The continuous differential Riccati equation
-
-    -P' = A^T P + P A - P B R^-1 B^T P + Q
-
-is integrated backwards over each phase with ``scipy.integrate.solve_ivp``
-(RK45, rtol 1e-8, atol rtol x the running weight's largest entry: :func:`riccati_atol`; Radau if RK45
-stops; :class:`RiccatiError`, exit code 1, if both do), ``A(t), B(t)`` linear between knots.  A phase's terminal cost
-(``chain``):
-
-- ``"event"`` (default): a phase that ends on a *touchdown* gets the next phase's
-  initial cost-to-go mapped back through ``DR (I - f- Dg / (Dg f-))`` -- the
-  pre-impact error projected onto the guard along the flow, then through the
-  impact map ``R`` (numerically differentiated; ``g`` the striking point's height).
-  That is the linear map of the error *as the simulation's controller sees it*: its
-  clock restarts at the detected impact, so an earlier or later impact is no error.
-  A phase that ends on a lift-off (handed over on the plan's clock; smooth, ``Xi = I``)
-  takes the next stage's initial cost-to-go as it is (``liftoff_chain``, default; before:
-  ``terminal * Q``, whose weight on the velocities made gains of 5e5 in the last knot of
-  ``both_down`` on the default ollie and lifted the front wheel early); the last phase
-  ends on ``terminal * Q``.  On the default ollie this cuts the unperturbed
-  deviation from 1.24 mm / 6.0 mrad (``"none"``) to 0.34 mm / 2.0 mrad: the
-  one-wheel landing phase no longer spends its start correcting what only its end
-  (the back wheel's landing, whose time is free) cares about.  Chaining across the
-  lift-offs too makes the short resting stage before the real lift-off carry the
-  whole balance phase's cost-to-go and lift the back wheel; not done.
-- ``"saltation"``: every transition through the classical saltation matrix
-  ``Xi = DR + (f+ - DR f-) Dg / (Dg f-)`` (both clocks running on; a smooth
-  lift-off has ``Xi = I``).  It gives gains of 1e6-1e7 in the last knots before a
-  one-wheel phase and fails the default ollie in ``back_only``.
-- ``"none"``: every phase ends on ``terminal * Q``.
-
-*Resting stages* (``rest_free``, default on): a stage in which the plan keeps a
-declared lift-off point on the ground with no force (:class:`~ollie_mb.track.plan.Plan`)
-is linearized with that point *not* held -- the same accelerations along the plan
-(its force is zero), but the gains see the pitch the point no longer fixes once it
-lifts a little early -- and its Riccati solution continues from the next stage's
-(the same dynamics; with ``chain="event"``).  Holding it (the plan's view) lets the
-board pitch unobserved on the remaining wheel after an early lift-off and lifted the
-back wheel in 5 of 10 runs at 1 mm / 2 mrad offsets on the default ollie.
-
-``cap``: the mapped terminal cost's eigenvalues clipped to ``cap`` times the largest
-of ``terminal * Q`` (default: none; clipping at 1 doubles the unperturbed deviation
-on the default ollie).  The gains are ``K = R^-1 B^T P``; the control is
-``u = u_ref - K (x - x_ref)``, saturated to the schedule's acceleration bounds.
-
-*Weights* (Bryson): ``Q = diag(1 / scale^2)`` with the ``tracking`` section's
-scales (position m, angle rad, velocity m/s, angular velocity rad/s; defaults
-0.01, 0.02, 0.1, 0.2), ``R = diag(1 / control^2)`` (default: each acceleration
-bound's magnitude), terminal factor 10.
-
-The file ``gains.npz`` (numpy ``.npz``, written to a temporary file and renamed):
-
-==============  ==========================  ===================================
-key             shape                       meaning
-==============  ==========================  ===================================
-t               (T,)                        knot times (s), as trajectory.csv
-stage           (T,)                        phase index per knot
-phase           (T,) str                    phase name per knot
-K               (T, nu, 2n)                 feedback gain per knot (SI)
-P               (T, 2n, 2n)                 Riccati solution (cost-to-go) per knot
-x_ref, u_ref    (T, 2n), (T, nu)            the tracked reference at the knots (info's ``reference``)
-x_plan          (T, 2n)                     the plan's own knot states (= x_ref with reference "knots")
-state_names     (2n,) str                   ``q`` then ``v`` names (x, ..., x_dot, ...)
-input_names     (nu,) str                   ``theta_ddot``, ...
-Q, R, Qf        (2n,2n), (nu,nu), (2n,2n)   the weights
-u_min, u_max    (nu,)                       the saturation bounds
-info            () str                      JSON: scales, method, rule, ``reference`` (kind; per phase how
-                                            it was made and its distance from the plan's knots, mm / mrad)
-fine_t          (F,)                        the controller's gain schedule: times (s), per stage ascending
-fine_stage      (F,)                        its stage index (a time two stages share appears in both)
-fine_K          (F, nu, 2n)                 its gains (linear between its times, within a stage)
-==============  ==========================  ===================================
-"""
+"""Time-varying LQR along a solved hybrid trajectory, phase by phase, on each phase's constrained dynamics
+(state ``x = (q, v)``, input the motion-controlled joints' accelerations; SI): the linearization, the
+symmetries, the Riccati equation backwards per phase with its terminal cost (chained through the impacts),
+the gain schedule, and the file ``gains.npz``.  The method and its reasons: docs/tracking.md."""
 
 from __future__ import annotations
 
@@ -442,45 +337,10 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
             PT = Mx.T @ Pnext @ Mx
             if cap is not None:  # eigenvalues clipped to cap x the largest of the terminal weight's
                 PT = _clip(PT, cap * float(np.max(np.linalg.eigvalsh(N[-1].T @ Qf @ N[-1]))))
-        if st.t1 > st.t0:
-            def rhs(t, p, As=As, Bs=Bs, Qs=Qs, tk=st.t, m=m):
-                k = int(np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2))
-                w = (t - tk[k]) / (tk[k + 1] - tk[k])
-                A = (1 - w) * As[k] + w * As[k + 1]
-                B = (1 - w) * Bs[k] + w * Bs[k + 1]
-                Qt = (1 - w) * Qs[k] + w * Qs[k + 1]
-                Pm = p.reshape(m, m)
-                Pm = 0.5 * (Pm + Pm.T)
-                dP = -(A.T @ Pm + Pm @ A - Pm @ B @ Rinv @ B.T @ Pm + Qt)
-                return dP.ravel()
-
-            sol = integrate_riccati(rhs, st, PT, rtol, riccati_atol(Qs, rtol))
-            riccati[st.name] = sol.riccati_method
-            Ps = np.array([sol.sol(t) for t in st.t]).reshape(-1, m, m)
-            # the controller's gain schedule: the knots and the integrator's own steps, each in quarters (they crowd
-            # where P changes fast, as at a phase's end after a large terminal cost; a gain linear between knots is
-            # wrong there by orders of magnitude)
-            steps = np.sort(sol.t)
-            sub = (steps[:-1, None] + np.diff(steps)[:, None] * np.array([0.25, 0.5, 0.75])).ravel()
-            tf = np.union1d(st.t, np.concatenate([steps, sub])) if fine else st.t.copy()
-            Pf = np.array([sol.sol(t) for t in tf]).reshape(-1, m, m)
-        else:
-            Ps = np.repeat(PT[None], len(st.t), axis=0)
-            tf, Pf = st.t.copy(), Ps.copy()
-        Ps = 0.5 * (Ps + np.transpose(Ps, (0, 2, 1)))
-        Kst = np.zeros((len(st.t), len(plan.controlled), mfull))
-        for i, k in enumerate(st.knots):
-            Kst[i][:, ind] = Rinv @ Bs[i].T @ Ps[i]
-            if i == 0 or not np.any(K[k]):  # a shared knot keeps the later stage's gain
-                P[k][np.ix_(ind, ind)] = Ps[i]
-                K[k] = Kst[i]
-        Kf = np.zeros((len(tf), len(plan.controlled), mfull))
-        for i, t in enumerate(tf):
-            Kf[i][:, ind] = Rinv @ _between(st.t, Bs, t).T @ (0.5 * (Pf[i] + Pf[i].T))
-        for j in sym:  # no gain along a symmetry (what the round-off of the differences leaves there)
-            Kst[:, :, j] = Kf[:, :, j] = 0.0
-            K[st.knots, :, j] = 0.0
-        parts[st.index] = (tf, Kf)
+        Ps, tf, Pf, method = _riccati(st, As, Bs, Qs, Rinv, PT, m, rtol, fine)
+        if method is not None:
+            riccati[st.name] = method
+        parts[st.index] = _stage_gains(plan, st, ind, Bs, Ps, tf, Pf, Rinv, sym, K, P)
         Pnext, ind_next = Ps[0], ind
     stage = np.zeros(T, int)
     for st in plan.stages:
@@ -494,3 +354,53 @@ def tvlqr(plan, dyn: PlantDynamics | None = None, overrides: dict | None = None,
     return Gains(t=plan.traj.t.copy(), stage=stage, phase=list(plan.traj.phase), K=K, P=P, x_ref=plan.X.copy(),
                  u_ref=plan.U.copy(), state_names=plan.state_names, input_names=plan.input_names, Q=Q, R=R, Qf=Qf,
                  u_min=plan.u_min, u_max=plan.u_max, info=info, parts=parts, x_plan=plan.X_plan.copy())
+
+
+
+def _riccati(st, As, Bs, Qs, Rinv, PT, m: int, rtol: float, fine: bool):
+    """The stage's continuous Riccati equation backwards from ``PT`` (its matrices linear between knots):
+    ``(P at the knots, the gain schedule's times, P at them, the solve_ivp method or None)``.  The gain schedule:
+    the knots and the integrator's own steps, each in quarters (they crowd where P changes fast, as at a phase's
+    end after a large terminal cost; a gain linear between knots is wrong there by orders of magnitude)."""
+    if not st.t1 > st.t0:
+        Ps = np.repeat(PT[None], len(st.t), axis=0)
+        tf, Pf = st.t.copy(), Ps.copy()
+        return 0.5 * (Ps + np.transpose(Ps, (0, 2, 1))), tf, Pf, None
+
+    def rhs(t, p, As=As, Bs=Bs, Qs=Qs, tk=st.t, m=m):
+        k = int(np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2))
+        w = (t - tk[k]) / (tk[k + 1] - tk[k])
+        A = (1 - w) * As[k] + w * As[k + 1]
+        B = (1 - w) * Bs[k] + w * Bs[k + 1]
+        Qt = (1 - w) * Qs[k] + w * Qs[k + 1]
+        Pm = p.reshape(m, m)
+        Pm = 0.5 * (Pm + Pm.T)
+        dP = -(A.T @ Pm + Pm @ A - Pm @ B @ Rinv @ B.T @ Pm + Qt)
+        return dP.ravel()
+
+    sol = integrate_riccati(rhs, st, PT, rtol, riccati_atol(Qs, rtol))
+    Ps = np.array([sol.sol(t) for t in st.t]).reshape(-1, m, m)
+    steps = np.sort(sol.t)
+    sub = (steps[:-1, None] + np.diff(steps)[:, None] * np.array([0.25, 0.5, 0.75])).ravel()
+    tf = np.union1d(st.t, np.concatenate([steps, sub])) if fine else st.t.copy()
+    Pf = np.array([sol.sol(t) for t in tf]).reshape(-1, m, m)
+    return 0.5 * (Ps + np.transpose(Ps, (0, 2, 1))), tf, Pf, sol.riccati_method
+
+
+def _stage_gains(plan, st, ind, Bs, Ps, tf, Pf, Rinv, sym, K, P):
+    """The stage's gains ``R^-1 B^T P`` at its knots (into ``K`` and ``P``; a shared knot keeps the later stage's
+    gain) and on its gain schedule: ``(times, gains)``; none along a symmetry."""
+    mfull = 2 * plan.n
+    Kst = np.zeros((len(st.t), len(plan.controlled), mfull))
+    for i, k in enumerate(st.knots):
+        Kst[i][:, ind] = Rinv @ Bs[i].T @ Ps[i]
+        if i == 0 or not np.any(K[k]):
+            P[k][np.ix_(ind, ind)] = Ps[i]
+            K[k] = Kst[i]
+    Kf = np.zeros((len(tf), len(plan.controlled), mfull))
+    for i, t in enumerate(tf):
+        Kf[i][:, ind] = Rinv @ _between(st.t, Bs, t).T @ (0.5 * (Pf[i] + Pf[i].T))
+    for j in sym:  # no gain along a symmetry (what the round-off of the differences leaves there)
+        Kst[:, :, j] = Kf[:, :, j] = 0.0
+        K[st.knots, :, j] = 0.0
+    return tf, Kf

@@ -96,25 +96,27 @@ def plant_limits(spec) -> list[str]:
     return out
 
 
+def _check_trackable(schedule, reference: str) -> None:
+    """The reference kind is known and the plant simulates what the plan uses (:func:`plant_limits`)."""
+    from ..errors import InputError
+    from .reference import KINDS
+
+    if reference not in KINDS:
+        raise InputError(f"tracking reference: expected one of {', '.join(KINDS)}, got {reference!r}")
+    unsupported = plant_limits(schedule.spec)
+    if unsupported:
+        raise InputError(f"{schedule.path}: ollie-mb track's plant simulates motion-controlled actuators and "
+                         f"frictionless point contacts on the world's horizontal ground, one touchdown per impact; "
+                         f"this plan has {'; '.join(unsupported)}, which it would simulate wrongly, so it is not "
+                         f"tracked (solve and verify handle them)")
+
+
 class Plan:
     """A solved trajectory and its schedule, as the tracking controller reads them."""
 
     def __init__(self, traj: Trajectory, schedule, reference: str = "consistent"):
-        from .reference import KINDS
-
-        if reference not in KINDS:
-            from ..errors import InputError
-
-            raise InputError(f"tracking reference: expected one of {', '.join(KINDS)}, got {reference!r}")
+        _check_trackable(schedule, reference)
         spec, model = schedule.spec, schedule.model
-        unsupported = plant_limits(spec)
-        if unsupported:
-            from ..errors import InputError
-
-            raise InputError(f"{schedule.path}: ollie-mb track's plant simulates motion-controlled actuators and "
-                             f"frictionless point contacts on the world's horizontal ground, one touchdown per impact; "
-                             f"this plan has {'; '.join(unsupported)}, which it would simulate wrongly, so it is not "
-                             f"tracked (solve and verify handle them)")
         self.traj, self.schedule = traj, schedule
         self.names = list(model.joint_names)
         n = self.n = len(self.names)
@@ -126,88 +128,95 @@ class Plan:
         T = len(traj.t)
         q, v, a = np.zeros((T, n)), np.zeros((T, n)), np.zeros((T, n))
         q[:, order], v[:, order], a[:, order] = traj.q, traj.v, traj.a
+        self._qva = (q, v, a)
         self.X = np.hstack([q, v])
         self.U = a[:, self.controlled]
         self.points = {p: pt.frame for p, pt in spec.points.items()}
         self.heights = {p: float(pt.height) for p, pt in spec.points.items()}
         self.stages: list[Stage] = []
-        import pinocchio as pin
-
-        m = model.pinocchio
-        data = m.createData()
-
-        def gap(k, p):
-            pin.framesForwardKinematics(m, data, q[k])
-            return data.oMf[m.getFrameId(self.points[p])].translation[2] - self.heights[p]
-
-        def add(name, ks, contacts, td, lifts, phase, resting=()):
-            sub = Trajectory(joints=self.names, controlled=[self.names[j] for j in self.controlled], t=traj.t[ks],
-                             phase=[phase] * len(ks), q=q[ks], v=v[ks], a=a[ks], forces={}, rule=traj.rule)
-            self.stages.append(Stage(name, len(self.stages), ks, traj.t[ks].copy(), self.X[ks], self.U[ks], list(contacts),
-                                     td, list(lifts), sub, phase, list(resting)))
-
-        from ..model import total_weight
-
-        weight = total_weight(model)
-
-        def unloaded_from(ks, i_ph):
-            """``(j, points)``: the contacts the next phase lifts smoothly that carry no force from local knot ``j`` to
-            the phase's end (``j`` < the last knot), or ``(None, [])``."""
-            if i_ph + 1 >= len(spec.phases):
-                return None, []
-            nxt = spec.phases[i_ph + 1]
-            if any(isinstance(ev, Touchdown) for ev in nxt.enter):
-                return None, []
-            lifts = [ev.liftoff for ev in nxt.enter if not isinstance(ev, Touchdown)]
-            pts = [p for p in lifts if p in traj.forces and len(ks) > 2
-                   and abs(traj.forces[p][ks[-2]]) <= REST_FORCE * weight]
-            if not pts:
-                return None, []
-            j = len(ks) - 2
-            while j > 1 and all(abs(traj.forces[p][ks[j - 1]]) <= REST_FORCE * weight for p in pts):
-                j -= 1
-            return j, pts
-
-        for i_ph, ph in enumerate(spec.phases):
-            sl = traj.phase_slice(ph.name)
-            ks = np.arange(sl.start, sl.stop)
-            td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
-            lifts = [ev.liftoff for ev in ph.enter if not isinstance(ev, Touchdown)]
-            # a lift-off the plan only declares: the point stays on its height (no force) for the phase's first knots;
-            # the plan's real lift-off is where it leaves (the phase before sat on its duration bound, typically)
-            resting = [p for p in lifts if td is None and len(ks) > 2 and abs(gap(ks[1], p)) < GRAZE]
-            if resting:
-                last = 0
-                while last + 1 < len(ks) - 1 and all(abs(gap(ks[last + 1], p)) < GRAZE for p in resting):
-                    last += 1
-                add(f"{ph.name} ({', '.join(resting)} resting)", ks[: last + 1], list(ph.contacts) + resting, None, [],
-                    ph.name, resting)
-                add(ph.name, ks[last:], ph.contacts, None, lifts, ph.name)
-            else:
-                j, unloaded = unloaded_from(ks, i_ph)
-                if j is None:
-                    add(ph.name, ks, ph.contacts, td, lifts, ph.name)
-                else:  # the phase's last knots carry no force at a point the next phase lifts: it rests there
-                    add(ph.name, ks[: j + 1], ph.contacts, td, lifts, ph.name)
-                    add(f"{ph.name} ({', '.join(unloaded)} resting)", ks[j:], ph.contacts, None, [], ph.name, unloaded)
+        self._kin = (model.pinocchio, model.pinocchio.createData())  # for the gaps, while the stages are built
+        for i_ph in range(len(spec.phases)):
+            self._phase_stages(i_ph)
+        del self._qva, self._kin
         # restitution of each point that the schedule lets touch down (the first declaration), for the simulation
         self.restitution: dict[str, float] = {}
         for st in self.stages:
             if st.touchdown is not None:
                 self.restitution.setdefault(st.touchdown.touchdown, float(st.touchdown.restitution))
         self.contact_points = sorted({c for st in self.stages for c in st.contacts})
-        lo, hi = [], []
-        for j in self.controlled:
-            js = spec.joints[self.names[j]]
-            rng = js.acceleration or (-np.inf, np.inf)
-            lo.append(rng[0])
-            hi.append(rng[1])
-        self.u_min, self.u_max = np.array(lo, float), np.array(hi, float)
-        self.effort_bounds = []
-        for j in self.controlled:
-            js = spec.joints[self.names[j]]
-            self.effort_bounds.append((js.effort, js.torque_speed))
-        # the reference tracked: the plan's knots (X_plan) or the model's motion near them (X; :mod:`.reference`)
+        bounds = [spec.joints[self.names[j]] for j in self.controlled]
+        self.u_min = np.array([(js.acceleration or (-np.inf, np.inf))[0] for js in bounds], float)
+        self.u_max = np.array([(js.acceleration or (-np.inf, np.inf))[1] for js in bounds], float)
+        self.effort_bounds = [(js.effort, js.torque_speed) for js in bounds]
+        self._set_reference(reference)
+
+    def _gap(self, k: int, p: str) -> float:
+        """Point ``p``'s height above its ground at knot ``k`` (m)."""
+        import pinocchio as pin
+
+        m, data = self._kin
+        pin.framesForwardKinematics(m, data, self._qva[0][k])
+        return data.oMf[m.getFrameId(self.points[p])].translation[2] - self.heights[p]
+
+    def _add(self, name, ks, contacts, td, lifts, phase, resting=()):
+        """A controller stage over the knots ``ks``."""
+        q, v, a = self._qva
+        traj = self.traj
+        sub = Trajectory(joints=self.names, controlled=[self.names[j] for j in self.controlled], t=traj.t[ks],
+                         phase=[phase] * len(ks), q=q[ks], v=v[ks], a=a[ks], forces={}, rule=traj.rule)
+        self.stages.append(Stage(name, len(self.stages), ks, traj.t[ks].copy(), self.X[ks], self.U[ks], list(contacts),
+                                 td, list(lifts), sub, phase, list(resting)))
+
+    def _unloaded_from(self, ks, i_ph):
+        """``(j, points)``: the contacts the next phase lifts smoothly that carry no force from local knot ``j`` to
+        the phase's end (``j`` < the last knot), or ``(None, [])``."""
+        from ..model import total_weight
+
+        spec, traj = self.schedule.spec, self.traj
+        weight = total_weight(self.schedule.model)
+        if i_ph + 1 >= len(spec.phases):
+            return None, []
+        nxt = spec.phases[i_ph + 1]
+        if any(isinstance(ev, Touchdown) for ev in nxt.enter):
+            return None, []
+        lifts = [ev.liftoff for ev in nxt.enter if not isinstance(ev, Touchdown)]
+        pts = [p for p in lifts if p in traj.forces and len(ks) > 2
+               and abs(traj.forces[p][ks[-2]]) <= REST_FORCE * weight]
+        if not pts:
+            return None, []
+        j = len(ks) - 2
+        while j > 1 and all(abs(traj.forces[p][ks[j - 1]]) <= REST_FORCE * weight for p in pts):
+            j -= 1
+        return j, pts
+
+    def _phase_stages(self, i_ph: int) -> None:
+        """The controller stages of phase ``i_ph``: the phase itself, or split where a point it declares lifting
+        still rests on its height (no force) for its first knots, or where a point the next phase lifts carries
+        no force over its last knots (the plan's real lift-off is where it leaves)."""
+        ph = self.schedule.spec.phases[i_ph]
+        sl = self.traj.phase_slice(ph.name)
+        ks = np.arange(sl.start, sl.stop)
+        td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
+        lifts = [ev.liftoff for ev in ph.enter if not isinstance(ev, Touchdown)]
+        resting = [p for p in lifts if td is None and len(ks) > 2 and abs(self._gap(ks[1], p)) < GRAZE]
+        if resting:
+            last = 0
+            while last + 1 < len(ks) - 1 and all(abs(self._gap(ks[last + 1], p)) < GRAZE for p in resting):
+                last += 1
+            self._add(f"{ph.name} ({', '.join(resting)} resting)", ks[: last + 1], list(ph.contacts) + resting, None,
+                      [], ph.name, resting)
+            self._add(ph.name, ks[last:], ph.contacts, None, lifts, ph.name)
+            return
+        j, unloaded = self._unloaded_from(ks, i_ph)
+        if j is None:
+            self._add(ph.name, ks, ph.contacts, td, lifts, ph.name)
+        else:  # the phase's last knots carry no force at a point the next phase lifts: it rests there
+            self._add(ph.name, ks[: j + 1], ph.contacts, td, lifts, ph.name)
+            self._add(f"{ph.name} ({', '.join(unloaded)} resting)", ks[j:], ph.contacts, None, [], ph.name, unloaded)
+
+    def _set_reference(self, reference: str) -> None:
+        """The reference tracked: the plan's knots (``X_plan``) or the model's motion near them (``X``;
+        :mod:`.reference`)."""
         self.X_plan = self.X
         for st in self.stages:
             st.X_plan = st.X

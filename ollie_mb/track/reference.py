@@ -175,96 +175,33 @@ class ModelMotion:
     """Per phase of ``plan``'s schedule: the exact motion of the model that verify's re-simulation finds (dense)."""
 
     def __init__(self, plan, tolerances=None):
-        from ..numeric import SimulationFailure
         from ..problem import as_problem
-        from ..verify.simulate import PhaseSimulation, resimulate, shadowing
+        from ..schedule import Touchdown
+        from ..verify.simulate import resimulate
+        from .lqr import plan_dynamics
 
         traj = plan.traj
         problem = as_problem(plan.schedule)
         self.weights = w = verify_weights(plan.schedule.model, tolerances)
         R = resimulate(traj, problem, weights=w, shadow=True)
-        dyn, controlled = R["dyn"], R["controlled"]
-        a_w, v_w = R["a_written"], R["v_written"]
-        Sw_all = np.hstack([R["q_written"], v_w])
+        Sw_all = np.hstack([R["q_written"], R["v_written"]])
         self.phases = {}
         rows = []
-        from ..schedule import Touchdown
-        from .lqr import plan_dynamics
-
-        self._dyn = pdyn = plan_dynamics(plan)
-        self._cyclic = cyclic_coordinates(plan, pdyn)
+        self._dyn = plan_dynamics(plan)
+        self._cyclic = cyclic_coordinates(plan, self._dyn)
         spec = {p.name: p for p in plan.schedule.spec.phases}
         prev = None
         phs = list(problem.phases)
         phases_after = {a.name: b.name for a, b in zip(phs[:-1], phs[1:])
                         if any(isinstance(ev, Touchdown) for ev in spec[b.name].enter)}
         for ph, res in zip(problem.phases, R["phases"]):
-            end_info = None
-            ks = res["knots"]
-            Sw = Sw_all[ks]
-            S = res["accepted"]
-            ok = res["failure"] is None and np.all(np.isfinite(S)) and float(np.max(np.abs((S - Sw) * w))) <= 1.0
-            sim = PhaseSimulation(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(R["points"]),
-                            vc=v_w[np.ix_(ks, controlled)])
-            judged = res["judged_by"] if ok else "knots"
-            start = S[0] if ok else None
             td = next((ev for ev in spec[ph.name].enter if isinstance(ev, Touchdown)), None)
-            if CHAIN and td is not None and prev is not None and prev["sols"]:
-                # entered by an impact: start where the previous phase's motion reaches the guard, through the law
-                chained = self._strike(plan, prev, td, [c for c in prev["contacts"] if c in ph.contacts])
-                if chained is not None:
-                    Sc, _ = sim.run(chained)
-                    if sim.failure is None and float(np.max(np.abs((Sc - Sw) * w))) <= 1.0:
-                        start, judged = chained, "chained"
-                    else:  # open-loop unstable from there: verify's shadowing about the chained start
-                        S2 = Sw.copy()
-                        S2[0] = chained
-                        ends = sim.one_step(S2)
-                        try:
-                            sh = shadowing(_Conserving(sim, self._cyclic), S2, ends, ends - S2[1:], w, R["free"],
-                                         np.array([plan.heights[c] for c in ph.contacts]))
-                        except (SimulationFailure, np.linalg.LinAlgError):
-                            sh = None
-                        if sh is not None and sh["error"] <= 1.0 and sh["correction"] <= 1.0:
-                            start, judged = sh["s0"], "chained, shadowed"
-            nxt = phases_after.get(ph.name)
-            if END_SHADOW and ok and not judged.startswith("chained") and nxt is not None and len(ks) > 2:
-                # the next phase begins with an impact: end on the written last knot, so the strike comes when and
-                # where the plan has it (the plan's impacts meet the law on its written knots)
-                try:
-                    es = end_shadow(sim, Sw, w, R["free"], np.array([plan.heights[c] for c in ph.contacts]))
-                except (SimulationFailure, np.linalg.LinAlgError):
-                    es = None
-                err0 = float(np.max(np.abs((S - Sw) * w)))
-                end0 = float(np.max(np.abs((S[-1] - Sw[-1]) * w)))
-                if es is not None and es["error"] <= 1.0 and es["correction"] <= 1.0 and es["end_error"] < end0:
-                    start, judged = es["s0"], "shadowed to its last knot"
-                    end_info = {"end_error_before": end0, "end_error": es["end_error"], "error_before": err0,
-                                "error": es["error"]}
-            sols, accs = [], []
-            X = Sw.copy()
-            if start is not None:  # the motion densely (for verify's accepted start: the same integrator, the same states)
-                X[0] = start
-                try:
-                    for i in range(len(ks) - 1):
-                        X[i + 1], sol = sim.interval(i, X[i], dense=True)
-                        sols.append(None if sol is None else sol.sol)
-                        accs.append(sim._accel(i) if traj.t[ks[i + 1]] > traj.t[ks[i]] else None)
-                except SimulationFailure:
-                    judged, X, sols, accs = "knots", Sw.copy(), [], []
-            cur = self.phases[ph.name] = {"name": ph.name, "knots": ks, "t": traj.t[ks], "X": X, "sols": sols,
-                                          "accs": accs, "judged_by": judged, "U": a_w[np.ix_(ks, controlled)],
-                                          "contacts": list(ph.contacts), "sim": sim, "t_end": float(traj.t[ks[-1]]),
-                                          "ext": None}
+            cur, row = self._phase(plan, R, ph, res, td, prev, phases_after.get(ph.name), Sw_all[res["knots"]])
             if CHAIN and td is not None and prev is not None and prev["sols"]:
                 rows[-1]["guard_time_s"] = prev["t_end"] - float(prev["t"][-1])
-            err = np.abs(X - Sw)
-            rows.append({"phase": ph.name, "judged_by": judged, "reference_error": self._units(plan, err.max(axis=0)),
-                         "shadow_correction": (None if res["shadow"] is None or judged != "shadowed" else
-                                               self._units(plan, np.abs(res["shadow"]["correction_state"]))),
-                         "weighted_errors": end_info})
+            self.phases[ph.name] = cur
+            rows.append(row)
             prev = cur
-        del pdyn
         self.transitions = self._transitions(plan, problem)
         Xall = np.vstack([self.phases[ph.name]["X"] for ph in problem.phases])
         self.X = Xall
@@ -275,6 +212,98 @@ class ModelMotion:
                         "closer), dense between knots; each phase from its own start (transitions: the jumps)",
                         "chain": CHAIN, "end_shadow": END_SHADOW, "phases": rows, "error_to_knots": self.error_knots,
                         "transitions": self.transitions}
+
+    def _phase(self, plan, R, ph, res, td, prev, nxt, Sw):
+        """Phase ``ph``'s motion: verify's accepted start (or, entered by an impact with ``CHAIN``, the previous
+        phase's motion through the law; ending on an impact with ``END_SHADOW``, shadowed to meet its last
+        knot), integrated densely; ``(the phase's record, its summary row)``."""
+        from ..verify.simulate import PhaseSimulation
+
+        traj, w, dyn, controlled = plan.traj, self.weights, R["dyn"], R["controlled"]
+        a_w, v_w = R["a_written"], R["v_written"]
+        ks, S = res["knots"], res["accepted"]
+        ok = res["failure"] is None and np.all(np.isfinite(S)) and float(np.max(np.abs((S - Sw) * w))) <= 1.0
+        sim = PhaseSimulation(dyn, traj.t[ks], a_w[np.ix_(ks, controlled)], ph.contacts, traj.rule, list(R["points"]),
+                              vc=v_w[np.ix_(ks, controlled)])
+        judged = res["judged_by"] if ok else "knots"
+        start = S[0] if ok else None
+        end_info = None
+        if CHAIN and td is not None and prev is not None and prev["sols"]:
+            start, judged = self._chained_start(plan, R, ph, td, prev, sim, Sw, start, judged)
+        if END_SHADOW and ok and not judged.startswith("chained") and nxt is not None and len(ks) > 2:
+            start, judged, end_info = self._end_shadowed_start(plan, R, ph, sim, Sw, S, start, judged)
+        X, sols, accs, judged = self._dense(traj, ks, sim, Sw, start, judged)
+        cur = {"name": ph.name, "knots": ks, "t": traj.t[ks], "X": X, "sols": sols, "accs": accs, "judged_by": judged,
+               "U": a_w[np.ix_(ks, controlled)], "contacts": list(ph.contacts), "sim": sim,
+               "t_end": float(traj.t[ks[-1]]), "ext": None}
+        row = {"phase": ph.name, "judged_by": judged, "reference_error": self._units(plan, np.abs(X - Sw).max(axis=0)),
+               "shadow_correction": (None if res["shadow"] is None or judged != "shadowed" else
+                                     self._units(plan, np.abs(res["shadow"]["correction_state"]))),
+               "weighted_errors": end_info}
+        return cur, row
+
+    def _chained_start(self, plan, R, ph, td, prev, sim, Sw, start, judged):
+        """Entered by an impact: start where the previous phase's motion reaches the guard, through the law (or
+        verify's shadowing about that start, where it is open-loop unstable from there)."""
+        from ..numeric import SimulationFailure
+        from ..verify.simulate import shadowing
+
+        w = self.weights
+        chained = self._strike(plan, prev, td, [c for c in prev["contacts"] if c in ph.contacts])
+        if chained is None:
+            return start, judged
+        Sc, _ = sim.run(chained)
+        if sim.failure is None and float(np.max(np.abs((Sc - Sw) * w))) <= 1.0:
+            return chained, "chained"
+        S2 = Sw.copy()
+        S2[0] = chained
+        ends = sim.one_step(S2)
+        try:
+            sh = shadowing(_Conserving(sim, self._cyclic), S2, ends, ends - S2[1:], w, R["free"],
+                           np.array([plan.heights[c] for c in ph.contacts]))
+        except (SimulationFailure, np.linalg.LinAlgError):
+            sh = None
+        if sh is not None and sh["error"] <= 1.0 and sh["correction"] <= 1.0:
+            return sh["s0"], "chained, shadowed"
+        return start, judged
+
+    def _end_shadowed_start(self, plan, R, ph, sim, Sw, S, start, judged):
+        """The next phase begins with an impact: a start whose motion ends on the written last knot, so the strike
+        comes when and where the plan has it (the plan's impacts meet the law on its written knots)."""
+        from ..numeric import SimulationFailure
+
+        w = self.weights
+        try:
+            es = end_shadow(sim, Sw, w, R["free"], np.array([plan.heights[c] for c in ph.contacts]))
+        except (SimulationFailure, np.linalg.LinAlgError):
+            es = None
+        err0 = float(np.max(np.abs((S - Sw) * w)))
+        end0 = float(np.max(np.abs((S[-1] - Sw[-1]) * w)))
+        if es is not None and es["error"] <= 1.0 and es["correction"] <= 1.0 and es["end_error"] < end0:
+            return es["s0"], "shadowed to its last knot", {"end_error_before": end0, "end_error": es["end_error"],
+                                                            "error_before": err0, "error": es["error"]}
+        return start, judged, None
+
+    @staticmethod
+    def _dense(traj, ks, sim, Sw, start, judged):
+        """The motion densely from ``start`` (for verify's accepted start: the same integrator, the same states):
+        ``(knot states, dense outputs, accelerations, judged_by)``; the written knots when there is no start or the
+        integration fails."""
+        from ..numeric import SimulationFailure
+
+        sols, accs = [], []
+        X = Sw.copy()
+        if start is None:
+            return X, sols, accs, judged
+        X[0] = start
+        try:
+            for i in range(len(ks) - 1):
+                X[i + 1], sol = sim.interval(i, X[i], dense=True)
+                sols.append(None if sol is None else sol.sol)
+                accs.append(sim._accel(i) if traj.t[ks[i + 1]] > traj.t[ks[i]] else None)
+        except SimulationFailure:
+            return Sw.copy(), [], [], "knots"
+        return X, sols, accs, judged
 
     def _strike(self, plan, prev, td, stay):
         """The state after the impact where ``prev``'s motion brings the striking point to its height (moving

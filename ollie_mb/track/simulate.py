@@ -1,53 +1,8 @@
-"""Event-triggered closed-loop simulation of a plan with numeric Pinocchio and SciPy.
-
-:func:`simulate` integrates the *plant* (a model, possibly not the plan's: rider mass,
-pole length through xacro arguments) with ``scipy.integrate.solve_ivp`` (DOP853)
-and terminal *events* that the simulated state triggers:
-
-- a point not in contact reaches its touching height moving down (``touchdown``):
-  Newton's impact law with the restitution the schedule declares for that point
-  (:meth:`~ollie_mb.track.dynamics.PlantDynamics.impact`: non-negative impulses,
-  the staying contacts held unless they would pull, the motion-controlled joints
-  ``hold`` / ``free`` / bounded through the impact); a point landing with
-  restitution 0 (or slower than ``REST_SPEED``) becomes a contact if the schedule
-  ever uses it as one, otherwise it bounces; a point the schedule never lets touch
-  the ground ends the run (a crash);
-- an active contact's normal force reaches zero going negative (``liftoff``).
-
-The contacts are what the state says, not what the plan says.  The controller
-(:class:`Controller`) tracks stage ``s`` of the plan (a phase, or part of one: see
-:class:`~ollie_mb.track.plan.Plan`) on a clock ``tau = t - t_switch + t0(s)``:
-
-- an *impact* is the world's event: the controller switches when the touchdown of the
-  declared point is detected, and its clock restarts at the next phase's planned start;
-- a smooth *lift-off* is the controller's own doing (it unloads the contact): the
-  controller hands over to the next stage when its clock reaches the phase's planned
-  end (its clock runs on), and the contact leaves when its force reaches zero; a
-  lift-off detected earlier switches at once (clock running on; the reference before
-  the new stage's start is the stage before's motion with the new stage's control,
-  :meth:`~ollie_mb.track.plan.Plan.reference`).  If the new stage's command presses
-  the point again (its held force >= 0 at that instant; ``KEEP_PRESSED``), the point
-  stays on the ground: the plan's lift-off is grazing, and without this the point
-  re-touched the ground within 2 ms, 0.1 µm deep.  (Switching only on
-  the force's zero makes the new stage's command push the wheel straight back down:
-  the plan's lift-off is grazing, with zero force, velocity and acceleration.)
-
-Past a phase's planned end the controller holds the phase's last reference.  Any other
-contact change is recorded as *unscheduled*.  The control is ``u = u_ref(tau) - K(tau) (x - x_ref(tau))``
-(``K = 0``: open loop, the plan's controls on the same clock), saturated to the
-acceleration bounds; the motor effort is the one the *controller's* model (the
-plan's) needs for ``u`` at the sensed contacts (computed torque), clipped to the
-schedule's effort / torque-speed limits, plus effort noise; the plant moves under
-that effort.  With the plan's model, no noise and no effort limits this equals
-prescribing ``u`` (and is done so, one KKT solve per evaluation).
-
-Perturbations (:class:`Perturbation`): an initial-state offset (projected onto the
-first phase's contacts: positions by Gauss-Newton on the contact heights, velocities
-by the minimum-norm correction), model arguments of the plant, effort noise
-(Gaussian samples at ``noise_rate`` Hz, linearly interpolated, N m), and ground
-offsets under points (``{point: dz}``: the ground under the point is ``dz`` m higher;
-negative delays that point's strike).
-"""
+"""Event-triggered closed-loop simulation of a plan with numeric Pinocchio and SciPy: the *plant* (a model,
+possibly not the plan's) integrated by ``solve_ivp`` with terminal events the simulated state triggers
+(touchdowns through Newton's impact law, lift-offs at a zero force), the controller on a clock restarted at
+each detected impact, and the perturbations (initial offsets, model arguments, effort noise, ground offsets).
+The method and its reasons: docs/tracking.md."""
 
 from __future__ import annotations
 
