@@ -86,7 +86,8 @@ def main(argv=None) -> int:
     base, t_base = solve(rec, BASE, over, out / f"table1_knots={knots}")
     h_table1 = base.info["apex"]
     rows.append({"case": "Table 1 (no design)", "h": h_table1, "design": "L=0.5, w=0.16, H=0.85",
-                 "iterations": base.info["iterations"], "time": t_base, "status": base.info["status"]})
+                 "iterations": base.info["iterations"], "time": t_base, "status": base.info["status"],
+                 "verify": U.verdict(out / f"table1_knots={knots}")})
     results = {}
     for name, design, extra in CASES:
         sched = write_schedule(out, name, design, extra)
@@ -99,13 +100,14 @@ def main(argv=None) -> int:
                      "design": ", ".join(f"{k}={v:.4f}" + (f" ({bounds[k]} bound)" if k in bounds else "") for k, v in vals.items()),
                      "gain": (tr.info["apex"] - h_table1) if tr.success else None,
                      "iterations": tr.info["iterations"], "time": t,
-                     "deck": (vals.get("L", 0.5) + 2 * vals.get("w", 0.16)) if vals else None})
+                     "deck": (vals.get("L", 0.5) + 2 * vals.get("w", 0.16)) if vals else None,
+                     "verify": U.verdict(out / f"{name}_knots={knots}")})
     rec.add(f"### Co-design optima ({knots} knots per phase, theta_ddot_max = 25 rad/s^2; "
             f"schedules: {U.rel(out)}/<case>.yaml = ollie_max.yaml + design section)")
     rec.add(U.md_table(rows, [("case", "design variables"), ("status", "IPOPT status"), ("design", "optimal design (m)"),
                               ("deck", "deck L + 2w (m)", ".4f"), ("h", "max height (m)", ".4f"),
                               ("gain", "gain over Table 1 (m)", "+.4f"), ("iterations", "iterations", "d"),
-                              ("time", "time incl. build (s)", ".1f")]))
+                              ("time", "time incl. build (s)", ".1f"), ("verify", "verify")]))
 
     # w: against the sweep, and re-solved with w fixed at the optimum
     for weight in (1e-4, 1e-6):
@@ -122,17 +124,19 @@ def main(argv=None) -> int:
         wrows = [{"w": f"{w_opt:.4f} (co-design)", "h": tw.info["apex"], "obj": tw.info["objective"],
                   "iterations": tw.info["iterations"], "status": tw.info["status"],
                   "starts": ", ".join(f"{k} {v['objective']:.6f}" for k, v in tw.info.get("codesign_starts", {}).items()
-                                      if k in ("direct", "fixed_first"))}]
+                                      if k in ("direct", "fixed_first")),
+                  "verify": U.verdict(out / (f"w{tag}_knots={knots}" if weight != 1e-4 else f"w_knots={knots}"))}]
         for w in (0.13, 0.16, 0.19, round(w_opt, 6)):
             fx, _ = solve(rec, BASE, {**o, "w": w}, out / f"w{tag}_fixed_{w:g}_knots={knots}")
             wrows.append({"w": f"{w:g} (fixed)", "h": fx.info.get("apex") if fx.success else None,
-                          "obj": fx.info["objective"], "iterations": fx.info["iterations"], "status": fx.info["status"]})
+                          "obj": fx.info["objective"], "iterations": fx.info["iterations"], "status": fx.info["status"],
+                          "verify": U.verdict(out / f"w{tag}_fixed_{w:g}_knots={knots}")})
         rec.add(f"### w free in [0.10, 0.25] m against w fixed (effort weight {weight:g}; {knots} knots; fixed: "
                 f"`ollie-mb solve --schedule experiments/schedules/ollie_max.yaml --set knots={knots} "
                 f"--set effort_weight={weight:g} --set w=W`, from the default guess)")
         rec.add(U.md_table(wrows, [("w", "w (m)"), ("status", "IPOPT status"), ("h", "max height (m)", ".4f"),
                                    ("obj", "objective", ".6f"), ("iterations", "iterations", "d"),
-                                   ("starts", "co-design starts: objective")]))
+                                   ("starts", "co-design starts: objective"), ("verify", "verify")]))
         last = wrows[-1]
         if last["h"] is not None:
             rec.add(f"Re-solved with w = {w_opt:.6f} fixed: height {last['h']:.4f} m against {tw.info['apex']:.4f} m "
@@ -160,17 +164,19 @@ def main(argv=None) -> int:
         if th.success:
             h_opt = th.info["design"]["values"]["H"]
             hrows.append({"H": f"{h_opt:.4f} (co-design)", "peak": th.info["peak_effort"]["theta"], "obj": th.info["objective"],
-                          "iterations": th.info["iterations"], "status": th.info["status"]})
+                          "iterations": th.info["iterations"], "status": th.info["status"],
+                          "verify": U.verdict(out / f"H_peak_knots={knots}")})
             for H in (0.6, 0.85, 1.1, round(h_opt, 6)):
                 fx, _ = solve(rec, fixed_path, {**over, "H": H}, out / f"H_fixed_{H:g}_knots={knots}")
                 hrows.append({"H": f"{H:g} (fixed)", "peak": fx.info["peak_effort"]["theta"] if fx.success else None,
-                              "obj": fx.info["objective"], "iterations": fx.info["iterations"], "status": fx.info["status"]})
+                              "obj": fx.info["objective"], "iterations": fx.info["iterations"], "status": fx.info["status"],
+                              "verify": U.verdict(out / f"H_fixed_{H:g}_knots={knots}")})
         else:
             hrows.append({"H": "co-design", "status": th.info["status"]})
         rec.add(f"### Pole length H for the minimum peak motor torque at 0.3 m ({knots} knots; ollie.yaml with "
                 f"objective peak_torque + 1e-6 effort: {U.rel(cd_path)})")
         rec.add(U.md_table(hrows, [("H", "H (m)"), ("status", "IPOPT status"), ("peak", "peak motor torque (N m)", ".2f"),
-                                   ("obj", "objective", ".6f"), ("iterations", "iterations", "d")]))
+                                   ("obj", "objective", ".6f"), ("iterations", "iterations", "d"), ("verify", "verify")]))
     U.write_csv(out / "codesign.csv", rows)
     rec.write()
     return 0
