@@ -20,9 +20,13 @@ parameters:
   e: 0.8                 # coefficient of restitution at the tail strike
   theta_ddot_max: 25.0   # bound on |theta_ddot| (rad/s^2)
   impact_law: newton     # newton (Newton's law at the tail) or guard (paper: phi_dot+ = -e phi_dot-)
+  pole_at_impact: hold   # the pole motor during the tail strike: hold (the paper's assumption: theta_dot
+                         # continuous, by an unbounded impulsive torque, reported) or free (no impulsive torque)
+  pole_at_landing: hold  # the same at the two landings (front wheel, then back wheel)
   knots: 100             # knots per phase: 5 x 100 = the paper's T = 500
   t_min: 0.01           # bounds on each phase's duration (s)
   t_max: 1.0
+  time_weight: 0.0       # weight of the total duration in the objective (per s); 0: the paper's objective
   rule: trapezoidal      # integration rule: euler or trapezoidal
   landing_gap: 0.02      # nose first: the back axle's clearance when the front wheel lands (m)
 
@@ -62,6 +66,7 @@ phases:
         law: "${impact_law}"
         restitution: "${e}"
         joint: phi                # the velocity the guard law reverses
+        actuators: {theta: "${pole_at_impact}"}
       - liftoff: back
     guess: {phi: -0.3}    # hint: nose-down pitch at the landing (rad)
   - name: front_only
@@ -72,6 +77,7 @@ phases:
       - touchdown: front          # nose-first landing, plastic
         law: newton
         restitution: 0
+        actuators: {theta: "${pole_at_landing}"}
   - name: both_down_end
     contacts: [front, back]
     knots: "${knots}"
@@ -80,6 +86,7 @@ phases:
       - touchdown: back
         law: newton
         restitution: 0
+        actuators: {theta: "${pole_at_landing}"}
 
 initial:
   position: {x: 0, y: "${d}", phi: 0, theta: "${pi/2}"}
@@ -116,6 +123,8 @@ objective:
     weight: 1.0
   - term: effort
     weight: "${effort_weight}"
+  - term: time           # the total duration (s): an idealisation that stands in for the rider's wish
+    weight: "${time_weight}"   # to get the trick done (without it the phases stretch to t_max)
   - term: force
     weight: "${force_weight}"
 
@@ -124,12 +133,19 @@ report:
   kickoff: {phase_start: flight}    # time of the tail strike (s)
   liftoff: {phase_start: back_only} # time the front wheel leaves (s)
 
+figures:                 # how the summary, the plots and the sweep figures name the results (README: figures)
+  apex: {unit: m, description: "y at the middle knot, which stands in for the peak", solution_key: true}
+  kickoff: {unit: s, label: kick-off, mark: true}
+  liftoff: {unit: s}
+
 transcription:
   rule: "${rule}"
 
 solver:
   max_iter: 1000
   tol: 1.0e-8
+  start: coarse          # solve a coarse grid first, then start the fine grid from it (ollie_mb/solve/coarse.py)
+  coarse_knots: 30       # per phase: 20 lands in a lower local maximum (0.4689 m against 0.4702 m, benchmark)
 
 design:
   L: {bounds: [0.35, 0.60], start: 0.5}
