@@ -267,3 +267,26 @@ def test_peak_torque_term_bounds_every_knot(tmp_path):
     # and it is lower than the peak of the minimum-effort motion
     effort = Solver.create(load_schedule(_pendulum_schedule(tmp_path, "[{term: effort}]"))).run()
     assert peak < effort.info["peak_effort"]["joint1"]
+
+
+def test_a_co_design_problem_never_shares_the_nlp_of_its_fixed_model(tmp_path):
+    """The process's shared NLPs (solve.solver.SHARED) key a problem without its bounds; a Model compares without
+    its design, so the key must carry the design variables: a co-design solved after the same problem with a fixed
+    model got the fixed model's NLP and silently optimized nothing (found by experiments/codesign.py)."""
+    from ollie_mb.resources import folder
+    from ollie_mb.schedule import load_schedule
+    from ollie_mb.solve.solver import _Shared
+    from ollie_mb.transcription.formulation import bounds_only_key
+
+    base = folder("schedules") / "ollie_max.yaml"
+    cd = tmp_path / "w.yaml"
+    cd.write_text(base.read_text() + "\ndesign:\n  w: {bounds: [0.10, 0.25], start: 0.16}\n")
+    fixed = load_schedule(base, {"knots": 6}).to_problem()
+    free = load_schedule(cd, {"knots": 6}).to_problem()
+    assert fixed.model == free.model  # the URDF and arguments at the design's start: equal without the design
+    assert bounds_only_key(fixed, "trapezoidal") != bounds_only_key(free, "trapezoidal")
+    shared = _Shared()
+    assert shared.nlp(fixed, "trapezoidal").design_names == ()
+    assert shared.nlp(free, "trapezoidal").design_names == ("w",) and shared.misses == 2
+    again = load_schedule(cd, {"knots": 6, "jump_height": 0.3} if "jump_height" in free.parameters else {"knots": 6})
+    assert shared.nlp(again.to_problem(), "trapezoidal").design_names == ("w",) and shared.hits == 1
