@@ -159,7 +159,8 @@ def main(argv=None) -> int:
         for path, body in ((fixed_path, text), (cd_path, text + "\ndesign:\n  H: {bounds: [0.6, 1.1], start: 0.85}\n")):
             if not path.exists() or path.read_text() != body:
                 path.write_text(body)
-        th, _ = solve(rec, cd_path, over, out / f"H_peak_knots={knots}")
+        over_h = {**over, "time_weight": 0.0}  # the paper's objective, as when this study was made (before the time term)
+        th, _ = solve(rec, cd_path, over_h, out / f"H_peak_knots={knots}")
         hrows = []
         if th.success:
             h_opt = th.info["design"]["values"]["H"]
@@ -167,14 +168,14 @@ def main(argv=None) -> int:
                           "iterations": th.info["iterations"], "status": th.info["status"],
                           "verify": U.verdict(out / f"H_peak_knots={knots}")})
             for H in (0.6, 0.85, 1.1, round(h_opt, 6)):
-                fx, _ = solve(rec, fixed_path, {**over, "H": H}, out / f"H_fixed_{H:g}_knots={knots}")
+                fx, _ = solve(rec, fixed_path, {**over_h, "H": H}, out / f"H_fixed_{H:g}_knots={knots}")
                 hrows.append({"H": f"{H:g} (fixed)", "peak": fx.info["peak_effort"]["theta"] if fx.success else None,
                               "obj": fx.info["objective"], "iterations": fx.info["iterations"], "status": fx.info["status"],
                               "verify": U.verdict(out / f"H_fixed_{H:g}_knots={knots}")})
         else:
             hrows.append({"H": "co-design", "status": th.info["status"]})
         rec.add(f"### Pole length H for the minimum peak motor torque at 0.3 m ({knots} knots; ollie.yaml with "
-                f"objective peak_torque + 1e-6 effort: {U.rel(cd_path)})")
+                f"objective peak_torque + 1e-6 effort, `--set time_weight=0`: {U.rel(cd_path)})")
         rec.add(U.md_table(hrows, [("H", "H (m)"), ("status", "IPOPT status"), ("peak", "peak motor torque (N m)", ".2f"),
                                    ("obj", "objective", ".6f"), ("iterations", "iterations", "d"), ("verify", "verify")]))
     U.write_csv(out / "codesign.csv", rows)
