@@ -262,11 +262,11 @@ def verdict(folder) -> str:
 
     if not folder or not (Path(folder) / "solution.json").is_file():
         return "-"
-    info = json.loads((Path(folder) / "solution.json").read_text())
-    if not info.get("success") and not info.get("solver_success"):
-        return "not solved: no plan"  # an unconverged iterate (perhaps on a coarse grid) is no plan to check
     try:
-        rep = verify_trajectory(read_folder(folder))
+        traj = read_folder(folder)
+        if not traj.info.get("success") and not traj.info.get("solver_success"):
+            return "not solved: no plan"  # an unconverged iterate (perhaps on a coarse grid) is no plan to check
+        rep = verify_trajectory(traj)
     except OllieError as exc:
         return f"not checked: {str(exc).splitlines()[0][:80]}"
     if rep["ok"]:

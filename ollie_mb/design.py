@@ -196,7 +196,7 @@ def _basis(U: np.ndarray, exps: list[tuple]) -> np.ndarray:
     return np.column_stack([np.prod(U ** np.asarray(e, float), axis=1) for e in exps])
 
 
-@dataclass
+@dataclass(eq=False)
 class DesignMap:
     """The design vector and the model's quantities as CasADi expressions of it.
 
@@ -204,6 +204,8 @@ class DesignMap:
     ``function``: casadi Function ``p -> (joints 12 x nj, inertias 10 x nj, frames 12 x nf)``;
     ``degrees``: for each quantity that depends on ``p``, its words -> polynomial degree;
     ``max_error``: the largest relative error seen at the verification points.
+    Two maps are equal when their variables are (names, bounds, start, how each enters the model): the fitted
+    function and its figures follow from them.
     """
 
     names: tuple[str, ...]
@@ -222,6 +224,16 @@ class DesignMap:
     @functools.cached_property
     def serialized(self) -> str:
         return self.function.serialize()
+
+    def _identity(self) -> tuple:
+        return (tuple(self.names), tuple(map(float, self.lower)), tuple(map(float, self.upper)),
+                tuple(map(float, self.start)), tuple(self.variables))
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, DesignMap) and self._identity() == other._identity()
+
+    def __hash__(self) -> int:
+        return hash(self._identity())
 
 
 def fit_design(generate, names, lower, upper, start, source: str = "<model>", seed: int = 0,

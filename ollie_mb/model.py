@@ -220,7 +220,7 @@ class Model:
     path: Path
     args: dict
     urdf: str = field(repr=False)
-    design: object = field(default=None, repr=False, compare=False)
+    design: object = field(default=None, repr=False)  # a model with design variables is another model
 
     @cached_property
     def pinocchio(self) -> pin.Model:

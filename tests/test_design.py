@@ -270,9 +270,9 @@ def test_peak_torque_term_bounds_every_knot(tmp_path):
 
 
 def test_a_co_design_problem_never_shares_the_nlp_of_its_fixed_model(tmp_path):
-    """The process's shared NLPs (solve.solver.SHARED) key a problem without its bounds; a Model compares without
-    its design, so the key must carry the design variables: a co-design solved after the same problem with a fixed
-    model got the fixed model's NLP and silently optimized nothing (found by experiments/codesign.py)."""
+    """The process's shared NLPs (solve.solver.SHARED) key a problem without its bounds; a Model compared without
+    its design, so a co-design solved after the same problem with a fixed model got the fixed model's NLP and
+    silently optimized nothing (found by experiments/codesign.py): a model with design variables is another model."""
     from ollie_mb.resources import folder
     from ollie_mb.schedule import load_schedule
     from ollie_mb.solve.solver import _Shared
@@ -283,7 +283,8 @@ def test_a_co_design_problem_never_shares_the_nlp_of_its_fixed_model(tmp_path):
     cd.write_text(base.read_text() + "\ndesign:\n  w: {bounds: [0.10, 0.25], start: 0.16}\n")
     fixed = load_schedule(base, {"knots": 6}).to_problem()
     free = load_schedule(cd, {"knots": 6}).to_problem()
-    assert fixed.model == free.model  # the URDF and arguments at the design's start: equal without the design
+    assert fixed.model.urdf == free.model.urdf and fixed.model.args == free.model.args  # the design's start
+    assert fixed.model != free.model and free.model == load_schedule(cd, {"knots": 6}).model
     assert bounds_only_key(fixed, "trapezoidal") != bounds_only_key(free, "trapezoidal")
     shared = _Shared()
     assert shared.nlp(fixed, "trapezoidal").design_names == ()

@@ -129,8 +129,8 @@ def add_command(subparsers, argv: list[str] | None = None) -> None:
                         "from the plan's model (they differ under --vary only)")
     p.add_argument("--force-margin", type=_pos, default=None, metavar="FRAC",
                    help="limit the feedback correction so that it leaves every sensed contact that the plan's command "
-                        "presses at least FRAC x the weight (in the controller's model): the correction does not lift "
-                        "a wheel (default: the schedule's tracking.force_margin, else not limited)")
+                        "presses at least FRAC x the weight (in the controller's model): the correction lifts no "
+                        "contact (default: the schedule's tracking.force_margin, else not limited)")
     p.add_argument("--rtol", type=_pos, default=1e-7, help="integrator relative tolerance (default 1e-7)")
     p.add_argument("--html", metavar="FILE", help="Meshcat page of the plan and up to 8 runs, overlaid")
     p.set_defaults(func=cmd_track)

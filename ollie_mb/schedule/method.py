@@ -78,5 +78,5 @@ class Tracking(Strict):
     control: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None  # rad/s^2 or m/s^2
     terminal: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 10.0
     # the feedback correction limited so that it leaves every sensed contact the plan's command presses at least
-    # this share of the weight (the correction does not lift a wheel); None: not limited
+    # this share of the weight (the correction lifts no contact); None: not limited
     force_margin: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] | None = None

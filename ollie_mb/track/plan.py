@@ -128,16 +128,14 @@ class Plan:
         T = len(traj.t)
         q, v, a = np.zeros((T, n)), np.zeros((T, n)), np.zeros((T, n))
         q[:, order], v[:, order], a[:, order] = traj.q, traj.v, traj.a
-        self._qva = (q, v, a)
         self.X = np.hstack([q, v])
         self.U = a[:, self.controlled]
         self.points = {p: pt.frame for p, pt in spec.points.items()}
         self.heights = {p: float(pt.height) for p, pt in spec.points.items()}
         self.stages: list[Stage] = []
-        self._kin = (model.pinocchio, model.pinocchio.createData())  # for the gaps, while the stages are built
+        kin = (model.pinocchio, model.pinocchio.createData())  # for the points' gaps
         for i_ph in range(len(spec.phases)):
-            self._phase_stages(i_ph)
-        del self._qva, self._kin
+            self._phase_stages(i_ph, (q, v, a), kin)
         # restitution of each point that the schedule lets touch down (the first declaration), for the simulation
         self.restitution: dict[str, float] = {}
         for st in self.stages:
@@ -150,17 +148,17 @@ class Plan:
         self.effort_bounds = [(js.effort, js.torque_speed) for js in bounds]
         self._set_reference(reference)
 
-    def _gap(self, k: int, p: str) -> float:
-        """Point ``p``'s height above its ground at knot ``k`` (m)."""
+    def _gap(self, q, kin, p: str) -> float:
+        """Point ``p``'s height above its ground at the configuration ``q`` (m)."""
         import pinocchio as pin
 
-        m, data = self._kin
-        pin.framesForwardKinematics(m, data, self._qva[0][k])
+        m, data = kin
+        pin.framesForwardKinematics(m, data, q)
         return data.oMf[m.getFrameId(self.points[p])].translation[2] - self.heights[p]
 
-    def _add(self, name, ks, contacts, td, lifts, phase, resting=()):
-        """A controller stage over the knots ``ks``."""
-        q, v, a = self._qva
+    def _add(self, qva, name, ks, contacts, td, lifts, phase, resting=()):
+        """A controller stage over the knots ``ks`` (``qva``: the plan's positions, velocities, accelerations)."""
+        q, v, a = qva
         traj = self.traj
         sub = Trajectory(joints=self.names, controlled=[self.names[j] for j in self.controlled], t=traj.t[ks],
                          phase=[phase] * len(ks), q=q[ks], v=v[ks], a=a[ks], forces={}, rule=traj.rule)
@@ -189,7 +187,7 @@ class Plan:
             j -= 1
         return j, pts
 
-    def _phase_stages(self, i_ph: int) -> None:
+    def _phase_stages(self, i_ph: int, qva, kin) -> None:
         """The controller stages of phase ``i_ph``: the phase itself, or split where a point it declares lifting
         still rests on its height (no force) for its first knots, or where a point the next phase lifts carries
         no force over its last knots (the plan's real lift-off is where it leaves)."""
@@ -198,21 +196,23 @@ class Plan:
         ks = np.arange(sl.start, sl.stop)
         td = next((ev for ev in ph.enter if isinstance(ev, Touchdown)), None)
         lifts = [ev.liftoff for ev in ph.enter if not isinstance(ev, Touchdown)]
-        resting = [p for p in lifts if td is None and len(ks) > 2 and abs(self._gap(ks[1], p)) < GRAZE]
+        q = qva[0]
+        resting = [p for p in lifts if td is None and len(ks) > 2 and abs(self._gap(q[ks[1]], kin, p)) < GRAZE]
         if resting:
             last = 0
-            while last + 1 < len(ks) - 1 and all(abs(self._gap(ks[last + 1], p)) < GRAZE for p in resting):
+            while last + 1 < len(ks) - 1 and all(abs(self._gap(q[ks[last + 1]], kin, p)) < GRAZE for p in resting):
                 last += 1
-            self._add(f"{ph.name} ({', '.join(resting)} resting)", ks[: last + 1], list(ph.contacts) + resting, None,
-                      [], ph.name, resting)
-            self._add(ph.name, ks[last:], ph.contacts, None, lifts, ph.name)
+            self._add(qva, f"{ph.name} ({', '.join(resting)} resting)", ks[: last + 1], list(ph.contacts) + resting,
+                      None, [], ph.name, resting)
+            self._add(qva, ph.name, ks[last:], ph.contacts, None, lifts, ph.name)
             return
         j, unloaded = self._unloaded_from(ks, i_ph)
         if j is None:
-            self._add(ph.name, ks, ph.contacts, td, lifts, ph.name)
+            self._add(qva, ph.name, ks, ph.contacts, td, lifts, ph.name)
         else:  # the phase's last knots carry no force at a point the next phase lifts: it rests there
-            self._add(ph.name, ks[: j + 1], ph.contacts, td, lifts, ph.name)
-            self._add(f"{ph.name} ({', '.join(unloaded)} resting)", ks[j:], ph.contacts, None, [], ph.name, unloaded)
+            self._add(qva, ph.name, ks[: j + 1], ph.contacts, td, lifts, ph.name)
+            self._add(qva, f"{ph.name} ({', '.join(unloaded)} resting)", ks[j:], ph.contacts, None, [], ph.name,
+                      unloaded)
 
     def _set_reference(self, reference: str) -> None:
         """The reference tracked: the plan's knots (``X_plan``) or the model's motion near them (``X``;

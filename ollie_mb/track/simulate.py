@@ -192,7 +192,7 @@ def simulate(plan, gains=None, perturbation: Perturbation | None = None, settle:
     default computed torque from the controller's (the plan's) model; the two differ only under model mismatch.
     ``force_margin`` (a fraction of the weight; default ``FORCE_MARGIN``, None: off): the feedback correction scaled
     so that it leaves every sensed contact that the feedforward presses at least that force in the controller's model
-    (:func:`force_safe_command`): the correction does not lift a wheel."""
+    (:func:`force_safe_command`): the correction lifts no contact."""
     return _Simulation(plan, gains, perturbation or Perturbation(), settle, hold, rtol, atol, plant_model, x0, servo,
                        force_margin).run()
 

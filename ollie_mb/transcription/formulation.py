@@ -296,21 +296,15 @@ def transcribe(problem: HybridProblem, sym=None, rule: str | None = None, mapped
 def bounds_only_key(problem: HybridProblem, rule: str):
     """What the NLP of ``problem`` under ``rule`` is a function of: the problem less what enters only the bounds
     of its rows (the knot constraints' limits) and what the transcription does not read (parameters, source,
-    solver options); the model's design variables are part of it.  Two problems with equal keys have one NLP up
-    to :meth:`HybridNLP.retarget`."""
+    solver options; the model's design variables are part of the model).  Two problems with equal keys have one
+    NLP up to :meth:`HybridNLP.retarget`."""
     from dataclasses import replace
 
     from ..problem import SolverOptions
 
     constraints = tuple(replace(c, lower=0.0, upper=0.0) for c in problem.constraints)
-    # the model's design variables: a Model compares without them (its URDF and arguments at their start), but
-    # they are decision variables of the NLP (names, bounds and start: the fitted map follows from them)
-    design = getattr(problem.model, "design", None)
-    design_key = None if design is None else (tuple(design.names), tuple(map(float, design.lower)),
-                                              tuple(map(float, design.upper)), tuple(map(float, design.start)),
-                                              tuple(getattr(design, "variables", ())))
     return (rule, problem.replace(constraints=constraints, parameters={}, source=None, solver=SolverOptions(),
-                                  name=""), design_key)
+                                  name=""))
 
 
 def build_nlp(problem, sym=None, rule: str | None = None) -> HybridNLP:
