@@ -116,15 +116,6 @@ class NumericModel:
     def rows(self, key: str) -> int:
         return self.dirs(key)[1].shape[1]
 
-    def normal_of(self, lam, keys, point: str) -> float:
-        """The normal force (the first multiplier of ``point``'s block) in ``lam`` of ``keys``."""
-        i = 0
-        for k in keys:
-            if self.point_of(k) == point:
-                return float(lam[i])
-            i += self.rows(k)
-        raise KeyError(point)
-
     def blocks(self, lam, keys) -> dict:
         """``{point: its multipliers}`` of ``lam`` (the system of ``keys``)."""
         out, i = {}, 0

@@ -83,10 +83,15 @@ class Evidence:
         """The numeric model's contact keys of phase ``ph`` (by each contact's friction there)."""
         return phase_keys(self.dyn, ph)
 
-    def force_needed(self, k: int, keys, point: str) -> float:
-        """The normal force (N) at ``point`` that written knot ``k`` needs with ``keys`` active (NaN: singular)."""
+    def multipliers_needed(self, k: int, keys) -> dict | None:
+        """``{point: its multipliers}`` (N) that written knot ``k`` needs with ``keys`` active; None: singular."""
         dyn = self.dyn
         try:
-            return dyn.normal_of(dyn.solve(self.Qw[k], self.Vw[k], self.Cw[k], keys)[1], keys, point)
+            return dyn.blocks(dyn.solve(self.Qw[k], self.Vw[k], self.Cw[k], keys)[1], keys)
         except SimulationFailure:
-            return float("nan")
+            return None
+
+    def force_needed(self, k: int, keys, point: str) -> float:
+        """The normal force (N) at ``point`` that written knot ``k`` needs with ``keys`` active (NaN: singular)."""
+        blocks = self.multipliers_needed(k, keys)
+        return float("nan") if blocks is None else float(blocks[point][0])

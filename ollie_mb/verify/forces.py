@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..numeric import SimulationFailure, nanmax, nanmin
+from ..numeric import nanmax, nanmin
 from .evidence import Evidence, Findings
 
 
@@ -105,8 +105,7 @@ def _tangential_at(ev: Evidence, k: int, keys, ph, point: str):
     """The tangential force (N, in the surface's tangents) that written knot ``k`` needs at ``point``."""
     from .simulate import tangential_of
 
-    dyn = ev.dyn
-    try:
-        return tangential_of(dyn, ph, point, dyn.blocks(dyn.solve(ev.Qw[k], ev.Vw[k], ev.Cw[k], keys)[1], keys)[point])
-    except SimulationFailure:
-        return np.full(dyn.surfaces[point].tangents.shape[1], np.nan)
+    blocks = ev.multipliers_needed(k, keys)
+    if blocks is None:
+        return np.full(ev.dyn.surfaces[point].tangents.shape[1], np.nan)
+    return tangential_of(ev.dyn, ph, point, blocks[point])
